@@ -1,0 +1,111 @@
+//! Bindings of the core `map` module: `OccupancyGrid`.
+
+use std::sync::Arc;
+
+use numpy::{PyArray2, PyReadonlyArray2};
+use pyo3::prelude::*;
+use sievemcl::{OccupancyGrid, Pose2};
+
+use crate::errors::IntoPyResult;
+
+/// An occupancy grid (`nav_msgs/OccupancyGrid` layout). The Python class
+/// `sievemcl.OccupancyGrid` subclasses this one and adds map_server file I/O.
+#[pyclass(name = "OccupancyGrid", module = "sievemcl._core", subclass, frozen)]
+pub struct PyOccupancyGrid {
+    pub inner: Arc<OccupancyGrid>,
+}
+
+#[pymethods]
+impl PyOccupancyGrid {
+    /// `data`: (height, width) int8, row 0 at the bottom; `resolution` [m]; `origin` the map pose
+    /// (x, y, yaw) of the lower-left corner of cell (0, 0).
+    #[new]
+    #[pyo3(signature = (data, resolution, origin = (0.0, 0.0, 0.0)))]
+    fn new(
+        data: PyReadonlyArray2<'_, i8>,
+        resolution: f64,
+        origin: (f64, f64, f64),
+    ) -> PyResult<Self> {
+        let shape = data.shape();
+        let (height, width) = (shape[0], shape[1]);
+        let cells: Vec<i8> = data.as_array().iter().copied().collect();
+        let grid = OccupancyGrid::new(
+            width,
+            height,
+            resolution,
+            Pose2::new(origin.0, origin.1, origin.2),
+            cells,
+        )
+        .py()?;
+        Ok(PyOccupancyGrid { inner: Arc::new(grid) })
+    }
+
+    /// Cell values, (height, width) int8, row 0 at the bottom (a copy).
+    #[getter]
+    fn data<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<i8>>> {
+        let g = &self.inner;
+        let arr =
+            numpy::ndarray::Array2::from_shape_vec((g.height(), g.width()), g.data().to_vec())
+                .map_err(|e| pyo3::exceptions::PyRuntimeError::new_err(e.to_string()))?;
+        Ok(PyArray2::from_owned_array(py, arr))
+    }
+
+    /// Cell side [m].
+    #[getter]
+    fn resolution(&self) -> f64 {
+        self.inner.resolution()
+    }
+
+    /// Map pose (x, y, yaw) of the lower-left corner of cell (0, 0).
+    #[getter]
+    fn origin(&self) -> (f64, f64, f64) {
+        let o = self.inner.origin();
+        (o.x, o.y, o.yaw)
+    }
+
+    /// Number of columns.
+    #[getter]
+    fn width(&self) -> usize {
+        self.inner.width()
+    }
+
+    /// Number of rows.
+    #[getter]
+    fn height(&self) -> usize {
+        self.inner.height()
+    }
+
+    /// Counts of (free, occupied, unknown) cells.
+    fn class_counts(&self) -> (usize, usize, usize) {
+        self.inner.class_counts()
+    }
+
+    /// The cell (col, row) containing the map-frame point (x, y) [m]; may be off the grid.
+    fn world_to_cell(&self, x: f64, y: f64) -> (i64, i64) {
+        self.inner.world_to_cell(x, y)
+    }
+
+    /// The map-frame centre (x, y) [m] of cell (col, row).
+    fn cell_to_world(&self, col: i64, row: i64) -> (f64, f64) {
+        self.inner.cell_center(col, row)
+    }
+
+    fn __repr__(&self) -> String {
+        let g = &self.inner;
+        let o = g.origin();
+        format!(
+            "OccupancyGrid(width={}, height={}, resolution={}, origin=({}, {}, {}))",
+            g.width(),
+            g.height(),
+            g.resolution(),
+            o.x,
+            o.y,
+            o.yaw
+        )
+    }
+}
+
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyOccupancyGrid>()?;
+    Ok(())
+}

@@ -1,0 +1,85 @@
+//! The one error type of the crate.
+//!
+//! Every fallible constructor validates its input up front, so hot loops are infallible. Variants
+//! carry the offending field and value so that callers (the Python bindings, the CLI) can report
+//! the file and field to the user.
+
+/// Errors raised by sievemcl.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum Error {
+    /// An occupancy grid (or its metadata) is invalid.
+    #[error("invalid map field `{field}`: {reason}")]
+    Map {
+        /// The offending field (`resolution`, `data`, `origin`, ...).
+        field: String,
+        /// What is wrong with it, including the offending value.
+        reason: String,
+    },
+    /// A configuration value is invalid.
+    #[error("invalid configuration `{key}`: {reason}")]
+    Config {
+        /// The parameter name (nav2_amcl spelling where one exists).
+        key: String,
+        /// What is wrong with it, including the offending value.
+        reason: String,
+    },
+    /// A laser scan is invalid.
+    #[error("invalid scan field `{field}`: {reason}")]
+    Scan {
+        /// The offending field (`ranges`, `angle_increment`, ...).
+        field: String,
+        /// What is wrong with it, including the offending value.
+        reason: String,
+    },
+    /// A simulator world description is invalid.
+    #[error("invalid world{}: `{field}`: {reason}", object.map(|i| format!(" object {i}")).unwrap_or_default())]
+    World {
+        /// Index of the offending object in the world's object list, if any.
+        object: Option<usize>,
+        /// The offending field.
+        field: String,
+        /// What is wrong with it.
+        reason: String,
+    },
+    /// A precomputed table would exceed its memory budget; refused before allocating.
+    #[error("{method} table needs {needed_bytes} bytes, over the budget of {budget_bytes} bytes")]
+    TableTooLarge {
+        /// The ray casting method that needs the table.
+        method: String,
+        /// Bytes the table would take.
+        needed_bytes: u64,
+        /// The configured budget in bytes.
+        budget_bytes: u64,
+    },
+    /// An argument of a function call is invalid (wrong length, out of range, not finite).
+    #[error("invalid argument `{name}`: {reason}")]
+    InvalidArgument {
+        /// The argument name.
+        name: String,
+        /// What is wrong with it.
+        reason: String,
+    },
+}
+
+impl Error {
+    /// Shorthand for [`Error::Map`].
+    pub fn map(field: impl Into<String>, reason: impl Into<String>) -> Self {
+        Error::Map { field: field.into(), reason: reason.into() }
+    }
+    /// Shorthand for [`Error::Config`].
+    pub fn config(key: impl Into<String>, reason: impl Into<String>) -> Self {
+        Error::Config { key: key.into(), reason: reason.into() }
+    }
+    /// Shorthand for [`Error::Scan`].
+    pub fn scan(field: impl Into<String>, reason: impl Into<String>) -> Self {
+        Error::Scan { field: field.into(), reason: reason.into() }
+    }
+    /// Shorthand for [`Error::InvalidArgument`].
+    pub fn arg(name: impl Into<String>, reason: impl Into<String>) -> Self {
+        Error::InvalidArgument { name: name.into(), reason: reason.into() }
+    }
+}
+
+/// Result alias of the crate.
+pub type Result<T, E = Error> = std::result::Result<T, E>;

@@ -1,0 +1,188 @@
+use crate::error::{Error, Result};
+use crate::geometry::Pose2;
+
+/// Validity of one beam of a [`LaserScan`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum BeamStatus {
+    /// A finite reading in `[range_min, range_max)`.
+    Valid,
+    /// A max-range reading (`range >= range_max`, or +inf as REP-117 reports "no return").
+    MaxRange,
+    /// NaN, −inf, or a reading below `range_min`.
+    Invalid,
+}
+
+/// One planar laser scan, as `sensor_msgs/LaserScan`, with the laser's mounting pose.
+///
+/// Beam `k` points along `angle_min + k·angle_increment` [rad] in the laser frame. Invalid
+/// readings are kept (the ranges are the sensor's) but flagged in [`status`](Self::status).
+#[derive(Debug, Clone, PartialEq)]
+pub struct LaserScan {
+    ranges: Vec<f32>,
+    angle_min: f64,
+    angle_increment: f64,
+    range_min: f64,
+    range_max: f64,
+    base_from_laser: Pose2,
+    status: Vec<BeamStatus>,
+}
+
+impl LaserScan {
+    /// Validates and builds a scan.
+    ///
+    /// - `ranges` [m]: at least one reading;
+    /// - `angle_min` [rad] finite; `angle_increment` [rad] finite and non-zero (negative for
+    ///   clockwise scans);
+    /// - `0 <= range_min < range_max`, both finite;
+    /// - `base_from_laser`: the laser's pose in `base_link`, finite.
+    pub fn new(
+        ranges: Vec<f32>,
+        angle_min: f64,
+        angle_increment: f64,
+        range_min: f64,
+        range_max: f64,
+        base_from_laser: Pose2,
+    ) -> Result<Self> {
+        if ranges.is_empty() {
+            return Err(Error::scan("ranges", "scan has no beams"));
+        }
+        if !angle_min.is_finite() {
+            return Err(Error::scan("angle_min", format!("must be finite, got {angle_min}")));
+        }
+        if !angle_increment.is_finite() || angle_increment == 0.0 {
+            return Err(Error::scan(
+                "angle_increment",
+                format!("must be finite and non-zero, got {angle_increment}"),
+            ));
+        }
+        if !(range_min.is_finite() && range_min >= 0.0) {
+            return Err(Error::scan(
+                "range_min",
+                format!("must be finite and >= 0, got {range_min}"),
+            ));
+        }
+        if !(range_max.is_finite() && range_max > range_min) {
+            return Err(Error::scan(
+                "range_max",
+                format!("must be finite and > range_min ({range_min}), got {range_max}"),
+            ));
+        }
+        if !base_from_laser.is_finite() {
+            return Err(Error::scan(
+                "base_from_laser",
+                format!("must be finite, got {base_from_laser:?}"),
+            ));
+        }
+        let status = ranges
+            .iter()
+            .map(|&r| {
+                let r = r as f64;
+                if r.is_nan() || r == f64::NEG_INFINITY || r < range_min {
+                    BeamStatus::Invalid
+                } else if r >= range_max {
+                    BeamStatus::MaxRange
+                } else {
+                    BeamStatus::Valid
+                }
+            })
+            .collect();
+        let base_from_laser = Pose2::new(base_from_laser.x, base_from_laser.y, base_from_laser.yaw);
+        Ok(LaserScan {
+            ranges,
+            angle_min,
+            angle_increment,
+            range_min,
+            range_max,
+            base_from_laser,
+            status,
+        })
+    }
+
+    /// Number of beams.
+    #[inline]
+    pub fn len(&self) -> usize {
+        self.ranges.len()
+    }
+    /// Always false: a scan has at least one beam.
+    #[inline]
+    pub fn is_empty(&self) -> bool {
+        self.ranges.is_empty()
+    }
+    /// Measured ranges [m], as given (invalid readings included).
+    #[inline]
+    pub fn ranges(&self) -> &[f32] {
+        &self.ranges
+    }
+    /// Angle of beam 0 in the laser frame [rad].
+    #[inline]
+    pub fn angle_min(&self) -> f64 {
+        self.angle_min
+    }
+    /// Angle step between beams [rad], non-zero.
+    #[inline]
+    pub fn angle_increment(&self) -> f64 {
+        self.angle_increment
+    }
+    /// Shortest valid reading [m].
+    #[inline]
+    pub fn range_min(&self) -> f64 {
+        self.range_min
+    }
+    /// Max-range reading [m]: readings at or above it mean "no return".
+    #[inline]
+    pub fn range_max(&self) -> f64 {
+        self.range_max
+    }
+    /// The laser's pose in `base_link`.
+    #[inline]
+    pub fn base_from_laser(&self) -> Pose2 {
+        self.base_from_laser
+    }
+    /// Per-beam validity flags.
+    #[inline]
+    pub fn status(&self) -> &[BeamStatus] {
+        &self.status
+    }
+    /// Angle of beam `k` in the laser frame [rad] (not normalised).
+    #[inline]
+    pub fn beam_angle(&self, k: usize) -> f64 {
+        self.angle_min + k as f64 * self.angle_increment
+    }
+    /// End point of beam `k` in the laser frame [m] (meaningful for valid beams).
+    #[inline]
+    pub fn endpoint_in_laser(&self, k: usize) -> (f64, f64) {
+        let (s, c) = self.beam_angle(k).sin_cos();
+        let r = self.ranges[k] as f64;
+        (r * c, r * s)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn flags_invalid_and_max_range() {
+        let s = LaserScan::new(
+            vec![1.0, f32::NAN, f32::INFINITY, 8.0, 0.01, f32::NEG_INFINITY, 7.99],
+            -1.0,
+            0.1,
+            0.05,
+            8.0,
+            Pose2::IDENTITY,
+        )
+        .unwrap();
+        use BeamStatus::*;
+        assert_eq!(s.status(), &[Valid, Invalid, MaxRange, MaxRange, Invalid, Invalid, Valid]);
+    }
+
+    #[test]
+    fn rejects_bad_metadata() {
+        let e = LaserScan::new(vec![], 0.0, 0.1, 0.0, 1.0, Pose2::IDENTITY).unwrap_err();
+        assert!(matches!(e, Error::Scan { ref field, .. } if field == "ranges"));
+        let e = LaserScan::new(vec![1.0], 0.0, 0.0, 0.0, 1.0, Pose2::IDENTITY).unwrap_err();
+        assert!(matches!(e, Error::Scan { ref field, .. } if field == "angle_increment"));
+        let e = LaserScan::new(vec![1.0], 0.0, 0.1, 2.0, 1.0, Pose2::IDENTITY).unwrap_err();
+        assert!(matches!(e, Error::Scan { ref field, .. } if field == "range_max"));
+    }
+}
