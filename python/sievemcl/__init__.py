@@ -13,10 +13,13 @@ from sievemcl.errors import (
 )
 from sievemcl.maps import OccupancyGrid
 
+LaserScan = _core.LaserScan
+
 __version__: str = _core.__version__
 
 __all__ = [
     "ConfigError",
+    "LaserScan",
     "LogError",
     "MapError",
     "OccupancyGrid",

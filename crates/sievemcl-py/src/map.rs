@@ -26,9 +26,10 @@ impl PyOccupancyGrid {
         resolution: f64,
         origin: (f64, f64, f64),
     ) -> PyResult<Self> {
-        let shape = data.shape();
+        let view = data.as_array();
+        let shape = view.shape();
         let (height, width) = (shape[0], shape[1]);
-        let cells: Vec<i8> = data.as_array().iter().copied().collect();
+        let cells: Vec<i8> = view.iter().copied().collect();
         let grid = OccupancyGrid::new(
             width,
             height,
