@@ -1,7 +1,6 @@
 # Type stubs of the compiled extension `sievemcl._core` (checked with `python -m mypy.stubtest`).
-# One section per binding module. PyO3 shows non-literal defaults as `...`; every pyclass is a
-# disjoint base (PEP 800), and
-# @final unless declared with `subclass`.
+# One section per binding module. PyO3 shows non-literal defaults as `...`; a pyclass is @final unless
+# declared with `subclass`, and then a @disjoint_base (PEP 800).
 
 import numpy as np
 import numpy.typing as npt
@@ -9,7 +8,6 @@ from typing import final
 
 from typing_extensions import disjoint_base
 
-__all__: list[str]
 __version__: str
 
 # --- map -----------------------------------------------------------------------------------
@@ -39,7 +37,6 @@ class OccupancyGrid:
 # --- sensor --------------------------------------------------------------------------------
 
 @final
-@disjoint_base
 class LaserScan:
     def __new__(
         cls,
