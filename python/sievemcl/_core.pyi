@@ -1,11 +1,11 @@
 # Type stubs of the compiled extension `sievemcl._core` (checked with `python -m mypy.stubtest`).
-# One section per binding module. PyO3 shows non-literal defaults as `...`; a pyclass is @final unless
-# declared with `subclass`, and then a @disjoint_base (PEP 800).
+# One section per binding module. PyO3 shows non-literal defaults as `...`; a pyclass is
+# @final unless declared with `subclass`, and then a @disjoint_base (PEP 800).
+
+from typing import final
 
 import numpy as np
 import numpy.typing as npt
-from typing import final
-
 from typing_extensions import disjoint_base
 
 __version__: str

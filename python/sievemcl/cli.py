@@ -20,7 +20,8 @@ _SUBCOMMAND_MODULES = ("sievemcl.demo",)
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every subcommand registered."""
     parser = argparse.ArgumentParser(
-        prog="sievemcl", description="Fast 2D Monte Carlo localization with the adaptive beam sieve."
+        prog="sievemcl",
+        description="Fast 2D Monte Carlo localization with the adaptive beam sieve.",
     )
     parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
