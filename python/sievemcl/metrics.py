@@ -1,0 +1,120 @@
+"""Trajectory error metrics for localization runs (vectorised numpy; no per-pose Python loops).
+
+Poses are rows ``[x m, y m, yaw rad]`` in the map frame. Errors are computed between an estimated
+and a ground-truth trajectory sampled at the same times (use :func:`interpolate_poses` to bring
+one onto the other's time stamps).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+
+def _poses(name: str, a: npt.ArrayLike) -> npt.NDArray[np.float64]:
+    p = np.asarray(a, dtype=np.float64)
+    if p.ndim != 2 or p.shape[1] != 3:
+        raise ValueError(f"{name}: expected an (N, 3) array of [x, y, yaw], got shape {p.shape}")
+    return p
+
+
+def wrap_angle(a: npt.ArrayLike) -> npt.NDArray[np.float64]:
+    """Angles [rad] wrapped to (−π, π]."""
+    a = np.asarray(a, dtype=np.float64)
+    w = np.mod(a + np.pi, 2.0 * np.pi) - np.pi  # [−π, π)
+    return np.where(w == -np.pi, np.pi, w)
+
+
+def translation_errors(estimate: npt.ArrayLike, truth: npt.ArrayLike) -> npt.NDArray[np.float64]:
+    """Euclidean position error [m] per pose: (N, 3), (N, 3) → (N,)."""
+    e, t = _poses("estimate", estimate), _poses("truth", truth)
+    if e.shape != t.shape:
+        raise ValueError(f"estimate {e.shape} and truth {t.shape} differ in shape")
+    return np.hypot(e[:, 0] - t[:, 0], e[:, 1] - t[:, 1])
+
+
+def rotation_errors(estimate: npt.ArrayLike, truth: npt.ArrayLike) -> npt.NDArray[np.float64]:
+    """Absolute heading error [rad] in [0, π] per pose: (N, 3), (N, 3) → (N,)."""
+    e, t = _poses("estimate", estimate), _poses("truth", truth)
+    if e.shape != t.shape:
+        raise ValueError(f"estimate {e.shape} and truth {t.shape} differ in shape")
+    return np.abs(wrap_angle(e[:, 2] - t[:, 2]))
+
+
+def interpolate_poses(
+    times: npt.ArrayLike, poses: npt.ArrayLike, query: npt.ArrayLike
+) -> npt.NDArray[np.float64]:
+    """Poses linearly interpolated at ``query`` times (yaw along the shorter arc).
+
+    ``times`` (N,) strictly increasing [s]; ``poses`` (N, 3); ``query`` (Q,) within
+    ``[times[0], times[-1]]`` (outside, the end poses are held). Returns (Q, 3).
+    """
+    t = np.asarray(times, dtype=np.float64)
+    p = _poses("poses", poses)
+    q = np.asarray(query, dtype=np.float64)
+    if t.ndim != 1 or t.shape[0] != p.shape[0] or t.shape[0] == 0:
+        raise ValueError(f"times {t.shape} must be (N,) matching poses {p.shape}")
+    if np.any(np.diff(t) <= 0):
+        raise ValueError("times must be strictly increasing")
+    yaw = np.unwrap(p[:, 2])
+    out = np.stack(
+        [np.interp(q, t, p[:, 0]), np.interp(q, t, p[:, 1]), np.interp(q, t, yaw)], axis=1
+    )
+    out[:, 2] = wrap_angle(out[:, 2])
+    return out
+
+
+@dataclass(frozen=True)
+class ErrorSummary:
+    """Statistics of a series of errors (unit as the errors)."""
+
+    mean: float
+    rmse: float
+    median: float
+    max: float
+    count: int
+
+    @classmethod
+    def of(cls, errors: npt.ArrayLike) -> ErrorSummary:
+        """Summary of a 1-D series; NaN entries are ignored. An empty series gives NaNs."""
+        e = np.asarray(errors, dtype=np.float64).ravel()
+        e = e[~np.isnan(e)]
+        if e.size == 0:
+            nan = float("nan")
+            return cls(nan, nan, nan, nan, 0)
+        return cls(
+            float(e.mean()),
+            float(np.sqrt(np.mean(e * e))),
+            float(np.median(e)),
+            float(e.max()),
+            int(e.size),
+        )
+
+
+def convergence_index(errors: npt.ArrayLike, threshold: float, hold: int = 10) -> int | None:
+    """First index from which the error stays below ``threshold`` for ``hold`` samples.
+
+    Returns None if the error never does (a run that did not converge).
+    """
+    e = np.asarray(errors, dtype=np.float64).ravel()
+    if hold < 1:
+        raise ValueError(f"hold must be >= 1, got {hold}")
+    below = e < threshold
+    if below.size < hold:
+        return None
+    # Windowed count of samples below the threshold.
+    window = np.convolve(below.astype(np.int64), np.ones(hold, dtype=np.int64), mode="valid")
+    hits = np.flatnonzero(window == hold)
+    return int(hits[0]) if hits.size else None
+
+
+__all__ = [
+    "ErrorSummary",
+    "convergence_index",
+    "interpolate_poses",
+    "rotation_errors",
+    "translation_errors",
+    "wrap_angle",
+]
