@@ -10,9 +10,10 @@ import pytest
 from PIL import Image
 
 import sievemcl
+from conftest import SHARED_DATA
 from sievemcl import MapError, OccupancyGrid
 
-SHARED_MAPS = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "maps"
+SHARED_MAPS = SHARED_DATA / "maps"
 
 
 def read_pgm(path: Path) -> np.ndarray:
