@@ -1,0 +1,498 @@
+//! The likelihood field model (Probabilistic Robotics section 6.4, table 6.3; ROS amcl
+//! `likelihood_field` and `likelihood_field_prob` with beam skipping).
+
+use std::sync::{Arc, Mutex};
+
+use rayon::prelude::*;
+
+use super::{laser_pose, BeamStatus, Combine, LaserScan, ObservationModel, PoseSlice, CHUNK};
+use crate::error::{Error, Result};
+use crate::geometry::Pose2;
+use crate::map::{DistanceField, OccupancyGrid};
+
+/// Parameters of the likelihood field (ROS `laser_model_type: likelihood_field`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LikelihoodFieldParams {
+    /// Weight of the hit Gaussian [-], in [0, 1]. ROS `z_hit`.
+    pub z_hit: f64,
+    /// Weight of the uniform random component [-], in [0, 1]; `z_hit + z_rand > 0`.
+    /// ROS `z_rand`. (amcl does not require `z_hit + z_rand = 1`; neither do we.)
+    pub z_rand: f64,
+    /// Std-dev of the hit Gaussian [m], finite, > 0. ROS `sigma_hit`.
+    pub sigma_hit: f64,
+    /// Distances to the nearest obstacle are truncated at this [m], finite, > 0; end points off
+    /// the map count as this far. ROS `laser_likelihood_max_dist`.
+    pub max_dist: f64,
+    /// Whether unknown cells count as obstacles in the distance transform (amcl: false, only
+    /// occupied cells do).
+    pub unknown_is_obstacle: bool,
+    /// Whether the hit Gaussian carries its normaliser `1/(σ√(2π))` (Thrun table 6.3: true;
+    /// amcl: false, see its "should have a normalization" note). Default false, as amcl.
+    pub normalize_gaussian: bool,
+}
+
+impl Default for LikelihoodFieldParams {
+    /// nav2 defaults: z_hit 0.5, z_rand 0.5, sigma_hit 0.2, laser_likelihood_max_dist 2.0.
+    fn default() -> Self {
+        LikelihoodFieldParams {
+            z_hit: 0.5,
+            z_rand: 0.5,
+            sigma_hit: 0.2,
+            max_dist: 2.0,
+            unknown_is_obstacle: false,
+            normalize_gaussian: false,
+        }
+    }
+}
+
+impl LikelihoodFieldParams {
+    /// Checks every field; errors name the ROS key.
+    pub fn validate(&self) -> Result<()> {
+        for (key, w) in [("z_hit", self.z_hit), ("z_rand", self.z_rand)] {
+            if !(w.is_finite() && (0.0..=1.0).contains(&w)) {
+                return Err(Error::config(key, format!("must be in [0, 1], got {w}")));
+            }
+        }
+        if self.z_hit + self.z_rand <= 0.0 {
+            return Err(Error::config("z_hit", "z_hit + z_rand must be > 0"));
+        }
+        if !(self.sigma_hit.is_finite() && self.sigma_hit > 0.0) {
+            return Err(Error::config(
+                "sigma_hit",
+                format!("must be finite and > 0 [m], got {}", self.sigma_hit),
+            ));
+        }
+        if !(self.max_dist.is_finite() && self.max_dist > 0.0) {
+            return Err(Error::config(
+                "laser_likelihood_max_dist",
+                format!("must be finite and > 0 [m], got {}", self.max_dist),
+            ));
+        }
+        Ok(())
+    }
+
+    /// The per-beam likelihood of an end point at distance `dist` [m] (already truncated at
+    /// `max_dist`) from the nearest obstacle, for a sensor with max range `z_max` [m]:
+    /// `z_hit · exp(−dist²/(2σ²)) [/(σ√(2π))] + z_rand / z_max`.
+    #[inline]
+    pub fn likelihood(&self, dist: f64, z_max: f64) -> f64 {
+        let s = self.sigma_hit;
+        let mut g = (-(dist * dist) / (2.0 * s * s)).exp();
+        if self.normalize_gaussian {
+            g *= 0.398_942_280_401_432_7 / s;
+        }
+        self.z_hit * g + self.z_rand / z_max
+    }
+}
+
+/// Grid geometry and the truncated distance transform shared by the likelihood field models.
+#[derive(Debug, Clone)]
+struct Field {
+    width: usize,
+    height: usize,
+    resolution: f64,
+    origin: Pose2,
+    /// min(EDT, max_dist) per cell [m], row-major.
+    dist: Vec<f32>,
+    max_dist: f64,
+}
+
+impl Field {
+    fn new(grid: &OccupancyGrid, max_dist: f64, unknown_is_obstacle: bool) -> Self {
+        let df = DistanceField::new(grid, unknown_is_obstacle);
+        let cap = max_dist as f32;
+        let dist = df.distances().iter().map(|&d| d.min(cap)).collect();
+        Field {
+            width: grid.width(),
+            height: grid.height(),
+            resolution: grid.resolution(),
+            origin: grid.origin(),
+            dist,
+            max_dist,
+        }
+    }
+
+    /// Linear cell index of a map-frame point, `None` off the grid.
+    #[inline]
+    fn cell_of(&self, x: f64, y: f64) -> Option<usize> {
+        let (s, c) = self.origin.yaw.sin_cos();
+        let (dx, dy) = (x - self.origin.x, y - self.origin.y);
+        let gx = (c * dx + s * dy) / self.resolution;
+        let gy = (-s * dx + c * dy) / self.resolution;
+        self.cell_of_grid(gx, gy)
+    }
+
+    #[inline(always)]
+    fn cell_of_grid(&self, gx: f64, gy: f64) -> Option<usize> {
+        // `as usize` truncates toward zero = floor for the non-negative values let through; NaN
+        // fails the comparisons and lands off the grid.
+        if gx >= 0.0 && gy >= 0.0 {
+            let (col, row) = (gx as usize, gy as usize);
+            if col < self.width && row < self.height {
+                return Some(row * self.width + col);
+            }
+        }
+        None
+    }
+
+    fn dist_at(&self, x: f64, y: f64) -> f64 {
+        self.cell_of(x, y).map_or(self.max_dist, |i| self.dist[i] as f64)
+    }
+}
+
+/// Per-beam end points of one scan in the laser frame, in cells (the conditioning phase).
+struct Endpoints {
+    ex: Vec<f64>,
+    ey: Vec<f64>,
+}
+
+/// End points in grid units of the valid beams among `beams`.
+fn endpoints(scan: &LaserScan, beams: &[usize], resolution: f64) -> Endpoints {
+    let status = scan.status();
+    let inv = 1.0 / resolution;
+    let (ex, ey) = beams
+        .iter()
+        .filter(|&&k| k < scan.len() && status[k] == BeamStatus::Valid)
+        .map(|&k| {
+            let (x, y) = scan.endpoint_in_laser(k);
+            (x * inv, y * inv)
+        })
+        .unzip();
+    Endpoints { ex, ey }
+}
+
+/// The laser pose of particle `i` in continuous grid coordinates: origin (cells) and the
+/// cos/sin of the heading relative to the grid axes.
+#[inline(always)]
+fn laser_in_grid(field: &Field, laser: Pose2) -> (f64, f64, f64, f64) {
+    let (so, co) = field.origin.yaw.sin_cos();
+    let (dx, dy) = (laser.x - field.origin.x, laser.y - field.origin.y);
+    let gx = (co * dx + so * dy) / field.resolution;
+    let gy = (-so * dx + co * dy) / field.resolution;
+    let (s, c) = (laser.yaw - field.origin.yaw).sin_cos();
+    (gx, gy, c, s)
+}
+
+/// Per-cell combination terms for one `z_max`, cached between scans of the same sensor.
+struct TermTable {
+    z_max: f64,
+    terms: Arc<Vec<f32>>,
+    off_map: f32,
+}
+
+/// The likelihood field p(z | x, m) (Probabilistic Robotics table 6.3, ROS amcl
+/// `likelihood_field`): a valid beam's end point, projected from the laser pose, scores
+/// `z_hit · exp(−d²/(2σ²)) + z_rand / z_max` with `d` the distance from the end point's cell to
+/// the nearest obstacle, truncated at `max_dist` (off the map: `max_dist`). Max-range and
+/// invalid readings are skipped, as in amcl and table 6.3. No ray casting.
+///
+/// The per-cell term (`ln p`, or `p³` for [`Combine::AmclCubicSum`]) is precomputed as f32 for
+/// the scans' `range_max` (rebuilt when it changes), so the per-(beam, particle) work is one
+/// affine transform, one bounds check and one load.
+pub struct LikelihoodField {
+    params: LikelihoodFieldParams,
+    combine: Combine,
+    field: Field,
+    table: Mutex<Option<TermTable>>,
+}
+
+impl std::fmt::Debug for LikelihoodField {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("LikelihoodField")
+            .field("params", &self.params)
+            .field("combine", &self.combine)
+            .finish_non_exhaustive()
+    }
+}
+
+impl LikelihoodField {
+    /// A validated model for `grid` (computes the EDT: O(cells)).
+    pub fn new(
+        grid: &OccupancyGrid,
+        params: LikelihoodFieldParams,
+        combine: Combine,
+    ) -> Result<Self> {
+        params.validate()?;
+        combine.validate()?;
+        let field = Field::new(grid, params.max_dist, params.unknown_is_obstacle);
+        Ok(LikelihoodField { params, combine, field, table: Mutex::new(None) })
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &LikelihoodFieldParams {
+        &self.params
+    }
+    /// The combination rule.
+    pub fn combine(&self) -> Combine {
+        self.combine
+    }
+
+    /// Distance [m] from the cell holding the map-frame point `(x, y)` to the nearest obstacle,
+    /// truncated at `max_dist` (`max_dist` off the grid).
+    pub fn distance_at(&self, x: f64, y: f64) -> f64 {
+        self.field.dist_at(x, y)
+    }
+
+    /// `p(z_k | x, m)` for every beam of `scan` (NaN for max-range and invalid beams, which
+    /// this model skips).
+    pub fn beam_likelihoods(&self, scan: &LaserScan, map_from_base: Pose2) -> Vec<f64> {
+        beam_likelihoods(&self.field, &self.params, scan, map_from_base)
+    }
+
+    fn terms(&self, z_max: f64) -> (Arc<Vec<f32>>, f32) {
+        let mut guard = match self.table.lock() {
+            Ok(g) => g,
+            // A panic elsewhere while holding the lock leaves a table that is either complete
+            // or absent: both are safe to reuse.
+            Err(poisoned) => poisoned.into_inner(),
+        };
+        if let Some(t) = guard.as_ref() {
+            if t.z_max == z_max {
+                return (Arc::clone(&t.terms), t.off_map);
+            }
+        }
+        let term = |d: f64| self.combine.term(self.params.likelihood(d, z_max)) as f32;
+        let terms: Arc<Vec<f32>> =
+            Arc::new(self.field.dist.iter().map(|&d| term(d as f64)).collect());
+        let off_map = term(self.params.max_dist);
+        *guard = Some(TermTable { z_max, terms: Arc::clone(&terms), off_map });
+        (terms, off_map)
+    }
+}
+
+fn beam_likelihoods(
+    field: &Field,
+    params: &LikelihoodFieldParams,
+    scan: &LaserScan,
+    map_from_base: Pose2,
+) -> Vec<f64> {
+    let laser = map_from_base * scan.base_from_laser();
+    (0..scan.len())
+        .map(|k| {
+            if scan.status()[k] != BeamStatus::Valid {
+                return f64::NAN;
+            }
+            let (ex, ey) = scan.endpoint_in_laser(k);
+            let (x, y) = laser.transform_point(ex, ey);
+            params.likelihood(field.dist_at(x, y), scan.range_max())
+        })
+        .collect()
+}
+
+impl ObservationModel for LikelihoodField {
+    fn log_likelihoods(
+        &self,
+        scan: &LaserScan,
+        beams: &[usize],
+        poses: PoseSlice<'_>,
+        out: &mut [f64],
+    ) -> u64 {
+        let (terms, off_map) = self.terms(scan.range_max());
+        let e = endpoints(scan, beams, self.field.resolution);
+        let blf = scan.base_from_laser();
+        let n = poses.len().min(out.len());
+        let (field, combine) = (&self.field, self.combine);
+        let terms: &[f32] = &terms;
+        out[..n].par_chunks_mut(CHUNK).enumerate().for_each(|(c, chunk)| {
+            for (o, i) in chunk.iter_mut().zip(c * CHUNK..) {
+                let (gx, gy, co, si) = laser_in_grid(field, laser_pose(poses, i, blf));
+                let mut acc = combine.start();
+                // Hot loop: no allocation, no branch but the bounds check (bench
+                // `likelihood_field` in benches/sensor.rs).
+                for (&ex, &ey) in e.ex.iter().zip(&e.ey) {
+                    let x = gx + co * ex - si * ey;
+                    let y = gy + si * ex + co * ey;
+                    let t = match field.cell_of_grid(x, y) {
+                        Some(idx) => terms[idx],
+                        None => off_map,
+                    };
+                    acc += t as f64;
+                }
+                *o = combine.finish(acc);
+            }
+        });
+        0
+    }
+}
+
+/// Parameters of ROS amcl's `likelihood_field_prob` model.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LikelihoodFieldProbParams {
+    /// The likelihood field itself (z_hit, z_rand, sigma_hit, max_dist, …).
+    pub field: LikelihoodFieldParams,
+    /// Whether to skip beams that most particles do not explain. ROS `do_beamskip`.
+    pub do_beamskip: bool,
+    /// A beam end point closer than this [m] to an obstacle "agrees with the map"; finite,
+    /// > 0. ROS `beam_skip_distance` (0.5).
+    pub beam_skip_distance: f64,
+    /// A beam is integrated only if the fraction of particles for which it agrees with the
+    /// map exceeds this [-], in [0, 1]. ROS `beam_skip_threshold` (0.3).
+    pub beam_skip_threshold: f64,
+    /// When the fraction of skipped beams reaches this [-], in [0, 1], the filter has probably
+    /// converged to a wrong pose and every beam is integrated. ROS
+    /// `beam_skip_error_threshold` (0.9).
+    pub beam_skip_error_threshold: f64,
+}
+
+impl Default for LikelihoodFieldProbParams {
+    fn default() -> Self {
+        LikelihoodFieldProbParams {
+            field: LikelihoodFieldParams::default(),
+            do_beamskip: false,
+            beam_skip_distance: 0.5,
+            beam_skip_threshold: 0.3,
+            beam_skip_error_threshold: 0.9,
+        }
+    }
+}
+
+/// ROS amcl's `likelihood_field_prob` (`LikelihoodFieldModelProb` in `amcl_laser.cpp`): the
+/// likelihood field combined as a product (Σ ln p) with optional beam skipping.
+///
+/// Beam skipping, when on and the filter has converged: for each selected beam, count the
+/// particles whose end point lies on the map within `beam_skip_distance` of an obstacle; keep
+/// the beams for which that count over N exceeds `beam_skip_threshold`; if the skipped beams
+/// number at least `beam_skip_error_threshold` × (selected beams), keep them all. The kept beams
+/// are the same for every particle. Differences from amcl, on purpose: invalid and max-range
+/// readings in the selection are never integrated (amcl reads stale buffer entries for them
+/// when it falls back to all beams); the selection is the caller's (amcl's own stride is
+/// [`BeamSelection::StrideCeil`](super::BeamSelection::StrideCeil)).
+pub struct LikelihoodFieldProb {
+    params: LikelihoodFieldProbParams,
+    lf: LikelihoodField,
+}
+
+impl std::fmt::Debug for LikelihoodFieldProb {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("LikelihoodFieldProb").field("params", &self.params).finish_non_exhaustive()
+    }
+}
+
+impl LikelihoodFieldProb {
+    /// A validated model for `grid`; `combine` is normally [`Combine::PRODUCT`] (amcl).
+    pub fn new(
+        grid: &OccupancyGrid,
+        params: LikelihoodFieldProbParams,
+        combine: Combine,
+    ) -> Result<Self> {
+        if !(params.beam_skip_distance.is_finite() && params.beam_skip_distance > 0.0) {
+            return Err(Error::config(
+                "beam_skip_distance",
+                format!("must be finite and > 0 [m], got {}", params.beam_skip_distance),
+            ));
+        }
+        for (key, v) in [
+            ("beam_skip_threshold", params.beam_skip_threshold),
+            ("beam_skip_error_threshold", params.beam_skip_error_threshold),
+        ] {
+            if !(v.is_finite() && (0.0..=1.0).contains(&v)) {
+                return Err(Error::config(key, format!("must be in [0, 1], got {v}")));
+            }
+        }
+        let lf = LikelihoodField::new(grid, params.field, combine)?;
+        Ok(LikelihoodFieldProb { params, lf })
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &LikelihoodFieldProbParams {
+        &self.params
+    }
+
+    /// `p(z_k | x, m)` for every beam (NaN for max-range and invalid beams).
+    pub fn beam_likelihoods(&self, scan: &LaserScan, map_from_base: Pose2) -> Vec<f64> {
+        self.lf.beam_likelihoods(scan, map_from_base)
+    }
+
+    /// The beams (a subset of the valid ones in `beams`) that beam skipping integrates for
+    /// these particles; all valid beams when beam skipping is off or `converged` is false.
+    pub fn integrated_beams(
+        &self,
+        scan: &LaserScan,
+        beams: &[usize],
+        poses: PoseSlice<'_>,
+        converged: bool,
+    ) -> Vec<usize> {
+        let status = scan.status();
+        let valid: Vec<usize> = beams
+            .iter()
+            .copied()
+            .filter(|&k| k < scan.len() && status[k] == BeamStatus::Valid)
+            .collect();
+        if !(self.params.do_beamskip && converged) || poses.is_empty() {
+            return valid;
+        }
+        let field = &self.lf.field;
+        let e = endpoints(scan, &valid, field.resolution);
+        let skip = self.params.beam_skip_distance as f32;
+        let blf = scan.base_from_laser();
+        let n = poses.len();
+        let counts: Vec<Vec<u32>> = (0..n.div_ceil(CHUNK))
+            .into_par_iter()
+            .map(|c| {
+                let mut cnt = vec![0u32; valid.len()];
+                for i in c * CHUNK..((c + 1) * CHUNK).min(n) {
+                    let (gx, gy, co, si) = laser_in_grid(field, laser_pose(poses, i, blf));
+                    for (j, (&ex, &ey)) in e.ex.iter().zip(&e.ey).enumerate() {
+                        let x = gx + co * ex - si * ey;
+                        let y = gy + si * ex + co * ey;
+                        if let Some(idx) = field.cell_of_grid(x, y) {
+                            if field.dist[idx] < skip {
+                                cnt[j] += 1;
+                            }
+                        }
+                    }
+                }
+                cnt
+            })
+            .collect();
+        let mut total = vec![0u64; valid.len()];
+        for c in &counts {
+            for (t, &v) in total.iter_mut().zip(c) {
+                *t += v as u64;
+            }
+        }
+        // amcl counts the stride slots, invalid ones included, as beams: they are never kept.
+        let slots = beams.len();
+        let kept: Vec<usize> = valid
+            .iter()
+            .zip(&total)
+            .filter(|(_, &t)| t as f64 / n as f64 > self.params.beam_skip_threshold)
+            .map(|(&k, _)| k)
+            .collect();
+        let skipped = slots - kept.len();
+        if skipped as f64 >= slots as f64 * self.params.beam_skip_error_threshold {
+            valid
+        } else {
+            kept
+        }
+    }
+
+    /// As [`ObservationModel::log_likelihoods`], with amcl's convergence gate: beam skipping
+    /// runs only when `do_beamskip` and `converged` (amcl's `set->converged`). Returns 0 (no
+    /// ray casts).
+    pub fn log_likelihoods_converged(
+        &self,
+        scan: &LaserScan,
+        beams: &[usize],
+        poses: PoseSlice<'_>,
+        converged: bool,
+        out: &mut [f64],
+    ) -> u64 {
+        let used = self.integrated_beams(scan, beams, poses, converged);
+        self.lf.log_likelihoods(scan, &used, poses, out)
+    }
+}
+
+impl ObservationModel for LikelihoodFieldProb {
+    /// Beam skipping (when `do_beamskip`) assumes a converged filter; call
+    /// [`LikelihoodFieldProb::log_likelihoods_converged`] to pass amcl's convergence flag.
+    fn log_likelihoods(
+        &self,
+        scan: &LaserScan,
+        beams: &[usize],
+        poses: PoseSlice<'_>,
+        out: &mut [f64],
+    ) -> u64 {
+        self.log_likelihoods_converged(scan, beams, poses, true, out)
+    }
+}
