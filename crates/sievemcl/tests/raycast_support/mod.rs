@@ -1,0 +1,244 @@
+//! Support shared by the ray casting tests and benches: an independent geometric reference,
+//! a reader for the shared ROS maps (binary P5 PGM + map_server YAML), and the synthetic room.
+#![allow(dead_code)]
+
+use std::path::PathBuf;
+
+use sievemcl::map::{CellClass, OccupancyGrid};
+use sievemcl::raycast::ObstaclePolicy;
+use sievemcl::Pose2;
+
+/// Whether a cell class stops a ray under `policy`.
+pub fn blocks(class: CellClass, policy: ObstaclePolicy) -> bool {
+    match class {
+        CellClass::Occupied => true,
+        CellClass::Unknown => policy.unknown_is_obstacle,
+        CellClass::Free => false,
+    }
+}
+
+/// Parameter [cells] at which the grid ray `p + t·d`, `t ≥ 0`, enters the half-open square
+/// `[c, c + 1) × [r, r + 1)`, by the slab method; `None` if it misses it or only touches it.
+pub fn square_entry(px: f64, py: f64, dx: f64, dy: f64, c: f64, r: f64) -> Option<f64> {
+    let mut t0 = 0.0_f64;
+    let mut t1 = f64::INFINITY;
+    for (p, d, lo) in [(px, dx, c), (py, dy, r)] {
+        let hi = lo + 1.0;
+        if d == 0.0 {
+            if !(lo <= p && p < hi) {
+                return None;
+            }
+        } else {
+            let a = (lo - p) / d;
+            let b = (hi - p) / d;
+            t0 = t0.max(a.min(b));
+            t1 = t1.min(a.max(b));
+        }
+    }
+    (t0 < t1).then_some(t0)
+}
+
+/// The exact range [m] by brute force: the minimum entry parameter over every obstacle square
+/// near the ray (those in the bounding box of the segment of length `max_range`), and the grid
+/// boundary when off-map counts as an obstacle. Independent of the traversal code under test.
+pub fn reference_range(
+    grid: &OccupancyGrid,
+    policy: ObstaclePolicy,
+    max_range: f64,
+    x: f64,
+    y: f64,
+    theta: f64,
+) -> f64 {
+    let (gx, gy) = grid.world_to_grid(x, y);
+    let a = theta - grid.origin().yaw;
+    let (dx, dy) = (a.cos(), a.sin());
+    let res = grid.resolution();
+    let max_t = max_range / res;
+    let (w, h) = (grid.width() as f64, grid.height() as f64);
+    let inside = gx >= 0.0 && gy >= 0.0 && gx < w && gy < h;
+    let mut best = f64::INFINITY;
+    if policy.off_map_is_obstacle {
+        if !inside {
+            return 0.0;
+        }
+        // Leaving the box [0, w] × [0, h].
+        for (p, d, hi) in [(gx, dx, w), (gy, dy, h)] {
+            if d > 0.0 {
+                best = best.min((hi - p) / d);
+            } else if d < 0.0 {
+                best = best.min(-p / d);
+            }
+        }
+    }
+    let (ex, ey) = (gx + max_t * dx, gy + max_t * dy);
+    let c0 = (gx.min(ex).floor() - 1.0).max(0.0) as i64;
+    let c1 = (gx.max(ex).floor() + 1.0).min(w - 1.0) as i64;
+    let r0 = (gy.min(ey).floor() - 1.0).max(0.0) as i64;
+    let r1 = (gy.max(ey).floor() + 1.0).min(h - 1.0) as i64;
+    for r in r0..=r1 {
+        for c in c0..=c1 {
+            if blocks(grid.class_at(c, r), policy) {
+                if let Some(t) = square_entry(gx, gy, dx, dy, c as f64, r as f64) {
+                    best = best.min(t);
+                }
+            }
+        }
+    }
+    (best * res).min(max_range)
+}
+
+/// A 20 m × 20 m room at 0.05 m (400 × 400 cells): 2-cell walls and a deterministic scatter of
+/// rectangular pillars and shelves, so that rays from free cells traverse about 150 cells on
+/// average (the bench prints the figure it measured).
+pub fn synthetic_room() -> OccupancyGrid {
+    let n = 400usize;
+    let mut data = vec![0i8; n * n];
+    let mut fill = |c0: usize, r0: usize, c1: usize, r1: usize| {
+        for r in r0..r1.min(n) {
+            for c in c0..c1.min(n) {
+                data[r * n + c] = 100;
+            }
+        }
+    };
+    fill(0, 0, n, 2);
+    fill(0, n - 2, n, n);
+    fill(0, 0, 2, n);
+    fill(n - 2, 0, n, n);
+    // Pillars and shelves on a jittered lattice (a tiny LCG: no dependency on rand's stream).
+    let mut s: u64 = 0x5eed;
+    let mut next = |m: u64| {
+        s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        ((s >> 33) % m) as usize
+    };
+    for i in 0..5 {
+        for j in 0..5 {
+            let c = 40 + i * 75 + next(20);
+            let r = 40 + j * 75 + next(20);
+            if next(2) == 0 {
+                fill(c, r, c + 6 + next(8), r + 6 + next(8));
+            } else if next(2) == 0 {
+                fill(c, r, c + 30 + next(20), r + 3);
+            } else {
+                fill(c, r, c + 3, r + 30 + next(20));
+            }
+        }
+    }
+    OccupancyGrid::new(n, n, 0.05, Pose2::IDENTITY, data).expect("valid room")
+}
+
+/// The shared data folder (`SIEVEMCL_SHARED_DATA`, else `../shared/data` beside the clone).
+pub fn shared_data() -> Option<PathBuf> {
+    let dir = std::env::var_os("SIEVEMCL_SHARED_DATA")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data"));
+    dir.is_dir().then_some(dir)
+}
+
+/// The map_server maps of the shared data folder, `(name, grid)`, loaded in trinary mode; empty
+/// (with a note on stderr) when the folder is missing.
+pub fn shared_maps() -> Vec<(String, OccupancyGrid)> {
+    let Some(dir) = shared_data() else {
+        eprintln!("SKIP: shared data folder not found (set SIEVEMCL_SHARED_DATA)");
+        return Vec::new();
+    };
+    let mut names: Vec<PathBuf> = std::fs::read_dir(dir.join("maps"))
+        .map(|it| it.filter_map(|e| e.ok().map(|e| e.path())).collect())
+        .unwrap_or_default();
+    names.retain(|p| p.extension().is_some_and(|e| e == "yaml"));
+    names.sort();
+    names
+        .iter()
+        .map(|p| {
+            let name = p.file_stem().unwrap_or_default().to_string_lossy().into_owned();
+            let grid = load_yaml_map(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+            (name, grid)
+        })
+        .collect()
+}
+
+/// Loads a trinary-mode map_server map (the subset the shared maps use: `image`, `resolution`,
+/// `origin`, `negate`, `occupied_thresh`, `free_thresh`; `mode` absent or `trinary`).
+pub fn load_yaml_map(path: &std::path::Path) -> Result<OccupancyGrid, String> {
+    let text = std::fs::read_to_string(path).map_err(|e| e.to_string())?;
+    let get = |key: &str| -> Option<String> {
+        text.lines().find_map(|l| {
+            let (k, v) = l.split_once(':')?;
+            (k.trim() == key).then(|| v.trim().to_string())
+        })
+    };
+    let num = |key: &str| -> Result<f64, String> {
+        get(key).ok_or(format!("missing {key}"))?.parse().map_err(|e| format!("{key}: {e}"))
+    };
+    if let Some(mode) = get("mode") {
+        if mode != "trinary" {
+            return Err(format!("mode {mode} not supported by this test reader"));
+        }
+    }
+    let image = path.with_file_name(get("image").ok_or("missing image")?);
+    let resolution = num("resolution")?;
+    let negate = num("negate")? != 0.0;
+    let (occ_t, free_t) = (num("occupied_thresh")?, num("free_thresh")?);
+    let origin: Vec<f64> = get("origin")
+        .ok_or("missing origin")?
+        .trim_matches(|c| c == '[' || c == ']')
+        .split(',')
+        .map(|s| s.trim().parse::<f64>().map_err(|e| format!("origin: {e}")))
+        .collect::<Result<_, _>>()?;
+    let (w, h, pixels) = read_pgm(&std::fs::read(&image).map_err(|e| e.to_string())?)?;
+    let mut data = vec![0i8; w * h];
+    for row in 0..h {
+        for col in 0..w {
+            // Image rows are top-down; grid row 0 is the bottom.
+            let shade = pixels[(h - 1 - row) * w + col] as f64 / 255.0;
+            let occ = if negate { shade } else { 1.0 - shade };
+            data[row * w + col] = if occ > occ_t {
+                100
+            } else if occ < free_t {
+                0
+            } else {
+                -1
+            };
+        }
+    }
+    OccupancyGrid::new(w, h, resolution, Pose2::new(origin[0], origin[1], origin[2]), data)
+        .map_err(|e| e.to_string())
+}
+
+/// Parses a binary 8-bit PGM (P5): `(width, height, pixels)`, rows top-down.
+pub fn read_pgm(bytes: &[u8]) -> Result<(usize, usize, Vec<u8>), String> {
+    let mut pos = 0usize;
+    let mut token = || -> Result<String, String> {
+        loop {
+            while pos < bytes.len() && bytes[pos].is_ascii_whitespace() {
+                pos += 1;
+            }
+            if pos < bytes.len() && bytes[pos] == b'#' {
+                while pos < bytes.len() && bytes[pos] != b'\n' {
+                    pos += 1;
+                }
+                continue;
+            }
+            break;
+        }
+        let start = pos;
+        while pos < bytes.len() && !bytes[pos].is_ascii_whitespace() {
+            pos += 1;
+        }
+        if start == pos {
+            return Err("truncated PGM header".into());
+        }
+        Ok(String::from_utf8_lossy(&bytes[start..pos]).into_owned())
+    };
+    if token()? != "P5" {
+        return Err("not a binary PGM (P5)".into());
+    }
+    let w: usize = token()?.parse().map_err(|e| format!("width: {e}"))?;
+    let h: usize = token()?.parse().map_err(|e| format!("height: {e}"))?;
+    let maxval: usize = token()?.parse().map_err(|e| format!("maxval: {e}"))?;
+    if maxval > 255 {
+        return Err("16-bit PGM not supported".into());
+    }
+    let start = pos + 1; // one whitespace byte after maxval
+    let pixels = bytes.get(start..start + w * h).ok_or("truncated PGM data")?.to_vec();
+    Ok((w, h, pixels))
+}
