@@ -127,9 +127,10 @@ fn gauss(d: f64, sigma: f64) -> f64 {
     INV_SQRT_2PI / sigma * (-0.5 * (d / sigma) * (d / sigma)).exp()
 }
 
-/// η_hit = 1 / ∫_0^{z_max} N(z; z*, σ²) dz.
+/// η_hit = 1 / ∫_0^{z_max} N(z; z*, σ²) dz for expected range `z_star` [m], sensor range
+/// `z_max` [m] and std-dev `sigma` [m] (exact to rounding: two `erfc`).
 #[inline]
-pub(crate) fn hit_normaliser(z_star: f64, z_max: f64, sigma: f64) -> f64 {
+pub fn hit_normaliser(z_star: f64, z_max: f64, sigma: f64) -> f64 {
     let mass = std_normal_cdf((z_max - z_star) / sigma) - std_normal_cdf(-z_star / sigma);
     1.0 / mass
 }
@@ -248,24 +249,28 @@ impl<C: RayCaster + ?Sized> BeamModel<C> {
     }
 }
 
-/// η_hit over z* in [0, z_max], linearly interpolated (see [`HitNormaliser::Tabulated`]).
-pub(crate) struct HitTable {
+/// η_hit(z*) over z* in [0, z_max], linearly interpolated (see [`HitNormaliser::Tabulated`]).
+#[derive(Debug, Clone)]
+pub struct HitNormaliserTable {
     inv_step: f64,
     values: Vec<f64>,
 }
 
-impl HitTable {
-    pub(crate) fn new(z_max: f64, sigma: f64) -> Self {
+impl HitNormaliserTable {
+    /// The table for sensor range `z_max` [m] (> 0) and hit std-dev `sigma` [m] (> 0).
+    pub fn new(z_max: f64, sigma: f64) -> Self {
         let bins = ((32.0 * z_max / sigma).ceil() as usize).max(1);
         let step = z_max / bins as f64;
         let values = (0..=bins + 1)
             .map(|i| hit_normaliser((i as f64 * step).min(z_max), z_max, sigma))
             .collect();
-        HitTable { inv_step: 1.0 / step, values }
+        HitNormaliserTable { inv_step: 1.0 / step, values }
     }
 
+    /// η_hit at the expected range `z_star` [m] in [0, z_max] (clamped).
     #[inline]
-    pub(crate) fn eval(&self, z_star: f64) -> f64 {
+    pub fn eval(&self, z_star: f64) -> f64 {
+        let z_star = z_star.max(0.0);
         let t = z_star * self.inv_step;
         let i = t as usize; // z* >= 0; the two trailing entries cover t = bins exactly.
         let i = i.min(self.values.len() - 2);
@@ -301,20 +306,24 @@ impl<C: RayCaster + ?Sized> ObservationModel for BeamModel<C> {
             })
             .collect();
         let table = match self.normaliser {
-            HitNormaliser::Tabulated => Some(HitTable::new(z_max, self.params.sigma_hit)),
+            HitNormaliser::Tabulated => Some(HitNormaliserTable::new(z_max, self.params.sigma_hit)),
             HitNormaliser::Exact => None,
         };
         let blf = scan.base_from_laser();
         let n = poses.len().min(out.len());
         let combine = self.combine;
         let p = &self.params;
+        let angles: Vec<f64> = prepared.iter().map(|b| b.angle).collect();
         out[..n].par_chunks_mut(CHUNK).enumerate().for_each(|(c, chunk)| {
+            // One buffer per chunk, none per particle.
+            let mut expected = vec![0f32; prepared.len()];
             for (o, i) in chunk.iter_mut().zip(c * CHUNK..) {
                 let laser = laser_pose(poses, i, blf);
+                // `cast_pose` lets table-driven casters share the cell lookup between beams.
+                self.caster.cast_pose(laser.x, laser.y, laser.yaw, &angles, &mut expected);
                 let mut acc = combine.start();
-                for b in &prepared {
-                    let zs =
-                        (self.caster.cast(laser.x, laser.y, laser.yaw + b.angle) as f64).min(z_max);
+                for (b, &e) in prepared.iter().zip(&expected) {
+                    let zs = (e as f64).min(z_max);
                     let eta = match &table {
                         Some(t) => t.eval(zs),
                         None => hit_normaliser(zs, z_max, p.sigma_hit),

@@ -39,7 +39,7 @@ mod likelihood_field;
 mod scan;
 mod select;
 
-pub use beam::{BeamModel, BeamModelParams, HitNormaliser};
+pub use beam::{hit_normaliser, BeamModel, BeamModelParams, HitNormaliser, HitNormaliserTable};
 pub use combine::Combine;
 pub use likelihood_field::{
     LikelihoodField, LikelihoodFieldParams, LikelihoodFieldProb, LikelihoodFieldProbParams,

@@ -1,0 +1,376 @@
+//! Closed-form checks of the observation models on tiny hand-made grids: every expected value
+//! is derived by hand in the comments and recomputed here from elementary functions.
+
+use std::f64::consts::{FRAC_PI_2, PI};
+use std::sync::Arc;
+
+use sievemcl::raycast::{ExactCaster, ObstaclePolicy, RayCaster};
+use sievemcl::sensor::{
+    hit_normaliser, BeamModel, BeamModelParams, BeamSelection, Combine, DistanceFilter,
+    DistanceFilterParams, HitNormaliser, HitNormaliserTable, LaserScan, LikelihoodField,
+    LikelihoodFieldParams, LikelihoodFieldProb, LikelihoodFieldProbParams, ObservationModel,
+    PoseSlice,
+};
+use sievemcl::{Error, OccupancyGrid, Pose2};
+
+/// Φ(x) via a direct series-free identity check is not available in std; the tests use the
+/// values of Φ quoted from tables: Φ(1) = 0.841344746068543, and Φ(x) < 1e-27 for x <= −11.
+const PHI_1: f64 = 0.841_344_746_068_543;
+const INV_SQRT_2PI: f64 = 0.398_942_280_401_432_7;
+
+fn close(a: f64, b: f64, tol: f64) -> bool {
+    (a - b).abs() <= tol * b.abs().max(1.0)
+}
+
+/// 10 × 3 cells of 1 m, origin (0, 0); column 6 occupied (x in [6, 7)).
+fn wall_grid() -> OccupancyGrid {
+    let mut data = vec![0i8; 30];
+    for row in 0..3 {
+        data[row * 10 + 6] = 100;
+    }
+    OccupancyGrid::new(10, 3, 1.0, Pose2::IDENTITY, data).unwrap()
+}
+
+fn exact(grid: &OccupancyGrid, max_range: f64) -> Arc<ExactCaster> {
+    Arc::new(ExactCaster::new(grid, max_range, ObstaclePolicy::default()).unwrap())
+}
+
+fn one_pose(p: Pose2) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+    (vec![p.x], vec![p.y], vec![p.yaw])
+}
+
+#[test]
+fn beam_model_closed_form() {
+    let grid = wall_grid();
+    // Laser at the base, base at (0.5, 1.5) facing +x. range_max = z_max = 6 m.
+    // Beam 0 (angle 0): the ray enters the wall at x = 6: z* = 5.5; measured z = 5.0.
+    // Beam 1 (angle π/2): the ray leaves the grid (top edge y = 3, off-map is an obstacle):
+    //   z* = 1.5; the reading is +inf, a max-range reading (z = z_max = 6).
+    // Beam 2: NaN, invalid: not evaluated, no ray cast.
+    let scan = LaserScan::new(
+        vec![5.0, f32::INFINITY, f32::NAN],
+        0.0,
+        FRAC_PI_2,
+        0.0,
+        6.0,
+        Pose2::IDENTITY,
+    )
+    .unwrap();
+    let params = BeamModelParams {
+        z_hit: 0.7,
+        z_short: 0.1,
+        z_max: 0.1,
+        z_rand: 0.1,
+        sigma_hit: 0.5,
+        lambda_short: 0.5,
+    };
+    let (s, lam, zmax) = (0.5, 0.5, 6.0);
+    // Beam 0: η_hit = 1 / (Φ((6 − 5.5)/0.5) − Φ(−5.5/0.5)) = 1 / (Φ(1) − Φ(−11)) ≈ 1/Φ(1).
+    //   p_hit = η_hit · exp(−(5 − 5.5)²/(2·0.25)) / (0.5·√(2π)) = η_hit · e^{−1/2} / (0.5√(2π)).
+    //   p_short = λ e^{−λ·5} / (1 − e^{−λ·5.5}) = 0.5 e^{−2.5} / (1 − e^{−2.75}) (5 <= 5.5).
+    //   p_max = 0; p_rand = 1/6.
+    let eta0 = 1.0 / PHI_1;
+    let p_hit0 = eta0 * (-0.5f64).exp() * INV_SQRT_2PI / s;
+    let p_short0 = lam * (-2.5f64).exp() / (1.0 - (-2.75f64).exp());
+    let p0 = 0.7 * p_hit0 + 0.1 * p_short0 + 0.1 / zmax;
+    assert!(close(p0, 0.7 * 0.575_200 + 0.1 * 0.043_845_4 + 0.016_666_7, 1e-6), "{p0}");
+    // Beam 1 (z = 6, z* = 1.5): η_hit = 1/(Φ(9) − Φ(−3)) = 1/(1 − 0.0013499) (Φ(9) = 1 − 1e-19);
+    //   p_hit = η_hit · exp(−4.5²/0.5) / (0.5√(2π)) = η_hit · e^{−40.5} / (0.5√(2π));
+    //   p_short = 0 (6 > 1.5); p_max = 1; p_rand = 0 (a max-range reading).
+    let eta1 = 1.0 / (1.0 - 0.001_349_898_031_630_1);
+    let p1 = 0.7 * eta1 * (-40.5f64).exp() * INV_SQRT_2PI / s + 0.1;
+
+    let caster = exact(&grid, 6.0);
+    let base = Pose2::new(0.5, 1.5, 0.0);
+    for normaliser in [HitNormaliser::Exact, HitNormaliser::Tabulated] {
+        let model = BeamModel::new(params, caster.clone(), Combine::PRODUCT)
+            .unwrap()
+            .with_normaliser(normaliser);
+        let (ps, rays) = model.beam_likelihoods(&scan, base);
+        assert_eq!(rays, 2);
+        assert!(close(ps[0], p0, 1e-12), "{} vs {p0}", ps[0]);
+        assert!(close(ps[1], p1, 1e-12), "{} vs {p1}", ps[1]);
+        assert!(ps[2].is_nan());
+
+        let (x, y, yaw) = one_pose(base);
+        let poses = PoseSlice { x: &x, y: &y, yaw: &yaw };
+        let beams = BeamSelection::All.select_with_max_range(&scan);
+        assert_eq!(beams, vec![0, 1]);
+        let tol = if normaliser == HitNormaliser::Exact { 1e-12 } else { 2e-4 };
+        for (combine, expected) in [
+            // Product: ln p0 + ln p1.
+            (Combine::PRODUCT, p0.ln() + p1.ln()),
+            // Tempered: 0.5 (ln p0 + ln p1).
+            (Combine::Product { temper: 0.5 }, 0.5 * (p0.ln() + p1.ln())),
+            // amcl: ln(1 + p0³ + p1³).
+            (Combine::AmclCubicSum, (1.0 + p0.powi(3) + p1.powi(3)).ln()),
+        ] {
+            let m = BeamModel::new(params, caster.clone(), combine)
+                .unwrap()
+                .with_normaliser(normaliser);
+            let mut out = [0.0];
+            let rays = m.log_likelihoods(&scan, &[0, 1, 2], poses, &mut out);
+            assert_eq!(rays, 2, "the invalid beam costs no cast");
+            assert!(
+                close(out[0], expected, tol),
+                "{combine:?} {normaliser:?}: {} vs {expected}",
+                out[0]
+            );
+        }
+    }
+}
+
+#[test]
+fn beam_model_validation_names_keys() {
+    let grid = wall_grid();
+    let c: Arc<dyn RayCaster> = exact(&grid, 6.0);
+    let bad = BeamModelParams { z_hit: 0.5, ..Default::default() }; // sums to 0.7
+    let e = BeamModel::new(bad, c.clone(), Combine::PRODUCT).unwrap_err();
+    assert!(matches!(e, Error::Config { ref key, .. } if key == "z_hit"), "{e}");
+    assert!(e.to_string().contains("must be 1"), "{e}");
+    let bad = BeamModelParams { sigma_hit: 0.0, ..Default::default() };
+    let e = BeamModel::new(bad, c.clone(), Combine::PRODUCT).unwrap_err();
+    assert!(matches!(e, Error::Config { ref key, .. } if key == "sigma_hit"));
+    let bad = BeamModelParams { lambda_short: -1.0, ..Default::default() };
+    let e = BeamModel::new(bad, c.clone(), Combine::PRODUCT).unwrap_err();
+    assert!(matches!(e, Error::Config { ref key, .. } if key == "lambda_short"));
+    let e = BeamModel::new(BeamModelParams::default(), c, Combine::Product { temper: 0.0 })
+        .unwrap_err();
+    assert!(matches!(e, Error::Config { ref key, .. } if key == "temper"));
+}
+
+/// 5 × 5 cells of 1 m, origin (0, 0); cell (4, 2) occupied.
+fn dot_grid() -> OccupancyGrid {
+    let mut data = vec![0i8; 25];
+    data[2 * 5 + 4] = 100;
+    OccupancyGrid::new(5, 5, 1.0, Pose2::IDENTITY, data).unwrap()
+}
+
+#[test]
+fn likelihood_field_closed_form() {
+    let grid = dot_grid();
+    let params = LikelihoodFieldParams {
+        z_hit: 0.6,
+        z_rand: 0.4,
+        sigma_hit: 0.5,
+        max_dist: 2.0,
+        ..Default::default()
+    };
+    // range_max = z_max = 5. Laser at (0.5, 2.5) facing +x (built from a rotated base and a
+    // rotated mount: base (1.5, 2.5, π/2), base_from_laser (0, 1, −π/2): the laser sits at
+    // (1.5, 2.5) + R(π/2)(0, 1) = (0.5, 2.5) with yaw 0).
+    // Beam 0, angle 0, z = 3: end point (3.5, 2.5), cell (3, 2); nearest obstacle centre
+    //   (4.5, 2.5) is 1 m away: p0 = 0.6 e^{−1/(2·0.25)} + 0.4/5 = 0.6 e^{−2} + 0.08.
+    // Beam 1, angle π/2, z = 1: end point (0.5, 3.5), cell (0, 3): √(4² + 1²) = 4.12 m,
+    //   truncated to 2: p1 = 0.6 e^{−4/0.5} + 0.08 = 0.6 e^{−8} + 0.08.
+    // Beam 2, angle π, z = 2: end point (−1.5, 2.5), off the map: max_dist: p2 = p1.
+    // Beam 3, angle 3π/2, z = 5 = range_max: a max-range reading, skipped (NaN).
+    let scan = LaserScan::new(
+        vec![3.0, 1.0, 2.0, 5.0],
+        0.0,
+        FRAC_PI_2,
+        0.0,
+        5.0,
+        Pose2::new(0.0, 1.0, -FRAC_PI_2),
+    )
+    .unwrap();
+    let base = Pose2::new(1.5, 2.5, FRAC_PI_2);
+    let p0 = 0.6 * (-2.0f64).exp() + 0.08;
+    let p1 = 0.6 * (-8.0f64).exp() + 0.08;
+    let lf = LikelihoodField::new(&grid, params, Combine::PRODUCT).unwrap();
+    let ps = lf.beam_likelihoods(&scan, base);
+    assert!(
+        close(ps[0], p0, 1e-12) && close(ps[1], p1, 1e-12) && close(ps[2], p1, 1e-12),
+        "{ps:?}"
+    );
+    assert!(ps[3].is_nan());
+
+    let (x, y, yaw) = one_pose(base);
+    let poses = PoseSlice { x: &x, y: &y, yaw: &yaw };
+    // The per-cell table is f32: relative error ~6e-8 per term.
+    for (combine, expected) in [
+        (Combine::PRODUCT, p0.ln() + 2.0 * p1.ln()),
+        (Combine::Product { temper: 0.25 }, 0.25 * (p0.ln() + 2.0 * p1.ln())),
+        (Combine::AmclCubicSum, (1.0 + p0.powi(3) + 2.0 * p1.powi(3)).ln()),
+    ] {
+        let m = LikelihoodField::new(&grid, params, combine).unwrap();
+        let mut out = [0.0];
+        let rays = m.log_likelihoods(&scan, &[0, 1, 2, 3], poses, &mut out);
+        assert_eq!(rays, 0);
+        assert!(close(out[0], expected, 1e-6), "{combine:?}: {} vs {expected}", out[0]);
+    }
+    // Normalised Gaussian (Thrun table 6.3): p0 = 0.6 e^{−2}/(0.5√(2π)) + 0.08.
+    let norm = LikelihoodField::new(
+        &grid,
+        LikelihoodFieldParams { normalize_gaussian: true, ..params },
+        Combine::PRODUCT,
+    )
+    .unwrap();
+    let ps = norm.beam_likelihoods(&scan, base);
+    assert!(close(ps[0], 0.6 * (-2.0f64).exp() * INV_SQRT_2PI / 0.5 + 0.08, 1e-12));
+
+    let e = LikelihoodField::new(
+        &grid,
+        LikelihoodFieldParams { max_dist: 0.0, ..params },
+        Combine::PRODUCT,
+    )
+    .unwrap_err();
+    assert!(matches!(e, Error::Config { ref key, .. } if key == "laser_likelihood_max_dist"));
+}
+
+#[test]
+fn likelihood_field_prob_beam_skipping() {
+    let grid = dot_grid();
+    let field = LikelihoodFieldParams {
+        z_hit: 0.6,
+        z_rand: 0.4,
+        sigma_hit: 0.5,
+        max_dist: 2.0,
+        ..Default::default()
+    };
+    // Laser at (0.5, 2.5) facing +x; three beams (angle step π/2): beam 0 ends at (4.5, 2.5),
+    // inside the obstacle cell (distance 0 < beam_skip_distance 0.5): it agrees with the map
+    // for every particle; beams 1 (end (0.5, 3.5), 2 m after truncation) and 2 (off the map)
+    // agree for none. Ten particles at the same pose: counts 10, 0, 0 of 10.
+    let scan =
+        LaserScan::new(vec![4.0, 1.0, 2.0], 0.0, FRAC_PI_2, 0.0, 5.0, Pose2::IDENTITY).unwrap();
+    let (x, y, yaw) = (vec![0.5; 10], vec![2.5; 10], vec![0.0; 10]);
+    let poses = PoseSlice { x: &x, y: &y, yaw: &yaw };
+    let p0: f64 = 0.6 + 0.08; // distance 0: e^0 = 1.
+    let p1 = 0.6 * (-8.0f64).exp() + 0.08;
+    let params = LikelihoodFieldProbParams { field, do_beamskip: true, ..Default::default() };
+    let m = LikelihoodFieldProb::new(&grid, params, Combine::PRODUCT).unwrap();
+    // Fractions 1.0 > 0.3 (kept), 0, 0 (skipped); 2 skipped < 3 × 0.9 = 2.7: no fallback.
+    assert_eq!(m.integrated_beams(&scan, &[0, 1, 2], poses, true), vec![0]);
+    let mut out = vec![0.0; 10];
+    m.log_likelihoods(&scan, &[0, 1, 2], poses, &mut out);
+    assert!(out.iter().all(|&o| close(o, p0.ln(), 1e-6)), "{out:?}");
+    // Not converged: amcl integrates every beam.
+    m.log_likelihoods_converged(&scan, &[0, 1, 2], poses, false, &mut out);
+    assert!(close(out[0], p0.ln() + 2.0 * p1.ln(), 1e-6));
+    // Error threshold 0.5: 2 skipped >= 3 × 0.5 = 1.5: fall back to all beams.
+    let fallback = LikelihoodFieldProb::new(
+        &grid,
+        LikelihoodFieldProbParams { beam_skip_error_threshold: 0.5, ..params },
+        Combine::PRODUCT,
+    )
+    .unwrap();
+    fallback.log_likelihoods(&scan, &[0, 1, 2], poses, &mut out);
+    assert!(close(out[0], p0.ln() + 2.0 * p1.ln(), 1e-6));
+    let e = LikelihoodFieldProb::new(
+        &grid,
+        LikelihoodFieldProbParams { beam_skip_threshold: 1.5, ..params },
+        Combine::PRODUCT,
+    )
+    .unwrap_err();
+    assert!(matches!(e, Error::Config { ref key, .. } if key == "beam_skip_threshold"));
+}
+
+/// A 4 m × 4 m room (0.05 m cells) walled on all sides.
+fn room() -> OccupancyGrid {
+    let n = 80;
+    let mut data = vec![0i8; n * n];
+    for i in 0..n {
+        data[i] = 100;
+        data[(n - 1) * n + i] = 100;
+        data[i * n] = 100;
+        data[i * n + n - 1] = 100;
+    }
+    OccupancyGrid::new(n, n, 0.05, Pose2::IDENTITY, data).unwrap()
+}
+
+#[test]
+fn distance_filter_rejects_beams_shortened_by_unmodeled_obstacle() {
+    let grid = room();
+    let caster = exact(&grid, 8.0);
+    let truth = Pose2::new(2.0, 2.0, 0.3);
+    let m = 72;
+    let inc = 2.0 * PI / m as f64;
+    // The true ranges, then an unmodeled box 0.4 m in front of beams 10..=15.
+    let mut ranges: Vec<f32> =
+        (0..m).map(|k| caster.cast(truth.x, truth.y, truth.yaw + k as f64 * inc)).collect();
+    for r in &mut ranges[10..=15] {
+        *r = 0.4;
+    }
+    ranges[20] = f32::INFINITY; // a max-range reading: never "short", kept.
+    ranges[21] = f32::NAN; // invalid: dropped.
+    let scan = LaserScan::new(ranges, 0.0, inc, 0.0, 8.0, Pose2::IDENTITY).unwrap();
+    // 50 particles within ±2 cm of the truth, equal weights.
+    let n = 50;
+    let x: Vec<f64> = (0..n).map(|i| truth.x + 0.02 * ((i % 5) as f64 - 2.0) / 2.0).collect();
+    let y: Vec<f64> = (0..n).map(|i| truth.y + 0.02 * ((i / 5 % 5) as f64 - 2.0) / 2.0).collect();
+    let yaw = vec![truth.yaw; n];
+    let w = vec![1.0; n];
+    let poses = PoseSlice { x: &x, y: &y, yaw: &yaw };
+    let filter =
+        DistanceFilter::new(DistanceFilterParams { gamma: 0.99, sigma: 0.05 }, caster).unwrap();
+    let candidates: Vec<usize> = (0..m).collect();
+    let (kept, rays) = filter.select(&scan, &candidates, poses, &w).unwrap();
+    // Shortened beams: z* ≈ 1.6-2.4 m vs z = 0.4 m: Φ((z* − z)/σ) = Φ(> 20) = 1 > γ: rejected.
+    // Unperturbed beams: z* within ±2 cm of z, Φ ≲ Φ(0.6) = 0.73 <= γ: kept.
+    let expected: Vec<usize> = (0..m).filter(|k| !(10..=15).contains(k) && *k != 21).collect();
+    assert_eq!(kept, expected);
+    // One cast per (valid candidate beam, particle): 70 valid beams × 50 particles.
+    assert_eq!(rays, 70 * 50);
+    let e = filter.select(&scan, &candidates, poses, &w[..3]).unwrap_err();
+    assert!(matches!(e, Error::InvalidArgument { .. }));
+}
+
+#[test]
+fn results_do_not_depend_on_thread_count() {
+    let grid = room();
+    let caster = exact(&grid, 8.0);
+    let m = 90;
+    let inc = 2.0 * PI / m as f64;
+    let ranges: Vec<f32> = (0..m).map(|k| caster.cast(1.3, 2.1, k as f64 * inc) + 0.03).collect();
+    let scan = LaserScan::new(ranges, 0.0, inc, 0.0, 8.0, Pose2::new(0.1, 0.0, 0.05)).unwrap();
+    let n = 1000; // several chunks of 256
+    let x: Vec<f64> = (0..n).map(|i| 0.5 + 3.0 * ((i * 37 % 101) as f64 / 101.0)).collect();
+    let y: Vec<f64> = (0..n).map(|i| 0.5 + 3.0 * ((i * 53 % 97) as f64 / 97.0)).collect();
+    let yaw: Vec<f64> = (0..n).map(|i| (i as f64 * 0.7).sin() * 3.0).collect();
+    let poses = PoseSlice { x: &x, y: &y, yaw: &yaw };
+    let beams = BeamSelection::Sieve { d: 0.3 }.select(&scan);
+    let models: Vec<Box<dyn ObservationModel>> = vec![
+        Box::new(
+            BeamModel::new(BeamModelParams::default(), caster.clone(), Combine::PRODUCT).unwrap(),
+        ),
+        Box::new(
+            LikelihoodField::new(&grid, LikelihoodFieldParams::default(), Combine::AmclCubicSum)
+                .unwrap(),
+        ),
+    ];
+    for model in &models {
+        let run = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            let mut out = vec![0.0; n];
+            let rays = pool.install(|| model.log_likelihoods(&scan, &beams, poses, &mut out));
+            (out, rays)
+        };
+        let (a, ra) = run(1);
+        let (b, rb) = run(3);
+        assert_eq!(ra, rb);
+        assert!(a.iter().zip(&b).all(|(p, q)| p.to_bits() == q.to_bits()));
+        assert!(a.iter().all(|v| v.is_finite()));
+    }
+}
+
+#[test]
+fn tabulated_hit_normaliser_error_is_bounded() {
+    // p = z_hit·η_hit(z*)·N(z; z*, σ²) + (terms without η_hit), so the relative error of p from
+    // the table is at most that of η_hit. Measured over 100 000 z* per (σ, z_max), including
+    // both ends of [0, z_max] where η_hit changes fastest; the bound stated in
+    // `HitNormaliser::Tabulated` is 2e-4.
+    let mut worst: f64 = 0.0;
+    for (sigma, z_max) in [(0.05, 4.0), (0.2, 30.0), (1.0, 8.0), (0.5, 1.0), (0.01, 2.0)] {
+        let table = HitNormaliserTable::new(z_max, sigma);
+        for i in 0..=100_000 {
+            let zs = z_max * i as f64 / 100_000.0;
+            let exact = hit_normaliser(zs, z_max, sigma);
+            worst = worst.max(((table.eval(zs) - exact) / exact).abs());
+        }
+    }
+    assert!(worst < 2e-4, "worst relative error {worst}");
+    // The table is exact at its nodes, e.g. z* = 0 where η_hit = 1/(Φ(z_max/σ) − 1/2) ≈ 2.
+    let t = HitNormaliserTable::new(4.0, 0.2);
+    assert!((t.eval(0.0) - 2.0).abs() < 1e-12);
+}
