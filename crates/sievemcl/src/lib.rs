@@ -32,8 +32,10 @@
 #![cfg_attr(test, allow(clippy::unwrap_used, clippy::expect_used))]
 
 pub mod error;
+pub mod filter;
 pub mod geometry;
 pub mod map;
+pub mod motion;
 pub mod raycast;
 pub mod sensor;
 

@@ -1,0 +1,250 @@
+//! The pose estimate: amcl-style clusters of histogram bins, the best cluster's mean and
+//! covariance (circular statistics for yaw), and the plain weighted mean.
+
+use super::kld::{bin_coords, pack_bin, BinTable, YAW_BINS};
+use super::particles::ParticleSet;
+use crate::geometry::{angle_diff, Pose2};
+
+/// A converged filter's best cluster carries at least this share of the weight.
+pub const CONVERGED_MIN_CLUSTER_WEIGHT: f64 = 0.95;
+/// ... and its position standard deviation (square root of the larger eigenvalue of its x-y
+/// covariance) is at most this [m]. amcl calls a filter converged when every particle lies within
+/// ±0.5 m of the mean in x and y; a 0.25 m standard deviation puts about 95 % of a Gaussian
+/// cloud inside that box without letting one stray particle decide.
+pub const CONVERGED_MAX_STDDEV: f64 = 0.25;
+
+/// Weighted statistics of a set of particles.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PoseStats {
+    /// Mean pose: weighted mean of x and y [m], circular weighted mean of yaw [rad].
+    pub mean: Pose2,
+    /// Covariance of (x [m], y [m], yaw [rad]), row-major. The yaw variance is the circular
+    /// variance `−2 ln R̄` (`R̄` the weighted mean resultant length; exact for a wrapped normal);
+    /// the cross terms use the wrapped yaw residuals `angle_diff(yaw, mean.yaw)`.
+    pub covariance: [[f64; 3]; 3],
+    /// Sum of the normalised weights of these particles, in [0, 1].
+    pub weight: f64,
+    /// Number of particles.
+    pub count: usize,
+}
+
+/// The estimate of one filter state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ClusterEstimate {
+    /// Statistics of the highest-weight cluster (amcl's published pose and covariance).
+    pub best: PoseStats,
+    /// Statistics of the whole particle set (the plain weighted mean).
+    pub all: PoseStats,
+    /// Number of clusters.
+    pub n_clusters: usize,
+    /// Whether the filter has converged: see [`CONVERGED_MIN_CLUSTER_WEIGHT`] and
+    /// [`CONVERGED_MAX_STDDEV`].
+    pub converged: bool,
+}
+
+/// Cluster estimator with reusable scratch memory.
+#[derive(Debug, Clone, Default)]
+pub struct Estimator {
+    bins: BinTable,
+    particle_bin: Vec<u32>,
+    parent: Vec<u32>,
+    cluster_of_root: Vec<u32>,
+    acc: Vec<[f64; 2]>,
+    member: Vec<u32>,
+}
+
+fn find(parent: &mut [u32], mut i: u32) -> u32 {
+    while parent[i as usize] != i {
+        let g = parent[parent[i as usize] as usize];
+        parent[i as usize] = g;
+        i = g;
+    }
+    i
+}
+
+impl Estimator {
+    /// An estimator with empty scratch memory.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Clusters the particles as amcl does (`pf_cluster_stats`): particles are binned into
+    /// 0.5 m × 0.5 m × 10° cells, occupied cells that touch (the 26 neighbours, yaw wrapping
+    /// around; amcl does not wrap) form a cluster, and the cluster with the largest total weight
+    /// gives the estimate. O(N + 26·bins). Returns `None` for an empty set.
+    pub fn estimate(&mut self, set: &ParticleSet) -> Option<ClusterEstimate> {
+        let n = set.len();
+        if n == 0 {
+            return None;
+        }
+        let (x, y, yaw, w) = (set.x(), set.y(), set.yaw(), set.weights());
+        self.bins.reset(n);
+        self.particle_bin.clear();
+        for i in 0..n {
+            let (ix, iy, it) = bin_coords(x[i], y[i], yaw[i]);
+            self.particle_bin.push(self.bins.insert(pack_bin(ix, iy, it)).0);
+        }
+        let nb = self.bins.len();
+        self.parent.clear();
+        self.parent.extend(0..nb as u32);
+        for b in 0..nb {
+            let key = self.bins.order[b];
+            // Unpack (the inverse of pack_bin, with sign extension of the 28-bit fields).
+            let ix = ((key >> 36) as i64) << 36 >> 36;
+            let iy = (((key >> 8) & ((1 << 28) - 1)) as i64) << 36 >> 36;
+            let it = (key & 0xFF) as i64;
+            for dx in -1..=1i64 {
+                for dy in -1..=1i64 {
+                    for dt in -1..=1i64 {
+                        if dx == 0 && dy == 0 && dt == 0 {
+                            continue;
+                        }
+                        let k = pack_bin(ix + dx, iy + dy, (it + dt).rem_euclid(YAW_BINS));
+                        if let Some(o) = self.bins.get(k) {
+                            let (ra, rb) =
+                                (find(&mut self.parent, b as u32), find(&mut self.parent, o));
+                            if ra != rb {
+                                self.parent[ra.max(rb) as usize] = ra.min(rb);
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        // Dense cluster ids; per cluster the total weight and the count.
+        self.cluster_of_root.clear();
+        self.cluster_of_root.resize(nb, u32::MAX);
+        self.acc.clear();
+        let mut n_clusters = 0u32;
+        for b in 0..nb {
+            let r = find(&mut self.parent, b as u32) as usize;
+            if self.cluster_of_root[r] == u32::MAX {
+                self.cluster_of_root[r] = n_clusters;
+                n_clusters += 1;
+                self.acc.push([0.0; 2]);
+            }
+        }
+        for i in 0..n {
+            let r = find(&mut self.parent, self.particle_bin[i]) as usize;
+            let c = self.cluster_of_root[r] as usize;
+            self.acc[c][0] += w[i];
+            self.acc[c][1] += 1.0;
+        }
+        let best_c = (0..self.acc.len())
+            .max_by(|&a, &b| self.acc[a][0].total_cmp(&self.acc[b][0]))
+            .unwrap_or(0) as u32;
+        self.member.clear();
+        for i in 0..n {
+            let r = find(&mut self.parent, self.particle_bin[i]) as usize;
+            if self.cluster_of_root[r] == best_c {
+                self.member.push(i as u32);
+            }
+        }
+        let best = stats(set, self.member.iter().map(|&i| i as usize));
+        let all = stats(set, 0..n);
+        let sd = max_eigen_2x2(&best.covariance).sqrt();
+        let converged = best.weight >= CONVERGED_MIN_CLUSTER_WEIGHT && sd <= CONVERGED_MAX_STDDEV;
+        Some(ClusterEstimate { best, all, n_clusters: n_clusters as usize, converged })
+    }
+}
+
+/// Largest eigenvalue of the x-y block of a covariance.
+fn max_eigen_2x2(c: &[[f64; 3]; 3]) -> f64 {
+    let (a, b, d) = (c[0][0], c[0][1], c[1][1]);
+    let t = 0.5 * (a + d);
+    let disc = (0.25 * (a - d) * (a - d) + b * b).sqrt();
+    (t + disc).max(0.0)
+}
+
+/// Weighted statistics of the particles `idx` (two passes: mean, then centred moments). With a
+/// zero total weight the particles count equally.
+pub fn stats<I: Iterator<Item = usize> + Clone>(set: &ParticleSet, idx: I) -> PoseStats {
+    let (x, y, yaw, w) = (set.x(), set.y(), set.yaw(), set.weights());
+    let total: f64 = idx.clone().map(|i| w[i]).sum();
+    let count = idx.clone().count();
+    let uniform = !(total > 0.0);
+    let wt = |i: usize| if uniform { 1.0 / count.max(1) as f64 } else { w[i] / total };
+    let (mut mx, mut my, mut mc, mut ms) = (0.0, 0.0, 0.0, 0.0);
+    for i in idx.clone() {
+        let v = wt(i);
+        mx += v * x[i];
+        my += v * y[i];
+        mc += v * yaw[i].cos();
+        ms += v * yaw[i].sin();
+    }
+    let mean_yaw = ms.atan2(mc);
+    let r = mc.hypot(ms);
+    let mut c = [[0.0; 3]; 3];
+    for i in idx {
+        let v = wt(i);
+        let d = [x[i] - mx, y[i] - my, angle_diff(yaw[i], mean_yaw)];
+        for a in 0..3 {
+            for b in a..3 {
+                c[a][b] += v * d[a] * d[b];
+            }
+        }
+    }
+    c[2][2] = if r > 0.0 { -2.0 * r.min(1.0).ln() } else { f64::INFINITY };
+    for a in 0..3 {
+        for b in 0..a {
+            c[a][b] = c[b][a];
+        }
+    }
+    PoseStats {
+        mean: Pose2::new(mx, my, mean_yaw),
+        covariance: c,
+        weight: if uniform { 0.0 } else { total },
+        count,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::f64::consts::PI;
+
+    #[test]
+    fn two_clusters_heavier_wins() {
+        // 3 particles near (0, 0), 2 near (10, 10) with more weight in total.
+        let xs = [0.1, 0.2, 0.3, 10.1, 10.2];
+        let ys = [0.1, 0.2, 0.1, 10.1, 10.1];
+        let yaws = [0.0, 0.05, -0.05, PI - 0.01, -PI + 0.01];
+        let mut s = ParticleSet::from_poses(&xs, &ys, &yaws);
+        s.reweight(&[0.0, 0.0, 0.0, 1.0, 1.0]);
+        let e = Estimator::new().estimate(&s).unwrap();
+        assert_eq!(e.n_clusters, 2);
+        assert_eq!(e.best.count, 2);
+        assert!((e.best.mean.x - 10.15).abs() < 1e-12);
+        // Circular mean across ±π is π, not 0.
+        assert!((e.best.mean.yaw.abs() - PI).abs() < 1e-9, "{}", e.best.mean.yaw);
+        // Two yaws at ±0.01 around π: R̄ = cos(0.01), variance −2 ln cos(0.01) ≈ 1e-4.
+        assert!((e.best.covariance[2][2] - (-2.0 * 0.01f64.cos().ln())).abs() < 1e-12);
+        assert!((e.best.covariance[0][0] - 0.0025).abs() < 1e-12);
+        let e1 = 1.0f64.exp();
+        assert!((e.best.weight - 2.0 * e1 / (3.0 + 2.0 * e1)).abs() < 1e-12);
+        assert!(!e.converged);
+        assert_eq!(e.all.count, 5);
+    }
+
+    #[test]
+    fn yaw_bins_wrap_into_one_cluster() {
+        let s = ParticleSet::from_poses(&[0.1, 0.1], &[0.1, 0.1], &[PI - 0.01, -PI + 0.01]);
+        let e = Estimator::new().estimate(&s).unwrap();
+        assert_eq!(e.n_clusters, 1);
+        assert!(e.converged);
+    }
+
+    #[test]
+    fn chain_of_touching_bins_is_one_cluster() {
+        // Particles every 0.4 m along x: neighbouring bins touch, so one cluster.
+        let xs: Vec<f64> = (0..30).map(|i| i as f64 * 0.4).collect();
+        let s = ParticleSet::from_poses(&xs, &vec![0.0; 30], &vec![0.0; 30]);
+        let e = Estimator::new().estimate(&s).unwrap();
+        assert_eq!(e.n_clusters, 1);
+        // A gap of more than one bin splits it.
+        let mut xs2 = xs.clone();
+        xs2.push(100.0);
+        let s = ParticleSet::from_poses(&xs2, &vec![0.0; 31], &vec![0.0; 31]);
+        assert_eq!(Estimator::new().estimate(&s).unwrap().n_clusters, 2);
+    }
+}

@@ -1,0 +1,24 @@
+//! The particle filter: particle set, resampling, KLD-sampling, recovery, estimate, the
+//! validated configuration and the MCL loop.
+//!
+//! The filter composes small functions — propagate (motion model), reweight (observation model,
+//! log-sum-exp), resample (systematic / KLD / recovery), estimate (clusters) — under the update
+//! policies of amcl: update only after `update_min_d` / `update_min_a` of odometry motion,
+//! resample every `resample_interval` updates, optionally only when the effective sample size
+//! drops below N/2.
+
+mod estimate;
+mod init;
+mod kld;
+mod particles;
+mod resample;
+pub mod rng;
+
+pub use estimate::{
+    stats, ClusterEstimate, Estimator, PoseStats, CONVERGED_MAX_STDDEV,
+    CONVERGED_MIN_CLUSTER_WEIGHT,
+};
+pub use init::{covariance_factor, sample_gaussian, FreeSpaceSampler};
+pub use kld::{kld_sample_bound, BIN_XY, BIN_YAW};
+pub use particles::{ParticleSet, Reweight};
+pub use resample::{systematic_indices, AliasTable, ResampleOutcome, ResampleParams, Resampler};

@@ -1,0 +1,206 @@
+//! The particle set: poses and weights, structure-of-arrays.
+
+use crate::geometry::Pose2;
+use crate::sensor::PoseSlice;
+
+/// Particles as structure-of-arrays: poses `map_from_base` and normalised weights, kept both as
+/// logarithms (for updates that multiply likelihoods without underflow) and as plain numbers.
+///
+/// Invariants after every public operation: all vectors have the same length; `weights` sum to 1
+/// (up to rounding) and are finite and ≥ 0; `log_weights[i] == weights[i].ln()`.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct ParticleSet {
+    /// x [m] in the map frame.
+    pub(crate) x: Vec<f64>,
+    /// y [m] in the map frame.
+    pub(crate) y: Vec<f64>,
+    /// yaw [rad] in the map frame, in (−π, π].
+    pub(crate) yaw: Vec<f64>,
+    log_w: Vec<f64>,
+    w: Vec<f64>,
+}
+
+/// What a reweighting did.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Reweight {
+    /// `ln Σ_i w_i · p_i` with the weights before the update and the likelihoods `p_i`: the log
+    /// of the weighted mean likelihood (the filter's estimate of p(z_t | z_1:t−1)). −∞ when every
+    /// likelihood is 0.
+    pub log_mean_likelihood: f64,
+    /// True when every likelihood underflowed (or was NaN) and the weights were reset to uniform.
+    pub uniform_fallback: bool,
+}
+
+impl ParticleSet {
+    /// An empty set.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// A set with the given poses and uniform weights. The three slices must have equal length
+    /// (the shortest one wins otherwise).
+    pub fn from_poses(x: &[f64], y: &[f64], yaw: &[f64]) -> Self {
+        let n = x.len().min(y.len()).min(yaw.len());
+        let mut s = ParticleSet {
+            x: x[..n].to_vec(),
+            y: y[..n].to_vec(),
+            yaw: yaw[..n].iter().map(|&a| crate::geometry::normalize_angle(a)).collect(),
+            log_w: Vec::new(),
+            w: Vec::new(),
+        };
+        s.set_uniform();
+        s
+    }
+
+    /// Number of particles.
+    #[inline]
+    pub fn len(&self) -> usize {
+        self.x.len()
+    }
+    /// Whether the set is empty.
+    #[inline]
+    pub fn is_empty(&self) -> bool {
+        self.x.is_empty()
+    }
+    /// x [m] in the map frame.
+    pub fn x(&self) -> &[f64] {
+        &self.x
+    }
+    /// y [m] in the map frame.
+    pub fn y(&self) -> &[f64] {
+        &self.y
+    }
+    /// yaw [rad] in the map frame, in (−π, π].
+    pub fn yaw(&self) -> &[f64] {
+        &self.yaw
+    }
+    /// Normalised weights, summing to 1.
+    pub fn weights(&self) -> &[f64] {
+        &self.w
+    }
+    /// Natural logarithms of the normalised weights (−∞ for weight 0).
+    pub fn log_weights(&self) -> &[f64] {
+        &self.log_w
+    }
+    /// Pose of particle `i`.
+    #[inline]
+    pub fn pose(&self, i: usize) -> Pose2 {
+        Pose2 { x: self.x[i], y: self.y[i], yaw: self.yaw[i] }
+    }
+    /// The poses as a [`PoseSlice`] for observation models.
+    pub fn poses(&self) -> PoseSlice<'_> {
+        PoseSlice { x: &self.x, y: &self.y, yaw: &self.yaw }
+    }
+
+    /// Sets every weight to `1/N`.
+    pub fn set_uniform(&mut self) {
+        let n = self.x.len();
+        let w = 1.0 / n.max(1) as f64;
+        self.w.clear();
+        self.w.resize(n, w);
+        self.log_w.clear();
+        self.log_w.resize(n, w.ln());
+    }
+
+    /// Replaces the poses (weights uniform), reusing the allocations.
+    pub(crate) fn assign(&mut self, x: &[f64], y: &[f64], yaw: &[f64]) {
+        self.x.clear();
+        self.x.extend_from_slice(x);
+        self.y.clear();
+        self.y.extend_from_slice(y);
+        self.yaw.clear();
+        self.yaw.extend_from_slice(yaw);
+        self.set_uniform();
+    }
+
+    /// Resizes to `n` particles (new ones at the origin) with uniform weights; for initialisers
+    /// that then write every pose.
+    pub(crate) fn resize_uniform(&mut self, n: usize) {
+        self.x.resize(n, 0.0);
+        self.y.resize(n, 0.0);
+        self.yaw.resize(n, 0.0);
+        self.set_uniform();
+    }
+
+    /// Mutable pose arrays (x, y, yaw).
+    pub(crate) fn poses_mut(&mut self) -> (&mut [f64], &mut [f64], &mut [f64]) {
+        (&mut self.x, &mut self.y, &mut self.yaw)
+    }
+
+    /// Multiplies every weight by `exp(log_likelihoods[i])` and renormalises, in log space with
+    /// the log-sum-exp trick, so no finite input produces NaN or all-zero weights. NaN
+    /// likelihoods count as 0. If every product is 0 (all −∞), the weights become uniform and the
+    /// result says so. `log_likelihoods.len()` must equal `len()`.
+    pub fn reweight(&mut self, log_likelihoods: &[f64]) -> Reweight {
+        debug_assert_eq!(log_likelihoods.len(), self.len());
+        let mut max = f64::NEG_INFINITY;
+        for (lw, &ll) in self.log_w.iter_mut().zip(log_likelihoods) {
+            let ll = if ll.is_nan() { f64::NEG_INFINITY } else { ll };
+            *lw += ll;
+            if *lw > max {
+                max = *lw;
+            }
+        }
+        // +∞ (a model bug) or −∞ everywhere: nothing to normalise against.
+        if !max.is_finite() {
+            self.set_uniform();
+            return Reweight { log_mean_likelihood: max, uniform_fallback: true };
+        }
+        let sum: f64 = self.log_w.iter().map(|&v| (v - max).exp()).sum();
+        let lse = max + sum.ln();
+        for (lw, w) in self.log_w.iter_mut().zip(self.w.iter_mut()) {
+            *lw -= lse;
+            *w = lw.exp();
+        }
+        // Before the update Σ w = 1, so lse = ln Σ w_i p_i.
+        Reweight { log_mean_likelihood: lse, uniform_fallback: false }
+    }
+
+    /// Effective sample size `1 / Σ w_i²`, in [1, N] (0 for an empty set).
+    pub fn ess(&self) -> f64 {
+        let s: f64 = self.w.iter().map(|w| w * w).sum();
+        if s > 0.0 {
+            1.0 / s
+        } else {
+            0.0
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn log_sum_exp_survives_huge_log_likelihoods() {
+        let mut s = ParticleSet::from_poses(&[0.0; 3], &[0.0; 3], &[0.0; 3]);
+        // Plain exp() of these underflows to 0 for all three.
+        let r = s.reweight(&[-2000.0, -2001.0, -2000.0 - 1e9]);
+        assert!(!r.uniform_fallback);
+        let w = s.weights();
+        let e = (-1.0f64).exp();
+        assert!((w[0] - 1.0 / (1.0 + e)).abs() < 1e-12, "{w:?}");
+        assert!((w[1] - e / (1.0 + e)).abs() < 1e-12);
+        assert_eq!(w[2], 0.0);
+        assert!((r.log_mean_likelihood - (-2000.0 + (1.0 + e).ln() - 3f64.ln())).abs() < 1e-9);
+        assert!((s.ess() - 1.0 / (w[0] * w[0] + w[1] * w[1])).abs() < 1e-12);
+    }
+
+    #[test]
+    fn all_zero_likelihoods_fall_back_to_uniform() {
+        let mut s = ParticleSet::from_poses(&[0.0; 4], &[0.0; 4], &[0.0; 4]);
+        let r = s.reweight(&[f64::NEG_INFINITY, f64::NAN, f64::NEG_INFINITY, f64::NAN]);
+        assert!(r.uniform_fallback);
+        assert!(s.weights().iter().all(|&w| w == 0.25));
+        assert!((s.ess() - 4.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn weights_accumulate_without_resampling() {
+        let mut s = ParticleSet::from_poses(&[0.0; 2], &[0.0; 2], &[0.0; 2]);
+        s.reweight(&[0.0, 2f64.ln()]);
+        s.reweight(&[0.0, 2f64.ln()]);
+        assert!((s.weights()[1] - 0.8).abs() < 1e-12);
+        assert!((s.log_weights()[0] - 0.2f64.ln()).abs() < 1e-12);
+    }
+}

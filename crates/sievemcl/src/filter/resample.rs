@@ -1,0 +1,305 @@
+//! O(N) resampling: systematic (low-variance) resampling, Walker/Vose alias sampling for
+//! KLD-sampling's count, and augmented-MCL recovery injection.
+
+use super::kld::{bin_key, kld_bound_unchecked, BinTable};
+use super::particles::ParticleSet;
+use crate::geometry::Pose2;
+use rand::{Rng, RngCore};
+
+/// Systematic (low-variance) resampling, Probabilistic Robotics table 4.4: `n` evenly spaced
+/// pointers `(u + j) / n`, `j = 0 … n−1`, `u ∈ [0, 1)`, walk the cumulative weights once, so the
+/// cost is O(N + n) and particle `i` is copied `⌊n·w_i⌋` or `⌈n·w_i⌉` times.
+///
+/// `weights` must be ≥ 0 and sum to 1 (up to rounding; a shortfall at the end is absorbed by the
+/// last particle). Writes the chosen indices, ascending, to `out`.
+pub fn systematic_indices(weights: &[f64], n: usize, u: f64, out: &mut Vec<usize>) {
+    out.clear();
+    if weights.is_empty() || n == 0 {
+        return;
+    }
+    out.reserve(n);
+    let last = weights.len() - 1;
+    let step = 1.0 / n as f64;
+    let mut i = 0usize;
+    let mut cum = weights[0];
+    for j in 0..n {
+        let target = (u + j as f64) * step;
+        while cum <= target && i < last {
+            i += 1;
+            cum += weights[i];
+        }
+        out.push(i);
+    }
+}
+
+/// Walker's alias table (built with Vose's O(N) method) for drawing i.i.d. indices with given
+/// probabilities in O(1) each.
+#[derive(Debug, Clone, Default)]
+pub struct AliasTable {
+    prob: Vec<f64>,
+    alias: Vec<u32>,
+    small: Vec<u32>,
+    large: Vec<u32>,
+}
+
+impl AliasTable {
+    /// Rebuilds the table for `weights` (≥ 0, summing to 1, fewer than 2³² entries), reusing its
+    /// memory.
+    pub fn rebuild(&mut self, weights: &[f64]) {
+        let n = weights.len();
+        self.prob.clear();
+        self.alias.clear();
+        self.small.clear();
+        self.large.clear();
+        let scale = n as f64 / weights.iter().sum::<f64>().max(f64::MIN_POSITIVE);
+        for (i, &w) in weights.iter().enumerate() {
+            let p = w * scale;
+            self.prob.push(p);
+            self.alias.push(i as u32);
+            if p < 1.0 {
+                self.small.push(i as u32);
+            } else {
+                self.large.push(i as u32);
+            }
+        }
+        while let (Some(&s), Some(&l)) = (self.small.last(), self.large.last()) {
+            self.small.pop();
+            self.alias[s as usize] = l;
+            let pl = self.prob[l as usize] + self.prob[s as usize] - 1.0;
+            self.prob[l as usize] = pl;
+            if pl < 1.0 {
+                self.large.pop();
+                self.small.push(l);
+            }
+        }
+        // Leftovers are 1 up to rounding.
+        for &i in self.small.iter().chain(self.large.iter()) {
+            self.prob[i as usize] = 1.0;
+        }
+    }
+
+    /// Draws one index. The table must not be empty.
+    #[inline]
+    pub fn sample<R: RngCore + ?Sized>(&self, rng: &mut R) -> usize {
+        let r = rng.next_u64();
+        // High 32 bits pick the column (Lemire's multiply-shift), low 32 bits flip the coin.
+        let i = (((r >> 32) * self.prob.len() as u64) >> 32) as usize;
+        let coin = (r & 0xFFFF_FFFF) as f64 * (1.0 / 4_294_967_296.0);
+        if coin < self.prob[i] {
+            i
+        } else {
+            self.alias[i] as usize
+        }
+    }
+
+    /// Number of entries.
+    pub fn len(&self) -> usize {
+        self.prob.len()
+    }
+    /// Whether the table is empty.
+    pub fn is_empty(&self) -> bool {
+        self.prob.is_empty()
+    }
+}
+
+/// Particle-count limits and KLD parameters of a resampling.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ResampleParams {
+    /// Fewest particles after resampling, ≥ 1 (nav2 `min_particles`).
+    pub min_particles: usize,
+    /// Most particles after resampling, ≥ `min_particles` (nav2 `max_particles`). With
+    /// `min_particles == max_particles` the count is fixed and KLD-sampling is off.
+    pub max_particles: usize,
+    /// KLD bound ε, in (0, 1) (nav2 `pf_err`).
+    pub err: f64,
+    /// KLD upper standard-normal quantile, > 0 (nav2 `pf_z`).
+    pub z: f64,
+}
+
+/// What one resampling did.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct ResampleOutcome {
+    /// Particles after resampling.
+    pub n_particles: usize,
+    /// Of these, random poses injected by recovery.
+    pub injected: usize,
+    /// Histogram bins (0.5 m × 0.5 m × 10°) occupied by the KLD count's draws; 0 when the count
+    /// is fixed.
+    pub bins: usize,
+}
+
+/// Resampling with reusable scratch memory: after the first call at a given size, resampling
+/// does not allocate.
+#[derive(Debug, Clone, Default)]
+pub struct Resampler {
+    alias: AliasTable,
+    bins: BinTable,
+    idx: Vec<usize>,
+    nx: Vec<f64>,
+    ny: Vec<f64>,
+    nyaw: Vec<f64>,
+    inj: Vec<Pose2>,
+}
+
+impl Resampler {
+    /// A resampler with empty scratch memory.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Resamples `set` in place; the new weights are uniform.
+    ///
+    /// - Count: fixed at `max_particles` when `min_particles == max_particles`; otherwise
+    ///   KLD-sampling (Fox 2003): i.i.d. draws from the weighted set (O(1) each with an alias
+    ///   table) are counted into 0.5 m × 0.5 m × 10° bins until their number reaches
+    ///   [`kld_sample_bound`](super::kld_sample_bound) of the occupied bins, clamped to
+    ///   `[min_particles, max_particles]`, as amcl's `pf_update_resample`.
+    /// - Each of these draws is, with probability `inject_prob`, a random pose from
+    ///   `random_pose` instead (augmented MCL, Probabilistic Robotics table 8.3).
+    /// - The particles that are not injected are then drawn with systematic resampling, which
+    ///   has lower variance than the i.i.d. draws that fixed the count.
+    ///
+    /// All numbers come from `rng`, in a fixed order: the result is a function of `set`, the
+    /// parameters and the stream only. O(N_old + N_new).
+    pub fn resample<R, F>(
+        &mut self,
+        set: &mut ParticleSet,
+        params: &ResampleParams,
+        inject_prob: f64,
+        mut random_pose: F,
+        rng: &mut R,
+    ) -> ResampleOutcome
+    where
+        R: Rng + ?Sized,
+        F: FnMut(&mut R) -> Pose2,
+    {
+        let old_n = set.len();
+        self.inj.clear();
+        let max = params.max_particles.max(1);
+        let min = params.min_particles.clamp(1, max);
+        let inject_prob = if inject_prob.is_finite() { inject_prob.clamp(0.0, 1.0) } else { 0.0 };
+        if old_n == 0 {
+            return ResampleOutcome::default();
+        }
+        let (n, bins) = if min == max {
+            for _ in 0..max {
+                if inject_prob > 0.0 && rng.random::<f64>() < inject_prob {
+                    self.inj.push(random_pose(rng));
+                }
+            }
+            (max, 0)
+        } else {
+            self.alias.rebuild(set.weights());
+            self.bins.reset(max);
+            let mut n = 0usize;
+            while n < max {
+                let key = if inject_prob > 0.0 && rng.random::<f64>() < inject_prob {
+                    let p = random_pose(rng);
+                    self.inj.push(p);
+                    bin_key(p.x, p.y, p.yaw)
+                } else {
+                    let j = self.alias.sample(rng);
+                    bin_key(set.x[j], set.y[j], set.yaw[j])
+                };
+                self.bins.insert(key);
+                n += 1;
+                let bound = kld_bound_unchecked(self.bins.len(), params.err, params.z);
+                if n >= bound.clamp(min, max) {
+                    break;
+                }
+            }
+            (n, self.bins.len())
+        };
+        let injected = self.inj.len();
+        let drawn = n - injected;
+        let u: f64 = rng.random();
+        systematic_indices(set.weights(), drawn, u, &mut self.idx);
+        self.nx.clear();
+        self.ny.clear();
+        self.nyaw.clear();
+        for &i in &self.idx {
+            self.nx.push(set.x[i]);
+            self.ny.push(set.y[i]);
+            self.nyaw.push(set.yaw[i]);
+        }
+        for p in &self.inj {
+            self.nx.push(p.x);
+            self.ny.push(p.y);
+            self.nyaw.push(p.yaw);
+        }
+        set.assign(&self.nx, &self.ny, &self.nyaw);
+        ResampleOutcome { n_particles: n, injected, bins }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+    use rand_xoshiro::Xoshiro256PlusPlus;
+
+    #[test]
+    fn systematic_copies_floor_or_ceil() {
+        let w = [0.1, 0.0, 0.45, 0.05, 0.4];
+        let mut out = Vec::new();
+        for &u in &[0.0, 0.3, 0.999] {
+            systematic_indices(&w, 20, u, &mut out);
+            assert_eq!(out.len(), 20);
+            for (i, &wi) in w.iter().enumerate() {
+                let c = out.iter().filter(|&&j| j == i).count() as f64;
+                let e = 20.0 * wi;
+                assert!(c >= e.floor() - 1e-9 && c <= e.ceil() + 1e-9, "u {u} i {i}: {c} vs {e}");
+            }
+            assert!(out.windows(2).all(|p| p[0] <= p[1]));
+        }
+    }
+
+    #[test]
+    fn alias_matches_probabilities() {
+        // 200 000 draws: the std-dev of a frequency p is sqrt(p(1−p)/n) ≤ 0.0012; 5σ = 0.006.
+        let w = [0.5, 0.25, 0.125, 0.0, 0.125];
+        let mut t = AliasTable::default();
+        t.rebuild(&w);
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(3);
+        let mut c = [0usize; 5];
+        let n = 200_000;
+        for _ in 0..n {
+            c[t.sample(&mut rng)] += 1;
+        }
+        for (ci, wi) in c.iter().zip(w) {
+            assert!((*ci as f64 / n as f64 - wi).abs() < 0.006, "{c:?}");
+        }
+        assert_eq!(c[3], 0);
+    }
+
+    #[test]
+    fn kld_count_grows_with_spread() {
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(9);
+        let params = ResampleParams { min_particles: 10, max_particles: 5000, err: 0.05, z: 3.0 };
+        let mut r = Resampler::new();
+        // All particles in one bin: the count is min_particles.
+        let mut tight = ParticleSet::from_poses(&[0.1; 1000], &[0.1; 1000], &[0.01; 1000]);
+        let o = r.resample(&mut tight, &params, 0.0, |_| Pose2::IDENTITY, &mut rng);
+        assert_eq!((o.n_particles, o.bins, tight.len()), (10, 1, 10));
+        // Spread over 100 x-bins: the count is the KLD bound of the occupied bins.
+        let xs: Vec<f64> = (0..1000).map(|i| (i % 100) as f64 * 0.5 + 0.25).collect();
+        let mut wide = ParticleSet::from_poses(&xs, &[0.1; 1000], &[0.01; 1000]);
+        let o = r.resample(&mut wide, &params, 0.0, |_| Pose2::IDENTITY, &mut rng);
+        assert_eq!(o.n_particles, kld_bound_unchecked(o.bins, 0.05, 3.0).clamp(10, 5000));
+        assert!(o.bins > 50 && o.bins <= 100, "{o:?}");
+        assert!((wide.weights().iter().sum::<f64>() - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn injection_rate() {
+        // 4000 particles, injection probability 0.25: the count is Binomial(4000, 0.25),
+        // std-dev 27; 5σ = 137.
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(1);
+        let params = ResampleParams { min_particles: 4000, max_particles: 4000, err: 0.05, z: 3.0 };
+        let mut set = ParticleSet::from_poses(&[0.0; 4000], &[0.0; 4000], &[0.0; 4000]);
+        let far = Pose2::new(50.0, 50.0, 1.0);
+        let o = Resampler::new().resample(&mut set, &params, 0.25, |_| far, &mut rng);
+        assert!((o.injected as f64 - 1000.0).abs() < 137.0, "{o:?}");
+        assert_eq!(set.x().iter().filter(|&&x| x == 50.0).count(), o.injected);
+    }
+}

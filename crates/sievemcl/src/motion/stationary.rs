@@ -1,0 +1,61 @@
+use super::{gaussian, MotionModel, MotionStep};
+use crate::error::{Error, Result};
+use crate::geometry::{normalize_angle, Pose2};
+use rand::Rng;
+
+/// A motion model for a robot assumed not to move (beluga's `StationaryModel`): the odometry is
+/// ignored and every particle is diffused by a fixed zero-mean Gaussian, so that a filter left
+/// running keeps exploring around its estimate. With both standard deviations 0 the particles do
+/// not move at all.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Stationary {
+    /// Standard deviation of the diffusion along x and y of the map [m], ≥ 0.
+    pub translation_stddev: f64,
+    /// Standard deviation of the diffusion of the yaw [rad], ≥ 0.
+    pub rotation_stddev: f64,
+}
+
+impl Stationary {
+    /// A model with the given diffusion standard deviations (finite, ≥ 0).
+    pub fn new(translation_stddev: f64, rotation_stddev: f64) -> Result<Self> {
+        for (v, key) in [
+            (translation_stddev, "stationary_translation_stddev"),
+            (rotation_stddev, "stationary_rotation_stddev"),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(Error::config(key, format!("must be finite and >= 0, got {v}")));
+            }
+        }
+        Ok(Stationary { translation_stddev, rotation_stddev })
+    }
+}
+
+/// A [`Stationary`] model conditioned on (that is, ignoring) one odometry delta.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StationaryStep {
+    /// Standard deviation along x and y [m].
+    pub translation_stddev: f64,
+    /// Standard deviation of the yaw [rad].
+    pub rotation_stddev: f64,
+}
+
+impl MotionModel for Stationary {
+    type Step = StationaryStep;
+    fn condition(&self, _prev: &Pose2, _curr: &Pose2) -> StationaryStep {
+        StationaryStep {
+            translation_stddev: self.translation_stddev,
+            rotation_stddev: self.rotation_stddev,
+        }
+    }
+}
+
+impl MotionStep for StationaryStep {
+    #[inline]
+    fn sample<R: Rng + ?Sized>(&self, pose: Pose2, rng: &mut R) -> Pose2 {
+        Pose2 {
+            x: pose.x + self.translation_stddev * gaussian(rng),
+            y: pose.y + self.translation_stddev * gaussian(rng),
+            yaw: normalize_angle(pose.yaw + self.rotation_stddev * gaussian(rng)),
+        }
+    }
+}
