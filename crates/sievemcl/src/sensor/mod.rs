@@ -26,6 +26,9 @@
 //!    can be `−inf` (a beam of likelihood 0, only when `z_rand = 0`).
 //! 3. `rays` counts ray casts actually made (only the beam model and the distance filter cast).
 //!
+//! Beyond the filter: [`learn_beam_model`] (EM, Probabilistic Robotics table 6.2) and
+//! [`peak_ratio`] (the paper's Fig. 3 peak analysis).
+//!
 //! Constructors validate their parameters and fail with [`Error::Config`](crate::Error) naming
 //! the nav2 key (`z_hit`, `sigma_hit`, `laser_likelihood_max_dist`, `sieve_distance`,
 //! `max_beams`, `beam_skip_distance`, …); the per-particle loops are infallible and run in
@@ -35,15 +38,19 @@
 
 mod beam;
 mod combine;
+mod em;
 mod likelihood_field;
+mod peaks;
 mod scan;
 mod select;
 
 pub use beam::{hit_normaliser, BeamModel, BeamModelParams, HitNormaliser, HitNormaliserTable};
 pub use combine::Combine;
+pub use em::{learn_beam_model, EmOptions, EmResult};
 pub use likelihood_field::{
     LikelihoodField, LikelihoodFieldParams, LikelihoodFieldProb, LikelihoodFieldProbParams,
 };
+pub use peaks::{peak_ratio, PeakAnalysis};
 pub use scan::{BeamStatus, LaserScan};
 pub use select::{BeamSelection, DistanceFilter, DistanceFilterParams};
 
