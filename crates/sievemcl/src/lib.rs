@@ -38,6 +38,7 @@ pub mod map;
 pub mod motion;
 pub mod raycast;
 pub mod sensor;
+pub mod sim;
 
 pub use error::{Error, Result};
 pub use geometry::Pose2;
