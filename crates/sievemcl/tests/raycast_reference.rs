@@ -43,7 +43,9 @@ enum Kind {
 
 fn kind(m: RayCastMethod) -> Kind {
     match m {
-        RayCastMethod::Exact => Kind::Exact,
+        RayCastMethod::Exact | RayCastMethod::Raymarch => Kind::Exact,
+        RayCastMethod::Bresenham => Kind::Bresenham,
+        RayCastMethod::Lut => Kind::Lut,
         #[allow(unreachable_patterns)]
         other => panic!("method {other} has no test classification"),
     }
@@ -88,10 +90,9 @@ fn random_point(rng: &mut Xoshiro256PlusPlus, g: &OccupancyGrid) -> (f64, f64) {
 /// Centre of the heading bin of `theta` [rad, map frame], with `bins` bins starting at the
 /// grid's x axis (the LUT's documented discretisation).
 fn bin_centre(g: &OccupancyGrid, theta: f64, bins: usize) -> f64 {
-    let width = TAU / bins as f64;
-    let a = (theta - g.origin().yaw).rem_euclid(TAU);
-    let k = ((a / width).floor() as usize).min(bins - 1);
-    g.origin().yaw + (k as f64 + 0.5) * width
+    let k = ((theta - g.origin().yaw) * (bins as f64 / TAU)).floor() as i64;
+    let k = k.rem_euclid(bins as i64);
+    g.origin().yaw + (k as f64 + 0.5) * (TAU / bins as f64)
 }
 
 /// Checks `caster` on one ray against the reference; returns whether Bresenham was within
@@ -140,7 +141,9 @@ fn check_ray(
             let mt = cfg.max_range / res;
             let a = theta - g.origin().yaw;
             let (c1, r1) = ((gx + mt * a.cos()).floor(), (gy + mt * a.sin()).floor());
-            if (c1, r1) != (c0, r0) {
+            let inside = c0 >= 0.0 && r0 >= 0.0 && c0 < g.width() as f64 && r0 < g.height() as f64;
+            // Off-grid origins (off-map free) are clipped first: no such bound for them.
+            if inside && (c1, r1) != (c0, r0) {
                 let (sx, sy) = g.cell_center(c0 as i64, r0 as i64);
                 let line = g.origin().yaw + (r1 - r0).atan2(c1 - c0);
                 let from_centre = reference_range(g, cfg.policy, cfg.max_range, sx, sy, line);
@@ -177,7 +180,8 @@ fn random_maps_and_rays_match_the_reference() {
             }
         }
         if kind(method) == Kind::Bresenham {
-            // Measured: about 93 % of random rays; the rest cross a corner the discrete line
+            eprintln!("{method}: {near}/{total} random rays within √2 cells of exact");
+            // Measured: 90.4 % of random rays (32547 / 36000); the rest cross a corner the discrete line
             // avoids (or vice versa) or start far from their cell centre.
             assert!(near as f64 >= 0.85 * total as f64, "{method}: only {near}/{total} near");
         }
@@ -362,6 +366,19 @@ fn method_names_round_trip_and_unknown_names_are_config_errors() {
     assert!(err.to_string().contains("exact"), "{err}");
 }
 
+/// The `size × size` window of `g` centred on cell `(col, row)` (clamped to the grid), with the
+/// origin moved so that its cells keep their map positions.
+fn crop(g: &OccupancyGrid, col: usize, row: usize, size: usize) -> OccupancyGrid {
+    let (w, h) = (size.min(g.width()), size.min(g.height()));
+    let c0 = col.saturating_sub(w / 2).min(g.width() - w);
+    let r0 = row.saturating_sub(h / 2).min(g.height() - h);
+    let data: Vec<i8> = (r0..r0 + h)
+        .flat_map(|r| g.data()[r * g.width() + c0..r * g.width() + c0 + w].to_vec())
+        .collect();
+    let (x, y) = g.grid_to_world(c0 as f64, r0 as f64);
+    OccupancyGrid::new(w, h, g.resolution(), Pose2::new(x, y, g.origin().yaw), data).unwrap()
+}
+
 #[test]
 fn real_maps_match_the_reference() {
     let maps = shared_maps();
@@ -373,7 +390,13 @@ fn real_maps_match_the_reference() {
     for (name, g) in &maps {
         let free = g.free_cells();
         assert!(!free.is_empty(), "{name}: no free cells");
+        // The LUT is checked on a 160 × 160 window around the median free cell: its table build
+        // on the whole map is too slow for a debug-build test (the bench builds it whole).
+        let mid = free[free.len() / 2];
+        let window = crop(g, mid % g.width(), mid / g.width(), 160);
         for &method in RayCastMethod::ALL {
+            let g = if kind(method) == Kind::Lut { &window } else { g };
+            let free = g.free_cells();
             for policy in [POLICIES[0], POLICIES[3]] {
                 let cfg = config(method, 6.0, policy);
                 let caster = match Caster::build(g, &cfg) {

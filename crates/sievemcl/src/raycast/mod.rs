@@ -5,6 +5,9 @@
 //! | method | file | result |
 //! |---|---|---|
 //! | [`RayCastMethod::Exact`] | `exact.rs` | exact (Amanatides–Woo traversal): the reference |
+//! | [`RayCastMethod::Bresenham`] | `bresenham.rs` | amcl's integer line, centre-to-centre distance |
+//! | [`RayCastMethod::Raymarch`] | `raymarch.rs` | exact: sphere tracing on a distance field + traversal |
+//! | [`RayCastMethod::Lut`] | `lut.rs` | lookup table (Walsh & Karaman 2017): cell centre, θ bins |
 //!
 //! # Range semantics
 //!
@@ -25,11 +28,17 @@
 //! Batches of rays (N poses × M beam angles) are cast in parallel by [`cast_batch`].
 
 mod batch;
+mod bresenham;
 mod exact;
+mod lut;
 mod mask;
+mod raymarch;
 
 pub use batch::cast_batch;
+pub use bresenham::BresenhamCaster;
 pub use exact::ExactCaster;
+pub use lut::LutCaster;
+pub use raymarch::RaymarchCaster;
 
 use std::fmt;
 use std::str::FromStr;
@@ -80,19 +89,39 @@ pub trait RayCaster: Send + Sync {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 #[non_exhaustive]
 pub enum RayCastMethod {
-    /// Exact grid traversal ([`ExactCaster`]).
+    /// Exact grid traversal ([`ExactCaster`]), `"exact"`.
     Exact,
+    /// amcl's integer Bresenham line ([`BresenhamCaster`]), `"bresenham"`.
+    Bresenham,
+    /// Sphere tracing on a distance field, exact ([`RaymarchCaster`]), `"raymarch"`.
+    Raymarch,
+    /// Giant lookup table with heading bins ([`LutCaster`]), `"lut"`.
+    Lut,
 }
 
 impl RayCastMethod {
     /// Every method, in documentation order.
-    pub const ALL: &'static [RayCastMethod] = &[RayCastMethod::Exact];
+    pub const ALL: &'static [RayCastMethod] = &[
+        RayCastMethod::Exact,
+        RayCastMethod::Bresenham,
+        RayCastMethod::Raymarch,
+        RayCastMethod::Lut,
+    ];
 
     /// The method's name as accepted by [`FromStr`].
     pub fn name(self) -> &'static str {
         match self {
             RayCastMethod::Exact => "exact",
+            RayCastMethod::Bresenham => "bresenham",
+            RayCastMethod::Raymarch => "raymarch",
+            RayCastMethod::Lut => "lut",
         }
+    }
+
+    /// Whether the method precomputes a table (its [`RayCaster::cast`] is a query, counted as
+    /// one ray cast).
+    pub fn is_precomputed(self) -> bool {
+        matches!(self, RayCastMethod::Lut)
     }
 }
 
@@ -159,6 +188,24 @@ impl RayCastConfig {
 pub enum Caster {
     /// See [`ExactCaster`].
     Exact(ExactCaster),
+    /// See [`BresenhamCaster`].
+    Bresenham(BresenhamCaster),
+    /// See [`RaymarchCaster`].
+    Raymarch(RaymarchCaster),
+    /// See [`LutCaster`].
+    Lut(LutCaster),
+}
+
+/// `match` over the variants of [`Caster`], binding the concrete caster.
+macro_rules! dispatch {
+    ($self:expr, $c:ident => $e:expr) => {
+        match $self {
+            Caster::Exact($c) => $e,
+            Caster::Bresenham($c) => $e,
+            Caster::Raymarch($c) => $e,
+            Caster::Lut($c) => $e,
+        }
+    };
 }
 
 impl Caster {
@@ -169,6 +216,19 @@ impl Caster {
         let c = config;
         Ok(match c.method {
             RayCastMethod::Exact => Caster::Exact(ExactCaster::new(grid, c.max_range, c.policy)?),
+            RayCastMethod::Bresenham => {
+                Caster::Bresenham(BresenhamCaster::new(grid, c.max_range, c.policy)?)
+            }
+            RayCastMethod::Raymarch => {
+                Caster::Raymarch(RaymarchCaster::new(grid, c.max_range, c.policy)?)
+            }
+            RayCastMethod::Lut => Caster::Lut(LutCaster::new(
+                grid,
+                c.max_range,
+                c.policy,
+                c.theta_bins,
+                c.memory_budget_bytes,
+            )?),
         })
     }
 
@@ -176,6 +236,9 @@ impl Caster {
     pub fn method(&self) -> RayCastMethod {
         match self {
             Caster::Exact(_) => RayCastMethod::Exact,
+            Caster::Bresenham(_) => RayCastMethod::Bresenham,
+            Caster::Raymarch(_) => RayCastMethod::Raymarch,
+            Caster::Lut(_) => RayCastMethod::Lut,
         }
     }
 }
@@ -183,21 +246,15 @@ impl Caster {
 impl RayCaster for Caster {
     #[inline]
     fn cast(&self, x: f64, y: f64, theta: f64) -> f32 {
-        match self {
-            Caster::Exact(c) => c.cast(x, y, theta),
-        }
+        dispatch!(self, c => c.cast(x, y, theta))
     }
 
     fn max_range(&self) -> f64 {
-        match self {
-            Caster::Exact(c) => c.max_range(),
-        }
+        dispatch!(self, c => c.max_range())
     }
 
     fn cast_pose(&self, x: f64, y: f64, yaw: f64, angles: &[f64], out: &mut [f32]) {
-        match self {
-            Caster::Exact(c) => c.cast_pose(x, y, yaw, angles, out),
-        }
+        dispatch!(self, c => c.cast_pose(x, y, yaw, angles, out))
     }
 }
 

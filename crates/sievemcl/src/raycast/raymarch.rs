@@ -1,0 +1,187 @@
+//! Sphere tracing on a Euclidean distance transform, exact by construction.
+//!
+//! Far from obstacles the ray jumps ahead by a distance that provably contains no obstacle; near
+//! obstacles it falls back to exact cell traversal ([`super::ExactCaster`]'s Amanatides–Woo
+//! steps). The free radius of a point `p` in cell `c` follows from the [`DistanceField`] value
+//! `D(c)` (centre of `c` to the nearest obstacle centre) by the triangle inequality: every
+//! point of every obstacle cell lies at least `D(c) − √2` cells from `p` (each of `p` and the
+//! obstacle point is within √2/2 cell of its cell centre). With off-map as an obstacle the
+//! radius is also capped by the cell's distance to the grid boundary.
+//!
+//! Because a jump never passes an obstacle cell and the last approach is an exact traversal, the
+//! result equals the exact range up to floating-point rounding of the jump end points
+//! (≈ 1e-12 cells): the documented error bound is that of [`super::ExactCaster`]. It is faster
+//! where rays cross open space; the benches measure by how much.
+
+use super::exact::{start, Start};
+use super::mask::{GridRays, BLOCKED, FREE};
+use super::{ObstaclePolicy, RayCaster};
+use crate::error::Result;
+use crate::map::{DistanceField, OccupancyGrid};
+
+/// A padded-cell value that stops the ray with a hit.
+const STOP_HIT: f32 = -1.0;
+/// A padded-cell value that stops the ray without a hit (the off-map ring, off-map free).
+const STOP_EXIT: f32 = -2.0;
+/// Free radii below this [cells] are walked cell by cell: a jump (a few multiplications and a
+/// floor) costs about as much as two traversal steps.
+const JUMP_MIN_CELLS: f32 = 2.0;
+
+/// Sphere-tracing ray casting on a distance field (exact; see the module docs).
+#[derive(Debug, Clone)]
+pub struct RaymarchCaster {
+    rays: GridRays,
+    /// Per padded cell: the guaranteed free radius [cells] (≥ 0) of any point in the cell, or
+    /// [`STOP_HIT`] / [`STOP_EXIT`].
+    free_radius: Vec<f32>,
+}
+
+impl RaymarchCaster {
+    /// A sphere-tracing caster on `grid`, returning at most `max_range` [m] (finite, > 0). Builds
+    /// the distance field: O(cells) time and 4 bytes per cell.
+    pub fn new(grid: &OccupancyGrid, max_range: f64, policy: ObstaclePolicy) -> Result<Self> {
+        let rays = GridRays::new(grid, max_range, policy)?;
+        let df = DistanceField::new(grid, policy.unknown_is_obstacle);
+        let (w, h) = (rays.width, rays.height);
+        let inv_res = 1.0 / rays.resolution;
+        let mut free_radius: Vec<f32> = rays
+            .mask
+            .iter()
+            .map(|&m| match m {
+                FREE => 0.0,
+                BLOCKED => STOP_HIT,
+                _ => STOP_EXIT,
+            })
+            .collect();
+        for row in 0..h {
+            for col in 0..w {
+                let i = rays.padded_index(col, row);
+                if rays.mask[i] != FREE {
+                    continue;
+                }
+                let d = df.distances()[row * w + col] as f64 * inv_res;
+                // f32 distances carry a relative error of 6e-8; take it off to stay conservative.
+                let mut radius = d * (1.0 - 1e-6) - std::f64::consts::SQRT_2;
+                if policy.off_map_is_obstacle {
+                    let edge = col.min(row).min(w - 1 - col).min(h - 1 - row) as f64;
+                    radius = radius.min(edge);
+                }
+                free_radius[i] = radius.clamp(0.0, f32::MAX as f64) as f32;
+            }
+        }
+        Ok(RaymarchCaster { rays, free_radius })
+    }
+
+    /// Exact range parameter [cells], `f64::INFINITY` when nothing is hit within max range.
+    #[inline(always)]
+    fn trace(&self, gx: f64, gy: f64, dx: f64, dy: f64) -> f64 {
+        let r = &self.rays;
+        let (mut t, mut col, mut row) = match start(r, gx, gy, dx, dy) {
+            Start::At(t, col, row) => (t, col, row),
+            Start::OffMapHit => return 0.0,
+            Start::Miss => return f64::INFINITY,
+        };
+        let max_t = r.max_range_cells;
+        let stride = r.stride as isize;
+        let (step_x, inv_dx) = if dx > 0.0 {
+            (1isize, 1.0 / dx)
+        } else if dx < 0.0 {
+            (-1isize, 1.0 / dx)
+        } else {
+            (0, f64::INFINITY)
+        };
+        let (step_y, inv_dy) = if dy > 0.0 {
+            (stride, 1.0 / dy)
+        } else if dy < 0.0 {
+            (-stride, 1.0 / dy)
+        } else {
+            (0, f64::INFINITY)
+        };
+        let (dt_x, dt_y) = (inv_dx.abs(), inv_dy.abs());
+        // Parameter of the next grid line crossed on each axis, from cell (col, row).
+        let next_x = |col: usize| {
+            if dx > 0.0 {
+                (col as f64 + 1.0 - gx) * inv_dx
+            } else if dx < 0.0 {
+                (col as f64 - gx) * inv_dx
+            } else {
+                f64::INFINITY
+            }
+        };
+        let next_y = |row: usize| {
+            if dy > 0.0 {
+                (row as f64 + 1.0 - gy) * inv_dy
+            } else if dy < 0.0 {
+                (row as f64 - gy) * inv_dy
+            } else {
+                f64::INFINITY
+            }
+        };
+        let fr = &self.free_radius[..];
+        let mut t_x = next_x(col);
+        let mut t_y = next_y(row);
+        let mut idx = r.padded_index(col, row) as isize;
+        loop {
+            let v = fr[idx as usize];
+            if v < 0.0 {
+                return if v == STOP_HIT { t } else { f64::INFINITY };
+            }
+            if v >= JUMP_MIN_CELLS {
+                t += v as f64;
+                if t >= max_t {
+                    return f64::INFINITY;
+                }
+                let (px, py) = (gx + t * dx, gy + t * dy);
+                if !r.inside(px, py) {
+                    // Only reachable through rounding at the boundary (the radius is capped by
+                    // the boundary distance when off-map is an obstacle), or off-map free.
+                    return if r.policy.off_map_is_obstacle { t } else { f64::INFINITY };
+                }
+                col = px as usize;
+                row = py as usize;
+                t_x = next_x(col);
+                t_y = next_y(row);
+                idx = r.padded_index(col, row) as isize;
+                continue;
+            }
+            if t_x < t_y {
+                t = t_x;
+                t_x += dt_x;
+                idx += step_x;
+            } else if t_y < t_x {
+                t = t_y;
+                t_y += dt_y;
+                idx += step_y;
+            } else {
+                t = t_x;
+                t_x += dt_x;
+                t_y += dt_y;
+                idx += step_x + step_y;
+            }
+            if t >= max_t {
+                return f64::INFINITY;
+            }
+        }
+    }
+}
+
+impl RayCaster for RaymarchCaster {
+    #[inline]
+    fn cast(&self, x: f64, y: f64, theta: f64) -> f32 {
+        if !(x.is_finite() && y.is_finite() && theta.is_finite()) {
+            return f32::NAN;
+        }
+        let (gx, gy) = self.rays.to_grid(x, y);
+        let (dx, dy) = self.rays.direction(theta);
+        let t = self.trace(gx, gy, dx, dy);
+        if t.is_finite() {
+            self.rays.to_range(t)
+        } else {
+            self.rays.max_range as f32
+        }
+    }
+
+    fn max_range(&self) -> f64 {
+        self.rays.max_range
+    }
+}
