@@ -1,0 +1,245 @@
+//! Observation-model kernels, ns per (beam · particle) on one core, and the sieve's ray-cast
+//! saving on a real map.
+//!
+//! Map: `../shared/data/maps/tb3_sandbox.pgm` (Nav2 bring-up map, 384 × 384 at 0.05 m), read
+//! here with map_server's trinary rule; a synthetic room map stands in when it is missing (the
+//! bench says so). Scan: M = 360 beams over 2π, range_max 12 m, cast exactly from a free pose;
+//! particles: N ∈ {1000, 5000} free poses spread over the map (fixed pseudo-random pattern).
+//! `Throughput::Elements(N·M)`: criterion's "elem/s" inverts to ns per beam·particle.
+//! Every measurement runs in a one-thread rayon pool ("on one core").
+
+use std::f64::consts::PI;
+use std::hint::black_box;
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
+use sievemcl::map::DistanceField;
+use sievemcl::raycast::{Caster, ObstaclePolicy, RayCastConfig, RayCastMethod, RayCaster};
+use sievemcl::sensor::{
+    BeamModel, BeamModelParams, BeamSelection, Combine, LaserScan, LikelihoodField,
+    LikelihoodFieldParams, ObservationModel, PoseSlice,
+};
+use sievemcl::{OccupancyGrid, Pose2};
+
+const M: usize = 360;
+const RANGE_MAX: f64 = 12.0;
+
+/// Minimal P5 PGM reader with map_server's trinary semantics (occupied_thresh 0.65,
+/// free_thresh 0.196, negate 0): bench-only, the library does no file I/O.
+fn read_pgm(path: &std::path::Path, resolution: f64, origin: Pose2) -> Option<OccupancyGrid> {
+    let bytes = std::fs::read(path).ok()?;
+    let mut fields = Vec::new();
+    let mut pos = 0;
+    while fields.len() < 4 {
+        while bytes.get(pos)?.is_ascii_whitespace() {
+            pos += 1;
+        }
+        if bytes[pos] == b'#' {
+            while bytes.get(pos)? != &b'\n' {
+                pos += 1;
+            }
+            continue;
+        }
+        let start = pos;
+        while !bytes.get(pos)?.is_ascii_whitespace() {
+            pos += 1;
+        }
+        fields.push(std::str::from_utf8(&bytes[start..pos]).ok()?.to_string());
+    }
+    pos += 1;
+    if fields[0] != "P5" || fields[3] != "255" {
+        return None;
+    }
+    let (w, h): (usize, usize) = (fields[1].parse().ok()?, fields[2].parse().ok()?);
+    let pixels = bytes.get(pos..pos + w * h)?;
+    let mut data = vec![0i8; w * h];
+    for row in 0..h {
+        for col in 0..w {
+            // Image rows are top-down; grid row 0 is the bottom.
+            let occ = (255.0 - pixels[(h - 1 - row) * w + col] as f64) / 255.0;
+            data[row * w + col] = if occ > 0.65 {
+                100
+            } else if occ < 0.196 {
+                0
+            } else {
+                -1
+            };
+        }
+    }
+    OccupancyGrid::new(w, h, resolution, origin, data).ok()
+}
+
+fn synthetic_room() -> OccupancyGrid {
+    let n = 384;
+    let mut data = vec![0i8; n * n];
+    for i in 0..n {
+        for j in 0..n {
+            let wall = i == 0 || j == 0 || i == n - 1 || j == n - 1 || (i % 96 == 0 && j % 96 > 20);
+            if wall {
+                data[j * n + i] = 100;
+            }
+        }
+    }
+    OccupancyGrid::new(n, n, 0.05, Pose2::new(-9.6, -9.6, 0.0), data)
+        .unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn map() -> (OccupancyGrid, &'static str) {
+    let path =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/maps/tb3_sandbox.pgm");
+    match read_pgm(&path, 0.05, Pose2::new(-10.0, -10.0, 0.0)) {
+        Some(g) => (g, "tb3_sandbox.pgm"),
+        None => {
+            eprintln!("note: {} not found, benchmarking a synthetic room map", path.display());
+            (synthetic_room(), "synthetic")
+        }
+    }
+}
+
+/// Free poses at least 0.2 m from any obstacle, by a fixed xorshift pattern.
+fn free_poses(grid: &OccupancyGrid, n: usize, seed: u64) -> Vec<Pose2> {
+    let df = DistanceField::new(grid, true);
+    let mut s = seed;
+    let mut next = move || {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        (s >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let mut out = Vec::with_capacity(n);
+    while out.len() < n {
+        let c = (next() * grid.width() as f64) as i64;
+        let r = (next() * grid.height() as f64) as i64;
+        if grid.get(c, r) == Some(0) && df.get(c, r).is_some_and(|d| d > 0.2) {
+            let (x, y) = grid.cell_center(c, r);
+            out.push(Pose2::new(x, y, (next() * 2.0 - 1.0) * PI));
+        }
+    }
+    out
+}
+
+struct Setup {
+    grid: OccupancyGrid,
+    scan: LaserScan,
+    x: Vec<f64>,
+    y: Vec<f64>,
+    yaw: Vec<f64>,
+}
+
+fn setup() -> Setup {
+    let (grid, name) = map();
+    eprintln!("map: {name}, {}×{} cells at {} m", grid.width(), grid.height(), grid.resolution());
+    let exact = sievemcl::raycast::ExactCaster::new(&grid, RANGE_MAX, ObstaclePolicy::default())
+        .unwrap_or_else(|e| panic!("{e}"));
+    let truth = free_poses(&grid, 1, 7)[0];
+    let inc = 2.0 * PI / M as f64;
+    let ranges = (0..M).map(|k| exact.cast(truth.x, truth.y, truth.yaw + k as f64 * inc)).collect();
+    let scan = LaserScan::new(ranges, -PI, inc, 0.0, RANGE_MAX, Pose2::IDENTITY)
+        .unwrap_or_else(|e| panic!("{e}"));
+    let poses = free_poses(&grid, 5000, 99);
+    Setup {
+        x: poses.iter().map(|p| p.x).collect(),
+        y: poses.iter().map(|p| p.y).collect(),
+        yaw: poses.iter().map(|p| p.yaw).collect(),
+        grid,
+        scan,
+    }
+}
+
+fn one_core() -> rayon::ThreadPool {
+    rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn bench_models(c: &mut Criterion) {
+    let s = setup();
+    let pool = one_core();
+    let all: Vec<usize> = (0..M).collect();
+    let valid = BeamSelection::All.select_with_max_range(&s.scan);
+    eprintln!("scan: {} of {M} beams valid or max-range", valid.len());
+
+    let mut g = c.benchmark_group("likelihood_field");
+    for combine in [Combine::PRODUCT, Combine::AmclCubicSum] {
+        let lf = LikelihoodField::new(&s.grid, LikelihoodFieldParams::default(), combine)
+            .unwrap_or_else(|e| panic!("{e}"));
+        let name = if combine == Combine::PRODUCT { "product" } else { "amcl" };
+        for n in [1000usize, 5000] {
+            let poses = PoseSlice { x: &s.x[..n], y: &s.y[..n], yaw: &s.yaw[..n] };
+            let mut out = vec![0.0; n];
+            g.throughput(Throughput::Elements((n * M) as u64));
+            g.bench_with_input(BenchmarkId::new(name, n), &n, |b, _| {
+                b.iter(|| {
+                    pool.install(|| lf.log_likelihoods(&s.scan, black_box(&all), poses, &mut out))
+                })
+            });
+        }
+    }
+    g.finish();
+
+    let mut g = c.benchmark_group("beam_model");
+    g.sample_size(10);
+    for &method in RayCastMethod::ALL {
+        let config = RayCastConfig::new(method, RANGE_MAX, ObstaclePolicy::default());
+        let caster = match Caster::build(&s.grid, &config) {
+            Ok(c) => Arc::new(c),
+            Err(e) => {
+                eprintln!("beam_model/{method}: skipped ({e})");
+                continue;
+            }
+        };
+        let model = BeamModel::new(BeamModelParams::default(), caster, Combine::PRODUCT)
+            .unwrap_or_else(|e| panic!("{e}"));
+        for n in [1000usize, 5000] {
+            let poses = PoseSlice { x: &s.x[..n], y: &s.y[..n], yaw: &s.yaw[..n] };
+            let mut out = vec![0.0; n];
+            g.throughput(Throughput::Elements((n * valid.len()) as u64));
+            g.bench_with_input(BenchmarkId::new(method.name(), n), &n, |b, _| {
+                b.iter(|| {
+                    pool.install(|| {
+                        model.log_likelihoods(&s.scan, black_box(&valid), poses, &mut out)
+                    })
+                })
+            });
+        }
+    }
+    g.finish();
+
+    // The sieve's saving: beams kept and ray casts made by the beam model, per d.
+    let exact = Arc::new(
+        Caster::build(
+            &s.grid,
+            &RayCastConfig::new(RayCastMethod::Exact, RANGE_MAX, ObstaclePolicy::default()),
+        )
+        .unwrap_or_else(|e| panic!("{e}")),
+    );
+    let model = BeamModel::new(BeamModelParams::default(), exact, Combine::PRODUCT)
+        .unwrap_or_else(|e| panic!("{e}"));
+    let n = 1000;
+    let poses = PoseSlice { x: &s.x[..n], y: &s.y[..n], yaw: &s.yaw[..n] };
+    let mut out = vec![0.0; n];
+    let base = model.log_likelihoods(&s.scan, &BeamSelection::All.select(&s.scan), poses, &mut out);
+    eprintln!("sieve saving (beam model, exact caster, N = {n}, M = {M}):");
+    eprintln!("  {:>6} {:>6} {:>10} {:>8}", "d [m]", "beams", "rays_cast", "ratio");
+    let mut g = c.benchmark_group("sieve_beam_model_exact");
+    g.sample_size(10);
+    for d in [0.0, 0.05, 0.1, 0.3, 0.5, 0.7, 1.0, 1.5] {
+        let beams = BeamSelection::Sieve { d }.select(&s.scan);
+        let rays = model.log_likelihoods(&s.scan, &beams, poses, &mut out);
+        eprintln!("  {d:>6.2} {:>6} {rays:>10} {:>8.4}", beams.len(), rays as f64 / base as f64);
+        if [0.0, 0.7].contains(&d) {
+            g.throughput(Throughput::Elements(n as u64));
+            g.bench_with_input(BenchmarkId::new("d", d), &d, |b, _| {
+                b.iter(|| {
+                    pool.install(|| {
+                        let beams = BeamSelection::Sieve { d }.select(&s.scan);
+                        model.log_likelihoods(&s.scan, &beams, poses, &mut out)
+                    })
+                })
+            });
+        }
+    }
+    g.finish();
+}
+
+criterion_group!(benches, bench_models);
+criterion_main!(benches);
