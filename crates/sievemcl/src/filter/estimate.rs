@@ -124,10 +124,10 @@ impl Estimator {
                 self.acc.push([0.0; 2]);
             }
         }
-        for i in 0..n {
-            let r = find(&mut self.parent, self.particle_bin[i]) as usize;
+        for (&b, &wi) in self.particle_bin.iter().zip(w) {
+            let r = find(&mut self.parent, b) as usize;
             let c = self.cluster_of_root[r] as usize;
-            self.acc[c][0] += w[i];
+            self.acc[c][0] += wi;
             self.acc[c][1] += 1.0;
         }
         let best_c = (0..self.acc.len())
@@ -158,11 +158,13 @@ fn max_eigen_2x2(c: &[[f64; 3]; 3]) -> f64 {
 
 /// Weighted statistics of the particles `idx` (two passes: mean, then centred moments). With a
 /// zero total weight the particles count equally.
+#[allow(clippy::needless_range_loop)] // 3×3 moment matrix: indices read as the maths does.
 pub fn stats<I: Iterator<Item = usize> + Clone>(set: &ParticleSet, idx: I) -> PoseStats {
     let (x, y, yaw, w) = (set.x(), set.y(), set.yaw(), set.weights());
     let total: f64 = idx.clone().map(|i| w[i]).sum();
     let count = idx.clone().count();
-    let uniform = !(total > 0.0);
+    // NaN-safe: a NaN or zero total counts the particles equally.
+    let uniform = total.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater);
     let wt = |i: usize| if uniform { 1.0 / count.max(1) as f64 } else { w[i] / total };
     let (mut mx, mut my, mut mc, mut ms) = (0.0, 0.0, 0.0, 0.0);
     for i in idx.clone() {

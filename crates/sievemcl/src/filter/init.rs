@@ -11,6 +11,7 @@ use std::sync::Arc;
 ///
 /// Errors name `cov` when it is not finite, not symmetric (relative tolerance 1e-9) or not
 /// positive semi-definite (a pivot below −1e-12 relative to the trace).
+#[allow(clippy::needless_range_loop)] // Cholesky on a 3×3: indices read as the maths does.
 pub fn covariance_factor(cov: &[[f64; 3]; 3]) -> Result<[[f64; 3]; 3]> {
     if cov.iter().flatten().any(|v| !v.is_finite()) {
         return Err(Error::arg("cov", format!("must be finite, got {cov:?}")));

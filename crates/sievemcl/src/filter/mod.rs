@@ -7,18 +7,25 @@
 //! resample every `resample_interval` updates, optionally only when the effective sample size
 //! drops below N/2.
 
+mod config;
 mod estimate;
 mod init;
 mod kld;
+mod mcl;
 mod particles;
 mod resample;
 pub mod rng;
 
+pub use config::{
+    canonical_key, CombineRule, Config, ConfigReport, ConfigValue, LaserModelType, MotionModelType,
+    BEAM_SELECTIONS, IGNORED_KEYS, KEYS,
+};
 pub use estimate::{
     stats, ClusterEstimate, Estimator, PoseStats, CONVERGED_MAX_STDDEV,
     CONVERGED_MIN_CLUSTER_WEIGHT,
 };
 pub use init::{covariance_factor, sample_gaussian, FreeSpaceSampler};
 pub use kld::{kld_sample_bound, BIN_XY, BIN_YAW};
+pub use mcl::{Estimate, Mcl};
 pub use particles::{ParticleSet, Reweight};
 pub use resample::{systematic_indices, AliasTable, ResampleOutcome, ResampleParams, Resampler};

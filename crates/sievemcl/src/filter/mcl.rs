@@ -1,0 +1,644 @@
+//! The MCL loop (Probabilistic Robotics table 8.2 / 8.3 with KLD-sampling, as amcl runs it).
+
+use std::sync::Arc;
+
+use rayon::prelude::*;
+
+use super::config::{CombineRule, Config, LaserModelType, MotionModelType};
+use super::estimate::{ClusterEstimate, Estimator};
+use super::init::{covariance_factor, sample_gaussian, FreeSpaceSampler};
+use super::particles::ParticleSet;
+use super::resample::{ResampleParams, Resampler};
+use super::rng::{stream, Stage, CHUNK};
+use crate::error::{Error, Result};
+use crate::geometry::Pose2;
+use crate::map::OccupancyGrid;
+use crate::motion::{
+    AnyMotionModel, DifferentialDrive, MotionModel, MotionStep, NoiseForm, OmniAlphaLayout,
+    Omnidirectional, Stationary,
+};
+use crate::raycast::{Caster, ObstaclePolicy, RayCastConfig};
+use crate::sensor::{
+    BeamModel, BeamModelParams, BeamSelection, Combine, DistanceFilter, DistanceFilterParams,
+    LaserScan, LikelihoodField, LikelihoodFieldParams, LikelihoodFieldProb,
+    LikelihoodFieldProbParams, ObservationModel,
+};
+
+/// The result of one call to [`Mcl::update`]: the pose estimate and what the update did.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Estimate {
+    /// Mean of the highest-weight cluster (amcl's published pose), `map_from_base`.
+    pub pose: Pose2,
+    /// Covariance of (x [m], y [m], yaw [rad]) of that cluster (circular variance for yaw).
+    pub covariance: [[f64; 3]; 3],
+    /// Plain weighted mean of all particles (circular mean for yaw).
+    pub mean: Pose2,
+    /// Whether the filter ran (false when gated by `update_min_d` / `update_min_a`; then every
+    /// other field repeats the previous estimate and `rays_cast` is 0).
+    pub updated: bool,
+    /// Whether the particles were resampled in this update.
+    pub resampled: bool,
+    /// Whether every likelihood underflowed (or was NaN) and the weights fell back to uniform.
+    pub uniform_fallback: bool,
+    /// Number of particles after the update.
+    pub n_particles: usize,
+    /// Whether the filter has converged (see [`super::CONVERGED_MAX_STDDEV`]).
+    pub converged: bool,
+    /// Effective sample size `1/Σw²` after weighting, before resampling, in [1, N].
+    pub ess: f64,
+    /// Ray casts made in this update (observation model plus distance filter).
+    pub rays_cast: u64,
+    /// Beams the observation model evaluated.
+    pub beams_used: usize,
+    /// Random particles injected by recovery in this update.
+    pub injected: usize,
+    /// Number of clusters of the weighted particle set.
+    pub n_clusters: usize,
+    /// Share of the weight in the best cluster, in [0, 1].
+    pub cluster_weight: f64,
+    /// Histogram bins counted by KLD-sampling (0 when not resampled or the count is fixed).
+    pub kld_bins: usize,
+}
+
+/// The observation model in use.
+enum Sensor {
+    /// Built lazily: it needs a ray caster for the scans' max range.
+    Beam(Option<BeamModel<Caster>>),
+    Field(LikelihoodField),
+    FieldProb(LikelihoodFieldProb),
+}
+
+/// Monte Carlo localization on one map: amcl's update cycle with sievemcl's observation models
+/// and beam selectors.
+///
+/// One update ([`update`](Self::update)): gate on odometry motion; propagate every particle with
+/// the motion model; select beams once for the scan; weight every particle with the observation
+/// model (log space, log-sum-exp normalisation); update the recovery averages; estimate
+/// (clusters of the weighted set); every `resample_interval` updates (and, with
+/// `selective_resampling`, only when ESS < N/2) resample with KLD-sampling and recovery
+/// injection.
+///
+/// Random numbers come from streams keyed by `(seed, epoch, stage, chunk of 1024 particles)`:
+/// the particles after any sequence of calls depend on the seed only, not on `threads`.
+pub struct Mcl {
+    config: Config,
+    grid: Arc<OccupancyGrid>,
+    free: FreeSpaceSampler,
+    motion: AnyMotionModel,
+    sensor: Sensor,
+    combine: Combine,
+    selection: Option<BeamSelection>,
+    caster: Option<Arc<Caster>>,
+    distance_filter: Option<DistanceFilter<Caster>>,
+    pool: Option<rayon::ThreadPool>,
+    particles: ParticleSet,
+    resampler: Resampler,
+    estimator: Estimator,
+    ll: Vec<f64>,
+    odom_at_update: Option<Pose2>,
+    force: bool,
+    epoch: u64,
+    resample_count: u64,
+    log_w_slow: Option<f64>,
+    log_w_fast: Option<f64>,
+    rays_cast: u64,
+    last: Estimate,
+}
+
+impl std::fmt::Debug for Mcl {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Mcl")
+            .field("config", &self.config)
+            .field("n_particles", &self.particles.len())
+            .field("rays_cast", &self.rays_cast)
+            .finish_non_exhaustive()
+    }
+}
+
+fn motion_model(c: &Config) -> Result<AnyMotionModel> {
+    let [a1, a2, a3, a4, a5] = c.alphas;
+    let d =
+        |noise| DifferentialDrive::new([a1, a2, a3, a4], noise).map(AnyMotionModel::Differential);
+    let o = |noise, layout| Omnidirectional::new(c.alphas, noise, layout).map(AnyMotionModel::Omni);
+    let _ = a5;
+    match c.robot_model_type {
+        MotionModelType::Diff => d(NoiseForm::AmclLegacy),
+        MotionModelType::DiffCorrected => d(NoiseForm::Corrected),
+        MotionModelType::Omni => o(NoiseForm::AmclLegacy, OmniAlphaLayout::Ros1),
+        MotionModelType::OmniCorrected => o(NoiseForm::Corrected, OmniAlphaLayout::Ros1),
+        MotionModelType::OmniNav2 => o(NoiseForm::Corrected, OmniAlphaLayout::Nav2),
+        MotionModelType::Stationary => {
+            Stationary::new(c.stationary_translation_stddev, c.stationary_rotation_stddev)
+                .map(AnyMotionModel::Stationary)
+        }
+    }
+}
+
+fn combine_rule(c: &Config) -> Combine {
+    match (c.combine, c.laser_model_type) {
+        (CombineRule::Product, _) | (CombineRule::Auto, LaserModelType::LikelihoodFieldProb) => {
+            Combine::Product { temper: c.temper }
+        }
+        (CombineRule::Amcl, _) | (CombineRule::Auto, _) => Combine::AmclCubicSum,
+    }
+}
+
+/// `ln(e^a + e^b)` without overflow.
+fn log_add_exp(a: f64, b: f64) -> f64 {
+    let m = a.max(b);
+    if m == f64::NEG_INFINITY {
+        return m;
+    }
+    m + ((a - m).exp() + (b - m).exp()).ln()
+}
+
+impl Mcl {
+    /// A filter on `grid` with a validated copy of `config`. The particles start uniformly over
+    /// the free cells ([`init_global`](Self::init_global)); call [`init_pose`](Self::init_pose)
+    /// to track from a known pose instead.
+    ///
+    /// Errors: an invalid config ([`Error::Config`], naming the key), a map without free cells
+    /// ([`Error::Map`]), a ray caster over its memory budget.
+    pub fn new(grid: Arc<OccupancyGrid>, config: Config) -> Result<Self> {
+        config.validate()?;
+        let motion = motion_model(&config)?;
+        let combine = combine_rule(&config);
+        combine.validate()?;
+        let (zh, zs, zm, zr) = config.z_weights();
+        let field = LikelihoodFieldParams {
+            z_hit: zh,
+            z_rand: zr,
+            sigma_hit: config.sigma_hit,
+            max_dist: config.laser_likelihood_max_dist,
+            ..LikelihoodFieldParams::default()
+        };
+        let sensor = match config.laser_model_type {
+            LaserModelType::Beam => {
+                BeamModelParams {
+                    z_hit: zh,
+                    z_short: zs,
+                    z_max: zm,
+                    z_rand: zr,
+                    sigma_hit: config.sigma_hit,
+                    lambda_short: config.lambda_short,
+                }
+                .validate()?;
+                Sensor::Beam(None)
+            }
+            LaserModelType::LikelihoodField => {
+                Sensor::Field(LikelihoodField::new(&grid, field, combine)?)
+            }
+            LaserModelType::LikelihoodFieldProb => Sensor::FieldProb(LikelihoodFieldProb::new(
+                &grid,
+                LikelihoodFieldProbParams {
+                    field,
+                    do_beamskip: config.do_beamskip,
+                    beam_skip_distance: config.beam_skip_distance,
+                    beam_skip_threshold: config.beam_skip_threshold,
+                    beam_skip_error_threshold: config.beam_skip_error_threshold,
+                },
+                combine,
+            )?),
+        };
+        let selection = config.beam_selection()?;
+        let pool =
+            match config.threads {
+                0 => None,
+                n => Some(rayon::ThreadPoolBuilder::new().num_threads(n).build().map_err(|e| {
+                    Error::config("threads", format!("cannot start {n} threads: {e}"))
+                })?),
+            };
+        let free = FreeSpaceSampler::new(grid.clone())?;
+        let mut mcl = Mcl {
+            config,
+            grid,
+            free,
+            motion,
+            sensor,
+            combine,
+            selection,
+            caster: None,
+            distance_filter: None,
+            pool,
+            particles: ParticleSet::new(),
+            resampler: Resampler::new(),
+            estimator: Estimator::new(),
+            ll: Vec::new(),
+            odom_at_update: None,
+            force: true,
+            epoch: 0,
+            resample_count: 0,
+            log_w_slow: None,
+            log_w_fast: None,
+            rays_cast: 0,
+            last: Estimate {
+                pose: Pose2::IDENTITY,
+                covariance: [[0.0; 3]; 3],
+                mean: Pose2::IDENTITY,
+                updated: false,
+                resampled: false,
+                uniform_fallback: false,
+                n_particles: 0,
+                converged: false,
+                ess: 0.0,
+                rays_cast: 0,
+                beams_used: 0,
+                injected: 0,
+                n_clusters: 0,
+                cluster_weight: 0.0,
+                kld_bins: 0,
+            },
+        };
+        // Casters for a configured laser_max_range are built now, so a bad method or memory
+        // budget fails here rather than at the first scan.
+        if mcl.config.laser_max_range > 0.0 && mcl.needs_caster() {
+            mcl.ensure_caster(mcl.config.laser_max_range)?;
+        }
+        mcl.init_global()?;
+        Ok(mcl)
+    }
+
+    fn needs_caster(&self) -> bool {
+        matches!(self.sensor, Sensor::Beam(_)) || self.selection.is_none()
+    }
+
+    /// Builds (or rebuilds, for a longer range) the ray caster and the models that use it.
+    fn ensure_caster(&mut self, max_range: f64) -> Result<()> {
+        if let Some(c) = &self.caster {
+            use crate::raycast::RayCaster;
+            if c.max_range() >= max_range {
+                return Ok(());
+            }
+        }
+        let rc =
+            RayCastConfig::new(self.config.raycast_method, max_range, ObstaclePolicy::default());
+        let caster = Arc::new(Caster::build(&self.grid, &rc)?);
+        if let Sensor::Beam(model) = &mut self.sensor {
+            let (zh, zs, zm, zr) = self.config.z_weights();
+            let params = BeamModelParams {
+                z_hit: zh,
+                z_short: zs,
+                z_max: zm,
+                z_rand: zr,
+                sigma_hit: self.config.sigma_hit,
+                lambda_short: self.config.lambda_short,
+            };
+            *model = Some(BeamModel::new(params, caster.clone(), self.combine)?);
+        }
+        if self.selection.is_none() {
+            self.distance_filter = Some(DistanceFilter::new(
+                DistanceFilterParams {
+                    gamma: self.config.distance_filter_gamma,
+                    sigma: self.config.sigma_hit,
+                },
+                caster.clone(),
+            )?);
+        }
+        self.caster = Some(caster);
+        Ok(())
+    }
+
+    fn install<T: Send>(&self, f: impl FnOnce() -> T + Send) -> T {
+        match &self.pool {
+            Some(p) => p.install(f),
+            None => f(),
+        }
+    }
+
+    fn reset_after_init(&mut self) {
+        self.odom_at_update = None;
+        self.force = true;
+        self.log_w_slow = None;
+        self.log_w_fast = None;
+        self.resample_count = 0;
+        if let Some(e) = self.estimator.estimate(&self.particles) {
+            self.set_estimate_from(&e);
+        }
+        self.last.n_particles = self.particles.len();
+        self.last.updated = false;
+    }
+
+    fn set_estimate_from(&mut self, e: &ClusterEstimate) {
+        self.last.pose = e.best.mean;
+        self.last.covariance = e.best.covariance;
+        self.last.mean = e.all.mean;
+        self.last.converged = e.converged;
+        self.last.n_clusters = e.n_clusters;
+        self.last.cluster_weight = e.best.weight;
+    }
+
+    /// Starts tracking: `max_particles` particles drawn from a Gaussian around `map_from_base`
+    /// with covariance `cov` of (x [m], y [m], yaw [rad]) (symmetric positive semi-definite),
+    /// as amcl's initial pose. The next update is forced (no motion needed) and re-anchors the
+    /// odometry; the recovery averages restart.
+    pub fn init_pose(&mut self, map_from_base: Pose2, cov: [[f64; 3]; 3]) -> Result<()> {
+        if !map_from_base.is_finite() {
+            return Err(Error::arg("pose", format!("must be finite, got {map_from_base:?}")));
+        }
+        let l = covariance_factor(&cov)?;
+        let mean = Pose2::new(map_from_base.x, map_from_base.y, map_from_base.yaw);
+        self.epoch += 1;
+        let (seed, epoch) = (self.config.seed, self.epoch);
+        let n = self.config.max_particles;
+        self.particles.resize_uniform(n);
+        let (x, y, yaw) = self.particles.poses_mut();
+        let mut job = move || {
+            x.par_chunks_mut(CHUNK)
+                .zip(y.par_chunks_mut(CHUNK))
+                .zip(yaw.par_chunks_mut(CHUNK))
+                .enumerate()
+                .for_each(|(c, ((x, y), yaw))| {
+                    let mut rng = stream(seed, epoch, Stage::Init, c as u64);
+                    sample_gaussian(&mean, &l, x, y, yaw, &mut rng);
+                })
+        };
+        match &self.pool {
+            Some(p) => p.install(job),
+            None => job(),
+        }
+        self.reset_after_init();
+        Ok(())
+    }
+
+    /// Global localization: `max_particles` particles uniform over the free cells, yaw uniform.
+    /// The next update is forced and re-anchors the odometry.
+    pub fn init_global(&mut self) -> Result<()> {
+        self.epoch += 1;
+        let (seed, epoch) = (self.config.seed, self.epoch);
+        let n = self.config.max_particles;
+        self.particles.resize_uniform(n);
+        let free = &self.free;
+        let (x, y, yaw) = self.particles.poses_mut();
+        let mut job = move || {
+            x.par_chunks_mut(CHUNK)
+                .zip(y.par_chunks_mut(CHUNK))
+                .zip(yaw.par_chunks_mut(CHUNK))
+                .enumerate()
+                .for_each(|(c, ((x, y), yaw))| {
+                    let mut rng = stream(seed, epoch, Stage::Init, c as u64);
+                    for ((x, y), yaw) in x.iter_mut().zip(y.iter_mut()).zip(yaw.iter_mut()) {
+                        let p = free.sample(&mut rng);
+                        (*x, *y, *yaw) = (p.x, p.y, p.yaw);
+                    }
+                })
+        };
+        match &self.pool {
+            Some(p) => p.install(job),
+            None => job(),
+        }
+        self.reset_after_init();
+        Ok(())
+    }
+
+    /// Makes the next [`update`](Self::update) run whatever the motion (amcl's
+    /// `request_nomotion_update`).
+    pub fn force_update(&mut self) {
+        self.force = true;
+    }
+
+    /// One filter step with the robot's odometry pose `odom_from_base` (the pose of base_link in
+    /// the odom frame) and a scan taken there.
+    ///
+    /// The filter runs only when the odometry moved more than `update_min_d` or turned more than
+    /// `update_min_a` since the last filter update, or when forced (first update after an
+    /// initialisation, [`force_update`](Self::force_update)); otherwise the previous estimate is
+    /// returned with `updated == false`.
+    ///
+    /// Errors: a non-finite odometry pose; laser range overrides that leave the scan without a
+    /// valid range interval; a ray caster that cannot be built for the scan's range.
+    pub fn update(&mut self, odom_from_base: Pose2, scan: &LaserScan) -> Result<Estimate> {
+        if !odom_from_base.is_finite() {
+            return Err(Error::arg("odom_pose", format!("must be finite, got {odom_from_base:?}")));
+        }
+        let odom = Pose2::new(odom_from_base.x, odom_from_base.y, odom_from_base.yaw);
+        let moved = match self.odom_at_update {
+            None => false,
+            Some(prev) => {
+                let d = prev.between(&odom);
+                d.x.hypot(d.y) > self.config.update_min_d || d.yaw.abs() > self.config.update_min_a
+            }
+        };
+        if !(moved || self.force) {
+            let mut e = self.last;
+            e.updated = false;
+            e.resampled = false;
+            e.rays_cast = 0;
+            e.injected = 0;
+            e.kld_bins = 0;
+            e.uniform_fallback = false;
+            return Ok(e);
+        }
+        self.force = false;
+        let scan_owned;
+        let scan = match self.effective_scan(scan)? {
+            Some(s) => {
+                scan_owned = s;
+                &scan_owned
+            }
+            None => scan,
+        };
+        if self.needs_caster() {
+            self.ensure_caster(scan.range_max())?;
+        }
+        self.epoch += 1;
+        let (seed, epoch) = (self.config.seed, self.epoch);
+
+        // 1. Motion.
+        if let Some(prev) = self.odom_at_update {
+            let step = self.motion.condition(&prev, &odom);
+            let (x, y, yaw) = self.particles.poses_mut();
+            let mut job = move || {
+                x.par_chunks_mut(CHUNK)
+                    .zip(y.par_chunks_mut(CHUNK))
+                    .zip(yaw.par_chunks_mut(CHUNK))
+                    .enumerate()
+                    .for_each(|(c, ((x, y), yaw))| {
+                        let mut rng = stream(seed, epoch, Stage::Motion, c as u64);
+                        step.sample_all(x, y, yaw, &mut rng);
+                    })
+            };
+            match &self.pool {
+                Some(p) => p.install(job),
+                None => job(),
+            }
+        }
+        self.odom_at_update = Some(odom);
+
+        // 2. Beam selection, once per scan (the distance filter also looks at the belief).
+        let beam_model = matches!(self.sensor, Sensor::Beam(_));
+        let mut rays = 0u64;
+        let beams = match &self.selection {
+            Some(sel) if beam_model => sel.select_with_max_range(scan),
+            Some(sel) => sel.select(scan),
+            None => {
+                let candidates = if beam_model {
+                    BeamSelection::All.select_with_max_range(scan)
+                } else {
+                    BeamSelection::All.select(scan)
+                };
+                let df = self.distance_filter.as_ref().ok_or_else(|| {
+                    Error::config("beam_selection", "distance filter has no ray caster")
+                })?;
+                let (kept, r) = self.install(|| {
+                    df.select(scan, &candidates, self.particles.poses(), self.particles.weights())
+                })?;
+                rays += r;
+                kept
+            }
+        };
+
+        // 3. Weights.
+        let n = self.particles.len();
+        let mut ll = std::mem::take(&mut self.ll);
+        ll.clear();
+        ll.resize(n, 0.0);
+        let poses = self.particles.poses();
+        let converged = self.last.converged;
+        rays += self.install(|| match &self.sensor {
+            Sensor::Beam(Some(m)) => m.log_likelihoods(scan, &beams, poses, &mut ll),
+            // Unreachable: ensure_caster above built it.
+            Sensor::Beam(None) => 0,
+            Sensor::Field(m) => m.log_likelihoods(scan, &beams, poses, &mut ll),
+            Sensor::FieldProb(m) => {
+                m.log_likelihoods_converged(scan, &beams, poses, converged, &mut ll)
+            }
+        });
+        let rw = self.particles.reweight(&ll);
+        self.ll = ll;
+        let ess = self.particles.ess();
+
+        // 4. Recovery averages (Thrun table 8.3 lines 7-10, in log space). With the product
+        //    rule the scan log-likelihood grows with the number of beams, so it is taken per
+        //    beam (the log geometric mean); otherwise one slightly worse scan would look like
+        //    a kidnapping. amcl's rule is averaged as amcl averages it.
+        if self.config.recovery_enabled() && !rw.log_mean_likelihood.is_nan() {
+            let l = match self.combine {
+                Combine::Product { .. } => rw.log_mean_likelihood / beams.len().max(1) as f64,
+                Combine::AmclCubicSum => rw.log_mean_likelihood,
+            };
+            if l < f64::INFINITY {
+                let upd = |prev: Option<f64>, a: f64| match prev {
+                    None => l,
+                    Some(p) => log_add_exp((1.0 - a).ln() + p, a.ln() + l),
+                };
+                self.log_w_slow = Some(upd(self.log_w_slow, self.config.recovery_alpha_slow));
+                self.log_w_fast = Some(upd(self.log_w_fast, self.config.recovery_alpha_fast));
+            }
+        }
+
+        // 5. Estimate from the weighted set (before resampling adds noise).
+        if let Some(e) = self.estimator.estimate(&self.particles) {
+            self.set_estimate_from(&e);
+        }
+
+        // 6. Resampling.
+        self.resample_count += 1;
+        let mut outcome = None;
+        let due = self.resample_count % self.config.resample_interval as u64 == 0;
+        if due && (!self.config.selective_resampling || ess < 0.5 * n as f64) {
+            let inject = match (self.log_w_slow, self.log_w_fast) {
+                (Some(s), Some(f)) if self.config.recovery_enabled() => {
+                    let r = (f - s).exp();
+                    if r.is_nan() {
+                        0.0
+                    } else {
+                        (1.0 - r).max(0.0)
+                    }
+                }
+                _ => 0.0,
+            };
+            let params = ResampleParams {
+                min_particles: self.config.min_particles,
+                max_particles: self.config.max_particles,
+                err: self.config.pf_err,
+                z: self.config.pf_z,
+            };
+            let mut rng = stream(seed, epoch, Stage::Resample, 0);
+            let free = &self.free;
+            let o = self.resampler.resample(
+                &mut self.particles,
+                &params,
+                inject,
+                |r| free.sample(r),
+                &mut rng,
+            );
+            // amcl restarts both averages after injecting (`pf->w_slow = pf->w_fast = 0`),
+            // which makes it inject once per drop of the likelihood and then wait; Thrun's
+            // table 8.3 keeps them, so injection goes on while the short-term average stays
+            // below the long-term one. We keep them, as the book does: a kidnapped robot is
+            // found in tens of updates instead of by the luck of one injection.
+            outcome = Some(o);
+        }
+
+        self.rays_cast += rays;
+        let e = &mut self.last;
+        e.updated = true;
+        e.resampled = outcome.is_some();
+        e.uniform_fallback = rw.uniform_fallback;
+        e.n_particles = self.particles.len();
+        e.ess = ess;
+        e.rays_cast = rays;
+        e.beams_used = beams.len();
+        e.injected = outcome.map_or(0, |o| o.injected);
+        e.kld_bins = outcome.map_or(0, |o| o.bins);
+        Ok(*e)
+    }
+
+    /// The scan with `laser_min_range` / `laser_max_range` applied, or `None` when they change
+    /// nothing.
+    fn effective_scan(&self, scan: &LaserScan) -> Result<Option<LaserScan>> {
+        let mut lo = scan.range_min();
+        let mut hi = scan.range_max();
+        if self.config.laser_min_range > 0.0 {
+            lo = lo.max(self.config.laser_min_range);
+        }
+        if self.config.laser_max_range > 0.0 {
+            hi = hi.min(self.config.laser_max_range);
+        }
+        if lo == scan.range_min() && hi == scan.range_max() {
+            return Ok(None);
+        }
+        if hi <= lo {
+            return Err(Error::config(
+                "laser_max_range",
+                format!("with the scan's limits the valid range interval is empty: [{lo}, {hi}]"),
+            ));
+        }
+        LaserScan::new(
+            scan.ranges().to_vec(),
+            scan.angle_min(),
+            scan.angle_increment(),
+            lo,
+            hi,
+            scan.base_from_laser(),
+        )
+        .map(Some)
+    }
+
+    /// The particles (poses and weights).
+    pub fn particles(&self) -> &ParticleSet {
+        &self.particles
+    }
+    /// The current estimate (as last returned by [`update`](Self::update), or after an
+    /// initialisation).
+    pub fn estimate(&self) -> Estimate {
+        self.last
+    }
+    /// Ray casts made since construction.
+    pub fn rays_cast(&self) -> u64 {
+        self.rays_cast
+    }
+    /// The configuration.
+    pub fn config(&self) -> &Config {
+        &self.config
+    }
+    /// The map.
+    pub fn grid(&self) -> &Arc<OccupancyGrid> {
+        &self.grid
+    }
+    /// The recovery averages `(w_slow, w_fast)` (per-beam geometric-mean likelihoods with the
+    /// product rule), `None` until the first weighted update after a (re)start.
+    pub fn recovery_averages(&self) -> Option<(f64, f64)> {
+        Some((self.log_w_slow?.exp(), self.log_w_fast?.exp()))
+    }
+}

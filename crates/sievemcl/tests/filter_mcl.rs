@@ -1,0 +1,208 @@
+//! The MCL loop on simulated runs in the paper's room (the `sim` module: exact vector-geometry
+//! laser, noisy odometry, the modeled objects rasterised at 0.05 m as the map).
+//!
+//! What these prove: pose tracking holds within 0.1 m / 0.05 rad mean error on a figure-8;
+//! global localization from a uniform belief ends within 0.2 m; a kidnapped filter (belief moved
+//! 3 m away) is recovered with recovery on and not with it off; results depend on the seed only,
+//! not on the thread count.
+
+use std::sync::Arc;
+
+use sievemcl::filter::{Config, ConfigValue, Estimate, Mcl};
+use sievemcl::geometry::{angle_diff, Pose2};
+use sievemcl::sim::{simulate, Object, Path, SimConfig, SimLog, World};
+
+/// The paper's room with five more modeled objects near the walls, clear of the figure-8: a
+/// richer map, in which a kidnapped filter's wrong hypothesis explains the scans clearly worse
+/// than the truth (in the bare room, shifted poses explain them almost as well).
+fn furnished_room() -> World {
+    let mut objects = World::builtin("paper-empty").unwrap().objects().to_vec();
+    objects.extend([
+        Object::circle((1.0, 1.0), 0.3, true),
+        Object::rectangle((4.0, 6.3), (0.8, 0.6), 0.3, true),
+        Object::rectangle((8.8, 6.0), (0.5, 0.5), 0.0, true),
+        Object::circle((6.5, 0.8), 0.25, true),
+        Object::rectangle((0.7, 5.5), (0.4, 1.0), 0.0, true),
+    ]);
+    World::new("paper-furnished", objects).unwrap().with_interior_point((5.0, 3.5)).unwrap()
+}
+
+fn run_log(world: &str, path: &str, duration: f64, seed: u64) -> SimLog {
+    let world =
+        if world == "paper-furnished" { furnished_room() } else { World::builtin(world).unwrap() };
+    let path = Path::builtin(path, &world).unwrap();
+    simulate(&world, &path, &SimConfig::default(), duration, seed).unwrap()
+}
+
+fn config(pairs: &[(&str, ConfigValue)]) -> Config {
+    let (c, r) = Config::from_pairs(pairs.iter().cloned()).unwrap();
+    assert!(r.unknown_keys.is_empty());
+    c
+}
+
+fn errors(e: &Estimate, truth: &Pose2) -> (f64, f64) {
+    (e.pose.distance(truth), angle_diff(e.pose.yaw, truth.yaw).abs())
+}
+
+/// Runs the filter over scans `from..to` of `log`, returning per-update (translation, rotation)
+/// errors of the updates that ran.
+fn drive(mcl: &mut Mcl, log: &SimLog, from: usize, to: usize) -> Vec<(f64, f64)> {
+    let mut out = Vec::new();
+    for i in from..to {
+        let scan = log.scan(i).unwrap();
+        let e = mcl.update(log.odom_poses[i], &scan).unwrap();
+        assert!(e.n_particles > 0 && !e.uniform_fallback, "scan {i}: {e:?}");
+        if e.updated {
+            out.push(errors(&e, &log.true_poses[i]));
+        }
+    }
+    out
+}
+
+fn mean(v: &[(f64, f64)]) -> (f64, f64) {
+    let n = v.len().max(1) as f64;
+    (v.iter().map(|e| e.0).sum::<f64>() / n, v.iter().map(|e| e.1).sum::<f64>() / n)
+}
+
+#[test]
+fn pose_tracking_holds_on_a_figure8() {
+    // 25 s at 1 m/s: about 1.4 laps, ~100 filter updates (update_min_d 0.25 m).
+    let log = run_log("paper-static", "figure8", 25.0, 7);
+    let cfg = config(&[
+        ("max_particles", ConfigValue::Int(1000)),
+        ("seed", ConfigValue::Int(1)),
+        ("laser_model_type", "beam".into()),
+        ("combine", "product".into()),
+    ]);
+    let mut mcl = Mcl::new(Arc::new(log.map.clone()), cfg).unwrap();
+    let t0 = log.true_poses[0];
+    // amcl's default initial covariance: 0.5² m², 0.5² m², (π/12)² rad², around the truth.
+    let a = std::f64::consts::PI / 12.0;
+    mcl.init_pose(t0, [[0.25, 0.0, 0.0], [0.0, 0.25, 0.0], [0.0, 0.0, a * a]]).unwrap();
+    let errs = drive(&mut mcl, &log, 0, log.len());
+    assert!(errs.len() > 80, "{} updates", errs.len());
+    // The first few updates shrink the initial 0.5 m cloud; the claim is about holding the pose.
+    let (et, er) = mean(&errs[5..]);
+    eprintln!("tracking: {} updates, mean error {et:.3} m, {er:.4} rad", errs.len());
+    assert!(et < 0.1 && er < 0.05, "mean error {et:.3} m, {er:.4} rad");
+    let worst = errs[5..].iter().map(|e| e.0).fold(0.0, f64::max);
+    assert!(worst < 0.3, "worst {worst:.3} m");
+    assert!(mcl.estimate().converged);
+    assert!(mcl.particles().len() < 1000, "KLD should shrink the set when converged");
+}
+
+#[test]
+fn global_localization_converges() {
+    // The room with its two differently sized boxes has no rotational symmetry.
+    let log = run_log("paper-empty", "figure8", 30.0, 11);
+    let cfg = config(&[
+        ("max_particles", ConfigValue::Int(6000)),
+        ("min_particles", ConfigValue::Int(300)),
+        ("seed", ConfigValue::Int(2)),
+        ("laser_model_type", "beam".into()),
+        ("combine", "product".into()),
+    ]);
+    let mut mcl = Mcl::new(Arc::new(log.map.clone()), cfg).unwrap();
+    mcl.init_global().unwrap();
+    let errs = drive(&mut mcl, &log, 0, log.len());
+    let tail = &errs[errs.len() - 10..];
+    let (et, er) = mean(tail);
+    eprintln!("global: {} updates, last 10: {et:.3} m, {er:.4} rad", errs.len());
+    assert!(et < 0.2 && er < 0.1, "last 10 updates: {et:.3} m, {er:.4} rad; all {errs:?}");
+    assert!(mcl.estimate().converged);
+}
+
+/// Tracks for 8 s, then kidnaps the robot: from scan `k` on, the filter is fed the scans of a
+/// later part of the run (the robot elsewhere in the room) while its odometry goes on smoothly,
+/// as if the robot had been carried there. Returns the mean errors over the last 10 updates.
+fn kidnap(recovery: bool) -> (f64, f64) {
+    let log = run_log("paper-furnished", "figure8", 42.0, 5);
+    let mut pairs = vec![
+        ("max_particles", ConfigValue::Int(2000)),
+        ("seed", ConfigValue::Int(3)),
+        ("laser_model_type", ConfigValue::from("beam")),
+        ("combine", ConfigValue::from("product")),
+    ];
+    if !recovery {
+        pairs.push(("recovery_alpha_slow", ConfigValue::Float(0.0)));
+        pairs.push(("recovery_alpha_fast", ConfigValue::Float(0.0)));
+    }
+    let mut mcl = Mcl::new(Arc::new(log.map.clone()), config(&pairs)).unwrap();
+    let cov = [[0.01, 0.0, 0.0], [0.0, 0.01, 0.0], [0.0, 0.0, 0.003]];
+    mcl.init_pose(log.true_poses[0], cov).unwrap();
+    let (k, j) = (80, 160);
+    let before = drive(&mut mcl, &log, 0, k);
+    assert!(mean(&before[3..]).0 < 0.1);
+    assert!(log.true_poses[k].distance(&log.true_poses[j]) > 2.0);
+    // Odometry fed after the jump: continuous at k, then the increments of scans j, j+1, ….
+    let odom_k = log.odom_poses[k - 1];
+    let jump = odom_k * log.odom_poses[j - 1].inverse();
+    let mut errs = Vec::new();
+    for i in j..log.len() {
+        let e = mcl.update(jump * log.odom_poses[i], &log.scan(i).unwrap()).unwrap();
+        if e.updated {
+            errs.push(errors(&e, &log.true_poses[i]));
+        }
+    }
+    eprintln!(
+        "kidnap (recovery {recovery}): errors after {:?}",
+        errs.iter().map(|e| (e.0 * 100.0).round() / 100.0).collect::<Vec<_>>()
+    );
+    assert!(errs.len() > 60, "{}", errs.len());
+    mean(&errs[errs.len() - 10..])
+}
+
+#[test]
+fn kidnapped_robot_recovered_with_recovery_on() {
+    let (et, er) = kidnap(true);
+    assert!(et < 0.2 && er < 0.1, "recovery on: {et:.3} m, {er:.3} rad");
+}
+
+#[test]
+fn kidnapped_robot_stays_lost_with_recovery_off() {
+    let (et, _) = kidnap(false);
+    assert!(et > 1.0, "recovery off should stay lost, error {et:.3} m");
+}
+
+/// Runs 50 forced updates (KLD, recovery and resampling active) and returns the particles.
+fn particles_after_50(threads: usize, pool_threads: Option<usize>) -> (Vec<f64>, Vec<f64>, u64) {
+    let log = run_log("paper-static", "figure8", 5.0, 3);
+    let cfg = config(&[
+        ("max_particles", ConfigValue::Int(3000)),
+        ("min_particles", ConfigValue::Int(100)),
+        ("threads", ConfigValue::Int(threads as i64)),
+        ("seed", ConfigValue::Int(42)),
+        ("update_min_d", ConfigValue::Float(0.0)),
+        ("update_min_a", ConfigValue::Float(0.0)),
+    ]);
+    let job = || {
+        let mut mcl = Mcl::new(Arc::new(log.map.clone()), cfg).unwrap();
+        for i in 0..50 {
+            let e = mcl.update(log.odom_poses[i], &log.scan(i).unwrap()).unwrap();
+            assert!(e.updated || i == 0);
+        }
+        let p = mcl.particles();
+        let all: Vec<f64> = p.x().iter().chain(p.y()).chain(p.yaw()).copied().collect();
+        (all, p.weights().to_vec(), mcl.rays_cast())
+    };
+    match pool_threads {
+        Some(n) => rayon::ThreadPoolBuilder::new().num_threads(n).build().unwrap().install(job),
+        None => job(),
+    }
+}
+
+#[test]
+fn same_seed_same_particles_at_any_thread_count() {
+    let a = particles_after_50(1, None);
+    let b = particles_after_50(2, None);
+    // Bit-identical, not just close.
+    assert_eq!(a.0.len(), b.0.len());
+    assert!(a.0.iter().zip(&b.0).all(|(x, y)| x.to_bits() == y.to_bits()));
+    assert!(a.1.iter().zip(&b.1).all(|(x, y)| x.to_bits() == y.to_bits()));
+    assert_eq!(a.2, b.2);
+    // The global pool, run inside local pools of 1 and 2 threads.
+    let c = particles_after_50(0, Some(1));
+    let d = particles_after_50(0, Some(2));
+    assert!(a.0.iter().zip(&c.0).all(|(x, y)| x.to_bits() == y.to_bits()));
+    assert!(c.0.iter().zip(&d.0).all(|(x, y)| x.to_bits() == y.to_bits()));
+}
