@@ -14,17 +14,27 @@ from sievemcl.errors import (
 from sievemcl.maps import OccupancyGrid
 
 LaserScan = _core.LaserScan
+BeamModel = _core.BeamModel
+LikelihoodFieldModel = _core.LikelihoodFieldModel
+select_beams = _core.select_beams
+learn_beam_model = _core.learn_beam_model
+peak_ratio = _core.peak_ratio
 
 __version__: str = _core.__version__
 
 __all__ = [
+    "BeamModel",
     "ConfigError",
     "LaserScan",
+    "LikelihoodFieldModel",
     "LogError",
     "MapError",
     "OccupancyGrid",
     "ScanError",
     "SievemclError",
     "WorldError",
+    "learn_beam_model",
+    "peak_ratio",
+    "select_beams",
     "__version__",
 ]

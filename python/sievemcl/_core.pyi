@@ -2,6 +2,7 @@
 # One section per binding module. PyO3 shows non-literal defaults as `...`; a pyclass is
 # @final unless declared with `subclass`, and then a @disjoint_base (PEP 800).
 
+from collections.abc import Sequence
 from typing import final
 
 import numpy as np
@@ -66,6 +67,151 @@ class LaserScan:
     @property
     def max_range(self) -> npt.NDArray[np.bool_]: ...
     def __len__(self) -> int: ...
+
+@final
+class BeamModel:
+    def __new__(
+        cls,
+        z_hit: float = 0.8,
+        z_short: float = 0.1,
+        z_max: float = 0.05,
+        z_rand: float = 0.05,
+        sigma_hit: float = 0.2,
+        lambda_short: float = 0.1,
+        combine: str = "product",
+        temper: float = 1.0,
+        exact_normaliser: bool = False,
+    ) -> BeamModel: ...
+    @property
+    def z_hit(self) -> float: ...
+    @property
+    def z_short(self) -> float: ...
+    @property
+    def z_max(self) -> float: ...
+    @property
+    def z_rand(self) -> float: ...
+    @property
+    def sigma_hit(self) -> float: ...
+    @property
+    def lambda_short(self) -> float: ...
+    @property
+    def combine(self) -> str: ...
+    @property
+    def temper(self) -> float: ...
+    def params(self) -> dict[str, float]: ...
+    def beam_likelihoods(
+        self,
+        grid: OccupancyGrid,
+        pose: tuple[float, float, float],
+        scan: LaserScan,
+        raycaster: str | None = None,
+    ) -> npt.NDArray[np.float64]: ...
+    def log_likelihood(
+        self,
+        grid: OccupancyGrid,
+        poses: npt.ArrayLike,
+        scan: LaserScan,
+        select: str | Sequence[int] | npt.NDArray[np.integer] | None = None,
+        d: float = 0.7,
+        max_beams: int = 30,
+        weights: npt.NDArray[np.float64] | None = None,
+        gamma: float = 0.99,
+        raycaster: str | None = None,
+    ) -> npt.NDArray[np.float64]: ...
+    def log_likelihood_with_rays(
+        self,
+        grid: OccupancyGrid,
+        poses: npt.ArrayLike,
+        scan: LaserScan,
+        select: str | Sequence[int] | npt.NDArray[np.integer] | None = None,
+        d: float = 0.7,
+        max_beams: int = 30,
+        weights: npt.NDArray[np.float64] | None = None,
+        gamma: float = 0.99,
+        raycaster: str | None = None,
+    ) -> tuple[npt.NDArray[np.float64], int]: ...
+
+@final
+class LikelihoodFieldModel:
+    def __new__(
+        cls,
+        z_hit: float = 0.5,
+        z_rand: float = 0.5,
+        sigma_hit: float = 0.2,
+        max_dist: float = 2.0,
+        combine: str = "product",
+        temper: float = 1.0,
+        unknown_is_obstacle: bool = False,
+        normalize_gaussian: bool = False,
+    ) -> LikelihoodFieldModel: ...
+    @property
+    def z_hit(self) -> float: ...
+    @property
+    def z_rand(self) -> float: ...
+    @property
+    def sigma_hit(self) -> float: ...
+    @property
+    def max_dist(self) -> float: ...
+    @property
+    def combine(self) -> str: ...
+    @property
+    def temper(self) -> float: ...
+    def beam_likelihoods(
+        self,
+        grid: OccupancyGrid,
+        pose: tuple[float, float, float],
+        scan: LaserScan,
+        raycaster: str | None = None,
+    ) -> npt.NDArray[np.float64]: ...
+    def log_likelihood(
+        self,
+        grid: OccupancyGrid,
+        poses: npt.ArrayLike,
+        scan: LaserScan,
+        select: str | Sequence[int] | npt.NDArray[np.integer] | None = None,
+        d: float = 0.7,
+        max_beams: int = 30,
+        weights: npt.NDArray[np.float64] | None = None,
+        gamma: float = 0.99,
+        raycaster: str | None = None,
+    ) -> npt.NDArray[np.float64]: ...
+    def log_likelihood_with_rays(
+        self,
+        grid: OccupancyGrid,
+        poses: npt.ArrayLike,
+        scan: LaserScan,
+        select: str | Sequence[int] | npt.NDArray[np.integer] | None = None,
+        d: float = 0.7,
+        max_beams: int = 30,
+        weights: npt.NDArray[np.float64] | None = None,
+        gamma: float = 0.99,
+        raycaster: str | None = None,
+    ) -> tuple[npt.NDArray[np.float64], int]: ...
+
+def select_beams(
+    scan: LaserScan,
+    method: str = "sieve",
+    d: float = 0.7,
+    max_beams: int = 30,
+    keep_max_range: bool = False,
+) -> npt.NDArray[np.int64]: ...
+def learn_beam_model(
+    grid: OccupancyGrid,
+    scans: Sequence[LaserScan],
+    poses: npt.ArrayLike,
+    raycaster: str | None = None,
+    max_iterations: int = 500,
+    tolerance: float = 1e-07,
+) -> BeamModel: ...
+def peak_ratio(
+    grid: OccupancyGrid,
+    scans: Sequence[LaserScan],
+    poses: npt.ArrayLike,
+    d: float | Sequence[float] | None = None,
+    model: BeamModel | LikelihoodFieldModel | None = None,
+    min_separation: float = 0.0,
+    raycaster: str | None = None,
+) -> dict[str, npt.NDArray[np.float64] | npt.NDArray[np.int64]]: ...
 
 # --- raycast -------------------------------------------------------------------------------
 
