@@ -1,0 +1,124 @@
+"""``sievemcl simulate WORLD --path figure8 --out run``: a simulator run written to disk.
+
+Writes into ``--out`` (created; must be empty or absent): ``map.yaml`` + ``map.pgm`` (the
+localizer's map), ``world.yaml`` (the world as simulated), ``bag/`` (a ROS 2 bag with ``/scan``,
+``/odom``, ``/tf``, ``/tf_static``, ``/ground_truth``; needs ``pip install sievemcl[bag]``) and
+``run.png`` (world, map and driven path).
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from sievemcl.errors import ConfigError
+
+
+def run(args: argparse.Namespace) -> int:
+    """Runs the ``simulate`` subcommand."""
+    from sievemcl.sim import BUILTIN_WORLDS, simulate
+
+    out = Path(args.out)
+    if out.exists() and (not out.is_dir() or any(out.iterdir())):
+        raise ConfigError(f"--out: {out} exists and is not an empty directory")
+    if not args.no_bag:
+        try:
+            import rosbags  # noqa: F401
+        except ImportError:
+            raise ConfigError(
+                "--no-bag not given, but writing the bag needs the optional 'rosbags' package: "
+                "pip install 'sievemcl[bag]'"
+            ) from None
+    config = {
+        "speed": args.speed,
+        "scan_rate": args.scan_rate,
+        "odom_rate": args.odom_rate,
+        "map_resolution": args.map_resolution,
+        "laser_sigma": args.laser_sigma,
+        "laser_p_dropout": args.laser_p_dropout,
+        "laser_p_short": args.laser_p_short,
+        "laser_beams": args.laser_beams,
+        "laser_range_max": args.laser_range_max,
+    }
+    if args.odom_alphas is not None:
+        config["odom_alphas"] = tuple(args.odom_alphas)
+    log = simulate(
+        args.world,
+        path=args.path,
+        duration=args.duration,
+        seed=args.seed,
+        path_mode=args.path_mode,
+        **config,
+    )
+    out.mkdir(parents=True, exist_ok=True)
+    log.map.to_yaml(out / "map.yaml")
+    log.world.to_yaml(out / "world.yaml")
+    written = ["map.yaml", "map.pgm", "world.yaml"]
+    if not args.no_bag:
+        from sievemcl.io.rosbag2 import write_bag
+
+        write_bag(log, out / "bag")
+        written.append("bag/")
+    if not args.no_png:
+        from sievemcl.sim.render import render_png
+
+        render_png(log, out / "run.png")
+        written.append("run.png")
+    name = args.world if args.world in BUILTIN_WORLDS else Path(args.world).name
+    print(
+        f"simulated {log.duration:g} s of {name} ({len(log)} scans, seed {log.seed}) "
+        f"into {out}: {', '.join(written)}"
+    )
+    return 0
+
+
+def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    """Adds the ``simulate`` subcommand."""
+    p = sub.add_parser(
+        "simulate",
+        help="simulate a run in a 2D world and write the map, a ROS 2 bag and a PNG",
+        description=(
+            "Simulate a differential-drive robot with a laser scanner in WORLD (a built-in world "
+            "'paper-empty', 'paper-static', 'paper-moving', or a world YAML file) and write the "
+            "localizer's map, a ROS 2 bag and a picture into --out."
+        ),
+    )
+    p.add_argument("world", metavar="WORLD", help="built-in world name or world YAML file")
+    p.add_argument(
+        "--path",
+        default="figure8",
+        help="figure8, c-shape, static, or a waypoint file (default figure8)",
+    )
+    p.add_argument(
+        "--path-mode",
+        choices=("once", "loop", "back-and-forth"),
+        default=None,
+        help="end behaviour of a waypoint path (default: the file's, else once)",
+    )
+    p.add_argument("--out", required=True, help="output directory (created; must be empty)")
+    p.add_argument("--duration", type=float, default=60.0, help="simulated time [s] (60)")
+    p.add_argument("--seed", type=int, default=0, help="random seed (0)")
+    p.add_argument("--speed", type=float, default=1.0, help="robot speed [m/s] (1.0)")
+    p.add_argument("--scan-rate", type=float, default=10.0, help="scan rate [Hz] (10)")
+    p.add_argument("--odom-rate", type=float, default=10.0, help="odometry rate [Hz] (10)")
+    p.add_argument(
+        "--odom-alphas",
+        type=float,
+        nargs=4,
+        metavar=("A1", "A2", "A3", "A4"),
+        default=None,
+        help="diff motion model noise α1..α4 (0.005 0.001 0.005 0.001)",
+    )
+    p.add_argument("--map-resolution", type=float, default=0.05, help="map cell [m] (0.05)")
+    p.add_argument("--laser-beams", type=int, default=181, help="beams per scan (181)")
+    p.add_argument("--laser-range-max", type=float, default=8.0, help="max range [m] (8)")
+    p.add_argument("--laser-sigma", type=float, default=0.01, help="range noise σ [m] (0.01)")
+    p.add_argument(
+        "--laser-p-dropout", type=float, default=0.0, help="max-range dropout probability (0)"
+    )
+    p.add_argument(
+        "--laser-p-short", type=float, default=0.0, help="spurious short reading probability (0)"
+    )
+    p.add_argument("--no-bag", action="store_true", help="do not write the ROS 2 bag")
+    p.add_argument("--no-png", action="store_true", help="do not draw run.png")
+    p.set_defaults(func=run)
