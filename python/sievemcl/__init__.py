@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from sievemcl import _core
+from sievemcl.config import Config
 from sievemcl.errors import (
     ConfigError,
     LogError,
@@ -11,6 +12,7 @@ from sievemcl.errors import (
     SievemclError,
     WorldError,
 )
+from sievemcl.localizer import Estimate, Localizer, kld_sample_bound
 from sievemcl.maps import OccupancyGrid
 
 LaserScan = _core.LaserScan
@@ -24,15 +26,19 @@ __version__: str = _core.__version__
 
 __all__ = [
     "BeamModel",
+    "Config",
     "ConfigError",
+    "Estimate",
     "LaserScan",
     "LikelihoodFieldModel",
+    "Localizer",
     "LogError",
     "MapError",
     "OccupancyGrid",
     "ScanError",
     "SievemclError",
     "WorldError",
+    "kld_sample_bound",
     "learn_beam_model",
     "peak_ratio",
     "select_beams",

@@ -486,7 +486,16 @@ impl Config {
             cfg.set(canon, key, &value)?;
             seen.insert(canon, (key.to_string(), value));
         }
-        cfg.validate()?;
+        // Range errors name the key as the user spelled it (`kld_z`, not `pf_z`).
+        cfg.validate().map_err(|e| match e {
+            Error::Config { key, reason } => match seen.get(key.as_str()) {
+                Some((given, _)) if *given != key => {
+                    Error::config(given.clone(), format!("{reason} (nav2 `{key}`)"))
+                }
+                _ => Error::Config { key, reason },
+            },
+            other => other,
+        })?;
         Ok((cfg, report))
     }
 

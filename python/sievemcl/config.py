@@ -1,0 +1,102 @@
+"""Reading ROS 1 amcl and nav2 parameter files for :class:`sievemcl.Config`.
+
+The configuration itself — names, defaults, validation — lives in the Rust core
+(``sievemcl._core.Config``); this module only turns a parameter file into ``(key, value)`` pairs.
+
+Accepted layouts:
+
+- ROS 1 amcl, flat: ``min_particles: 500`` … (what ``rosparam dump`` writes for the node);
+- ROS 1 amcl under the node name: ``amcl: {min_particles: 500, …}``;
+- nav2: ``amcl: {ros__parameters: {min_particles: 500, …}}``, also under a namespace.
+
+Nested mappings inside the parameters (nav2's ``initial_pose: {x: …, yaw: …}``) become dotted
+keys (``initial_pose.x``), which the core reports as ignored ROS plumbing.
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Any
+
+import yaml
+
+from sievemcl import _core
+from sievemcl.errors import ConfigError
+
+Config = _core.Config
+
+_ROS_PARAMETERS = "ros__parameters"
+
+
+def _find_parameters(doc: Any, source: str) -> dict[str, Any]:
+    """The mapping of parameters inside a parsed parameter file."""
+    if not isinstance(doc, dict):
+        raise ConfigError(f"{source}: expected a mapping of parameters, got {type(doc).__name__}")
+    known = set(_core.Config().to_dict())
+    # Flat ROS 1 file: parameter names at the top level.
+    if any(isinstance(k, str) and k in known for k in doc):
+        return doc
+    # nav2 (`<node>: ros__parameters:`), possibly below namespaces; ROS 1 under a node name.
+    # Prefer a node called `amcl`, then the only candidate.
+    candidates: list[tuple[str, dict[str, Any]]] = []
+
+    def walk(d: dict[str, Any], path: str, depth: int) -> None:
+        for k, v in d.items():
+            if not isinstance(v, dict) or depth > 4:
+                continue
+            name = f"{path}/{k}" if path else str(k)
+            params = v.get(_ROS_PARAMETERS)
+            if isinstance(params, dict):
+                # A nav2 node; only one with filter parameters can be amcl's.
+                if any(isinstance(kk, str) and kk in known for kk in params):
+                    candidates.append((name, params))
+            elif any(isinstance(kk, str) and kk in known for kk in v):
+                candidates.append((name, v))
+            else:
+                walk(v, name, depth + 1)
+
+    walk(doc, "", 0)
+    if not candidates:
+        raise ConfigError(
+            f"{source}: no amcl parameters found (flat, `amcl:` or `ros__parameters:`)"
+        )
+    amcl = [c for c in candidates if c[0].split("/")[-1] == "amcl"]
+    if len(amcl) == 1:
+        return amcl[0][1]
+    if len(candidates) == 1:
+        return candidates[0][1]
+    names = ", ".join(c[0] for c in candidates)
+    raise ConfigError(
+        f"{source}: several parameter sets ({names}); expected one, or one named amcl"
+    )
+
+
+def _flatten(d: dict[str, Any], prefix: str = "") -> list[tuple[str, Any]]:
+    out: list[tuple[str, Any]] = []
+    for k, v in d.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, dict):
+            out.extend(_flatten(v, key + "."))
+        else:
+            out.append((key, v))
+    return out
+
+
+def read_parameter_file(path: str | os.PathLike[str]) -> tuple[list[tuple[str, Any]], str]:
+    """The ``(key, value)`` pairs of an amcl / nav2 parameter file, and its name for messages.
+
+    Raises :class:`sievemcl.ConfigError` naming the file when it cannot be read or parsed.
+    """
+    source = os.fspath(path)
+    try:
+        with open(source, encoding="utf-8") as f:
+            doc = yaml.safe_load(f)
+    except OSError as e:
+        raise ConfigError(f"{source}: cannot read: {e.strerror or e}") from e
+    except yaml.YAMLError as e:
+        raise ConfigError(f"{source}: not valid YAML: {e}") from e
+    params = _find_parameters(doc, source)
+    return _flatten(params), source
+
+
+__all__ = ["Config", "read_parameter_file"]

@@ -1,0 +1,15 @@
+"""The localizer: :class:`Localizer`, :class:`Estimate` and :func:`kld_sample_bound`.
+
+``Localizer(grid, config)`` runs Monte Carlo localization (amcl's update cycle with sievemcl's
+observation models and beam selectors) in the Rust core; ``update`` releases the GIL.
+"""
+
+from __future__ import annotations
+
+from sievemcl import _core
+
+Localizer = _core.Localizer
+Estimate = _core.Estimate
+kld_sample_bound = _core.kld_sample_bound
+
+__all__ = ["Estimate", "Localizer", "kld_sample_bound"]

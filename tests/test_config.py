@@ -1,0 +1,158 @@
+"""sievemcl.Config: keyword construction, ROS 1 / nav2 parameter files, validation, reporting."""
+
+from __future__ import annotations
+
+import math
+import warnings
+from pathlib import Path
+
+import pytest
+
+import sievemcl
+from sievemcl import Config, ConfigError
+
+DATA = Path(__file__).parent / "data" / "config"
+DOCS = Path(__file__).parent.parent / "docs" / "config.md"
+
+
+def test_defaults_are_nav2_except_recovery_and_pf_z():
+    c = Config()
+    assert (c.min_particles, c.max_particles) == (500, 2000)
+    assert (c.pf_err, c.update_min_d, c.update_min_a) == (0.05, 0.25, 0.2)
+    assert c.laser_model_type == "likelihood_field"
+    assert c.robot_model_type == "diff-corrected"
+    assert (c.z_hit, c.z_short, c.z_max, c.z_rand) == (0.5, 0.05, 0.05, 0.5)
+    assert [c.alpha1, c.alpha2, c.alpha3, c.alpha4, c.alpha5] == [0.2] * 5
+    assert c.max_beams == 60
+    # Ours: recovery on, a real quantile for pf_z.
+    assert (c.recovery_alpha_slow, c.recovery_alpha_fast) == (0.001, 0.1)
+    assert c.pf_z == 3.0
+    assert c.unknown_keys == [] and c.ignored_keys == []
+
+
+def test_keywords_and_synonyms():
+    c = Config(min_particles=500, laser_model_type="beam")
+    assert c.min_particles == 500 and c.laser_model_type == "beam"
+    # The beam model's weights default to values that sum to 1.
+    assert math.isclose(c.z_hit + c.z_short + c.z_max + c.z_rand, 1.0)
+    c = Config(laser_z_hit=0.7, odom_alpha1=0.05, kld_z=0.99, odom_model_type="omni")
+    assert (c.z_hit, c.alpha1, c.pf_z, c.robot_model_type) == (0.7, 0.05, 0.99, "omni")
+    # Reading a synonym reads the same parameter.
+    assert c.kld_z == c.pf_z and c.laser_z_hit == c.z_hit
+    assert Config(robot_model_type="nav2_amcl::DifferentialMotionModel").robot_model_type == (
+        "diff-corrected"
+    )
+    with pytest.raises(AttributeError):
+        _ = c.no_such_parameter
+
+
+def test_unknown_keys_warn_and_are_listed():
+    with pytest.warns(UserWarning, match="frobnicate"):
+        c = Config(min_particles=200, frobnicate=3)
+    assert c.unknown_keys == ["frobnicate"]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        c = Config(base_frame_id="base_link")  # ROS plumbing: ignored, no warning
+    assert c.ignored_keys == ["base_frame_id"]
+
+
+@pytest.mark.parametrize(
+    ("fields", "key"),
+    [
+        ({"min_particles": -5}, "min_particles"),
+        ({"min_particles": 900, "max_particles": 800}, "max_particles"),
+        ({"pf_err": 0.0}, "pf_err"),
+        ({"kld_z": -1.0}, "kld_z"),
+        ({"laser_model_type": "sonar"}, "laser_model_type"),
+        ({"odom_model_type": "tank"}, "odom_model_type"),
+        ({"beam_selection": "lucky"}, "beam_selection"),
+        ({"sieve_distance": -0.1}, "sieve_distance"),
+        ({"sigma_hit": 0.0}, "sigma_hit"),
+        ({"alpha3": -0.2}, "alpha3"),
+        ({"do_beamskip": "maybe"}, "do_beamskip"),
+        ({"min_particles": "many"}, "min_particles"),
+        ({"max_beams": 1}, "max_beams"),
+        ({"threads": -1}, "threads"),
+        ({"raycast_method": "magic"}, "raycast_method"),
+        ({"laser_model_type": "beam", "z_hit": 0.95}, "z_hit"),
+    ],
+)
+def test_invalid_values_raise_config_error_naming_the_key(fields, key):
+    with pytest.raises(ConfigError, match=key) as info:
+        Config(**fields)
+    assert isinstance(info.value, ValueError)
+
+
+def test_conflicting_synonyms():
+    with pytest.raises(ConfigError, match="twice"):
+        Config(z_hit=0.5, laser_z_hit=0.6)
+    assert Config(z_hit=0.5, laser_z_hit=0.5).z_hit == 0.5
+
+
+def test_ros1_flat_file():
+    c = Config.from_yaml(DATA / "amcl_ros1.yaml")
+    assert (c.min_particles, c.max_particles, c.pf_err, c.pf_z) == (100, 5000, 0.01, 0.99)
+    assert c.resample_interval == 2 and c.max_beams == 30
+    assert c.robot_model_type == "diff"  # ROS 1's original model, variance as std-dev
+    assert (c.z_hit, c.z_short, c.z_rand) == (0.95, 0.1, 0.05)
+    assert (c.recovery_alpha_slow, c.recovery_alpha_fast) == (0.0, 0.0)
+    assert c.laser_max_range == -1.0
+    assert c.unknown_keys == []
+    assert "base_frame_id" in c.ignored_keys and "initial_pose_x" in c.ignored_keys
+    assert c.source.endswith("amcl_ros1.yaml")
+
+
+def test_ros1_file_under_node_name_reports_unknown_key():
+    with pytest.warns(UserWarning, match="laser_topic"):
+        c = Config.from_yaml(str(DATA / "amcl_ros1_node.yaml"))
+    assert c.unknown_keys == ["laser_topic"]
+    assert c.laser_model_type == "beam" and c.z_hit == 0.8 and c.sigma_hit == 0.15
+    assert c.robot_model_type == "omni-corrected" and c.alpha5 == 0.02
+    assert (c.pf_err, c.pf_z) == (0.02, 2.33)
+
+
+def test_nav2_file():
+    c = Config.from_yaml(DATA / "nav2_params.yaml")
+    assert c.robot_model_type == "nav2_amcl::OmniMotionModel"
+    assert (c.min_particles, c.max_particles, c.pf_z) == (500, 2000, 0.99)
+    assert c.beam_selection == "sieve" and c.sieve_distance == 0.5 and c.seed == 7
+    assert c.unknown_keys == []
+    assert {"initial_pose.x", "initial_pose.yaw", "use_sim_time"} <= set(c.ignored_keys)
+
+
+def test_file_errors_name_file_and_key(tmp_path):
+    with pytest.raises(ConfigError, match=r"pf_err.*bad_value\.yaml"):
+        Config.from_yaml(DATA / "bad_value.yaml")
+    with pytest.raises(ConfigError, match=r"z_hit.*beam_weights_bad\.yaml"):
+        Config.from_yaml(DATA / "beam_weights_bad.yaml")
+    with pytest.raises(ConfigError, match="cannot read"):
+        Config.from_yaml(tmp_path / "missing.yaml")
+    bad = tmp_path / "broken.yaml"
+    bad.write_text("amcl: [unclosed\n")
+    with pytest.raises(ConfigError, match="broken.yaml"):
+        Config.from_yaml(bad)
+    other = tmp_path / "other.yaml"
+    other.write_text("planner:\n  ros__parameters:\n    tolerance: 0.5\n")
+    with pytest.raises(ConfigError, match="no amcl parameters"):
+        Config.from_yaml(other)
+
+
+def test_replace_and_to_dict_round_trip():
+    c = Config(min_particles=100, laser_model_type="beam")
+    d = c.replace(max_particles=700)
+    assert (d.min_particles, d.max_particles, d.laser_model_type) == (100, 700, "beam")
+    # Every key of to_dict() builds an equal config.
+    assert Config(**c.to_dict()) == c
+    with pytest.raises(ConfigError, match="max_particles"):
+        c.replace(max_particles=50)
+
+
+def test_every_parameter_is_documented():
+    text = DOCS.read_text(encoding="utf-8")
+    missing = [k for k in Config().to_dict() if f"`{k}`" not in text]
+    assert not missing, f"docs/config.md lacks {missing}"
+
+
+def test_exports():
+    assert sievemcl.Config is Config
+    assert {"Config", "Localizer", "Estimate", "kld_sample_bound"} <= set(sievemcl.__all__)
