@@ -122,9 +122,14 @@ fn free_poses(grid: &OccupancyGrid, n: usize, seed: u64) -> Vec<Pose2> {
 struct Setup {
     grid: OccupancyGrid,
     scan: LaserScan,
+    /// Poses spread over the whole map (global localization).
     x: Vec<f64>,
     y: Vec<f64>,
     yaw: Vec<f64>,
+    /// Poses within ±0.25 m, ±0.1 rad of the scan's pose (tracking).
+    cx: Vec<f64>,
+    cy: Vec<f64>,
+    cyaw: Vec<f64>,
 }
 
 fn setup() -> Setup {
@@ -138,7 +143,14 @@ fn setup() -> Setup {
     let scan = LaserScan::new(ranges, -PI, inc, 0.0, RANGE_MAX, Pose2::IDENTITY)
         .unwrap_or_else(|e| panic!("{e}"));
     let poses = free_poses(&grid, 5000, 99);
+    let jitter = |i: usize, k: u64| {
+        let h = (i as u64 + 1).wrapping_mul(0x9e37_79b9_7f4a_7c15).wrapping_add(k).rotate_left(17);
+        ((h >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+    };
     Setup {
+        cx: (0..5000).map(|i| truth.x + 0.25 * jitter(i, 1)).collect(),
+        cy: (0..5000).map(|i| truth.y + 0.25 * jitter(i, 2)).collect(),
+        cyaw: (0..5000).map(|i| truth.yaw + 0.1 * jitter(i, 3)).collect(),
         x: poses.iter().map(|p| p.x).collect(),
         y: poses.iter().map(|p| p.y).collect(),
         yaw: poses.iter().map(|p| p.yaw).collect(),
@@ -163,15 +175,21 @@ fn bench_models(c: &mut Criterion) {
         let lf = LikelihoodField::new(&s.grid, LikelihoodFieldParams::default(), combine)
             .unwrap_or_else(|e| panic!("{e}"));
         let name = if combine == Combine::PRODUCT { "product" } else { "amcl" };
-        for n in [1000usize, 5000] {
-            let poses = PoseSlice { x: &s.x[..n], y: &s.y[..n], yaw: &s.yaw[..n] };
-            let mut out = vec![0.0; n];
-            g.throughput(Throughput::Elements((n * M) as u64));
-            g.bench_with_input(BenchmarkId::new(name, n), &n, |b, _| {
-                b.iter(|| {
-                    pool.install(|| lf.log_likelihoods(&s.scan, black_box(&all), poses, &mut out))
-                })
-            });
+        for (spread, x, y, yaw) in
+            [("spread", &s.x, &s.y, &s.yaw), ("clustered", &s.cx, &s.cy, &s.cyaw)]
+        {
+            for n in [1000usize, 5000] {
+                let poses = PoseSlice { x: &x[..n], y: &y[..n], yaw: &yaw[..n] };
+                let mut out = vec![0.0; n];
+                g.throughput(Throughput::Elements((n * M) as u64));
+                g.bench_with_input(BenchmarkId::new(format!("{name}/{spread}"), n), &n, |b, _| {
+                    b.iter(|| {
+                        pool.install(|| {
+                            lf.log_likelihoods(&s.scan, black_box(&all), poses, &mut out)
+                        })
+                    })
+                });
+            }
         }
     }
     g.finish();
@@ -187,19 +205,51 @@ fn bench_models(c: &mut Criterion) {
                 continue;
             }
         };
-        let model = BeamModel::new(BeamModelParams::default(), caster, Combine::PRODUCT)
+        let model = BeamModel::new(BeamModelParams::default(), caster.clone(), Combine::PRODUCT)
             .unwrap_or_else(|e| panic!("{e}"));
-        for n in [1000usize, 5000] {
-            let poses = PoseSlice { x: &s.x[..n], y: &s.y[..n], yaw: &s.yaw[..n] };
-            let mut out = vec![0.0; n];
-            g.throughput(Throughput::Elements((n * valid.len()) as u64));
-            g.bench_with_input(BenchmarkId::new(method.name(), n), &n, |b, _| {
-                b.iter(|| {
-                    pool.install(|| {
-                        model.log_likelihoods(&s.scan, black_box(&valid), poses, &mut out)
-                    })
-                })
-            });
+        let angles: Vec<f64> = valid.iter().map(|&k| s.scan.beam_angle(k)).collect();
+        for (spread, x, y, yaw) in
+            [("spread", &s.x, &s.y, &s.yaw), ("clustered", &s.cx, &s.cy, &s.cyaw)]
+        {
+            for n in [1000usize, 5000] {
+                let poses = PoseSlice { x: &x[..n], y: &y[..n], yaw: &yaw[..n] };
+                let mut out = vec![0.0; n];
+                g.throughput(Throughput::Elements((n * valid.len()) as u64));
+                g.bench_with_input(
+                    BenchmarkId::new(format!("{}/{spread}", method.name()), n),
+                    &n,
+                    |b, _| {
+                        b.iter(|| {
+                            pool.install(|| {
+                                model.log_likelihoods(&s.scan, black_box(&valid), poses, &mut out)
+                            })
+                        })
+                    },
+                );
+                // Reference: the ray casts alone (same poses and beams), to show the model's
+                // own cost per beam·particle.
+                if n == 5000 {
+                    let mut buf = vec![0f32; angles.len()];
+                    g.bench_with_input(
+                        BenchmarkId::new(format!("{}/{spread}/casts_only", method.name()), n),
+                        &n,
+                        |b, _| {
+                            b.iter(|| {
+                                for i in 0..n {
+                                    caster.cast_pose(
+                                        x[i],
+                                        y[i],
+                                        yaw[i],
+                                        black_box(&angles),
+                                        &mut buf,
+                                    );
+                                }
+                                buf[0]
+                            })
+                        },
+                    );
+                }
+            }
         }
     }
     g.finish();

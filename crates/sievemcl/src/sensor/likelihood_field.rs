@@ -173,6 +173,139 @@ fn laser_in_grid(field: &Field, laser: Pose2) -> (f64, f64, f64, f64) {
     (gx, gy, c, s)
 }
 
+/// Added to grid coordinates [cells] before truncating to an index: `as i64` truncates toward
+/// zero, which is a floor for the shifted (positive) values of any end point less than 2²⁰
+/// cells off the grid; farther ones stay off the grid either way. NaN becomes 0 − offset: off.
+const GRID_OFFSET: f64 = (1u32 << 20) as f64;
+
+/// A laser pose in shifted grid coordinates: origin `(gx, gy)` [cells] + [`GRID_OFFSET`], and the
+/// cosine and sine of its heading relative to the grid axes.
+#[derive(Clone, Copy)]
+struct GridPose {
+    gx: f64,
+    gy: f64,
+    co: f64,
+    si: f64,
+}
+
+/// Writes the linear cell index of every end point of `e` seen from `g` into `idx`, or
+/// `sentinel` for end points off the grid. Branch-free so that it vectorises; on x86_64 an AVX2
+/// build of the same code is picked at run time (bench `likelihood_field`: the kernel is
+/// compute-bound, clustered and spread particles run at the same speed). No FMA contraction:
+/// both builds give the same indices.
+#[inline]
+fn cell_indices(e: &Endpoints, g: GridPose, w: u32, h: u32, sentinel: u32, idx: &mut [u32]) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2 (checked just above).
+            unsafe { cell_indices_avx2(e, g, w, h, sentinel, idx) };
+            return;
+        }
+    }
+    cell_indices_generic(e, g, w, h, sentinel, idx);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn cell_indices_avx2(
+    e: &Endpoints,
+    g: GridPose,
+    w: u32,
+    h: u32,
+    sentinel: u32,
+    idx: &mut [u32],
+) {
+    cell_indices_generic(e, g, w, h, sentinel, idx)
+}
+
+#[inline(always)]
+#[allow(clippy::manual_clamp)] // `clamp` would keep NaN; `max(0.0)` maps it to 0 (off the grid).
+fn cell_indices_generic(
+    e: &Endpoints,
+    g: GridPose,
+    w: u32,
+    h: u32,
+    sentinel: u32,
+    idx: &mut [u32],
+) {
+    const OFF: i32 = 1 << 20;
+    const HIGH: f64 = (1u32 << 30) as f64;
+    for ((o, &x), &y) in idx.iter_mut().zip(&e.ex).zip(&e.ey) {
+        // Clamped to [0, 2³⁰] (NaN → 0), both far off the grid after the shift back, so the
+        // truncating conversion below is in range; the plain saturating `as` does not vectorise.
+        let cx = (g.gx + g.co * x - g.si * y).max(0.0).min(HIGH);
+        let cy = (g.gy + g.si * x + g.co * y).max(0.0).min(HIGH);
+        // SAFETY: cx, cy are finite and in [0, 2³⁰], inside i32's range.
+        let (cx, cy): (i32, i32) = unsafe { (cx.to_int_unchecked(), cy.to_int_unchecked()) };
+        // The unsigned compare also rejects negative cells.
+        let col = cx.wrapping_sub(OFF) as u32;
+        let row = cy.wrapping_sub(OFF) as u32;
+        *o = if col < w && row < h { row * w + col } else { sentinel };
+    }
+}
+
+/// `Σ_j terms[idx[j]]` in f64, accumulated in eight lanes (`j mod 8`) reduced in a fixed order,
+/// so the AVX2 gather path and the portable path give identical bits. Eight partial sums also
+/// break the add latency chain (bench `likelihood_field`). Every index must be in bounds.
+#[inline]
+fn sum_terms(terms: &[f32], idx: &[u32]) -> f64 {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") {
+            if let Some(&max) = idx.iter().max() {
+                assert!((max as usize) < terms.len(), "cell index out of bounds");
+            }
+            // SAFETY: AVX2 is available and every index is in bounds (asserted above; the
+            // indices come from `cell_indices`, which only writes on-grid cells or the sentinel).
+            return unsafe { sum_terms_avx2(terms, idx) };
+        }
+    }
+    sum_terms_generic(terms, idx)
+}
+
+#[inline(always)]
+fn reduce8(s: [f64; 8]) -> f64 {
+    ((s[0] + s[1]) + (s[2] + s[3])) + ((s[4] + s[5]) + (s[6] + s[7]))
+}
+
+fn sum_terms_generic(terms: &[f32], idx: &[u32]) -> f64 {
+    let mut acc = [0.0f64; 8];
+    let mut blocks = idx.chunks_exact(8);
+    for b in &mut blocks {
+        for (a, &k) in acc.iter_mut().zip(b) {
+            *a += terms[k as usize] as f64;
+        }
+    }
+    for (a, &k) in acc.iter_mut().zip(blocks.remainder()) {
+        *a += terms[k as usize] as f64;
+    }
+    reduce8(acc)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn sum_terms_avx2(terms: &[f32], idx: &[u32]) -> f64 {
+    use std::arch::x86_64::*;
+    let mut lo = _mm256_setzero_pd();
+    let mut hi = _mm256_setzero_pd();
+    let mut blocks = idx.chunks_exact(8);
+    for b in &mut blocks {
+        let vi = _mm256_loadu_si256(b.as_ptr() as *const __m256i);
+        // Gathers eight f32 terms; the caller guarantees every index is in bounds.
+        let v = _mm256_i32gather_ps::<4>(terms.as_ptr(), vi);
+        lo = _mm256_add_pd(lo, _mm256_cvtps_pd(_mm256_castps256_ps128(v)));
+        hi = _mm256_add_pd(hi, _mm256_cvtps_pd(_mm256_extractf128_ps::<1>(v)));
+    }
+    let mut acc = [0.0f64; 8];
+    _mm256_storeu_pd(acc.as_mut_ptr(), lo);
+    _mm256_storeu_pd(acc.as_mut_ptr().add(4), hi);
+    for (a, &k) in acc.iter_mut().zip(blocks.remainder()) {
+        *a += terms[k as usize] as f64;
+    }
+    reduce8(acc)
+}
+
 /// Per-cell combination terms for one `z_max`, cached between scans of the same sensor.
 struct TermTable {
     z_max: f64,
@@ -252,9 +385,16 @@ impl LikelihoodField {
             }
         }
         let term = |d: f64| self.combine.term(self.params.likelihood(d, z_max)) as f32;
-        let terms: Arc<Vec<f32>> =
-            Arc::new(self.field.dist.iter().map(|&d| term(d as f64)).collect());
         let off_map = term(self.params.max_dist);
+        // One term per cell, then the off-map term as a sentinel read by off-grid end points.
+        let terms: Arc<Vec<f32>> = Arc::new(
+            self.field
+                .dist
+                .iter()
+                .map(|&d| term(d as f64))
+                .chain(std::iter::once(off_map))
+                .collect(),
+        );
         *guard = Some(TermTable { z_max, terms: Arc::clone(&terms), off_map });
         (terms, off_map)
     }
@@ -287,28 +427,24 @@ impl ObservationModel for LikelihoodField {
         poses: PoseSlice<'_>,
         out: &mut [f64],
     ) -> u64 {
-        let (terms, off_map) = self.terms(scan.range_max());
+        let (terms, _) = self.terms(scan.range_max());
         let e = endpoints(scan, beams, self.field.resolution);
         let blf = scan.base_from_laser();
         let n = poses.len().min(out.len());
         let (field, combine) = (&self.field, self.combine);
         let terms: &[f32] = &terms;
+        let (w, h) = (field.width as u32, field.height as u32);
+        let sentinel = (terms.len() - 1) as u32;
+        let nb = e.ex.len();
         out[..n].par_chunks_mut(CHUNK).enumerate().for_each(|(c, chunk)| {
+            // One index buffer per chunk, none per particle.
+            let mut idx = vec![0u32; nb];
             for (o, i) in chunk.iter_mut().zip(c * CHUNK..) {
                 let (gx, gy, co, si) = laser_in_grid(field, laser_pose(poses, i, blf));
-                let mut acc = combine.start();
-                // Hot loop: no allocation, no branch but the bounds check (bench
-                // `likelihood_field` in benches/sensor.rs).
-                for (&ex, &ey) in e.ex.iter().zip(&e.ey) {
-                    let x = gx + co * ex - si * ey;
-                    let y = gy + si * ex + co * ey;
-                    let t = match field.cell_of_grid(x, y) {
-                        Some(idx) => terms[idx],
-                        None => off_map,
-                    };
-                    acc += t as f64;
-                }
-                *o = combine.finish(acc);
+                let g = GridPose { gx: gx + GRID_OFFSET, gy: gy + GRID_OFFSET, co, si };
+                cell_indices(&e, g, w, h, sentinel, &mut idx);
+                let sum = sum_terms(terms, &idx);
+                *o = combine.finish(combine.start() + sum);
             }
         });
         0
