@@ -1,0 +1,81 @@
+"""``sievemcl reproduce``: the paper's experiments in the built-in simulator, one command."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+from pathlib import Path
+from typing import Any
+
+
+def run(args: argparse.Namespace) -> int:
+    """Runs the reproduction and prints where the report is."""
+    from sievemcl.experiments import paper
+
+    spec = paper.PRESETS["full" if args.full else "quick"]
+    over: dict[str, Any] = {}
+    if args.seeds is not None:
+        if args.seeds < 1:
+            raise SystemExit("sievemcl reproduce: error: --seeds must be >= 1")
+        over["seeds"] = tuple(range(1, args.seeds + 1))
+    if args.duration is not None:
+        over["duration"] = args.duration
+    if args.d is not None:
+        over["d_values"] = tuple(sorted({0.0, *args.d}))
+    if args.groups is not None:
+        over["groups"] = tuple(args.groups)
+    if args.paths is not None:
+        over["paths"] = tuple(args.paths)
+    if args.no_distance_filter:
+        over["distance_filter"] = False
+    spec = dataclasses.replace(spec, **over)
+    try:
+        spec.validate()
+    except ValueError as exc:
+        raise SystemExit(f"sievemcl reproduce: error: {exc}") from None
+    n = len(paper.tasks_of(spec))
+    print(
+        f"sievemcl reproduce ({spec.name}): {n} runs, {len(spec.groups)} groups × "
+        f"{len(spec.paths)} paths × {len(spec.seeds)} seed(s), {spec.duration:g} s each",
+        flush=True,
+    )
+
+    def progress(i: int, total: int, r: dict[str, Any]) -> None:
+        if not args.quiet:
+            print(
+                f"  [{i:3d}/{total}] {r['group']:>6} {r['path']:>8} seed {r['seed']} "
+                f"{r['label']:>15}: trans {r['trans_err_mean']:.3f} m, rot "
+                f"{r['rot_err_mean']:.3f} rad, {r['rays_cast']} ray casts ({r['wall_time']:.1f} s)",
+                flush=True,
+            )
+
+    files = paper.reproduce(spec, Path(args.out), workers=args.workers, progress=progress)
+    print(f"report: {files['report']}")
+    t1 = Path(files["table1"]).read_text().strip().splitlines()[1:]
+    for line in t1:
+        method, ours, theirs = line.split(",")
+        print(f"  ray casts, {method}: {float(ours):.3f} (paper {theirs})")
+    return 0
+
+
+def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    """Adds the ``reproduce`` subcommand."""
+    p = sub.add_parser(
+        "reproduce",
+        help="reproduce the paper's experiments in the built-in simulator",
+        description="Runs the paper's sweep (3 obstacle groups × 2 paths × sieve distances, "
+        "plus the distance filter) and writes CSVs, figures and report.md.",
+    )
+    size = p.add_mutually_exclusive_group()
+    size.add_argument("--quick", action="store_true", help="the quick size (default)")
+    size.add_argument("--full", action="store_true", help="the full sweep (5 seeds, 16 d values)")
+    p.add_argument("--out", default="reproduction", help="output folder (default: %(default)s)")
+    p.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
+    p.add_argument("--seeds", type=int, default=None, help="number of seeds (1..N)")
+    p.add_argument("--duration", type=float, default=None, help="seconds per run")
+    p.add_argument("--d", type=float, nargs="+", default=None, help="sieve distances [m]")
+    p.add_argument("--groups", nargs="+", choices=("empty", "static", "moving"), default=None)
+    p.add_argument("--paths", nargs="+", choices=("figure8", "c-shape"), default=None)
+    p.add_argument("--no-distance-filter", action="store_true", help="skip the distance filter")
+    p.add_argument("--quiet", action="store_true", help="no per-run lines")
+    p.set_defaults(func=run)
