@@ -1,0 +1,134 @@
+//! The filter's hot paths on one core: a full update (motion + likelihood field + resampling +
+//! estimate) for N ∈ {1k, 5k, 20k, 100k} particles and M = 360 beams, and resampling alone at
+//! N = 5000 (systematic at a fixed count; KLD-sampling with recovery injection).
+//!
+//! World: the simulator's `paper-static` room (10 m × 7 m, 0.05 m map); laser 360 beams over
+//! 360°, 8 m. Particles: a Gaussian cloud (σ 0.3 m, 0.2 rad) around the true pose, so the
+//! likelihoods are spread as in tracking. `Throughput::Elements(N)`: criterion reports
+//! particles per second. Every measurement runs in a one-thread rayon pool (`threads = 1`).
+
+use std::hint::black_box;
+use std::sync::Arc;
+
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
+use rand::SeedableRng;
+use rand_xoshiro::Xoshiro256PlusPlus;
+use sievemcl::filter::{Config, ConfigValue, Mcl, ParticleSet, ResampleParams, Resampler};
+use sievemcl::sim::{simulate, LaserConfig, Path, SimConfig, World};
+use sievemcl::Pose2;
+
+struct Setup {
+    map: Arc<sievemcl::OccupancyGrid>,
+    scan: sievemcl::sensor::LaserScan,
+    truth: Pose2,
+}
+
+fn setup() -> Setup {
+    let world = World::builtin("paper-static").expect("built-in world");
+    let path = Path::builtin("figure8", &world).expect("built-in path");
+    let laser =
+        LaserConfig { fov: 2.0 * std::f64::consts::PI, beams: 360, ..LaserConfig::default() };
+    let cfg = SimConfig { laser, ..SimConfig::default() };
+    let log = simulate(&world, &path, &cfg, 1.0, 1).expect("simulation");
+    Setup {
+        map: Arc::new(log.map.clone()),
+        scan: log.scan(5).expect("scan"),
+        truth: log.true_poses[5],
+    }
+}
+
+fn config(n: usize) -> Config {
+    let pairs: Vec<(&str, ConfigValue)> = vec![
+        ("min_particles", ConfigValue::Int(n as i64)),
+        ("max_particles", ConfigValue::Int(n as i64)),
+        ("beam_selection", "all".into()),
+        ("laser_model_type", "likelihood_field".into()),
+        ("combine", "product".into()),
+        ("update_min_d", ConfigValue::Float(0.0)),
+        ("update_min_a", ConfigValue::Float(0.0)),
+        ("threads", ConfigValue::Int(1)),
+        ("seed", ConfigValue::Int(1)),
+    ];
+    Config::from_pairs(pairs).expect("valid config").0
+}
+
+fn full_update(c: &mut Criterion) {
+    let s = setup();
+    let mut g = c.benchmark_group("filter_update_lf_m360");
+    g.sample_size(10);
+    g.measurement_time(std::time::Duration::from_secs(4));
+    for n in [1_000usize, 5_000, 20_000, 100_000] {
+        let mut mcl = Mcl::new(s.map.clone(), config(n)).expect("filter");
+        let cov = [[0.09, 0.0, 0.0], [0.0, 0.09, 0.0], [0.0, 0.0, 0.04]];
+        mcl.init_pose(s.truth, cov).expect("init");
+        let mut k = 0u64;
+        g.throughput(Throughput::Elements(n as u64));
+        g.bench_with_input(BenchmarkId::from_parameter(n), &n, |b, _| {
+            b.iter(|| {
+                // A small forward step each time, so every call runs the whole update.
+                k += 1;
+                let odom = Pose2::new(0.01 * k as f64, 0.0, 0.0);
+                let e = mcl.update(odom, &s.scan).expect("update");
+                black_box(e.pose)
+            })
+        });
+    }
+    g.finish();
+}
+
+fn spread_set(n: usize, seed: u64) -> ParticleSet {
+    use rand::Rng;
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+    let mut x = Vec::with_capacity(n);
+    let mut y = Vec::with_capacity(n);
+    let mut t = Vec::with_capacity(n);
+    let mut ll = Vec::with_capacity(n);
+    for _ in 0..n {
+        let (dx, dy, dt): (f64, f64, f64) =
+            (rng.random::<f64>() - 0.5, rng.random::<f64>() - 0.5, rng.random::<f64>() - 0.5);
+        x.push(5.0 + 2.0 * dx);
+        y.push(3.5 + 2.0 * dy);
+        t.push(dt);
+        // A peaked likelihood over the cloud, like a scan's.
+        ll.push(-20.0 * (dx * dx + dy * dy) - 5.0 * dt * dt);
+    }
+    let mut s = ParticleSet::from_poses(&x, &y, &t);
+    s.reweight(&ll);
+    s
+}
+
+fn resampling(c: &mut Criterion) {
+    let n = 5_000;
+    let template = spread_set(n, 3);
+    let mut g = c.benchmark_group("resample_5000");
+    g.throughput(Throughput::Elements(n as u64));
+    let fixed = ResampleParams { min_particles: n, max_particles: n, err: 0.05, z: 3.0 };
+    let kld = ResampleParams { min_particles: 500, max_particles: n, err: 0.05, z: 3.0 };
+    for (name, params, inject) in
+        [("systematic", fixed, 0.0), ("kld", kld, 0.0), ("kld_recovery_10pct", kld, 0.1)]
+    {
+        let mut r = Resampler::new();
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(7);
+        let mut set = template.clone();
+        g.bench_function(name, |b| {
+            b.iter(|| {
+                set.clone_from(&template);
+                let o =
+                    r.resample(&mut set, &params, inject, |_| Pose2::new(1.0, 1.0, 0.0), &mut rng);
+                black_box(o)
+            })
+        });
+    }
+    // The copy of the template alone, to subtract from the figures above.
+    let mut set = template.clone();
+    g.bench_function("copy_only", |b| {
+        b.iter(|| {
+            set.clone_from(&template);
+            black_box(set.len())
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, full_update, resampling);
+criterion_main!(benches);
