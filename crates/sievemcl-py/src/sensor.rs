@@ -10,7 +10,7 @@ use pyo3::types::PyDict;
 use sievemcl::raycast::{build_caster, ObstaclePolicy, RayCastConfig, RayCastMethod, RayCaster};
 use sievemcl::sensor::{
     learn_beam_model, peak_ratio, BeamModel, BeamModelParams, BeamSelection, BeamStatus, Combine,
-    EmOptions, HitNormaliser, LaserScan, LikelihoodField, LikelihoodFieldParams, ObservationModel,
+    EmOptions, LaserScan, LikelihoodField, LikelihoodFieldParams, Normaliser, ObservationModel,
     PoseSlice,
 };
 use sievemcl::{OccupancyGrid, Pose2};
@@ -342,7 +342,7 @@ impl PyBeamModel {
     ) -> PyResult<BeamModel> {
         let caster = caster_for(&self.cache, grid, raycaster, max_range)?;
         let m = BeamModel::new(self.params, caster, self.combine).py()?;
-        Ok(if self.exact_normaliser { m.with_normaliser(HitNormaliser::Exact) } else { m })
+        Ok(if self.exact_normaliser { m.with_normaliser(Normaliser::Exact) } else { m })
     }
 
     #[allow(clippy::too_many_arguments)]

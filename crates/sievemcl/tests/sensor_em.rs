@@ -159,7 +159,7 @@ fn peak_ratio_finds_the_true_pose_and_flattens_with_d() {
             LaserScan::new(ranges, 0.0, inc, 0.0, z_max, Pose2::IDENTITY).unwrap()
         })
         .collect();
-    let mut previous = vec![f64::INFINITY; 2];
+    let mut previous = [f64::INFINITY; 2];
     for d in [0.0, 0.05, 0.5] {
         let a = peak_ratio(&model, &scans, &poses, &BeamSelection::Sieve { d }, 0.3).unwrap();
         assert_eq!(a.first, truth_idx.to_vec(), "d = {d}");

@@ -6,14 +6,14 @@ use std::sync::Arc;
 
 use sievemcl::raycast::{ExactCaster, ObstaclePolicy, RayCaster};
 use sievemcl::sensor::{
-    hit_normaliser, BeamModel, BeamModelParams, BeamSelection, Combine, DistanceFilter,
-    DistanceFilterParams, HitNormaliser, HitNormaliserTable, LaserScan, LikelihoodField,
-    LikelihoodFieldParams, LikelihoodFieldProb, LikelihoodFieldProbParams, ObservationModel,
+    hit_normaliser, short_normaliser, BeamModel, BeamModelParams, BeamSelection, Combine,
+    DistanceFilter, DistanceFilterParams, LaserScan, LikelihoodField, LikelihoodFieldParams,
+    LikelihoodFieldProb, LikelihoodFieldProbParams, Normaliser, NormaliserTable, ObservationModel,
     PoseSlice,
 };
 use sievemcl::{Error, OccupancyGrid, Pose2};
 
-/// Φ(x) via a direct series-free identity check is not available in std; the tests use the
+/// Φ has no closed form and std has no erf; the tests use the
 /// values of Φ quoted from tables: Φ(1) = 0.841344746068543, and Φ(x) < 1e-27 for x <= −11.
 const PHI_1: f64 = 0.841_344_746_068_543;
 const INV_SQRT_2PI: f64 = 0.398_942_280_401_432_7;
@@ -82,7 +82,7 @@ fn beam_model_closed_form() {
 
     let caster = exact(&grid, 6.0);
     let base = Pose2::new(0.5, 1.5, 0.0);
-    for normaliser in [HitNormaliser::Exact, HitNormaliser::Tabulated] {
+    for normaliser in [Normaliser::Exact, Normaliser::Tabulated] {
         let model = BeamModel::new(params, caster.clone(), Combine::PRODUCT)
             .unwrap()
             .with_normaliser(normaliser);
@@ -96,7 +96,7 @@ fn beam_model_closed_form() {
         let poses = PoseSlice { x: &x, y: &y, yaw: &yaw };
         let beams = BeamSelection::All.select_with_max_range(&scan);
         assert_eq!(beams, vec![0, 1]);
-        let tol = if normaliser == HitNormaliser::Exact { 1e-12 } else { 2e-4 };
+        let tol = if normaliser == Normaliser::Exact { 1e-12 } else { 2e-4 };
         for (combine, expected) in [
             // Product: ln p0 + ln p1.
             (Combine::PRODUCT, p0.ln() + p1.ln()),
@@ -355,22 +355,77 @@ fn results_do_not_depend_on_thread_count() {
 }
 
 #[test]
-fn tabulated_hit_normaliser_error_is_bounded() {
-    // p = z_hit·η_hit(z*)·N(z; z*, σ²) + (terms without η_hit), so the relative error of p from
-    // the table is at most that of η_hit. Measured over 100 000 z* per (σ, z_max), including
-    // both ends of [0, z_max] where η_hit changes fastest; the bound stated in
-    // `HitNormaliser::Tabulated` is 2e-4.
-    let mut worst: f64 = 0.0;
-    for (sigma, z_max) in [(0.05, 4.0), (0.2, 30.0), (1.0, 8.0), (0.5, 1.0), (0.01, 2.0)] {
-        let table = HitNormaliserTable::new(z_max, sigma);
-        for i in 0..=100_000 {
-            let zs = z_max * i as f64 / 100_000.0;
-            let exact = hit_normaliser(zs, z_max, sigma);
-            worst = worst.max(((table.eval(zs) - exact) / exact).abs());
+fn tabulated_normalisers_error_is_bounded() {
+    // p = base + z_hit·η_hit(z*)·N(z; z*, σ²) + z_short·η_short(z*)·λe^{−λz}: each term that
+    // the table touches is scaled by one normaliser, so the relative error of p is at most the
+    // larger relative error of η_hit and η_short. Measured over 200 000 z* per (σ, λ, z_max),
+    // including both ends of [0, z_max]; the bound stated in `Normaliser::Tabulated` is 2e-4.
+    let mut worst: (f64, f64) = (0.0, 0.0);
+    for (sigma, lambda, z_max) in
+        [(0.05, 0.1, 4.0), (0.2, 0.1, 30.0), (1.0, 2.0, 8.0), (0.5, 10.0, 1.0), (0.01, 0.5, 2.0)]
+    {
+        let table = NormaliserTable::new(z_max, sigma, lambda);
+        for i in 0..=200_000 {
+            let zs = z_max * i as f64 / 200_000.0;
+            let (hit, short) = table.eval(zs);
+            let exact_hit = hit_normaliser(zs, z_max, sigma);
+            worst.0 = worst.0.max(((hit - exact_hit) / exact_hit).abs());
+            if zs > 0.0 {
+                let exact_short = short_normaliser(zs, lambda);
+                worst.1 = worst.1.max(((short - exact_short) / exact_short).abs());
+            }
         }
     }
-    assert!(worst < 2e-4, "worst relative error {worst}");
-    // The table is exact at its nodes, e.g. z* = 0 where η_hit = 1/(Φ(z_max/σ) − 1/2) ≈ 2.
-    let t = HitNormaliserTable::new(4.0, 0.2);
-    assert!((t.eval(0.0) - 2.0).abs() < 1e-12);
+    assert!(worst.0 < 2e-4 && worst.1 < 2e-4, "worst relative errors (hit, short) {worst:?}");
+    eprintln!("worst relative errors (hit, short): {worst:?}");
+    // Exact at the nodes, e.g. z* = 0 where η_hit = 1/(Φ(z_max/σ) − 1/2) ≈ 2.
+    let t = NormaliserTable::new(4.0, 0.2, 0.1);
+    assert!((t.eval(0.0).0 - 2.0).abs() < 1e-12);
+}
+
+#[test]
+fn fast_beam_loop_matches_reference() {
+    // The per-particle loop (per-beam constants, tabulated or exact normalisers, Gaussian
+    // cut-off) against `BeamModelParams::likelihood` evaluated beam by beam, on many poses.
+    let grid = room();
+    let caster = exact(&grid, 5.0);
+    let m = 120;
+    let inc = 2.0 * PI / m as f64;
+    let mut ranges: Vec<f32> =
+        (0..m).map(|k| caster.cast(1.1, 2.3, k as f64 * inc) * 0.9).collect();
+    ranges[3] = f32::INFINITY;
+    ranges[7] = f32::NAN;
+    ranges[9] = 0.0;
+    let scan = LaserScan::new(ranges, 0.0, inc, 0.0, 5.0, Pose2::new(0.05, 0.0, 0.1)).unwrap();
+    let params = BeamModelParams {
+        z_hit: 0.6,
+        z_short: 0.2,
+        z_max: 0.1,
+        z_rand: 0.1,
+        sigma_hit: 0.1,
+        lambda_short: 1.5,
+    };
+    let n = 300;
+    let x: Vec<f64> = (0..n).map(|i| 0.3 + 3.4 * ((i * 37 % 101) as f64 / 101.0)).collect();
+    let y: Vec<f64> = (0..n).map(|i| 0.3 + 3.4 * ((i * 53 % 97) as f64 / 97.0)).collect();
+    let yaw: Vec<f64> = (0..n).map(|i| (i as f64 * 0.7).sin() * 3.0).collect();
+    let poses = PoseSlice { x: &x, y: &y, yaw: &yaw };
+    let beams: Vec<usize> = (0..m).collect();
+    for (normaliser, tol) in [(Normaliser::Exact, 1e-12), (Normaliser::Tabulated, 2e-4)] {
+        let model = BeamModel::new(params, caster.clone(), Combine::PRODUCT)
+            .unwrap()
+            .with_normaliser(normaliser);
+        let mut out = vec![0.0; n];
+        assert_eq!(model.log_likelihoods(&scan, &beams, poses, &mut out), (n * (m - 1)) as u64);
+        for i in 0..n {
+            let (ps, _) = model.beam_likelihoods(&scan, Pose2::new(x[i], y[i], yaw[i]));
+            let reference: f64 = ps.iter().filter(|p| !p.is_nan()).map(|p| p.ln()).sum();
+            // Per-beam relative error <= tol → error of Σ ln p <= (m − 1)·tol.
+            assert!(
+                (out[i] - reference).abs() <= (m as f64) * tol * 1.01,
+                "{normaliser:?} pose {i}: {} vs {reference}",
+                out[i]
+            );
+        }
+    }
 }

@@ -4,6 +4,7 @@ use std::sync::Arc;
 
 use rayon::prelude::*;
 
+use super::combine::LogProduct;
 use super::select::std_normal_cdf;
 use super::{laser_pose, BeamStatus, Combine, LaserScan, ObservationModel, PoseSlice, CHUNK};
 use crate::error::{Error, Result};
@@ -146,16 +147,77 @@ pub(crate) fn short_density(z: f64, z_star: f64, lambda: f64) -> f64 {
     }
 }
 
-/// How the hit normaliser η_hit(z*) is evaluated in the per-particle loop.
+/// η_short = 1 / (1 − exp(−λ z*)) for expected range `z_star` [m] > 0 and rate `lambda`
+/// [1/m] (exact to rounding); infinite at z* = 0, where [`BeamModelParams::likelihood`] takes
+/// the short density as 0.
+#[inline]
+pub fn short_normaliser(z_star: f64, lambda: f64) -> f64 {
+    1.0 / -(-lambda * z_star).exp_m1()
+}
+
+/// How the normalisers η_hit(z*) and η_short(z*) are evaluated in the per-particle loop.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum HitNormaliser {
-    /// Two `erfc` per (beam, particle): exact to rounding.
+pub enum Normaliser {
+    /// `erfc` twice and `exp_m1` once per (beam, particle): exact to rounding.
     Exact,
-    /// Linear interpolation in a per-scan table over z* in [0, z_max] with a step of
-    /// σ_hit/32 (built once per scan: `32·z_max/σ_hit + 2` entries). Relative error of η_hit
-    /// below 2e-4 (a bound on |log p| error of the same size; `tests/sensor_beam.rs` measures
-    /// it over 10⁵ points for several σ, z_max).
+    /// Linear interpolation in a per-scan [`NormaliserTable`] (built once per scan): relative
+    /// error of each normaliser, hence of p(z | x, m), below 2e-4 (`tests/sensor_models.rs`
+    /// measures it). The default.
     Tabulated,
+}
+
+/// η_hit(z*) and η_short(z*) over z* in [0, z_max], linearly interpolated with a step
+/// `h = min(σ_hit, 1/λ_short)/32`.
+///
+/// Error bound: linear interpolation errs by at most `h²/8 · max|f''|`. For η_hit,
+/// `|η''| / η <= 4/σ²` (η = 1/mass, mass ∈ [1/2, 1]), so the relative error is below
+/// `(1/32)²/2 ≈ 5e-4` in the worst case and about 1e-4 in practice (measured in
+/// `tests/sensor_models.rs`). For η_short, `|η''| / η <= 2.1/z*²` and `<= 2.1 λ²`, so for
+/// `z* >= 64 h` the relative error is below `2.1/(8·64²) = 6.4e-5`; below `64 h` the table is
+/// not used and η_short is computed exactly (one `exp_m1`).
+#[derive(Debug, Clone)]
+pub struct NormaliserTable {
+    inv_step: f64,
+    exact_below: f64,
+    lambda: f64,
+    /// (η_hit, η_short) at z* = i·h, i = 0..=bins+1 (η_short of node 0 unused).
+    values: Vec<(f64, f64)>,
+}
+
+impl NormaliserTable {
+    /// The table for sensor range `z_max` [m] (> 0), hit std-dev `sigma` [m] (> 0) and short
+    /// rate `lambda` [1/m] (> 0).
+    pub fn new(z_max: f64, sigma: f64, lambda: f64) -> Self {
+        let step = sigma.min(1.0 / lambda) / 32.0;
+        let bins = ((z_max / step).ceil() as usize).max(1);
+        let step = z_max / bins as f64;
+        let values = (0..=bins + 1)
+            .map(|i| {
+                let z = (i as f64 * step).min(z_max);
+                let short = if i == 0 { 0.0 } else { short_normaliser(z, lambda) };
+                (hit_normaliser(z, z_max, sigma), short)
+            })
+            .collect();
+        NormaliserTable { inv_step: 1.0 / step, exact_below: 64.0 * step, lambda, values }
+    }
+
+    /// (η_hit, η_short) at the expected range `z_star` [m] in [0, z_max] (clamped); η_short is
+    /// only meaningful for `z_star > 0`.
+    #[inline]
+    pub fn eval(&self, z_star: f64) -> (f64, f64) {
+        let z_star = z_star.max(0.0);
+        let t = z_star * self.inv_step;
+        let i = (t as usize).min(self.values.len() - 2);
+        let f = t - i as f64;
+        let (a, b) = (self.values[i], self.values[i + 1]);
+        let hit = a.0 + f * (b.0 - a.0);
+        let short = if z_star < self.exact_below {
+            short_normaliser(z_star, self.lambda)
+        } else {
+            a.1 + f * (b.1 - a.1)
+        };
+        (hit, short)
+    }
 }
 
 /// The beam model p(z | x, m) (Probabilistic Robotics table 6.1, NOTES §2), with expected
@@ -169,7 +231,7 @@ pub struct BeamModel<C: RayCaster + ?Sized = dyn RayCaster> {
     params: BeamModelParams,
     combine: Combine,
     caster: Arc<C>,
-    normaliser: HitNormaliser,
+    normaliser: Normaliser,
 }
 
 impl<C: RayCaster + ?Sized> Clone for BeamModel<C> {
@@ -198,11 +260,11 @@ impl<C: RayCaster + ?Sized> BeamModel<C> {
     pub fn new(params: BeamModelParams, caster: Arc<C>, combine: Combine) -> Result<Self> {
         params.validate()?;
         combine.validate()?;
-        Ok(BeamModel { params, combine, caster, normaliser: HitNormaliser::Tabulated })
+        Ok(BeamModel { params, combine, caster, normaliser: Normaliser::Tabulated })
     }
 
     /// The same model with another evaluation of η_hit.
-    pub fn with_normaliser(mut self, normaliser: HitNormaliser) -> Self {
+    pub fn with_normaliser(mut self, normaliser: Normaliser) -> Self {
         self.normaliser = normaliser;
         self
     }
@@ -249,41 +311,18 @@ impl<C: RayCaster + ?Sized> BeamModel<C> {
     }
 }
 
-/// η_hit(z*) over z* in [0, z_max], linearly interpolated (see [`HitNormaliser::Tabulated`]).
-#[derive(Debug, Clone)]
-pub struct HitNormaliserTable {
-    inv_step: f64,
-    values: Vec<f64>,
-}
-
-impl HitNormaliserTable {
-    /// The table for sensor range `z_max` [m] (> 0) and hit std-dev `sigma` [m] (> 0).
-    pub fn new(z_max: f64, sigma: f64) -> Self {
-        let bins = ((32.0 * z_max / sigma).ceil() as usize).max(1);
-        let step = z_max / bins as f64;
-        let values = (0..=bins + 1)
-            .map(|i| hit_normaliser((i as f64 * step).min(z_max), z_max, sigma))
-            .collect();
-        HitNormaliserTable { inv_step: 1.0 / step, values }
-    }
-
-    /// η_hit at the expected range `z_star` [m] in [0, z_max] (clamped).
-    #[inline]
-    pub fn eval(&self, z_star: f64) -> f64 {
-        let z_star = z_star.max(0.0);
-        let t = z_star * self.inv_step;
-        let i = t as usize; // z* >= 0; the two trailing entries cover t = bins exactly.
-        let i = i.min(self.values.len() - 2);
-        let f = t - i as f64;
-        self.values[i] + f * (self.values[i + 1] - self.values[i])
-    }
-}
-
 /// Per-beam constants of one scan (the conditioning phase).
 struct Beam {
-    angle: f64,
+    /// Measured range [m] (z_max for a max-range reading).
     z: f64,
-    is_max: bool,
+    /// `z_max` weight for a max-range reading, else `z_rand / z_max`: the part of p that does
+    /// not depend on z*.
+    base: f64,
+    /// `z_short · λ · exp(−λ z)`: the short density's numerator, times η_short(z*) when z <= z*.
+    short: f64,
+    /// `(z − z*)²/(2σ²)` above which the hit term is below 2⁻⁶⁰ of `base` (infinite when
+    /// `base = 0`): skipping its `exp` there changes p by less than a rounding error.
+    cutoff: f64,
 }
 
 impl<C: RayCaster + ?Sized> ObservationModel for BeamModel<C> {
@@ -296,43 +335,72 @@ impl<C: RayCaster + ?Sized> ObservationModel for BeamModel<C> {
     ) -> u64 {
         let status = scan.status();
         let z_max = scan.range_max();
-        let prepared: Vec<Beam> = beams
+        let p = &self.params;
+        let hit_coef = p.z_hit * 0.398_942_280_401_432_7 / p.sigma_hit;
+        let inv_2s2 = 0.5 / (p.sigma_hit * p.sigma_hit);
+        let (beam_list, angles): (Vec<Beam>, Vec<f64>) = beams
             .iter()
             .filter(|&&k| k < scan.len() && status[k] != BeamStatus::Invalid)
-            .map(|&k| Beam {
-                angle: scan.beam_angle(k),
-                z: (scan.ranges()[k] as f64).min(z_max),
-                is_max: status[k] == BeamStatus::MaxRange,
+            .map(|&k| {
+                let is_max = status[k] == BeamStatus::MaxRange;
+                let z = if is_max { z_max } else { (scan.ranges()[k] as f64).min(z_max) };
+                let base = if is_max { p.z_max } else { p.z_rand / z_max };
+                // η_hit <= 2, so the hit term is below 2·hit_coef·exp(−x).
+                let cutoff = if base > 0.0 && hit_coef > 0.0 {
+                    (2.0 * hit_coef / base).ln() + 60.0 * std::f64::consts::LN_2
+                } else {
+                    f64::INFINITY
+                };
+                let short = p.z_short * p.lambda_short * (-p.lambda_short * z).exp();
+                (Beam { z, base, short, cutoff }, scan.beam_angle(k))
             })
-            .collect();
+            .unzip();
         let table = match self.normaliser {
-            HitNormaliser::Tabulated => Some(HitNormaliserTable::new(z_max, self.params.sigma_hit)),
-            HitNormaliser::Exact => None,
+            Normaliser::Tabulated => Some(NormaliserTable::new(z_max, p.sigma_hit, p.lambda_short)),
+            Normaliser::Exact => None,
         };
         let blf = scan.base_from_laser();
         let n = poses.len().min(out.len());
         let combine = self.combine;
-        let p = &self.params;
-        let angles: Vec<f64> = prepared.iter().map(|b| b.angle).collect();
+        let product = matches!(combine, Combine::Product { .. });
         out[..n].par_chunks_mut(CHUNK).enumerate().for_each(|(c, chunk)| {
             // One buffer per chunk, none per particle.
-            let mut expected = vec![0f32; prepared.len()];
+            let mut expected = vec![0f32; beam_list.len()];
             for (o, i) in chunk.iter_mut().zip(c * CHUNK..) {
                 let laser = laser_pose(poses, i, blf);
                 // `cast_pose` lets table-driven casters share the cell lookup between beams.
                 self.caster.cast_pose(laser.x, laser.y, laser.yaw, &angles, &mut expected);
-                let mut acc = combine.start();
-                for (b, &e) in prepared.iter().zip(&expected) {
-                    let zs = (e as f64).min(z_max);
-                    let eta = match &table {
+                let mut log_product = LogProduct::new();
+                let mut cubes = combine.start();
+                for (b, &e) in beam_list.iter().zip(&expected) {
+                    // NaN (a caster's answer to a non-finite pose) → z_max via `min`.
+                    let zs = (e as f64).min(z_max).max(0.0);
+                    let (eta_hit, eta_short) = match &table {
                         Some(t) => t.eval(zs),
-                        None => hit_normaliser(zs, z_max, p.sigma_hit),
+                        None => (
+                            hit_normaliser(zs, z_max, p.sigma_hit),
+                            short_normaliser(zs, p.lambda_short),
+                        ),
                     };
-                    acc += combine.term(p.likelihood_with(b.z, b.is_max, zs, z_max, eta));
+                    let d = b.z - zs;
+                    let x = d * d * inv_2s2;
+                    let mut pz = b.base;
+                    if x < b.cutoff {
+                        pz += hit_coef * eta_hit * (-x).exp();
+                    }
+                    if b.z <= zs && zs > 0.0 {
+                        pz += b.short * eta_short;
+                    }
+                    // Product: no `ln` per beam (see `LogProduct`); amcl: Σ p³.
+                    if product {
+                        log_product.push(pz);
+                    } else {
+                        cubes += pz * pz * pz;
+                    }
                 }
-                *o = combine.finish(acc);
+                *o = combine.finish(if product { log_product.ln() } else { cubes });
             }
         });
-        (n * prepared.len()) as u64
+        (n * beam_list.len()) as u64
     }
 }

@@ -102,6 +102,47 @@ impl Combine {
     }
 }
 
+/// Accumulates `Σ ln p_k` as a product `m · 2^e · exp(slow)` with one multiply and a few
+/// integer operations per beam instead of a `ln` (the `ln` dominated the beam model's profile;
+/// bench `beam_model`). `m` is renormalised into [1, 2) after every multiply, so the product
+/// never under- or overflows; a factor that would leave the normal range (0, subnormal, inf,
+/// NaN) goes to `slow` through a plain `ln`. The result equals `Σ ln p_k` to within
+/// `~K · 2⁻⁵³` absolute for K beams (the rounding of K multiplies), deterministic for a fixed
+/// order of beams.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct LogProduct {
+    m: f64,
+    e: i64,
+    slow: f64,
+}
+
+impl LogProduct {
+    #[inline(always)]
+    pub(crate) fn new() -> Self {
+        LogProduct { m: 1.0, e: 0, slow: 0.0 }
+    }
+
+    #[inline(always)]
+    pub(crate) fn push(&mut self, p: f64) {
+        const MANTISSA: u64 = (1 << 52) - 1;
+        let x = self.m * p;
+        let bits = x.to_bits();
+        let biased = ((bits >> 52) & 0x7ff) as i64;
+        if biased == 0 || biased == 0x7ff || x < 0.0 {
+            self.slow += p.ln();
+        } else {
+            self.e += biased - 1023;
+            self.m = f64::from_bits((bits & MANTISSA) | (1023 << 52));
+        }
+    }
+
+    /// `Σ ln p_k` of the pushed factors.
+    #[inline(always)]
+    pub(crate) fn ln(&self) -> f64 {
+        self.m.ln() + self.e as f64 * std::f64::consts::LN_2 + self.slow
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -118,6 +159,39 @@ mod tests {
         // Empty scan: product 0 (= ln 1), amcl ln 1 = 0.
         assert_eq!(Combine::PRODUCT.combine([]), 0.0);
         assert_eq!(Combine::AmclCubicSum.combine([]), 0.0);
+    }
+
+    #[test]
+    fn log_product_matches_sum_of_logs() {
+        let mut s: u64 = 99;
+        let mut next = || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for _ in 0..100 {
+            let ps: Vec<f64> = (0..360).map(|_| (next() * 700.0 - 690.0).exp()).collect();
+            let mut lp = LogProduct::new();
+            ps.iter().for_each(|&p| lp.push(p));
+            let direct: f64 = ps.iter().map(|p| p.ln()).sum();
+            assert!(
+                (lp.ln() - direct).abs() < 1e-9 * direct.abs().max(1.0),
+                "{} {direct}",
+                lp.ln()
+            );
+        }
+        // Zero, subnormal and huge factors.
+        let mut lp = LogProduct::new();
+        for p in [0.5, 1e-310, 1e300, 1e300, 2.0] {
+            lp.push(p);
+        }
+        let direct = 0.5f64.ln() + 1e-310f64.ln() + 2.0 * 1e300f64.ln() + 2.0f64.ln();
+        assert!((lp.ln() - direct).abs() < 1e-9 * direct.abs());
+        let mut lp = LogProduct::new();
+        lp.push(0.3);
+        lp.push(0.0);
+        assert_eq!(lp.ln(), f64::NEG_INFINITY);
     }
 
     #[test]

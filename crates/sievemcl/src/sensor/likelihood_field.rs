@@ -632,3 +632,63 @@ impl ObservationModel for LikelihoodFieldProb {
         self.log_likelihoods_converged(scan, beams, poses, true, out)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn lcg(seed: u64) -> impl FnMut() -> f64 {
+        let mut s = seed;
+        move || {
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
+
+    #[test]
+    fn dispatched_kernels_match_portable_ones_bit_for_bit() {
+        let mut r = lcg(5);
+        let (w, h) = (37u32, 23u32);
+        let sentinel = w * h;
+        let terms: Vec<f32> = (0..=sentinel).map(|_| (r() * 20.0 - 10.0) as f32).collect();
+        for len in [0usize, 1, 7, 8, 9, 360, 1081] {
+            // End points around and beyond the grid, including exact cell edges and NaN.
+            let mut ex: Vec<f64> = (0..len).map(|_| r() * 80.0 - 20.0).collect();
+            let ey: Vec<f64> = (0..len).map(|_| (r() * 60.0 - 20.0).round()).collect();
+            if len > 3 {
+                ex[1] = f64::NAN;
+                ex[2] = -0.5; // floor −1: off the grid, truncation alone would say 0
+                ex[3] = 1e300;
+            }
+            let e = Endpoints { ex, ey };
+            for _ in 0..20 {
+                let g = GridPose {
+                    gx: r() * 40.0 + GRID_OFFSET,
+                    gy: r() * 25.0 + GRID_OFFSET,
+                    co: 1.0,
+                    si: 0.0,
+                };
+                let (mut a, mut b) = (vec![0u32; len], vec![0u32; len]);
+                cell_indices(&e, g, w, h, sentinel, &mut a);
+                cell_indices_generic(&e, g, w, h, sentinel, &mut b);
+                assert_eq!(a, b);
+                // Against floor-based indexing.
+                for (j, &k) in a.iter().enumerate() {
+                    let x = (g.gx - GRID_OFFSET) + e.ex[j];
+                    let y = (g.gy - GRID_OFFSET) + e.ey[j];
+                    let (c, rr) = (x.floor(), y.floor());
+                    let want = if c >= 0.0 && rr >= 0.0 && c < w as f64 && rr < h as f64 {
+                        rr as u32 * w + c as u32
+                    } else {
+                        sentinel
+                    };
+                    assert_eq!(k, want, "x {x} y {y}");
+                }
+                assert_eq!(
+                    sum_terms(&terms, &a).to_bits(),
+                    sum_terms_generic(&terms, &a).to_bits()
+                );
+            }
+        }
+    }
+}

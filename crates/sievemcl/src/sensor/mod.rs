@@ -44,7 +44,9 @@ mod peaks;
 mod scan;
 mod select;
 
-pub use beam::{hit_normaliser, BeamModel, BeamModelParams, HitNormaliser, HitNormaliserTable};
+pub use beam::{
+    hit_normaliser, short_normaliser, BeamModel, BeamModelParams, Normaliser, NormaliserTable,
+};
 pub use combine::Combine;
 pub use em::{learn_beam_model, EmOptions, EmResult};
 pub use likelihood_field::{
