@@ -422,3 +422,28 @@ fn real_maps_match_the_reference() {
         }
     }
 }
+
+#[test]
+fn lut_table_over_budget_is_refused_before_allocating() {
+    let g = OccupancyGrid::filled(100, 50, 0.05, Pose2::IDENTITY, 0).unwrap();
+    let cfg = RayCastConfig {
+        memory_budget_bytes: 100 * 50 * 36 * 2 - 1,
+        theta_bins: 36,
+        ..RayCastConfig::new(RayCastMethod::Lut, 10.0, ObstaclePolicy::default())
+    };
+    match Caster::build(&g, &cfg) {
+        Err(sievemcl::Error::TableTooLarge { method, needed_bytes, budget_bytes }) => {
+            assert_eq!((method.as_str(), needed_bytes, budget_bytes), ("lut", 360_000, 359_999));
+        }
+        other => panic!("expected TableTooLarge, got {other:?}"),
+    }
+    assert!(Caster::build(&g, &RayCastConfig { memory_budget_bytes: 360_000, ..cfg }).is_ok());
+    // A table of ~10^19 bytes: refused from its size alone (allocating it would abort).
+    let huge =
+        RayCastConfig { theta_bins: usize::MAX / 4, memory_budget_bytes: u64::MAX - 1, ..cfg };
+    assert!(matches!(Caster::build(&g, &huge), Err(sievemcl::Error::TableTooLarge { .. })));
+    let err = Caster::build(&g, &RayCastConfig { theta_bins: 0, ..cfg }).unwrap_err();
+    assert!(matches!(err, sievemcl::Error::Config { ref key, .. } if key == "theta_bins"), "{err}");
+    let err = Caster::build(&g, &RayCastConfig { max_range: -1.0, ..cfg }).unwrap_err();
+    assert!(matches!(err, sievemcl::Error::Config { ref key, .. } if key == "max_range"), "{err}");
+}

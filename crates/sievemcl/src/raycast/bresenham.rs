@@ -73,38 +73,36 @@ impl BresenhamCaster {
             (dcol.abs(), drow.abs(), sc, sr * stride)
         };
         let mask = &r.mask[..];
-        let mut idx = r.padded_index(col as usize, row as usize) as i64;
-        let mut err = 0i64;
-        let mut minor = 0i64;
-        let mut i = 0i64;
-        loop {
-            // The ring around the grid keeps `idx` in bounds: leaving the grid lands on it first.
-            let v = mask[idx as usize];
-            if v != FREE {
-                if v != BLOCKED {
-                    return (max, (i + 1) as u32);
-                }
-                let (hc, hr) = if steep {
-                    (col + sc * minor, row + sr * i)
-                } else {
-                    (col + sc * i, row + sr * minor)
-                };
-                let (ec, er) = ((hc - col0) as f64, (hr - row0) as f64);
-                let d = (ec * ec + er * er).sqrt() * r.resolution;
-                return ((d.min(r.max_range)) as f32, (i + 1) as u32);
+        let start_idx = r.padded_index(col as usize, row as usize);
+        let mut idx = start_idx as i64;
+        // Twice the Bresenham error term, so that the half-cell test needs no division.
+        let mut err2 = 0i64;
+        let (two_minor, two_major) = (2 * n_minor, 2 * n_major);
+        let mut visited = 1u32;
+        let mut v = mask[start_idx];
+        while v == FREE {
+            if visited as i64 > n_major {
+                return (max, visited);
             }
-            if i == n_major {
-                return (max, (i + 1) as u32);
-            }
-            i += 1;
+            visited += 1;
             idx += step_major;
-            err += n_minor;
-            if 2 * err >= n_major {
-                idx += step_minor;
-                minor += 1;
-                err -= n_major;
-            }
+            err2 += two_minor;
+            // Written as selects so that the minor step compiles branch-free (its pattern is
+            // irregular, so a branch would be mispredicted often; see benches/raycast.rs).
+            let minor = err2 >= n_major;
+            idx += if minor { step_minor } else { 0 };
+            err2 -= if minor { two_major } else { 0 };
+            // The ring around the grid keeps `idx` in bounds: leaving the grid lands on it first.
+            v = mask[idx as usize];
         }
+        if v != BLOCKED {
+            return (max, visited);
+        }
+        // The hit cell from its padded index (ring offset 1).
+        let (hc, hr) = (idx % stride - 1, idx / stride - 1);
+        let (ec, er) = ((hc - col0) as f64, (hr - row0) as f64);
+        let d = (ec * ec + er * er).sqrt() * r.resolution;
+        (d.min(r.max_range) as f32, visited)
     }
 }
 

@@ -2,7 +2,7 @@
 //! Accelerated Localization" (ICRA 2018, arXiv:1705.01167), section III ("LUT").
 //!
 //! Precomputes, for every cell and every one of `theta_bins` heading bins, the exact range
-//! ([`super::ExactCaster`]) of the ray from the **cell centre** along the **bin centre** heading.
+//! (traced by [`super::RaymarchCaster`], exact) of the ray from the **cell centre** along the **bin centre** heading.
 //! A query then costs one table read. The discretisation is the method's documented error:
 //!
 //! - `cast(x, y, θ)` returns exactly `R(c, θ_k)`, the exact range from the centre `c` of the
@@ -25,7 +25,8 @@
 use rayon::prelude::*;
 
 use super::exact::trace;
-use super::mask::{GridRays, FREE};
+use super::mask::{check_max_range, GridRays, FREE};
+use super::raymarch::RaymarchCaster;
 use super::{ObstaclePolicy, RayCaster};
 use crate::error::{Error, Result};
 use crate::map::OccupancyGrid;
@@ -66,6 +67,7 @@ impl LutCaster {
         theta_bins: usize,
         memory_budget_bytes: u64,
     ) -> Result<Self> {
+        check_max_range(max_range)?;
         if theta_bins == 0 {
             return Err(Error::config("theta_bins", "must be ≥ 1, got 0"));
         }
@@ -77,7 +79,10 @@ impl LutCaster {
                 budget_bytes: memory_budget_bytes,
             });
         }
-        let rays = GridRays::new(grid, max_range, policy)?;
+        // The table entries are traced by sphere tracing, exact and several times faster than
+        // plain traversal in open space (benches/raycast.rs prints the build time).
+        let marcher = RaymarchCaster::new(grid, max_range, policy)?;
+        let rays = marcher.rays.clone();
         let (w, h) = (rays.width, rays.height);
         let bin_width = std::f64::consts::TAU / theta_bins as f64;
         let dirs: Vec<(f64, f64)> = (0..theta_bins)
@@ -95,7 +100,7 @@ impl LutCaster {
                 }
                 let (cx, cy) = (col as f64 + 0.5, row as f64 + 0.5);
                 for (v, &(dx, dy)) in bins.iter_mut().zip(&dirs) {
-                    let t = trace(&rays, cx, cy, dx, dy);
+                    let t = marcher.trace(cx, cy, dx, dy);
                     *v = if t.is_finite() {
                         (t / cells_per_code).round().min(MAX_CODE as f64) as u16
                     } else {

@@ -30,7 +30,7 @@ const JUMP_MIN_CELLS: f32 = 2.0;
 /// Sphere-tracing ray casting on a distance field (exact; see the module docs).
 #[derive(Debug, Clone)]
 pub struct RaymarchCaster {
-    rays: GridRays,
+    pub(crate) rays: GridRays,
     /// Per padded cell: the guaranteed free radius [cells] (≥ 0) of any point in the cell, or
     /// [`STOP_HIT`] / [`STOP_EXIT`].
     free_radius: Vec<f32>,
@@ -74,7 +74,7 @@ impl RaymarchCaster {
 
     /// Exact range parameter [cells], `f64::INFINITY` when nothing is hit within max range.
     #[inline(always)]
-    fn trace(&self, gx: f64, gy: f64, dx: f64, dy: f64) -> f64 {
+    pub(crate) fn trace(&self, gx: f64, gy: f64, dx: f64, dy: f64) -> f64 {
         let r = &self.rays;
         let (mut t, mut col, mut row) = match start(r, gx, gy, dx, dy) {
             Start::At(t, col, row) => (t, col, row),
@@ -144,20 +144,14 @@ impl RaymarchCaster {
                 idx = r.padded_index(col, row) as isize;
                 continue;
             }
-            if t_x < t_y {
-                t = t_x;
-                t_x += dt_x;
-                idx += step_x;
-            } else if t_y < t_x {
-                t = t_y;
-                t_y += dt_y;
-                idx += step_y;
-            } else {
-                t = t_x;
-                t_x += dt_x;
-                t_y += dt_y;
-                idx += step_x + step_y;
-            }
+            // Step to the nearer grid line; both on an exact tie (through a corner: diagonal).
+            // Selects instead of branches: which axis comes next is irregular, and a
+            // mispredicted branch costs more than the arithmetic (benches/raycast.rs).
+            let (ax, ay) = (t_x <= t_y, t_y <= t_x);
+            t = t_x.min(t_y);
+            idx += if ax { step_x } else { 0 } + if ay { step_y } else { 0 };
+            t_x += if ax { dt_x } else { 0.0 };
+            t_y += if ay { dt_y } else { 0.0 };
             if t >= max_t {
                 return f64::INFINITY;
             }

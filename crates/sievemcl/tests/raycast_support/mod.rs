@@ -87,9 +87,9 @@ pub fn reference_range(
     (best * res).min(max_range)
 }
 
-/// A 20 m × 20 m room at 0.05 m (400 × 400 cells): 2-cell walls and a deterministic scatter of
-/// rectangular pillars and shelves, so that rays from free cells traverse about 150 cells on
-/// average (the bench prints the figure it measured).
+/// A 20 m × 20 m room at 0.05 m (400 × 400 cells): 2-cell walls and nine pillars or shelves on
+/// a jittered 3 × 3 lattice, so that Bresenham rays (max range 20 m) from free cells visit about
+/// 150 cells on average (the bench prints the figure it measured: 150.5 at the time of writing).
 pub fn synthetic_room() -> OccupancyGrid {
     let n = 400usize;
     let mut data = vec![0i8; n * n];
@@ -110,16 +110,16 @@ pub fn synthetic_room() -> OccupancyGrid {
         s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
         ((s >> 33) % m) as usize
     };
-    for i in 0..5 {
-        for j in 0..5 {
-            let c = 40 + i * 75 + next(20);
-            let r = 40 + j * 75 + next(20);
+    for i in 0..3 {
+        for j in 0..3 {
+            let c = 70 + i * 120 + next(30);
+            let r = 70 + j * 120 + next(30);
             if next(2) == 0 {
                 fill(c, r, c + 6 + next(8), r + 6 + next(8));
             } else if next(2) == 0 {
-                fill(c, r, c + 30 + next(20), r + 3);
+                fill(c, r, c + 12 + next(10), r + 3);
             } else {
-                fill(c, r, c + 3, r + 30 + next(20));
+                fill(c, r, c + 3, r + 12 + next(10));
             }
         }
     }
