@@ -273,3 +273,19 @@ def test_exports() -> None:
         "lambda_short": 0.1,
     }
     assert m.combine == "product" and "BeamModel(" in repr(m)
+
+
+def test_raycaster_argument() -> None:
+    grid = wall_grid()
+    scan = LaserScan([5.0, 2.0, 1.0], -0.2, 0.2, 0.0, 6.0)
+    model = BeamModel()
+    pose = (0.5, 1.5, 0.0)
+    default = model.beam_likelihoods(grid, pose, scan)
+    assert np.array_equal(model.beam_likelihoods(grid, pose, scan, raycaster="exact"), default)
+    caster = sievemcl.RayCaster(grid, "exact", max_range=6.0)
+    assert np.array_equal(model.beam_likelihoods(grid, pose, scan, raycaster=caster), default)
+    # Another method gives finite likelihoods of the same scan.
+    other = model.beam_likelihoods(grid, pose, scan, raycaster="bresenham")
+    assert np.isfinite(other).all()
+    with pytest.raises(TypeError, match="raycaster"):
+        model.beam_likelihoods(grid, pose, scan, raycaster=3.0)  # type: ignore[arg-type]

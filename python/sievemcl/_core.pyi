@@ -105,7 +105,7 @@ class BeamModel:
         grid: OccupancyGrid,
         pose: tuple[float, float, float],
         scan: LaserScan,
-        raycaster: str | None = None,
+        raycaster: str | RayCaster | None = None,
     ) -> npt.NDArray[np.float64]: ...
     def log_likelihood(
         self,
@@ -117,7 +117,7 @@ class BeamModel:
         max_beams: int = 30,
         weights: npt.NDArray[np.float64] | None = None,
         gamma: float = 0.99,
-        raycaster: str | None = None,
+        raycaster: str | RayCaster | None = None,
     ) -> npt.NDArray[np.float64]: ...
     def log_likelihood_with_rays(
         self,
@@ -129,7 +129,7 @@ class BeamModel:
         max_beams: int = 30,
         weights: npt.NDArray[np.float64] | None = None,
         gamma: float = 0.99,
-        raycaster: str | None = None,
+        raycaster: str | RayCaster | None = None,
     ) -> tuple[npt.NDArray[np.float64], int]: ...
 
 @final
@@ -162,7 +162,7 @@ class LikelihoodFieldModel:
         grid: OccupancyGrid,
         pose: tuple[float, float, float],
         scan: LaserScan,
-        raycaster: str | None = None,
+        raycaster: str | RayCaster | None = None,
     ) -> npt.NDArray[np.float64]: ...
     def log_likelihood(
         self,
@@ -174,7 +174,7 @@ class LikelihoodFieldModel:
         max_beams: int = 30,
         weights: npt.NDArray[np.float64] | None = None,
         gamma: float = 0.99,
-        raycaster: str | None = None,
+        raycaster: str | RayCaster | None = None,
     ) -> npt.NDArray[np.float64]: ...
     def log_likelihood_with_rays(
         self,
@@ -186,7 +186,7 @@ class LikelihoodFieldModel:
         max_beams: int = 30,
         weights: npt.NDArray[np.float64] | None = None,
         gamma: float = 0.99,
-        raycaster: str | None = None,
+        raycaster: str | RayCaster | None = None,
     ) -> tuple[npt.NDArray[np.float64], int]: ...
 
 def select_beams(
@@ -200,7 +200,7 @@ def learn_beam_model(
     grid: OccupancyGrid,
     scans: Sequence[LaserScan],
     poses: npt.ArrayLike,
-    raycaster: str | None = None,
+    raycaster: str | RayCaster | None = None,
     max_iterations: int = 500,
     tolerance: float = 1e-07,
 ) -> BeamModel: ...
@@ -211,7 +211,7 @@ def peak_ratio(
     d: float | Sequence[float] | None = None,
     model: BeamModel | LikelihoodFieldModel | None = None,
     min_separation: float = 0.0,
-    raycaster: str | None = None,
+    raycaster: str | RayCaster | None = None,
 ) -> dict[str, npt.NDArray[np.float64] | npt.NDArray[np.int64]]: ...
 
 # --- raycast -------------------------------------------------------------------------------

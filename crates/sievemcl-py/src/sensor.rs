@@ -7,7 +7,7 @@ use numpy::{PyArray1, PyArray2, PyArray3, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use sievemcl::raycast::{build_caster, ObstaclePolicy, RayCastConfig, RayCastMethod, RayCaster};
+use sievemcl::raycast::{Caster, ObstaclePolicy, RayCastConfig, RayCastMethod, RayCaster};
 use sievemcl::sensor::{
     learn_beam_model, peak_ratio, BeamModel, BeamModelParams, BeamSelection, BeamStatus, Combine,
     EmOptions, LaserScan, LikelihoodField, LikelihoodFieldParams, Normaliser, ObservationModel,
@@ -195,10 +195,51 @@ fn combine_temper(c: Combine) -> f64 {
     }
 }
 
-/// A ray caster built for one grid, method and range, kept between calls.
+/// What to build a ray caster from: a method name, or the settings of a `sievemcl.RayCaster`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct CasterSpec {
+    method: RayCastMethod,
+    policy: ObstaclePolicy,
+    theta_bins: usize,
+}
+
+impl CasterSpec {
+    /// `None` → exact; a str → that method with amcl's policy; a `RayCaster` object → its
+    /// method, obstacle policy and heading bins (the caster is rebuilt here to cast to the
+    /// scan's `range_max`; its own `rays_cast` counter does not see these casts).
+    fn from_py(raycaster: Option<&Bound<'_, PyAny>>) -> PyResult<Self> {
+        let mut spec = CasterSpec {
+            method: RayCastMethod::Exact,
+            policy: ObstaclePolicy::default(),
+            theta_bins: RayCastConfig::DEFAULT_THETA_BINS,
+        };
+        let Some(obj) = raycaster else { return Ok(spec) };
+        if let Ok(name) = obj.extract::<String>() {
+            spec.method = name.parse().py()?;
+            return Ok(spec);
+        }
+        let attr = |name: &str| {
+            obj.getattr(name).map_err(|_| {
+                PyTypeError::new_err(
+                    "`raycaster` must be None, a method name or a sievemcl.RayCaster",
+                )
+            })
+        };
+        let method: String = attr("method")?.extract()?;
+        spec.method = method.parse().py()?;
+        spec.policy = ObstaclePolicy {
+            unknown_is_obstacle: attr("unknown_is_obstacle")?.extract()?,
+            off_map_is_obstacle: attr("off_map_is_obstacle")?.extract()?,
+        };
+        spec.theta_bins = attr("theta_bins")?.extract()?;
+        Ok(spec)
+    }
+}
+
+/// A ray caster built for one grid, spec and range, kept between calls.
 struct CasterCache {
     grid: Arc<OccupancyGrid>,
-    method: RayCastMethod,
+    spec: CasterSpec,
     max_range: f64,
     caster: Arc<dyn RayCaster>,
 }
@@ -207,34 +248,27 @@ fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
     m.lock().unwrap_or_else(|p| p.into_inner())
 }
 
-/// The caster of method `raycaster` (default `"exact"`) on `grid` casting to `max_range` [m].
+/// The caster `raycaster` describes (default: exact) on `grid`, casting to `max_range` [m].
 fn caster_for(
     cache: &Mutex<Option<CasterCache>>,
     grid: &Arc<OccupancyGrid>,
-    raycaster: Option<&str>,
+    raycaster: Option<&Bound<'_, PyAny>>,
     max_range: f64,
 ) -> PyResult<Arc<dyn RayCaster>> {
-    let method: RayCastMethod = raycaster.unwrap_or("exact").parse().py()?;
+    let spec = CasterSpec::from_py(raycaster)?;
     let mut guard = lock(cache);
     if let Some(c) = guard.as_ref() {
-        if Arc::ptr_eq(&c.grid, grid) && c.method == method && c.max_range == max_range {
+        if Arc::ptr_eq(&c.grid, grid) && c.spec == spec && c.max_range == max_range {
             return Ok(Arc::clone(&c.caster));
         }
     }
-    let caster = build_caster(
-        grid,
-        method,
-        max_range,
-        ObstaclePolicy::default(),
-        RayCastConfig::DEFAULT_MEMORY_BUDGET_BYTES,
-    )
-    .py()?;
-    *guard = Some(CasterCache {
-        grid: Arc::clone(grid),
-        method,
-        max_range,
-        caster: Arc::clone(&caster),
-    });
+    let config = RayCastConfig {
+        theta_bins: spec.theta_bins,
+        ..RayCastConfig::new(spec.method, max_range, spec.policy)
+    };
+    let caster: Arc<dyn RayCaster> = Arc::new(Caster::build(grid, &config).py()?);
+    *guard =
+        Some(CasterCache { grid: Arc::clone(grid), spec, max_range, caster: Arc::clone(&caster) });
     Ok(caster)
 }
 
@@ -337,7 +371,7 @@ impl PyBeamModel {
     fn model(
         &self,
         grid: &Arc<OccupancyGrid>,
-        raycaster: Option<&str>,
+        raycaster: Option<&Bound<'_, PyAny>>,
         max_range: f64,
     ) -> PyResult<BeamModel> {
         let caster = caster_for(&self.cache, grid, raycaster, max_range)?;
@@ -357,7 +391,7 @@ impl PyBeamModel {
         max_beams: usize,
         weights: Option<PyReadonlyArray1<'_, f64>>,
         gamma: f64,
-        raycaster: Option<&str>,
+        raycaster: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<(Vec<f64>, u64)> {
         let range = scan.inner.range_max();
         let model = self.model(&grid.inner, raycaster, range)?;
@@ -461,8 +495,9 @@ impl PyBeamModel {
 
     /// p(z_k | x, m) for every beam, (M,) float64; NaN for invalid beams. `pose`: the base
     /// pose (x m, y m, yaw rad) in the map frame; the laser is at `pose ⊕ scan.base_from_laser`;
-    /// expected ranges from `raycaster` (a method name: "exact" by default, "bresenham",
-    /// "raymarch", "lut", ...) cast to `scan.range_max`; η_hit exact.
+    /// expected ranges from `raycaster` (None: exact; a method name "exact", "bresenham",
+    /// "raymarch", "lut"; or a `sievemcl.RayCaster`, whose method and obstacle policy are used)
+    /// cast to `scan.range_max`; normalisers exact.
     #[pyo3(signature = (grid, pose, scan, raycaster = None))]
     fn beam_likelihoods<'py>(
         &self,
@@ -470,7 +505,7 @@ impl PyBeamModel {
         grid: PyRef<'_, PyOccupancyGrid>,
         pose: (f64, f64, f64),
         scan: PyRef<'_, PyLaserScan>,
-        raycaster: Option<&str>,
+        raycaster: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let pose = one_pose(pose)?;
         let model = self.model(&grid.inner, raycaster, scan.inner.range_max())?;
@@ -499,7 +534,7 @@ impl PyBeamModel {
         max_beams: usize,
         weights: Option<PyReadonlyArray1<'py, f64>>,
         gamma: f64,
-        raycaster: Option<&str>,
+        raycaster: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let all = pyo3::types::PyString::new(py, "all").into_any();
         let select = select.unwrap_or(&all);
@@ -523,7 +558,7 @@ impl PyBeamModel {
         max_beams: usize,
         weights: Option<PyReadonlyArray1<'py, f64>>,
         gamma: f64,
-        raycaster: Option<&str>,
+        raycaster: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<(Bound<'py, PyArray1<f64>>, u64)> {
         let all = pyo3::types::PyString::new(py, "all").into_any();
         let select = select.unwrap_or(&all);
@@ -582,7 +617,7 @@ impl PyLikelihoodFieldModel {
         max_beams: usize,
         weights: Option<PyReadonlyArray1<'_, f64>>,
         gamma: f64,
-        raycaster: Option<&str>,
+        raycaster: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<(Vec<f64>, u64)> {
         let model = self.model(&grid.inner)?;
         let e = Eval {
@@ -679,7 +714,7 @@ impl PyLikelihoodFieldModel {
         grid: PyRef<'_, PyOccupancyGrid>,
         pose: (f64, f64, f64),
         scan: PyRef<'_, PyLaserScan>,
-        raycaster: Option<&str>,
+        raycaster: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let _ = raycaster;
         let pose = one_pose(pose)?;
@@ -704,7 +739,7 @@ impl PyLikelihoodFieldModel {
         max_beams: usize,
         weights: Option<PyReadonlyArray1<'py, f64>>,
         gamma: f64,
-        raycaster: Option<&str>,
+        raycaster: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let all = pyo3::types::PyString::new(py, "all").into_any();
         let select = select.unwrap_or(&all);
@@ -728,7 +763,7 @@ impl PyLikelihoodFieldModel {
         max_beams: usize,
         weights: Option<PyReadonlyArray1<'py, f64>>,
         gamma: f64,
-        raycaster: Option<&str>,
+        raycaster: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<(Bound<'py, PyArray1<f64>>, u64)> {
         let all = pyo3::types::PyString::new(py, "all").into_any();
         let select = select.unwrap_or(&all);
@@ -794,7 +829,7 @@ fn learn_beam_model_py(
     grid: PyRef<'_, PyOccupancyGrid>,
     scans: &Bound<'_, PyAny>,
     poses: &Bound<'_, PyAny>,
-    raycaster: Option<&str>,
+    raycaster: Option<&Bound<'_, PyAny>>,
     max_iterations: usize,
     tolerance: f64,
 ) -> PyResult<PyBeamModel> {
@@ -829,7 +864,7 @@ fn peak_ratio_py<'py>(
     d: Option<&Bound<'py, PyAny>>,
     model: Option<&Bound<'py, PyAny>>,
     min_separation: f64,
-    raycaster: Option<&str>,
+    raycaster: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let ds: Vec<f64> = match d {
         None => vec![0.0],
