@@ -48,7 +48,7 @@ def test_same_seed_same_log_bit_for_bit() -> None:
 
 
 def test_figure8_tracked_within_2cm_without_noise() -> None:
-    # Pure pursuit has no steady error on arcs; the lemniscate's radius is >= 2.1 m.
+    # Pure pursuit has no steady error on arcs; the lemniscate's radius of curvature is >= 0.75 m.
     log = sim.simulate("paper-empty", "figure8", 30.0, odom_alphas=(0, 0, 0, 0), laser_sigma=0.0)
     d = log.path.distance_to(log.true_stream[:, :2])
     assert d.max() < 0.02

@@ -5,8 +5,10 @@
 //! 100 Hz, odometry and scans at 10 Hz, 181 beams, σ = 0.01 m, map rasterised at 0.05 m once per
 //! run): 601 scans. `Throughput::Elements(601 · 181)`: "elem/s" is simulated beams per second.
 //! `scan_181`: the 181 exact casts of one scan at fixed poses along the path, in `paper-moving`
-//! (vector geometry, 11 objects) and in a world built from the rasterised `paper-static` map
-//! (every occupied 0.05 m cell an exact square: thousands of merged boundary edges).
+//! (vector geometry, 11 objects: 24 static segments, 8 moving bodies), in a world built from the
+//! rasterised `paper-static` map (occupied 0.05 m cells as exact squares: their boundary merges
+//! into 16 edges), and in `clutter`: the same room's grid with 400 random 1–4-cell blocks added
+//! (1,222 edges), where the bin index has something to prune.
 //! `simulate` is single-threaded, so every figure is for one core.
 
 use std::hint::black_box;
@@ -33,7 +35,34 @@ fn scan_181(c: &mut Criterion) {
     let mut g = c.benchmark_group("sim/scan_181");
     let paper = World::builtin("paper-moving").expect("built-in world");
     let map = World::builtin("paper-static").and_then(|w| w.rasterize(0.05)).expect("raster");
+    let mut clutter_map = map.clone();
+    let mut state = 12345u64;
+    let mut next = |n: usize| {
+        state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        ((state >> 33) as usize) % n
+    };
+    let mut placed = 0;
+    while placed < 400 {
+        let (c, r, w, h) =
+            (next(clutter_map.width()), next(clutter_map.height()), 1 + next(4), 1 + next(4));
+        // Keep a corridor of 0.6 m around the figure-8 free so the probe poses stay outside.
+        let (x, y) = clutter_map.cell_center(c as i64, r as i64);
+        let u_hit = (0..400).any(|k| {
+            let u = k as f64 * std::f64::consts::TAU / 400.0;
+            (5.0 + 3.2 * u.sin() - x).hypot(3.5 + 1.3 * (2.0 * u).sin() - y) < 0.6
+        });
+        if u_hit {
+            continue;
+        }
+        for rr in r..(r + h).min(clutter_map.height()) {
+            for cc in c..(c + w).min(clutter_map.width()) {
+                clutter_map.set(cc, rr, 100).expect("on the grid");
+            }
+        }
+        placed += 1;
+    }
     let edges = World::from_grid("paper-map", Arc::new(map), vec![]).expect("grid world");
+    let clutter = World::from_grid("clutter", Arc::new(clutter_map), vec![]).expect("grid world");
     let path = Path::builtin("figure8", &paper).expect("path");
     // 20 laser poses along the driven figure-8.
     let log = simulate(&paper, &path, &SimConfig::default(), 19.0, 0).expect("simulate");
@@ -42,7 +71,14 @@ fn scan_181(c: &mut Criterion) {
         .map(|k| -std::f64::consts::FRAC_PI_2 + k as f64 * std::f64::consts::PI / 180.0)
         .collect();
     g.throughput(Throughput::Elements((poses.len() * angles.len()) as u64));
-    for (label, world) in [("paper-moving", &paper), ("grid-squares", &edges)] {
+    for (label, world) in
+        [("paper-moving", &paper), ("grid-squares", &edges), ("clutter", &clutter)]
+    {
+        println!("{label}: {} static primitives", world.static_primitive_count());
+    }
+    for (label, world) in
+        [("paper-moving", &paper), ("grid-squares", &edges), ("clutter", &clutter)]
+    {
         let at = world.at(3.0);
         g.bench_function(BenchmarkId::new("bin_index", label), |b| {
             b.iter(|| {

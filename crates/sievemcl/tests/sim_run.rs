@@ -26,23 +26,25 @@ fn max_path_error(log: &sievemcl::sim::SimLog, path: &Path) -> f64 {
 #[test]
 fn figure8_is_followed_within_2_cm_in_every_world() {
     // Tolerance: pure pursuit has no steady error on arcs; the lemniscate's curvature changes
-    // slowly (radius ≥ 2.1 m), so the error stays at the millimetre level; 2 cm bounds it.
+    // smoothly (radius ≥ 0.75 m), so the error stays small (measured: 1.1 cm over 120 s, where
+    // the curvature changes fastest); 2 cm bounds it.
     for name in World::BUILTIN {
         let world = World::builtin(name).unwrap();
         let path = Path::builtin("figure8", &world).unwrap();
         let log = simulate(&world, &path, &quiet(), 60.0, 1).unwrap();
         let err = max_path_error(&log, &path);
         assert!(err < 0.02, "{name}: max error {err} m");
-        // 1 m/s along the path: ~60 m driven in 60 s (3.4 laps of 17.5 m).
+        // 1 m/s along the path: ~60 m driven in 60 s (3.4 laps of 17.8 m).
         let driven: f64 = log.true_stream.windows(2).map(|w| w[0].distance(&w[1])).sum();
         assert!((driven - 60.0).abs() < 0.5, "{name}: drove {driven} m");
-        assert!((path.length() - 17.5).abs() < 0.3, "{}", path.length());
+        assert!((path.length() - 17.77).abs() < 0.01, "{}", path.length());
     }
 }
 
 #[test]
 fn c_shape_is_followed_back_and_forth() {
-    // Curvature jumps from 0 to 1/m where the lines meet the arcs: a short transient, under 5 cm.
+    // Curvature jumps from 0 to 1/m where the lines meet the arcs: a short transient (measured:
+    // 1.7 cm over 120 s), bounded by 5 cm.
     let world = World::builtin("paper-moving").unwrap();
     let path = Path::builtin("c-shape", &world).unwrap();
     let log = simulate(&world, &path, &quiet(), 60.0, 1).unwrap();
@@ -136,11 +138,11 @@ fn moving_obstacles_move_and_static_ones_do_not() {
     for k in 0..3 {
         assert_eq!(first[k], last[k], "object {k} is fixed");
     }
-    for k in 3..n {
+    for (k, start) in first.iter().enumerate().skip(3) {
         let d = (0..log.len())
             .map(|i| {
                 let p = log.object_positions[i * n + k];
-                (first[k].0 - p.0).hypot(first[k].1 - p.1)
+                (start.0 - p.0).hypot(start.1 - p.1)
             })
             .fold(0.0, f64::max);
         assert!(d > 0.3, "object {k} moved only {d} m");

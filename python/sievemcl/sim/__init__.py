@@ -398,7 +398,8 @@ class SimLog:
     @property
     def angles(self) -> npt.NDArray[np.float64]:
         """Beam angles in the laser frame [rad], (M,)."""
-        return self.angle_min + self.angle_increment * np.arange(self.ranges.shape[1])
+        k = np.arange(self.ranges.shape[1], dtype=np.float64)
+        return np.asarray(self.angle_min + self.angle_increment * k, dtype=np.float64)
 
     def scan(self, i: int) -> _core.LaserScan:
         """Scan ``i`` as a :class:`sievemcl.LaserScan` (negative indices count from the end)."""

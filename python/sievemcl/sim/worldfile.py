@@ -163,13 +163,13 @@ def _object(source: str, i: int, o: Any) -> dict[str, Any]:
             "modeled": modeled,
             "motion": motion,
         }
-    motion = _motion(w, o["motion"]) if o.get("motion") is not None else None
-    out: dict[str, Any] = {"type": kind, "modeled": modeled, "motion": motion}
+    moving = _motion(w, o["motion"]) if o.get("motion") is not None else None
+    out: dict[str, Any] = {"type": kind, "modeled": modeled, "motion": moving}
     if kind in ("rectangle", "circle"):
         if "center" in o:
             out["center"] = _point(w, "center", o["center"])
-        elif motion is not None:
-            out["center"] = motion["waypoints"][0]
+        elif moving is not None:
+            out["center"] = moving["waypoints"][0]
         else:
             raise w.error("center", "is required")
     if kind == "rectangle":

@@ -82,7 +82,7 @@ impl Path {
     /// A built-in path for `world`:
     /// - `figure8` (paper rooms only): the lemniscate of Gerono `x = 5 + 3.2·sin u`,
     ///   `y = 3.5 + 1.3·sin 2u` [m] around the two modeled obstacles, crossing itself at the room
-    ///   centre (5, 3.5), driven in a loop (≈ 17.5 m per lap; smallest radius of curvature ≈ 2.1 m);
+    ///   centre (5, 3.5), driven in a loop (≈ 17.8 m per lap; smallest radius of curvature ≈ 0.75 m, at the lobes' shoulders);
     /// - `c-shape` (paper rooms only): from (8.5, 5.8) left to (2.5, 5.8), a quarter circle of
     ///   radius 1 m down to (1.5, 4.8), down to (1.5, 2.2), a quarter circle to (2.5, 1.2), right to
     ///   (8.5, 1.2) (≈ 17.7 m), driven back and forth;

@@ -391,11 +391,19 @@ impl Solid {
             Solid::Circle { cx, cy, r } => {
                 ray_circle(ox, oy, dx, dy, &Circle { cx: *cx, cy: *cy, r: *r })
             }
-            Solid::Polygon { .. } => self
-                .segments()
-                .iter()
-                .filter_map(|s| ray_segment(ox, oy, dx, dy, s))
-                .fold(None, |best: Option<f64>, t| Some(best.map_or(t, |b| b.min(t)))),
+            Solid::Polygon { points, .. } => {
+                // Edges walked in place: this runs per beam for moving objects (no allocation).
+                let n = points.len();
+                let mut best: Option<f64> = None;
+                for i in 0..n {
+                    let (a, b) = (points[i], points[(i + 1) % n]);
+                    let seg = Segment { ax: a.0, ay: a.1, bx: b.0, by: b.1 };
+                    if let Some(t) = ray_segment(ox, oy, dx, dy, &seg) {
+                        best = Some(best.map_or(t, |b| b.min(t)));
+                    }
+                }
+                best
+            }
         }
     }
 }

@@ -437,6 +437,12 @@ impl World {
     pub fn home(&self) -> Option<Pose2> {
         self.home
     }
+    /// Number of static ray-casting primitives (segments and circles) after compilation: merged
+    /// grid-square edges included. For benchmarks and diagnostics.
+    pub fn static_primitive_count(&self) -> usize {
+        self.static_index.primitives().len()
+    }
+
     /// Whether this is one of the paper's rooms (the `figure8` and `c-shape` paths are defined
     /// for them only).
     pub fn is_paper_room(&self) -> bool {
