@@ -206,3 +206,28 @@ fn same_seed_same_particles_at_any_thread_count() {
     assert!(a.0.iter().zip(&c.0).all(|(x, y)| x.to_bits() == y.to_bits()));
     assert!(c.0.iter().zip(&d.0).all(|(x, y)| x.to_bits() == y.to_bits()));
 }
+
+#[test]
+fn gated_updates_carry_the_estimate_forward_by_odometry() {
+    // Between filter updates the estimate must follow the odometry (map → odom → base_link),
+    // not stay where the last update left it: at 1 m/s and update_min_d = 0.25 m a frozen
+    // estimate lags the robot by up to 0.25 m.
+    let log = run_log("paper-empty", "figure8", 1.0, 3);
+    let mut mcl =
+        Mcl::new(Arc::new(log.map.clone()), config(&[("seed", ConfigValue::Int(2))])).unwrap();
+    mcl.init_pose(log.true_poses[0], [[0.01, 0.0, 0.0], [0.0, 0.01, 0.0], [0.0, 0.0, 0.01]])
+        .unwrap();
+    let scan = log.scan(0).unwrap();
+    let odom0 = Pose2::new(1.0, 2.0, 0.5);
+    let first = mcl.update(odom0, &scan).unwrap();
+    assert!(first.updated);
+    // 0.1 m forward and 0.05 rad left in the robot frame: below both gates (0.25 m, 0.2 rad).
+    let step = Pose2::new(0.1, 0.0, 0.05);
+    let gated = mcl.update(odom0 * step, &scan).unwrap();
+    assert!(!gated.updated && gated.rays_cast == 0);
+    let expected = first.pose * step;
+    assert!(gated.pose.distance(&expected) < 1e-12, "{:?} vs {expected:?}", gated.pose);
+    assert!(angle_diff(gated.pose.yaw, expected.yaw).abs() < 1e-12);
+    assert!(gated.mean.distance(&(first.mean * step)) < 1e-12);
+    assert_eq!(gated.covariance, first.covariance);
+}

@@ -33,8 +33,9 @@ pub struct Estimate {
     pub covariance: [[f64; 3]; 3],
     /// Plain weighted mean of all particles (circular mean for yaw).
     pub mean: Pose2,
-    /// Whether the filter ran (false when gated by `update_min_d` / `update_min_a`; then every
-    /// other field repeats the previous estimate and `rays_cast` is 0).
+    /// Whether the filter ran (false when gated by `update_min_d` / `update_min_a`; then `pose`
+    /// and `mean` are the previous estimate composed with the odometry motion since that update,
+    /// every other field repeats the previous estimate, and `rays_cast` is 0).
     pub updated: bool,
     /// Whether the particles were resampled in this update.
     pub resampled: bool,
@@ -420,6 +421,14 @@ impl Mcl {
         };
         if !(moved || self.force) {
             let mut e = self.last;
+            // Carry the last estimate forward by the odometry since that update: the pose a ROS
+            // user reads through map → odom → base_link between filter updates. Without it the
+            // estimate would lag the robot by up to `update_min_d`.
+            if let Some(prev) = self.odom_at_update {
+                let delta = prev.between(&odom);
+                e.pose = e.pose * delta;
+                e.mean = e.mean * delta;
+            }
             e.updated = false;
             e.resampled = false;
             e.rays_cast = 0;
