@@ -90,8 +90,9 @@ def test_builtin_worlds_round_trip_through_yaml(tmp_path: Path) -> None:
         back = sim.World.from_yaml(f)
         assert back.name == name and back.objects == w.objects
         assert back.home == w.home and back.interior_point == w.interior_point
-        a = sim.simulate(w, "figure8", 3.0, seed=2)
-        b = sim.simulate(back, "figure8", 3.0, seed=2)
+        path = "static" if name == "paper-person" else "figure8"
+        a = sim.simulate(w, path, 3.0, seed=2)
+        b = sim.simulate(back, path, 3.0, seed=2)
         assert a.ranges.tobytes() == b.ranges.tobytes()
         np.testing.assert_array_equal(a.map.data, b.map.data)
 

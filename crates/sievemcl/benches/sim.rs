@@ -20,7 +20,7 @@ use sievemcl::sim::{simulate, Path, SimConfig, World};
 fn simulate_60s(c: &mut Criterion) {
     let mut g = c.benchmark_group("sim/simulate_60s");
     let cfg = SimConfig::default();
-    for name in World::BUILTIN {
+    for name in ["paper-empty", "paper-static", "paper-moving"] {
         let world = World::builtin(name).expect("built-in world");
         let path = Path::builtin("figure8", &world).expect("built-in path");
         g.throughput(Throughput::Elements(601 * 181));

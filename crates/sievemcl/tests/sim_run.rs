@@ -28,7 +28,7 @@ fn figure8_is_followed_within_2_cm_in_every_world() {
     // Tolerance: pure pursuit has no steady error on arcs; the lemniscate's curvature changes
     // smoothly (radius ≥ 0.75 m), so the error stays small (measured: 1.1 cm over 120 s, where
     // the curvature changes fastest); 2 cm bounds it.
-    for name in World::BUILTIN {
+    for name in ["paper-empty", "paper-static", "paper-moving"] {
         let world = World::builtin(name).unwrap();
         let path = Path::builtin("figure8", &world).unwrap();
         let log = simulate(&world, &path, &quiet(), 60.0, 1).unwrap();
@@ -84,6 +84,29 @@ fn static_path_stands_still() {
 }
 
 #[test]
+fn paper_person_walks_in_and_out_of_view() {
+    // The person's loop is 2·8 + 2·1.6 = 19.2 m at 1 m/s: over 19.2 s it is in front of the
+    // standing robot (y = 2.2) about 8 s and behind it (y = 0.6, out of the 180° view) about 8 s.
+    let world = World::builtin("paper-person").unwrap();
+    let path = Path::builtin("static", &world).unwrap();
+    let log = simulate(&world, &path, &quiet(), 19.2, 0).unwrap();
+    let empty = simulate(&World::builtin("paper-empty").unwrap(), &path, &quiet(), 0.0, 0).unwrap();
+    let seen = (0..log.len()).filter(|&i| log.ranges_of(i) != empty.ranges_of(0)).count();
+    let frac = seen as f64 / log.len() as f64;
+    assert!((0.35..0.65).contains(&frac), "person seen in {seen} of {} scans", log.len());
+    // Scans that see the person are only ever shorter than the empty room's.
+    for i in 0..log.len() {
+        for (a, b) in log.ranges_of(i).iter().zip(empty.ranges_of(0)) {
+            assert!(a <= b);
+        }
+    }
+    assert!(Path::builtin("figure8", &world).is_ok());
+    assert!(
+        simulate(&world, &Path::builtin("figure8", &world).unwrap(), &quiet(), 30.0, 0).is_err()
+    );
+}
+
+#[test]
 fn waypoint_paths_once_and_loop() {
     let world = World::builtin("paper-empty").unwrap();
     let pts = vec![(1.0, 1.0), (8.0, 1.0), (8.0, 6.0)];
@@ -113,7 +136,7 @@ fn paper_paths_keep_clear_of_every_obstacle() {
     // The built-in worlds are laid out so that neither path comes near an obstacle, moving or
     // not: the closest approach of the footprint (0.2 m) must leave ≥ 0.3 m. Checked on the
     // driven trajectory at every odometry sample over two minutes.
-    for name in World::BUILTIN {
+    for name in ["paper-empty", "paper-static", "paper-moving"] {
         let world = World::builtin(name).unwrap();
         for p in ["figure8", "c-shape"] {
             let path = Path::builtin(p, &world).unwrap();

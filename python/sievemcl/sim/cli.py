@@ -79,7 +79,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         help="simulate a run in a 2D world and write the map, a ROS 2 bag and a PNG",
         description=(
             "Simulate a differential-drive robot with a laser scanner in WORLD (a built-in world "
-            "'paper-empty', 'paper-static', 'paper-moving', or a world YAML file) and write the "
+            "'paper-empty', 'paper-static', 'paper-moving', 'paper-person', or a world YAML file) and write the "
             "localizer's map, a ROS 2 bag and a picture into --out."
         ),
     )

@@ -5,7 +5,8 @@
 //!   in the localizer's map or not) and an optional [`Motion`] (back and forth or around a loop
 //!   at a speed); or the occupied cells of any [`OccupancyGrid`] as exact squares plus objects
 //!   and walking people ([`World::from_grid`], [`Object::person`]). Built-in worlds:
-//!   `paper-empty`, `paper-static`, `paper-moving` ([`World::builtin`]).
+//!   `paper-empty`, `paper-static`, `paper-moving`, and `paper-person` (one person walking in
+//!   and out of a standing robot's view, for the paper's peak analysis) ([`World::builtin`]).
 //! - The laser is simulated by **exact ray intersection with the vector geometry** at
 //!   continuous positions ([`WorldAt::cast`]), never by ray casting a grid; the localizer's map is
 //!   a rasterisation of the modeled objects only ([`World::rasterize`]).

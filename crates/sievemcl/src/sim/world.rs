@@ -281,7 +281,8 @@ const PAPER_WALL: f64 = 0.2;
 
 impl World {
     /// Names of the built-in worlds.
-    pub const BUILTIN: [&'static str; 3] = ["paper-empty", "paper-static", "paper-moving"];
+    pub const BUILTIN: [&'static str; 4] =
+        ["paper-empty", "paper-static", "paper-moving", "paper-person"];
 
     /// A world of `objects`, validated (errors name the object index and the field).
     pub fn new(name: impl Into<String>, objects: Vec<Object>) -> Result<World> {
@@ -381,7 +382,11 @@ impl World {
     /// 0.5 × 1.2 m at (2.9, 3.5), so that no rotation maps the map onto itself — and, in
     /// `paper-static` and `paper-moving`, 8 unmodeled boxes and cylinders placed clear of both
     /// paths (in `paper-moving` they move back and forth at 0.3–0.6 m/s, always keeping ≥ 0.3 m
-    /// from the robot's footprint on either path).
+    /// from the robot's footprint on either path). `paper-person` is `paper-empty` with one
+    /// unmodeled person (a disc of radius 0.2 m) walking a loop at 1 m/s — along y = 2.2 from
+    /// x = 1 to 9 (in front of the home pose, in the laser's view), then back along y = 0.6
+    /// (behind the laser, out of its 180° view) — for the paper's peak analysis (its figure 3)
+    /// with the `static` path.
     pub fn builtin(name: &str) -> Result<World> {
         let mut objects = vec![
             Object::fixed(
@@ -399,6 +404,12 @@ impl World {
             "paper-empty" => {}
             "paper-static" => objects.extend(extra.into_iter().map(|(o, _)| o)),
             "paper-moving" => objects.extend(extra.into_iter().map(|(o, m)| o.moving(m))),
+            "paper-person" => objects.push(Object::person(
+                vec![(1.0, 2.2), (9.0, 2.2), (9.0, 0.6), (1.0, 0.6)],
+                1.0,
+                MotionMode::Loop,
+                0.2,
+            )),
             _ => {
                 return Err(Error::World {
                     object: None,
