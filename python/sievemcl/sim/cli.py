@@ -79,8 +79,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         help="simulate a run in a 2D world and write the map, a ROS 2 bag and a PNG",
         description=(
             "Simulate a differential-drive robot with a laser scanner in WORLD (a built-in world "
-            "'paper-empty', 'paper-static', 'paper-moving', 'paper-person', or a world YAML file) and write the "
-            "localizer's map, a ROS 2 bag and a picture into --out."
+            "'paper-empty', 'paper-static', 'paper-moving', 'paper-person', or a world YAML "
+            "file) and write the localizer's map, a ROS 2 bag and a picture into --out."
         ),
     )
     p.add_argument("world", metavar="WORLD", help="built-in world name or world YAML file")
