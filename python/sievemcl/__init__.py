@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from sievemcl import _core
+from sievemcl import _core, sim
 from sievemcl.config import Config
 from sievemcl.errors import (
     ConfigError,
@@ -42,5 +42,6 @@ __all__ = [
     "learn_beam_model",
     "peak_ratio",
     "select_beams",
+    "sim",
     "__version__",
 ]
