@@ -16,6 +16,7 @@ from sievemcl.localizer import Estimate, Localizer, kld_sample_bound
 from sievemcl.maps import OccupancyGrid
 
 LaserScan = _core.LaserScan
+RayCaster = _core.RayCaster
 BeamModel = _core.BeamModel
 LikelihoodFieldModel = _core.LikelihoodFieldModel
 select_beams = _core.select_beams
@@ -35,6 +36,7 @@ __all__ = [
     "LogError",
     "MapError",
     "OccupancyGrid",
+    "RayCaster",
     "ScanError",
     "SievemclError",
     "WorldError",

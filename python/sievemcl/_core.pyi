@@ -216,6 +216,33 @@ def peak_ratio(
 
 # --- raycast -------------------------------------------------------------------------------
 
+@final
+class RayCaster:
+    def __new__(
+        cls,
+        grid: OccupancyGrid,
+        method: str = "bresenham",
+        *,
+        max_range: float,
+        unknown_is_obstacle: bool = True,
+        off_map_is_obstacle: bool = True,
+        theta_bins: int = 360,
+        memory_budget_mb: float = 512.0,
+    ) -> RayCaster: ...
+    def cast(self, poses: npt.ArrayLike, angles: npt.ArrayLike) -> npt.NDArray[np.float32]: ...
+    @property
+    def rays_cast(self) -> int: ...
+    @property
+    def method(self) -> str: ...
+    @property
+    def max_range(self) -> float: ...
+    @property
+    def unknown_is_obstacle(self) -> bool: ...
+    @property
+    def off_map_is_obstacle(self) -> bool: ...
+    @property
+    def theta_bins(self) -> int: ...
+
 # --- filter --------------------------------------------------------------------------------
 
 @final
