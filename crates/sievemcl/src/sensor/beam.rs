@@ -4,7 +4,7 @@ use std::sync::Arc;
 
 use rayon::prelude::*;
 
-use super::combine::LogProduct;
+use super::combine::sum_of_logs;
 use super::select::std_normal_cdf;
 use super::{laser_pose, BeamStatus, Combine, LaserScan, ObservationModel, PoseSlice, CHUNK};
 use crate::error::{Error, Result};
@@ -366,13 +366,12 @@ impl<C: RayCaster + ?Sized> ObservationModel for BeamModel<C> {
         out[..n].par_chunks_mut(CHUNK).enumerate().for_each(|(c, chunk)| {
             // One buffer per chunk, none per particle.
             let mut expected = vec![0f32; beam_list.len()];
+            let mut pz_buf = vec![0f64; beam_list.len()];
             for (o, i) in chunk.iter_mut().zip(c * CHUNK..) {
                 let laser = laser_pose(poses, i, blf);
                 // `cast_pose` lets table-driven casters share the cell lookup between beams.
                 self.caster.cast_pose(laser.x, laser.y, laser.yaw, &angles, &mut expected);
-                let mut log_product = LogProduct::new();
-                let mut cubes = combine.start();
-                for (b, &e) in beam_list.iter().zip(&expected) {
+                for ((b, &e), pz_out) in beam_list.iter().zip(&expected).zip(&mut pz_buf) {
                     // NaN (a caster's answer to a non-finite pose) → z_max via `min`.
                     let zs = (e as f64).min(z_max).max(0.0);
                     let (eta_hit, eta_short) = match &table {
@@ -388,17 +387,19 @@ impl<C: RayCaster + ?Sized> ObservationModel for BeamModel<C> {
                     if x < b.cutoff {
                         pz += hit_coef * eta_hit * (-x).exp();
                     }
-                    if b.z <= zs && zs > 0.0 {
-                        pz += b.short * eta_short;
-                    }
-                    // Product: no `ln` per beam (see `LogProduct`); amcl: Σ p³.
-                    if product {
-                        log_product.push(pz);
-                    } else {
-                        cubes += pz * pz * pz;
-                    }
+                    // Branch-free: with particles spread over the map this test is a coin
+                    // flip (bench `beam_model/*/spread`).
+                    let short = b.short * eta_short;
+                    pz += if b.z <= zs && zs > 0.0 { short } else { 0.0 };
+                    *pz_out = pz;
                 }
-                *o = combine.finish(if product { log_product.ln() } else { cubes });
+                // Product: no `ln` per beam (see `sum_of_logs`); amcl: 1 + Σ p³.
+                let total = if product {
+                    sum_of_logs(&pz_buf)
+                } else {
+                    pz_buf.iter().fold(combine.start(), |a, &pz| a + pz * pz * pz)
+                };
+                *o = combine.finish(total);
             }
         });
         (n * beam_list.len()) as u64

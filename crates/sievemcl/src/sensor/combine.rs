@@ -143,6 +143,29 @@ impl LogProduct {
     }
 }
 
+/// `Σ ln p_k` over `ps` without a `ln` per element: blocks of eight factors all within
+/// [2⁻¹⁰⁰, 2¹⁰⁰] are multiplied as a balanced tree (the block product stays within 2^±800, no
+/// under- or overflow) and pushed into a [`LogProduct`] once; other blocks are pushed factor by
+/// factor. Fixed order: deterministic. Agrees with the plain sum of logarithms to about
+/// `len · 2⁻⁵²` absolute.
+pub(crate) fn sum_of_logs(ps: &[f64]) -> f64 {
+    const LO: f64 = 7.888_609_052_210_118e-31; // 2^-100
+    const HI: f64 = 1.267_650_600_228_229_4e30; // 2^100
+    let mut acc = LogProduct::new();
+    let mut blocks = ps.chunks_exact(8);
+    for b in &mut blocks {
+        let in_range = b.iter().fold(true, |ok, &p| ok & (LO..=HI).contains(&p));
+        if in_range {
+            let q = ((b[0] * b[1]) * (b[2] * b[3])) * ((b[4] * b[5]) * (b[6] * b[7]));
+            acc.push(q);
+        } else {
+            b.iter().for_each(|&p| acc.push(p));
+        }
+    }
+    blocks.remainder().iter().for_each(|&p| acc.push(p));
+    acc.ln()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -192,6 +215,39 @@ mod tests {
         lp.push(0.3);
         lp.push(0.0);
         assert_eq!(lp.ln(), f64::NEG_INFINITY);
+    }
+
+    #[test]
+    fn sum_of_logs_matches_plain_sum() {
+        let mut s: u64 = 7;
+        let mut next = || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for len in [0usize, 1, 7, 8, 9, 17, 360, 1081] {
+            // Mostly ordinary likelihoods, some far outside [2^-100, 2^100].
+            let ps: Vec<f64> = (0..len)
+                .map(|i| {
+                    if i % 13 == 5 {
+                        1e-200
+                    } else if i % 29 == 3 {
+                        1e120
+                    } else {
+                        next() * 3.0 + 1e-3
+                    }
+                })
+                .collect();
+            let direct: f64 = ps.iter().map(|p| p.ln()).sum();
+            let fast = sum_of_logs(&ps);
+            assert!(
+                (fast - direct).abs() <= 1e-12 * direct.abs().max(1.0),
+                "{len}: {fast} {direct}"
+            );
+        }
+        assert_eq!(sum_of_logs(&[0.5, 0.0, 2.0]), f64::NEG_INFINITY);
+        assert!(sum_of_logs(&[0.5, f64::NAN]).is_nan());
     }
 
     #[test]
