@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import sievemcl
 from sievemcl import sim
 from sievemcl.experiments import paper, run_log
 
@@ -52,8 +53,10 @@ def test_tiny_sweep_outputs_and_invariants(tmp_path: Path) -> None:
     assert float(rows["d=0"]["norm_computation"]) == 1.0
     assert float(rows["d=0.7"]["norm_computation"]) < 0.5
     assert 1.5 < float(rows["distance_filter"]["norm_computation"]) <= 2.0
+    assert 0.0 <= float(rows["d=0"]["lost_frac"]) <= 1.0
     report = files["report"].read_text()
     assert "paper table 1" in report and "claims, checked" in report
+    assert "SLAM" in report  # the default map is the SLAM-like one, and the report says so
     errors = np.load(files["errors"])
     assert "static/figure8/seed3/d=0.7/trans_err" in errors.files
 
@@ -67,10 +70,25 @@ def test_sweep_is_independent_of_worker_count() -> None:
         np.testing.assert_array_equal(a["trans_err"], b["trans_err"])
 
 
+def test_slam_map_is_imperfect_and_seeded() -> None:
+    log = sim.simulate("paper-empty", path="figure8", duration=20.0, seed=4)
+    a = sim.slam_map(log, seed=1)
+    assert a.shape == log.map.shape and a.origin == log.map.origin
+    np.testing.assert_array_equal(a.data, sim.slam_map(log, seed=1).data)
+    assert not np.array_equal(a.data, sim.slam_map(log, seed=2).data)
+    # Walls are seen from inside only: object interiors and the space behind walls stay unknown.
+    free, occupied, unknown = a.class_counts()
+    assert occupied < log.map.class_counts()[1] and unknown > log.map.class_counts()[2]
+    with pytest.raises(sievemcl.ConfigError, match="resolution"):
+        sim.slam_map(log, resolution=0.1)
+
+
 def test_spec_validation() -> None:
     with pytest.raises(ValueError, match="contain 0"):
         dataclasses.replace(TINY, d_values=(0.5,)).validate()
     with pytest.raises(ValueError, match="group"):
         dataclasses.replace(TINY, groups=("crowded",)).validate()
+    with pytest.raises(ValueError, match="map"):
+        dataclasses.replace(TINY, map="gmapping").validate()
     with pytest.raises(ValueError, match="warmup"):
         dataclasses.replace(TINY, duration=2.0).validate()

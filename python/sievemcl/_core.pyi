@@ -437,3 +437,14 @@ def simulate(
     laser_p_short: float = 0.0,
     laser_lambda_short: float = 0.1,
 ) -> SimLog: ...
+def map_from_log(
+    log: SimLog,
+    seed: int,
+    translation_error: float,
+    rotation_error: float,
+    correlation_length: float,
+    jitter_translation: float,
+    jitter_rotation: float,
+    occupied_threshold: float,
+    max_range_free: float,
+) -> OccupancyGrid: ...

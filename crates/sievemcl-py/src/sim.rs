@@ -10,8 +10,8 @@ use numpy::{PyArray1, PyArray2, PyArray3, PyReadonlyArray1};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use sievemcl::sim::{
-    simulate as core_simulate, LaserConfig, Motion, MotionMode, Object, OdometryNoise, Path,
-    PathMode, Shape, SimConfig, SimLog, World,
+    map_from_log as core_map_from_log, simulate as core_simulate, LaserConfig, MappingConfig,
+    Motion, MotionMode, Object, OdometryNoise, Path, PathMode, Shape, SimConfig, SimLog, World,
 };
 use sievemcl::{Error, Pose2};
 
@@ -607,7 +607,39 @@ fn simulate(
     Ok(PySimLog { inner: Arc::new(log) })
 }
 
+/// An occupancy grid built from the log's scans registered at perturbed poses, as a SLAM
+/// system would build it (`sievemcl::sim::map_from_log`; angles [rad], lengths [m]).
+#[pyfunction]
+#[allow(clippy::too_many_arguments)]
+#[pyo3(signature = (log, seed, translation_error, rotation_error, correlation_length, jitter_translation, jitter_rotation, occupied_threshold, max_range_free))]
+fn map_from_log(
+    py: Python<'_>,
+    log: &PySimLog,
+    seed: u64,
+    translation_error: f64,
+    rotation_error: f64,
+    correlation_length: f64,
+    jitter_translation: f64,
+    jitter_rotation: f64,
+    occupied_threshold: f64,
+    max_range_free: f64,
+) -> PyResult<PyOccupancyGrid> {
+    let cfg = MappingConfig {
+        translation_error,
+        rotation_error,
+        correlation_length,
+        jitter_translation,
+        jitter_rotation,
+        occupied_threshold,
+        max_range_free,
+    };
+    let log = log.inner.clone();
+    let grid = py.detach(move || core_map_from_log(&log, &cfg, seed)).py()?;
+    Ok(PyOccupancyGrid { inner: Arc::new(grid) })
+}
+
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(map_from_log, m)?)?;
     m.add_class::<PySimWorld>()?;
     m.add_class::<PySimPath>()?;
     m.add_class::<PySimLog>()?;

@@ -28,6 +28,8 @@ def run(args: argparse.Namespace) -> int:
         over["paths"] = tuple(args.paths)
     if args.no_distance_filter:
         over["distance_filter"] = False
+    if args.map is not None:
+        over["map"] = args.map
     spec = dataclasses.replace(spec, **over)
     try:
         spec.validate()
@@ -77,5 +79,11 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--groups", nargs="+", choices=("empty", "static", "moving"), default=None)
     p.add_argument("--paths", nargs="+", choices=("figure8", "c-shape"), default=None)
     p.add_argument("--no-distance-filter", action="store_true", help="skip the distance filter")
+    p.add_argument(
+        "--map",
+        choices=("slam", "exact"),
+        default=None,
+        help="the localizer's map: SLAM-like (default, as the paper's gmapping map) or exact",
+    )
     p.add_argument("--quiet", action="store_true", help="no per-run lines")
     p.set_defaults(func=run)

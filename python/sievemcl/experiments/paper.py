@@ -44,6 +44,10 @@ GROUPS: dict[str, str] = {
 }
 PATHS: tuple[str, ...] = ("figure8", "c-shape")
 
+#: A scan whose translation error exceeds this [m] counts as "lost" (a wrong mode, e.g. the
+#: room's near-symmetric pose).
+LOST_THRESHOLD = 0.5
+
 #: Table 1 of the paper: ray casts normalised to standard MCL.
 PAPER_TABLE1 = {"standard": 1.0, "distance_filter": 1.994, "proposed": 0.12832}
 
@@ -69,6 +73,12 @@ class PaperSpec:
     warmup: float = 5.0
     #: Also run the distance filter (trajectory figures, Table 1).
     distance_filter: bool = True
+    #: The localizer's map: ``"slam"`` (built from a mapping run in the room without the
+    #: unmodeled obstacles, with SLAM-like registration error: the paper used gmapping) or
+    #: ``"exact"`` (the rasterised modeled objects).
+    map: str = "slam"
+    #: Simulated time of the mapping run [s] (``map="slam"``).
+    mapping_duration: float = 40.0
     #: Localizer settings shared by every run (nav2 names), on top of the fixed ones.
     config: dict[str, Any] = field(
         default_factory=lambda: {
@@ -90,6 +100,8 @@ class PaperSpec:
             raise ValueError(f"unknown group(s) {unknown}; expected some of {list(GROUPS)}")
         if not self.seeds:
             raise ValueError("at least one seed is needed")
+        if self.map not in ("slam", "exact"):
+            raise ValueError(f"map must be 'slam' or 'exact', got {self.map!r}")
         if self.duration <= self.warmup:
             raise ValueError(f"duration ({self.duration} s) must exceed warmup ({self.warmup} s)")
 
@@ -140,11 +152,27 @@ def _log(group: str, path: str, seed: int, duration: float) -> Any:
     return sim.simulate(GROUPS[group], path=path, duration=duration, seed=seed)
 
 
+#: Offset of the mapping run's seed from the experiment's (the mapping log must differ).
+_MAPPING_SEED = 100_000
+
+
+@lru_cache(maxsize=8)
+def _slam_map(path: str, seed: int, duration: float) -> Any:
+    """The SLAM-like map of the room with its modeled objects only, mapped along ``path``."""
+    from sievemcl import sim
+
+    mapping_log = sim.simulate(
+        "paper-empty", path=path, duration=duration, seed=_MAPPING_SEED + seed
+    )
+    return sim.slam_map(mapping_log, seed=_MAPPING_SEED + seed)
+
+
 def run_task(spec: PaperSpec, task: Task) -> dict[str, Any]:
     """Runs one task; returns its summary row plus per-scan error series."""
     from sievemcl.experiments.runner import run_log
 
     log = _log(task.group, task.path, task.seed, spec.duration)
+    grid = _slam_map(task.path, task.seed, spec.mapping_duration) if spec.map == "slam" else None
     cfg = dict(spec.config)
     cfg.update(
         min_particles=spec.particles,
@@ -154,7 +182,7 @@ def run_task(spec: PaperSpec, task: Task) -> dict[str, Any]:
         beam_selection="distance_filter" if task.variant == "distance_filter" else "sieve",
         sieve_distance=task.d,
     )
-    res = run_log(log, cfg, init="global")
+    res = run_log(log, cfg, init="global", grid=grid)
     te, re = res.translation_errors, res.rotation_errors
     keep = res.after(spec.warmup)
     return {
@@ -172,6 +200,7 @@ def run_task(spec: PaperSpec, task: Task) -> dict[str, Any]:
         "rays_cast": res.rays_cast,
         "updates": int(res.updated.sum()),
         "converged_frac": float(res.converged[keep].mean()),
+        "lost_frac": float((te[keep] > LOST_THRESHOLD).mean()),
         "wall_time": res.wall_time,
         "times": res.times,
         "trans_err": te,
@@ -254,6 +283,7 @@ def summarize(spec: PaperSpec, results: Sequence[dict[str, Any]]) -> list[dict[s
                         "norm_rot_err": re / b_re,
                         "norm_computation": rc / b_rc,
                         "converged_frac": _mean(sel, "converged_frac"),
+                        "lost_frac": _mean(sel, "lost_frac"),
                     }
                 )
     return out
@@ -358,6 +388,7 @@ _RUN_COLUMNS = (
     "rays_cast",
     "updates",
     "converged_frac",
+    "lost_frac",
     "wall_time",
 )
 
@@ -425,6 +456,7 @@ def reproduce(
 __all__ = [
     "FULL",
     "GROUPS",
+    "LOST_THRESHOLD",
     "PAPER_TABLE1",
     "PATHS",
     "PRESETS",

@@ -29,7 +29,7 @@ def write_report(
     elapsed: float,
 ) -> None:
     """Writes the Markdown report."""
-    from sievemcl.experiments.paper import PAPER_TABLE1
+    from sievemcl.experiments.paper import LOST_THRESHOLD, PAPER_TABLE1
 
     lines: list[str] = []
     add = lines.append
@@ -66,15 +66,26 @@ def write_report(
         f"- Errors: per scan, |estimate − truth| (translation, m) and |Δyaw| (rotation, rad), "
         f"averaged over the scans after the first {spec.warmup:g} s (global localization is "
         "still converging before), then over seeds. Computation: ray casts made. Normalised "
-        "values divide by the d = 0 run of the same group and path."
+        "values divide by the d = 0 run of the same group and path. *Converged*: share of those "
+        "scans the filter flagged converged; *lost*: share with a translation error over "
+        f"{LOST_THRESHOLD:g} m (a wrong mode: the room is nearly symmetric under a half turn, "
+        "so global localization can settle on the mirrored pose, which dominates a mean error)."
     )
     add("")
     add("Differences from the paper that matter when reading the numbers:")
     add("")
-    add(
-        "- The paper's map came from gmapping (imperfect); ours is an exact rasterisation of the "
-        "modeled objects, so map error is absent here."
-    )
+    if spec.map == "slam":
+        add(
+            "- The paper's map came from gmapping. Ours is built the way SLAM builds one "
+            f"(`sievemcl.sim.slam_map`: a {spec.mapping_duration:g} s mapping run in the room "
+            "without the unmodeled obstacles, scans registered with a 2 cm / 0.5° residual "
+            "pose error, gmapping's counting model), not by a scan matcher."
+        )
+    else:
+        add(
+            "- The paper's map came from gmapping (imperfect); this run used the exact "
+            "rasterisation of the modeled objects (`map=exact`), so map error is absent."
+        )
     add(
         "- The paper gives no room dimensions, obstacle positions or path shapes; the built-in "
         "room follows its figure 4 (see docs/simulator.md)."
@@ -93,15 +104,15 @@ def write_report(
             add("")
             add(
                 "| run | trans. err [m] | rot. err [rad] | ray casts | norm. trans | norm. rot "
-                "| norm. comp. | converged |"
+                "| norm. comp. | converged | lost |"
             )
-            add("|---|---|---|---|---|---|---|---|")
+            add("|---|---|---|---|---|---|---|---|---|")
             for s in rows:
                 add(
                     f"| {s['label']} | {_fmt(s['trans_err_mean'])} | {_fmt(s['rot_err_mean'])} | "
                     f"{s['rays_cast']:.0f} | {_fmt(s['norm_trans_err'], 2)} | "
                     f"{_fmt(s['norm_rot_err'], 2)} | {_fmt(s['norm_computation'], 3)} | "
-                    f"{100 * s['converged_frac']:.0f}% |"
+                    f"{100 * s['converged_frac']:.0f}% | {100 * s['lost_frac']:.0f}% |"
                 )
             fig = figures.get(f"fig_sweep_{group}_{p}")
             if fig is not None:

@@ -60,6 +60,7 @@ def run_log(
     config: Config | Mapping[str, Any],
     *,
     init: str | tuple[tuple[float, float, float], npt.ArrayLike] = "global",
+    grid: Any = None,
 ) -> RunResult:
     """Runs a fresh localizer over every scan of ``log``.
 
@@ -67,9 +68,10 @@ def run_log(
     ``times`` (T,), ``true_poses`` (T, 3) and ``scan(i)`` — a :class:`sievemcl.sim.SimLog`, say.
     ``config``: a :class:`sievemcl.Config` or its keyword fields. ``init``: ``"global"``
     (uniform over free space, the paper's setting) or ``((x, y, yaw), covariance 3×3)``.
+    ``grid``: the localizer's map, if not ``log.map`` (an imperfect, SLAM-built map, say).
     """
     cfg = config if isinstance(config, Config) else Config(**dict(config))
-    loc = Localizer(log.map, cfg)
+    loc = Localizer(log.map if grid is None else grid, cfg)
     if init == "global":
         loc.init_global()
     elif isinstance(init, tuple) and len(init) == 2:

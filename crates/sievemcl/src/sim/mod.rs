@@ -15,6 +15,8 @@
 //! - [`OdometryNoise`]: the diff motion model's error model (α1..α4) at a configurable rate;
 //!   [`LaserConfig`]: FOV, beams, range limits, mounting pose, Gaussian noise, dropouts, spurious
 //!   short readings (defaults like Stage's `sicklaser`: 180°, 181 beams, 8 m, σ = 0.01 m).
+//! - [`map_from_log`]: an imperfect map built from a log the way SLAM builds one (registration
+//!   error, gmapping's counting model), for experiments that need the paper's gmapping-like map.
 //! - [`simulate`] runs it and returns a [`SimLog`]. Seeded: the same seed gives a bit-identical
 //!   log (odometry and laser draw from separate Xoshiro256++ streams seeded from `(seed, stream)`).
 //!
@@ -38,11 +40,13 @@
 //! scan, the robot's footprint disc (`robot_radius`) must be clear of every object.
 
 mod index;
+mod mapping;
 mod path;
 mod sensors;
 mod shapes;
 mod world;
 
+pub use mapping::{map_from_log, MappingConfig};
 pub use path::{Path, PathMode};
 pub use sensors::{LaserConfig, OdometryNoise};
 pub use shapes::Shape;
