@@ -216,10 +216,14 @@ fn grazing_rays_along_cell_edges() {
             // Along every grid line through the hand cells, both directions, both axes.
             for k in 0..=24 {
                 for (gx, gy, theta) in [
+                    // The direction's other component is ±1e-16 (sin π > 0 > sin −π, ...):
+                    // the ray then leaves the line to one side, and the reference agrees.
                     (0.0, k as f64, 0.0),
                     (24.0 - 1e-9, k as f64, PI),
+                    (24.0 - 1e-9, k as f64, -PI),
                     (k as f64, 0.0, FRAC_PI_2),
                     (k as f64, 24.0 - 1e-9, -FRAC_PI_2),
+                    (k as f64, 24.0 - 1e-9, 3.0 * FRAC_PI_2),
                 ] {
                     if gy >= 24.0 || gx >= 24.0 {
                         continue;

@@ -139,14 +139,23 @@ pub(crate) fn traverse(
         if v != FREE {
             return if v == BLOCKED { t } else { f64::INFINITY };
         }
-        // Step to the nearer grid line; both on an exact tie (through a corner: diagonal).
-        // Selects instead of branches: which axis comes next is irregular, and a mispredicted
-        // branch costs more than the arithmetic (benches/raycast.rs).
-        let (ax, ay) = (t_x <= t_y, t_y <= t_x);
-        t = t_x.min(t_y);
-        idx += if ax { step_x } else { 0 } + if ay { step_y } else { 0 };
-        t_x += if ax { dt_x } else { 0.0 };
-        t_y += if ay { dt_y } else { 0.0 };
+        // Branches, not selects: a branch-free version of this step (and a major-axis walk
+        // reading two cells per column) measured 10 % and 70 % slower on the bench room.
+        if t_x < t_y {
+            t = t_x;
+            t_x += dt_x;
+            idx += step_x;
+        } else if t_y < t_x {
+            t = t_y;
+            t_y += dt_y;
+            idx += step_y;
+        } else {
+            // Exactly through a corner: step diagonally.
+            t = t_x;
+            t_x += dt_x;
+            t_y += dt_y;
+            idx += step_x + step_y;
+        }
         if t >= max_t {
             return f64::INFINITY;
         }

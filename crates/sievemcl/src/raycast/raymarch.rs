@@ -144,14 +144,23 @@ impl RaymarchCaster {
                 idx = r.padded_index(col, row) as isize;
                 continue;
             }
-            // Step to the nearer grid line; both on an exact tie (through a corner: diagonal).
-            // Selects instead of branches: which axis comes next is irregular, and a
-            // mispredicted branch costs more than the arithmetic (benches/raycast.rs).
-            let (ax, ay) = (t_x <= t_y, t_y <= t_x);
-            t = t_x.min(t_y);
-            idx += if ax { step_x } else { 0 } + if ay { step_y } else { 0 };
-            t_x += if ax { dt_x } else { 0.0 };
-            t_y += if ay { dt_y } else { 0.0 };
+            // Kept monotone (`t.max`): after a jump, the landing cell's grid lines are
+            // recomputed from the ray origin and may lie a rounding error behind `t`; a step
+            // back could undo the jump forever. Branches, not selects: measured faster here.
+            if t_x < t_y {
+                t = t.max(t_x);
+                t_x += dt_x;
+                idx += step_x;
+            } else if t_y < t_x {
+                t = t.max(t_y);
+                t_y += dt_y;
+                idx += step_y;
+            } else {
+                t = t.max(t_x);
+                t_x += dt_x;
+                t_y += dt_y;
+                idx += step_x + step_y;
+            }
             if t >= max_t {
                 return f64::INFINITY;
             }
