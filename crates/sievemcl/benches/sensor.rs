@@ -159,6 +159,33 @@ fn setup() -> Setup {
     }
 }
 
+/// CPU time [s] of this process so far (user + system, all threads), from /proc/self/stat;
+/// `None` where that file is missing (non-Linux).
+fn process_cpu_seconds() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
+    // Fields after the parenthesised command name; utime and stime are fields 14 and 15.
+    let rest = &stat[stat.rfind(')')? + 2..];
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let ticks: f64 = f.get(11)?.parse::<f64>().ok()? + f.get(12)?.parse::<f64>().ok()?;
+    Some(ticks / 100.0) // USER_HZ is 100 on Linux
+}
+
+/// CPU ns per element of `run` (which processes `elems` elements): repeats it for at least
+/// 2 s of CPU time so that the 10 ms tick resolution costs under 1 %. On a machine shared with
+/// other builds, CPU time is a steadier figure than criterion's wall-clock time.
+fn cpu_ns_per_elem(elems: u64, mut run: impl FnMut()) -> Option<f64> {
+    let start = process_cpu_seconds()?;
+    let mut reps = 0u64;
+    loop {
+        run();
+        reps += 1;
+        let used = process_cpu_seconds()? - start;
+        if used >= 2.0 {
+            return Some(used * 1e9 / (reps * elems) as f64);
+        }
+    }
+}
+
 fn one_core() -> rayon::ThreadPool {
     rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap_or_else(|e| panic!("{e}"))
 }
@@ -193,6 +220,20 @@ fn bench_models(c: &mut Criterion) {
         }
     }
     g.finish();
+    for combine in [Combine::PRODUCT, Combine::AmclCubicSum] {
+        let lf = LikelihoodField::new(&s.grid, LikelihoodFieldParams::default(), combine)
+            .unwrap_or_else(|e| panic!("{e}"));
+        for n in [1000usize, 5000] {
+            let poses = PoseSlice { x: &s.x[..n], y: &s.y[..n], yaw: &s.yaw[..n] };
+            let mut out = vec![0.0; n];
+            let ns = cpu_ns_per_elem((n * M) as u64, || {
+                pool.install(|| lf.log_likelihoods(&s.scan, black_box(&all), poses, &mut out));
+            });
+            if let Some(ns) = ns {
+                eprintln!("cpu-time: likelihood_field/{combine:?}/spread/{n}: {ns:.2} ns per beam·particle");
+            }
+        }
+    }
 
     let mut g = c.benchmark_group("beam_model");
     g.sample_size(10);
@@ -226,6 +267,17 @@ fn bench_models(c: &mut Criterion) {
                         })
                     },
                 );
+                let ns = cpu_ns_per_elem((n * valid.len()) as u64, || {
+                    pool.install(|| {
+                        model.log_likelihoods(&s.scan, black_box(&valid), poses, &mut out)
+                    });
+                });
+                if let Some(ns) = ns {
+                    eprintln!(
+                        "cpu-time: beam_model/{}/{spread}/{n}: {ns:.2} ns per beam·particle",
+                        method.name()
+                    );
+                }
                 // Reference: the ray casts alone (same poses and beams), to show the model's
                 // own cost per beam·particle.
                 if n == 5000 {
@@ -291,5 +343,46 @@ fn bench_models(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench_models);
+/// The sieve's saving on real scans: `../shared/data/csm_laserazos/laserazosSM3.log` (CARMEN
+/// `FLASER` lines, 361 beams over 180°, readings up to 8 m). The selection depends on the scan
+/// only, and the beam model casts one ray per selected beam and particle, so the fraction of
+/// beams kept is the fraction of ray casts made (the paper's Table 1 reports 0.128 at d = 0.7).
+fn sieve_on_real_scans(c: &mut Criterion) {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../../shared/data/csm_laserazos/laserazosSM3.log");
+    let Ok(text) = std::fs::read_to_string(&path) else {
+        eprintln!("note: {} not found, skipping the real-scan sieve table", path.display());
+        return;
+    };
+    let scans: Vec<LaserScan> = text
+        .lines()
+        .filter(|l| l.starts_with("FLASER "))
+        .filter_map(|l| {
+            let f: Vec<&str> = l.split_whitespace().collect();
+            let n: usize = f.get(1)?.parse().ok()?;
+            let r: Vec<f32> = f.get(2..2 + n)?.iter().filter_map(|v| v.parse().ok()).collect();
+            LaserScan::new(r, -PI / 2.0, PI / (n - 1) as f64, 0.0, 8.0, Pose2::IDENTITY).ok()
+        })
+        .collect();
+    let beams: usize = scans.iter().map(|s| BeamSelection::All.select(s).len()).sum();
+    eprintln!(
+        "sieve on {} real scans (laserazosSM3.log, 361 beams, 180°), {beams} valid beams:",
+        scans.len()
+    );
+    eprintln!("  {:>6} {:>10} {:>12}", "d [m]", "beams kept", "ray ratio");
+    for d in [0.0, 0.05, 0.1, 0.3, 0.5, 0.7, 1.0, 1.5] {
+        let sel = BeamSelection::Sieve { d };
+        let kept: usize = scans.iter().map(|s| sel.select(s).len()).sum();
+        eprintln!("  {d:>6.2} {kept:>10} {:>12.4}", kept as f64 / beams as f64);
+    }
+    let mut g = c.benchmark_group("sieve_select");
+    g.throughput(Throughput::Elements(scans.len() as u64));
+    g.bench_function("real_scans_d0.7", |b| {
+        let sel = BeamSelection::Sieve { d: 0.7 };
+        b.iter(|| scans.iter().map(|s| sel.select(black_box(s)).len()).sum::<usize>())
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench_models, sieve_on_real_scans);
 criterion_main!(benches);
