@@ -374,23 +374,27 @@ impl<C: RayCaster + ?Sized> ObservationModel for BeamModel<C> {
                 for ((b, &e), pz_out) in beam_list.iter().zip(&expected).zip(&mut pz_buf) {
                     // NaN (a caster's answer to a non-finite pose) → z_max via `min`.
                     let zs = (e as f64).min(z_max).max(0.0);
-                    let (eta_hit, eta_short) = match &table {
-                        Some(t) => t.eval(zs),
-                        None => (
-                            hit_normaliser(zs, z_max, p.sigma_hit),
-                            short_normaliser(zs, p.lambda_short),
-                        ),
-                    };
                     let d = b.z - zs;
                     let x = d * d * inv_2s2;
+                    let near = x < b.cutoff;
+                    let short_on = b.z <= zs && zs > 0.0;
                     let mut pz = b.base;
-                    if x < b.cutoff {
-                        pz += hit_coef * eta_hit * (-x).exp();
+                    // Far from z* and longer than z*: p is the constant `base`, no normaliser
+                    // needed (most beam·particle pairs under global localization).
+                    if near || short_on {
+                        let (eta_hit, eta_short) = match &table {
+                            Some(t) => t.eval(zs),
+                            None => (
+                                hit_normaliser(zs, z_max, p.sigma_hit),
+                                short_normaliser(zs, p.lambda_short),
+                            ),
+                        };
+                        if near {
+                            pz += hit_coef * eta_hit * (-x).exp();
+                        }
+                        let short = b.short * eta_short;
+                        pz += if short_on { short } else { 0.0 };
                     }
-                    // Branch-free: with particles spread over the map this test is a coin
-                    // flip (bench `beam_model/*/spread`).
-                    let short = b.short * eta_short;
-                    pz += if b.z <= zs && zs > 0.0 { short } else { 0.0 };
                     *pz_out = pz;
                 }
                 // Product: no `ln` per beam (see `sum_of_logs`); amcl: 1 + Σ p³.
