@@ -140,7 +140,7 @@ pub(crate) fn traverse(
             return if v == BLOCKED { t } else { f64::INFINITY };
         }
         // Branches, not selects: a branch-free version of this step (and a major-axis walk
-        // reading two cells per column) measured 10 % and 70 % slower on the bench room.
+        // reading two cells per column) measured 10 % and 70–90 % slower on the bench room.
         if t_x < t_y {
             t = t_x;
             t_x += dt_x;
