@@ -28,6 +28,8 @@
 //! - **Randomness** is always seeded. Random streams are split per fixed-size chunk of particles,
 //!   never per thread, so a run is bit-identical at any thread count.
 #![deny(missing_docs)]
+// Units are written in brackets, `[m]`, `[rad/s]`: rustdoc would read them as links.
+#![allow(rustdoc::broken_intra_doc_links)]
 #![warn(clippy::unwrap_used, clippy::expect_used)]
 #![cfg_attr(test, allow(clippy::unwrap_used, clippy::expect_used))]
 
