@@ -1,6 +1,7 @@
 //! Bindings of the core `raycast` module: `RayCaster`.
 
 use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Arc;
 
 use numpy::{PyArray2, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::exceptions::PyValueError;
@@ -20,8 +21,10 @@ const _: () = assert!(RayCastConfig::DEFAULT_THETA_BINS == 360);
 /// methods and the range semantics).
 #[pyclass(name = "RayCaster", module = "sievemcl._core", frozen)]
 pub struct PyRayCaster {
-    caster: Caster,
-    config: RayCastConfig,
+    /// The built caster, shareable: other bindings can reuse it (and its table) directly.
+    pub caster: Arc<Caster>,
+    /// The configuration it was built from.
+    pub config: RayCastConfig,
     rays_cast: AtomicU64,
 }
 
@@ -71,7 +74,7 @@ impl PyRayCaster {
         };
         let grid = grid.inner.clone();
         let caster = py.detach(|| Caster::build(&grid, &config)).py()?;
-        Ok(PyRayCaster { caster, config, rays_cast: AtomicU64::new(0) })
+        Ok(PyRayCaster { caster: Arc::new(caster), config, rays_cast: AtomicU64::new(0) })
     }
 
     /// Ranges [m] for every pose and beam: `poses` (N, 3) float64 `[x m, y m, yaw rad]` in the
@@ -123,7 +126,7 @@ impl PyRayCaster {
         let (x, y, yaw) = (col(0), col(1), col(2));
         let (n, m) = (x.len(), angles.len());
         let mut out = vec![0f32; n * m];
-        let caster = &self.caster;
+        let caster = &*self.caster;
         let count = py
             .detach(|| cast_batch(caster, PoseSlice { x: &x, y: &y, yaw: &yaw }, angles, &mut out))
             .py()?;
