@@ -2,6 +2,7 @@
 
 use std::sync::Arc;
 
+use rand_xoshiro::Xoshiro256PlusPlus;
 use rayon::prelude::*;
 
 use super::config::{CombineRule, Config, LaserModelType, MotionModelType};
@@ -338,38 +339,38 @@ impl Mcl {
         }
         let l = covariance_factor(&cov)?;
         let mean = Pose2::new(map_from_base.x, map_from_base.y, map_from_base.yaw);
-        self.epoch += 1;
-        let (seed, epoch) = (self.config.seed, self.epoch);
-        let n = self.config.max_particles;
-        self.particles.resize_uniform(n);
-        let (x, y, yaw) = self.particles.poses_mut();
-        let mut job = move || {
-            x.par_chunks_mut(CHUNK)
-                .zip(y.par_chunks_mut(CHUNK))
-                .zip(yaw.par_chunks_mut(CHUNK))
-                .enumerate()
-                .for_each(|(c, ((x, y), yaw))| {
-                    let mut rng = stream(seed, epoch, Stage::Init, c as u64);
-                    sample_gaussian(&mean, &l, x, y, yaw, &mut rng);
-                })
-        };
-        match &self.pool {
-            Some(p) => p.install(job),
-            None => job(),
-        }
-        self.reset_after_init();
+        self.reinitialise(|_, rng, x, y, yaw| sample_gaussian(&mean, &l, x, y, yaw, rng));
         Ok(())
     }
 
     /// Global localization: `max_particles` particles uniform over the free cells, yaw uniform.
     /// The next update is forced and re-anchors the odometry.
     pub fn init_global(&mut self) -> Result<()> {
+        self.reinitialise(|free, rng, x, y, yaw| {
+            for ((x, y), yaw) in x.iter_mut().zip(y.iter_mut()).zip(yaw.iter_mut()) {
+                let p = free.sample(rng);
+                (*x, *y, *yaw) = (p.x, p.y, p.yaw);
+            }
+        });
+        Ok(())
+    }
+
+    /// Replaces the particle set by `max_particles` poses drawn chunk by chunk by `fill` (each
+    /// chunk from its own stream of a new epoch, so the draw is the same at any thread count),
+    /// then resets the filter state for a fresh start.
+    fn reinitialise<F>(&mut self, fill: F)
+    where
+        F: Fn(&FreeSpaceSampler, &mut Xoshiro256PlusPlus, &mut [f64], &mut [f64], &mut [f64])
+            + Send
+            + Sync,
+    {
         self.epoch += 1;
         let (seed, epoch) = (self.config.seed, self.epoch);
         let n = self.config.max_particles;
         self.particles.resize_uniform(n);
         let free = &self.free;
         let (x, y, yaw) = self.particles.poses_mut();
+        let fill = &fill;
         let mut job = move || {
             x.par_chunks_mut(CHUNK)
                 .zip(y.par_chunks_mut(CHUNK))
@@ -377,10 +378,7 @@ impl Mcl {
                 .enumerate()
                 .for_each(|(c, ((x, y), yaw))| {
                     let mut rng = stream(seed, epoch, Stage::Init, c as u64);
-                    for ((x, y), yaw) in x.iter_mut().zip(y.iter_mut()).zip(yaw.iter_mut()) {
-                        let p = free.sample(&mut rng);
-                        (*x, *y, *yaw) = (p.x, p.y, p.yaw);
-                    }
+                    fill(free, &mut rng, x, y, yaw);
                 })
         };
         match &self.pool {
@@ -388,7 +386,6 @@ impl Mcl {
             None => job(),
         }
         self.reset_after_init();
-        Ok(())
     }
 
     /// Makes the next [`update`](Self::update) run whatever the motion (amcl's
