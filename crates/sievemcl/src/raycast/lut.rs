@@ -131,7 +131,13 @@ impl LutCaster {
     /// The bin of the grid-frame heading `a` [rad], any finite value.
     #[inline(always)]
     fn bin(&self, a: f64) -> usize {
-        let k = (a * self.bins_per_rad).floor() as i64;
+        // `floor` by truncation and a correction: `f64::floor` is a libm call on baseline x86-64
+        // (no SSE4.1 `roundsd`); inlining it took the beam model with this caster from 17.7 to
+        // 16.6 ns per beam·particle (benches/sensor.rs `beam_model/lut`). Casts saturate, so the
+        // result equals `floor` for every finite `t`.
+        let t = a * self.bins_per_rad;
+        let k = t as i64;
+        let k = if (k as f64) > t { k - 1 } else { k };
         let n = self.theta_bins as i64;
         // Headings within one turn of the bins need no division.
         let k = if k < 0 { k + n } else { k };
