@@ -106,6 +106,18 @@ def test_constructor_and_properties() -> None:
     np.testing.assert_array_equal(g.world_to_cells([[1.15, 2.05], [0.99, 2.0]]), [[1, 0], [-1, 0]])
 
 
+def test_constructor_converts_integer_arrays_and_rejects_the_rest() -> None:
+    g = OccupancyGrid([[0, 100], [-1, 50]], 0.1)
+    np.testing.assert_array_equal(g.data, np.array([[0, 100], [-1, 50]], np.int8))
+    assert g.data.dtype == np.int8
+    with pytest.raises(MapError, match="integer"):
+        OccupancyGrid(np.zeros((2, 2)), 0.1)
+    with pytest.raises(MapError, match="dimensions"):
+        OccupancyGrid(np.zeros(3, np.int8), 0.1)
+    with pytest.raises(MapError, match="-1..=100"):
+        OccupancyGrid(np.array([[0, 200]], np.int16), 0.1)
+
+
 def test_rotated_origin() -> None:
     g = OccupancyGrid(np.zeros((2, 2), np.int8), 1.0, origin=(0.0, 0.0, math.pi / 2))
     # Grid +x is the map's +y: cell (1, 0) centre at R(90°)·(1.5, 0.5) = (−0.5, 1.5).

@@ -18,7 +18,7 @@ __version__: str
 class OccupancyGrid:
     def __new__(
         cls,
-        data: npt.NDArray[np.int8],
+        data: npt.ArrayLike,
         resolution: float,
         origin: tuple[float, float, float] = ...,
     ) -> OccupancyGrid: ...

@@ -6,7 +6,7 @@ use numpy::{PyArray2, PyReadonlyArray2};
 use pyo3::prelude::*;
 use sievemcl::{OccupancyGrid, Pose2};
 
-use crate::errors::IntoPyResult;
+use crate::errors::{IntoPyResult, MapError};
 
 /// An occupancy grid (`nav_msgs/OccupancyGrid` layout). The Python class
 /// `sievemcl.OccupancyGrid` subclasses this one and adds map_server file I/O.
@@ -21,23 +21,13 @@ impl PyOccupancyGrid {
     /// (x, y, yaw) of the lower-left corner of cell (0, 0).
     #[new]
     #[pyo3(signature = (data, resolution, origin = (0.0, 0.0, 0.0)))]
-    fn new(
-        data: PyReadonlyArray2<'_, i8>,
-        resolution: f64,
-        origin: (f64, f64, f64),
-    ) -> PyResult<Self> {
+    fn new(data: &Bound<'_, PyAny>, resolution: f64, origin: (f64, f64, f64)) -> PyResult<Self> {
+        let data = int8_grid(data)?;
         let view = data.as_array();
-        let shape = view.shape();
-        let (height, width) = (shape[0], shape[1]);
+        let (height, width) = (view.shape()[0], view.shape()[1]);
         let cells: Vec<i8> = view.iter().copied().collect();
-        let grid = OccupancyGrid::new(
-            width,
-            height,
-            resolution,
-            Pose2::new(origin.0, origin.1, origin.2),
-            cells,
-        )
-        .py()?;
+        let origin = Pose2::new(origin.0, origin.1, origin.2);
+        let grid = OccupancyGrid::new(width, height, resolution, origin, cells).py()?;
         Ok(PyOccupancyGrid { inner: Arc::new(grid) })
     }
 
@@ -104,6 +94,34 @@ impl PyOccupancyGrid {
             o.yaw
         )
     }
+}
+
+/// `data` as a (height, width) int8 array: any 2-D array of integers in −1..=100 is accepted
+/// (converted exactly); anything else is a `MapError` on `data`.
+fn int8_grid<'py>(data: &Bound<'py, PyAny>) -> PyResult<PyReadonlyArray2<'py, i8>> {
+    if let Ok(a) = data.extract::<PyReadonlyArray2<'py, i8>>() {
+        return Ok(a);
+    }
+    let fail = |why: String| MapError::new_err(format!("invalid map field `data`: {why}"));
+    let np = data.py().import("numpy")?;
+    let arr = np.call_method1("asarray", (data,)).map_err(|e| fail(e.to_string()))?;
+    let ndim: usize = arr.getattr("ndim")?.extract()?;
+    if ndim != 2 {
+        return Err(fail(format!("expected a (height, width) array, got {ndim} dimensions")));
+    }
+    let kind: String = arr.getattr("dtype")?.getattr("kind")?.extract()?;
+    if !matches!(kind.as_str(), "i" | "u") {
+        let dtype = arr.getattr("dtype")?.str()?.to_string();
+        return Err(fail(format!("expected integer cell values (int8), got dtype {dtype}")));
+    }
+    if arr.getattr("size")?.extract::<usize>()? > 0 {
+        let lo: i64 = arr.call_method0("min")?.extract()?;
+        let hi: i64 = arr.call_method0("max")?.extract()?;
+        if lo < -1 || hi > 100 {
+            return Err(fail(format!("cell values must be in -1..=100, got {lo}..={hi}")));
+        }
+    }
+    Ok(arr.call_method1("astype", ("int8",))?.extract()?)
 }
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
