@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import math
 from pathlib import Path
 
 import numpy as np
@@ -54,6 +55,9 @@ def test_tiny_sweep_outputs_and_invariants(tmp_path: Path) -> None:
     assert float(rows["d=0.7"]["norm_computation"]) < 0.5
     assert 1.5 < float(rows["distance_filter"]["norm_computation"]) <= 2.0
     assert 0.0 <= float(rows["d=0"]["lost_frac"]) <= 1.0
+    # The localized-scan error is normalised by d = 0 too (NaN only if d = 0 was always lost).
+    tracked = float(rows["d=0"]["norm_trans_err_tracked"])
+    assert tracked == 1.0 or math.isnan(tracked)
     report = files["report"].read_text()
     assert "paper table 1" in report and "claims, checked" in report
     assert "SLAM" in report  # the default map is the SLAM-like one, and the report says so

@@ -185,6 +185,10 @@ def run_task(spec: PaperSpec, task: Task) -> dict[str, Any]:
     res = run_log(log, cfg, init="global", grid=grid)
     te, re = res.translation_errors, res.rotation_errors
     keep = res.after(spec.warmup)
+    # Scans where the filter is on the right mode: their error measures tracking accuracy,
+    # apart from which mode global localization settled on.
+    tracked = keep & (te <= LOST_THRESHOLD)
+    nan = float("nan")
     return {
         "group": task.group,
         "path": task.path,
@@ -201,6 +205,8 @@ def run_task(spec: PaperSpec, task: Task) -> dict[str, Any]:
         "updates": int(res.updated.sum()),
         "converged_frac": float(res.converged[keep].mean()),
         "lost_frac": float((te[keep] > LOST_THRESHOLD).mean()),
+        "trans_err_tracked": float(te[tracked].mean()) if tracked.any() else nan,
+        "rot_err_tracked": float(re[tracked].mean()) if tracked.any() else nan,
         "wall_time": res.wall_time,
         "times": res.times,
         "trans_err": te,
@@ -247,7 +253,10 @@ def run_sweep(
 
 
 def _mean(rows: Sequence[dict[str, Any]], key: str) -> float:
-    return float(np.mean([r[key] for r in rows])) if rows else float("nan")
+    """Mean over rows, ignoring NaN (a run never localized has no tracked error)."""
+    v = np.array([r[key] for r in rows], dtype=np.float64)
+    v = v[~np.isnan(v)]
+    return float(v.mean()) if v.size else float("nan")
 
 
 def summarize(spec: PaperSpec, results: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
@@ -257,8 +266,9 @@ def summarize(spec: PaperSpec, results: Sequence[dict[str, Any]]) -> list[dict[s
         for path in spec.paths:
             rows = [r for r in results if r["group"] == group and r["path"] == path]
             base = [r for r in rows if r["variant"] == "sieve" and r["d"] == 0.0]
-            b_te, b_re, b_rc = (
-                _mean(base, k) for k in ("trans_err_mean", "rot_err_mean", "rays_cast")
+            b_te, b_re, b_rc, b_tt = (
+                _mean(base, k)
+                for k in ("trans_err_mean", "rot_err_mean", "rays_cast", "trans_err_tracked")
             )
             labels = [f"d={d:g}" for d in spec.d_values]
             if spec.distance_filter:
@@ -284,6 +294,9 @@ def summarize(spec: PaperSpec, results: Sequence[dict[str, Any]]) -> list[dict[s
                         "norm_computation": rc / b_rc,
                         "converged_frac": _mean(sel, "converged_frac"),
                         "lost_frac": _mean(sel, "lost_frac"),
+                        "trans_err_tracked": _mean(sel, "trans_err_tracked"),
+                        "rot_err_tracked": _mean(sel, "rot_err_tracked"),
+                        "norm_trans_err_tracked": _mean(sel, "trans_err_tracked") / b_tt,
                     }
                 )
     return out
@@ -320,6 +333,18 @@ def claims(spec: PaperSpec, summary: Sequence[dict[str, Any]]) -> list[dict[str,
             "of": len(cells),
             "detail": ", ".join(
                 f"{g}/{p}: {v:.2f}" for (g, p), v in zip(cells, below, strict=True)
+            ),
+        }
+    )
+    tracked = [get(g, p, prop, "norm_trans_err_tracked") for g, p in cells]
+    out.append(
+        {
+            "claim": f"on localized scans only, the translation error at d = {spec.proposed_d:g} "
+            "is below standard MCL's",
+            "holds": sum(v < 1.0 for v in tracked),
+            "of": len(cells),
+            "detail": ", ".join(
+                f"{g}/{p}: {v:.2f}" for (g, p), v in zip(cells, tracked, strict=True)
             ),
         }
     )
@@ -389,6 +414,8 @@ _RUN_COLUMNS = (
     "updates",
     "converged_frac",
     "lost_frac",
+    "trans_err_tracked",
+    "rot_err_tracked",
     "wall_time",
 )
 

@@ -69,6 +69,20 @@ def write_figures(
                 color="goldenrod",
                 label="computation (ray casts)",
             )
+            ax.plot(
+                d,
+                [s["norm_trans_err_tracked"] for s in rows],
+                "o--",
+                color="tab:cyan",
+                label="translation error, localized scans",
+            )
+            ax.plot(
+                d,
+                [s["lost_frac"] for s in rows],
+                "x:",
+                color="black",
+                label="share of scans lost (absolute)",
+            )
             ax.axhline(1.0, color="grey", lw=0.8, ls=":")
             ax.set_xlabel("sieve distance d [m]")
             ax.set_ylabel("normalised to d = 0")

@@ -69,7 +69,9 @@ def write_report(
         "values divide by the d = 0 run of the same group and path. *Converged*: share of those "
         "scans the filter flagged converged; *lost*: share with a translation error over "
         f"{LOST_THRESHOLD:g} m (a wrong mode: the room is nearly symmetric under a half turn, "
-        "so global localization can settle on the mirrored pose, which dominates a mean error)."
+        "so global localization can settle on the mirrored pose, which dominates a mean error); "
+        "*localized*: the error over the scans that are not lost, i.e. tracking accuracy apart "
+        "from which mode global localization chose."
     )
     add("")
     add("Differences from the paper that matter when reading the numbers:")
@@ -104,15 +106,16 @@ def write_report(
             add("")
             add(
                 "| run | trans. err [m] | rot. err [rad] | ray casts | norm. trans | norm. rot "
-                "| norm. comp. | converged | lost |"
+                "| norm. comp. | converged | lost | trans. err, localized [m] | norm. |"
             )
-            add("|---|---|---|---|---|---|---|---|---|")
+            add("|---|---|---|---|---|---|---|---|---|---|---|")
             for s in rows:
                 add(
                     f"| {s['label']} | {_fmt(s['trans_err_mean'])} | {_fmt(s['rot_err_mean'])} | "
                     f"{s['rays_cast']:.0f} | {_fmt(s['norm_trans_err'], 2)} | "
                     f"{_fmt(s['norm_rot_err'], 2)} | {_fmt(s['norm_computation'], 3)} | "
-                    f"{100 * s['converged_frac']:.0f}% | {100 * s['lost_frac']:.0f}% |"
+                    f"{100 * s['converged_frac']:.0f}% | {100 * s['lost_frac']:.0f}% | "
+                    f"{_fmt(s['trans_err_tracked'])} | {_fmt(s['norm_trans_err_tracked'], 2)} |"
                 )
             fig = figures.get(f"fig_sweep_{group}_{p}")
             if fig is not None:
