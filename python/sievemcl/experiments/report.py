@@ -144,9 +144,15 @@ def write_report(
         add(f"| {c['claim']} | {c['holds']} of {c['of']} | {c['detail']} |")
     add("")
     add(
-        "A claim that holds in fewer cases than it was tested in is not confirmed by this run; "
-        "the quick size uses one seed and short runs, so differences of a few per cent are "
-        "within run-to-run noise. Use `sievemcl reproduce --full` for the complete sweep."
+        "A claim that holds in fewer cases than it was tested in is not confirmed by this run. "
+        f"This run used {len(spec.seeds)} seed(s) and {spec.duration:g} s runs; differences of "
+        "a few per cent are within run-to-run noise"
+        + (
+            ", so the quick size is a smoke test: use `sievemcl reproduce --full` for the "
+            "complete sweep."
+            if spec.name == "quick"
+            else "."
+        )
     )
     add("")
     path.write_text("\n".join(lines))
