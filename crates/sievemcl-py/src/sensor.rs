@@ -892,7 +892,7 @@ fn peak_ratio_py<'py>(
             if let Ok(b) = m.cast::<PyBeamModel>() {
                 Box::new(b.get().model(&grid.inner, raycaster, range)?)
             } else if let Ok(l) = m.cast::<PyLikelihoodFieldModel>() {
-                Box::new(ArcModel(l.get().model(&grid.inner)?))
+                Box::new(l.get().model(&grid.inner)?)
             } else {
                 return Err(PyTypeError::new_err(
                     "`model` must be a BeamModel or a LikelihoodFieldModel",
@@ -925,21 +925,6 @@ fn peak_ratio_py<'py>(
     let r = numpy::ndarray::Array2::from_shape_vec((ds.len(), s_n), ratio).map_err(shape_err)?;
     out.set_item("log_ratio", PyArray2::from_owned_array(py, r))?;
     Ok(out)
-}
-
-/// An `Arc`ed model as an `ObservationModel`.
-struct ArcModel(Arc<LikelihoodField>);
-
-impl ObservationModel for ArcModel {
-    fn log_likelihoods(
-        &self,
-        scan: &LaserScan,
-        beams: &[usize],
-        poses: PoseSlice<'_>,
-        out: &mut [f64],
-    ) -> u64 {
-        self.0.log_likelihoods(scan, beams, poses, out)
-    }
 }
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {

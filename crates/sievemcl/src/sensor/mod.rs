@@ -113,3 +113,16 @@ pub trait ObservationModel: Send + Sync {
         out: &mut [f64],
     ) -> u64;
 }
+
+/// A shared model is a model: `Arc<M>` delegates to `M` (the bindings share models this way).
+impl<M: ObservationModel + ?Sized> ObservationModel for std::sync::Arc<M> {
+    fn log_likelihoods(
+        &self,
+        scan: &LaserScan,
+        beams: &[usize],
+        poses: PoseSlice<'_>,
+        out: &mut [f64],
+    ) -> u64 {
+        (**self).log_likelihoods(scan, beams, poses, out)
+    }
+}
