@@ -45,11 +45,7 @@ impl RayCaster for ExactCaster {
         let (gx, gy) = self.rays.to_grid(x, y);
         let (dx, dy) = self.rays.direction(theta);
         let t = trace(&self.rays, gx, gy, dx, dy);
-        if t.is_finite() {
-            self.rays.to_range(t)
-        } else {
-            self.rays.max_range as f32
-        }
+        self.rays.to_range(t)
     }
 
     fn max_range(&self) -> f64 {

@@ -161,11 +161,7 @@ impl LutCaster {
         }
         let (dx, dy) = self.rays.direction(theta);
         let t = trace(&self.rays, gx, gy, dx, dy);
-        if t.is_finite() {
-            self.rays.to_range(t)
-        } else {
-            self.rays.max_range as f32
-        }
+        self.rays.to_range(t)
     }
 }
 

@@ -147,7 +147,8 @@ impl GridRays {
         (t0 < t1).then_some((t0, t1))
     }
 
-    /// Converts a hit parameter [cells] to the returned range [m], capped at `max_range`.
+    /// Converts a hit parameter [cells] to the returned range [m], capped at `max_range`; "no hit"
+    /// (`t = +inf`) gives `max_range`.
     #[inline(always)]
     pub fn to_range(&self, t_cells: f64) -> f32 {
         (t_cells * self.resolution).min(self.max_range) as f32
