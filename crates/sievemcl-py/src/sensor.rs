@@ -536,11 +536,11 @@ impl PyBeamModel {
         gamma: f64,
         raycaster: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let all = pyo3::types::PyString::new(py, "all").into_any();
-        let select = select.unwrap_or(&all);
-        let (out, _) =
-            self.run(py, &grid, poses, &scan, select, d, max_beams, weights, gamma, raycaster)?;
-        Ok(PyArray1::from_vec(py, out))
+        Ok(self
+            .log_likelihood_with_rays(
+                py, grid, poses, scan, select, d, max_beams, weights, gamma, raycaster,
+            )?
+            .0)
     }
 
     /// As `log_likelihood`, also returning the ray casts made (int; the distance filter's
@@ -741,11 +741,11 @@ impl PyLikelihoodFieldModel {
         gamma: f64,
         raycaster: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let all = pyo3::types::PyString::new(py, "all").into_any();
-        let select = select.unwrap_or(&all);
-        let (out, _) =
-            self.run(py, &grid, poses, &scan, select, d, max_beams, weights, gamma, raycaster)?;
-        Ok(PyArray1::from_vec(py, out))
+        Ok(self
+            .log_likelihood_with_rays(
+                py, grid, poses, scan, select, d, max_beams, weights, gamma, raycaster,
+            )?
+            .0)
     }
 
     /// As `log_likelihood`, also returning the ray casts made (0 unless the distance filter
