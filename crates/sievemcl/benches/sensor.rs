@@ -186,6 +186,33 @@ fn cpu_ns_per_elem(elems: u64, mut run: impl FnMut()) -> Option<f64> {
     }
 }
 
+/// Whether the CPU-time measurement `name` runs: every one without a criterion filter, else
+/// those whose name contains the filter (`cargo bench --bench sensor -- beam_model/lut`), so that
+/// a filtered run (or a `--profile-time` profile) measures only what it names.
+fn wanted(name: &str) -> bool {
+    const WITH_VALUE: [&str; 7] = [
+        "--save-baseline",
+        "--baseline",
+        "--output-format",
+        "--color",
+        "--plotting-backend",
+        "--format",
+        "--logfile",
+    ];
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let filters: Vec<&String> = args
+        .iter()
+        .enumerate()
+        .filter(|(i, a)| {
+            !a.starts_with('-')
+                && a.parse::<f64>().is_err()
+                && (*i == 0 || !WITH_VALUE.contains(&args[i - 1].as_str()))
+        })
+        .map(|(_, a)| a)
+        .collect();
+    filters.is_empty() || filters.iter().any(|f| name.contains(f.as_str()))
+}
+
 fn one_core() -> rayon::ThreadPool {
     rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap_or_else(|e| panic!("{e}"))
 }
@@ -223,14 +250,20 @@ fn bench_models(c: &mut Criterion) {
     for combine in [Combine::PRODUCT, Combine::AmclCubicSum] {
         let lf = LikelihoodField::new(&s.grid, LikelihoodFieldParams::default(), combine)
             .unwrap_or_else(|e| panic!("{e}"));
+        let name = if combine == Combine::PRODUCT { "product" } else { "amcl" };
         for n in [1000usize, 5000] {
+            if !wanted(&format!("likelihood_field/{name}/spread/{n}")) {
+                continue;
+            }
             let poses = PoseSlice { x: &s.x[..n], y: &s.y[..n], yaw: &s.yaw[..n] };
             let mut out = vec![0.0; n];
             let ns = cpu_ns_per_elem((n * M) as u64, || {
                 pool.install(|| lf.log_likelihoods(&s.scan, black_box(&all), poses, &mut out));
             });
             if let Some(ns) = ns {
-                eprintln!("cpu-time: likelihood_field/{combine:?}/spread/{n}: {ns:.2} ns per beam·particle");
+                eprintln!(
+                    "cpu-time: likelihood_field/{name}/spread/{n}: {ns:.2} ns per beam·particle"
+                );
             }
         }
     }
@@ -267,12 +300,15 @@ fn bench_models(c: &mut Criterion) {
                         })
                     },
                 );
-                let ns = cpu_ns_per_elem((n * valid.len()) as u64, || {
-                    pool.install(|| {
-                        model.log_likelihoods(&s.scan, black_box(&valid), poses, &mut out)
-                    });
+                let wanted = wanted(&format!("beam_model/{}/{spread}/{n}", method.name()));
+                let ns = wanted.then(|| {
+                    cpu_ns_per_elem((n * valid.len()) as u64, || {
+                        pool.install(|| {
+                            model.log_likelihoods(&s.scan, black_box(&valid), poses, &mut out)
+                        });
+                    })
                 });
-                if let Some(ns) = ns {
+                if let Some(Some(ns)) = ns {
                     eprintln!(
                         "cpu-time: beam_model/{}/{spread}/{n}: {ns:.2} ns per beam·particle",
                         method.name()

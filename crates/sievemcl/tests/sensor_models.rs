@@ -429,3 +429,26 @@ fn fast_beam_loop_matches_reference() {
         }
     }
 }
+
+#[test]
+fn normaliser_table_too_large_falls_back_to_exact() {
+    // σ = 1 µm over 5 m would need 5 / (1e-6 / 32) = 1.6e8 rows (5 GiB): the model evaluates
+    // the normalisers exactly instead of building the table, and agrees with the reference.
+    assert!(!NormaliserTable::fits(5.0, 1e-6, 0.1));
+    assert!(NormaliserTable::fits(12.0, 0.2, 0.1));
+    let grid = room();
+    let caster = exact(&grid, 5.0);
+    let m = 36;
+    let inc = 2.0 * PI / m as f64;
+    let ranges: Vec<f32> = (0..m).map(|k| caster.cast(1.1, 2.3, k as f64 * inc)).collect();
+    let scan = LaserScan::new(ranges, 0.0, inc, 0.0, 5.0, Pose2::IDENTITY).unwrap();
+    let params = BeamModelParams { sigma_hit: 1e-6, ..Default::default() };
+    let model = BeamModel::new(params, caster.clone(), Combine::PRODUCT).unwrap();
+    let (x, y, yaw) = one_pose(Pose2::new(1.1, 2.3, 0.0));
+    let mut out = [0.0];
+    let beams: Vec<usize> = (0..m).collect();
+    model.log_likelihoods(&scan, &beams, PoseSlice { x: &x, y: &y, yaw: &yaw }, &mut out);
+    let (ps, _) = model.beam_likelihoods(&scan, Pose2::new(1.1, 2.3, 0.0));
+    let reference: f64 = ps.iter().map(|p| p.ln()).sum();
+    assert!((out[0] - reference).abs() <= 1e-9 * reference.abs(), "{} vs {reference}", out[0]);
+}

@@ -4,7 +4,9 @@ use std::sync::Arc;
 
 use rayon::prelude::*;
 
+use super::beam_kernel::{Beams, Kernel};
 use super::combine::sum_of_logs;
+use super::expneg::ExpNeg;
 use super::select::std_normal_cdf;
 use super::{laser_pose, BeamStatus, Combine, LaserScan, ObservationModel, PoseSlice, CHUNK};
 use crate::error::{Error, Result};
@@ -155,14 +157,17 @@ pub fn short_normaliser(z_star: f64, lambda: f64) -> f64 {
     1.0 / -(-lambda * z_star).exp_m1()
 }
 
-/// How the normalisers η_hit(z*) and η_short(z*) are evaluated in the per-particle loop.
+/// How the per-(beam, particle) loop evaluates p(z | z*): the normalisers η_hit(z*) and
+/// η_short(z*), and the Gaussian's `exp`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Normaliser {
-    /// `erfc` twice and `exp_m1` once per (beam, particle): exact to rounding.
+    /// [`BeamModelParams::likelihood`] per (beam, particle): `erfc` twice, `exp_m1` and `exp`,
+    /// exact to rounding. The reference.
     Exact,
-    /// Linear interpolation in a per-scan [`NormaliserTable`] (built once per scan): relative
-    /// error of each normaliser, hence of p(z | x, m), below 2e-4 (`tests/sensor_models.rs`
-    /// measures it). The default.
+    /// Linear interpolation in a per-scan [`NormaliserTable`] (built once per scan) and an
+    /// inlined, branch-free `exp` (relative error < 3e-13): relative error of each
+    /// normaliser, hence of p(z | x, m), below 2e-4 (`tests/sensor_models.rs` measures it).
+    /// The default, and the fast one.
     Tabulated,
 }
 
@@ -180,8 +185,9 @@ pub struct NormaliserTable {
     inv_step: f64,
     exact_below: f64,
     lambda: f64,
-    /// (η_hit, η_short) at z* = i·h, i = 0..=bins+1 (η_short of node 0 unused).
-    values: Vec<(f64, f64)>,
+    /// Per node `i` (z* = i·h, i = 0..=bins): `[η_hit, Δη_hit, η_short, Δη_short]`, the deltas
+    /// to node `i + 1`, so that one lookup reads one 32-byte row (η_short of node 0 unused).
+    rows: Vec<[f64; 4]>,
 }
 
 impl NormaliserTable {
@@ -191,33 +197,63 @@ impl NormaliserTable {
         let step = sigma.min(1.0 / lambda) / 32.0;
         let bins = ((z_max / step).ceil() as usize).max(1);
         let step = z_max / bins as f64;
-        let values = (0..=bins + 1)
+        let node = |i: usize| {
+            let z = (i as f64 * step).min(z_max);
+            let short = if i == 0 { 0.0 } else { short_normaliser(z, lambda) };
+            (hit_normaliser(z, z_max, sigma), short)
+        };
+        let rows = (0..=bins)
             .map(|i| {
-                let z = (i as f64 * step).min(z_max);
-                let short = if i == 0 { 0.0 } else { short_normaliser(z, lambda) };
-                (hit_normaliser(z, z_max, sigma), short)
+                let ((h0, s0), (h1, s1)) = (node(i), node(i + 1));
+                [h0, h1 - h0, s0, s1 - s0]
             })
             .collect();
-        NormaliserTable { inv_step: 1.0 / step, exact_below: 64.0 * step, lambda, values }
+        NormaliserTable { inv_step: 1.0 / step, exact_below: 64.0 * step, lambda, rows }
     }
 
     /// (η_hit, η_short) at the expected range `z_star` [m] in [0, z_max] (clamped); η_short is
     /// only meaningful for `z_star > 0`.
     #[inline]
     pub fn eval(&self, z_star: f64) -> (f64, f64) {
-        let z_star = z_star.max(0.0);
-        let t = z_star * self.inv_step;
-        let i = (t as usize).min(self.values.len() - 2);
-        let f = t - i as f64;
-        let (a, b) = (self.values[i], self.values[i + 1]);
-        let hit = a.0 + f * (b.0 - a.0);
-        let short = if z_star < self.exact_below {
-            short_normaliser(z_star, self.lambda)
+        let (hit, short) = self.interpolate(z_star);
+        if z_star < self.exact_below {
+            (hit, short_normaliser(z_star.max(0.0), self.lambda))
         } else {
-            a.1 + f * (b.1 - a.1)
-        };
-        (hit, short)
+            (hit, short)
+        }
     }
+
+    /// Expected ranges below this [m] need η_short computed exactly (see the type's docs).
+    #[inline(always)]
+    pub(super) fn exact_below(&self) -> f64 {
+        self.exact_below
+    }
+
+    /// Both interpolants, branch-free; η_short is only within the bound from `exact_below` on.
+    #[inline(always)]
+    pub(super) fn interpolate(&self, z_star: f64) -> (f64, f64) {
+        // `max` also maps NaN to 0; the cast saturates, `min` keeps the index in range.
+        let t = z_star.max(0.0) * self.inv_step;
+        let i = (t as usize).min(self.rows.len() - 1);
+        let f = t - i as f64;
+        let [h, dh, s, ds] = self.rows[i];
+        (h + f * dh, s + f * ds)
+    }
+
+    /// The rows, the last row's index and `1/h`, for the vectorised kernel.
+    pub(super) fn raw(&self) -> (&[[f64; 4]], usize, f64) {
+        (&self.rows, self.rows.len() - 1, self.inv_step)
+    }
+
+    /// Whether the table for these parameters stays within [`Self::MAX_ROWS`] rows (else the
+    /// beam model evaluates its normalisers exactly).
+    pub fn fits(z_max: f64, sigma: f64, lambda: f64) -> bool {
+        let step = sigma.min(1.0 / lambda) / 32.0;
+        z_max / step < Self::MAX_ROWS as f64
+    }
+
+    /// The most rows a table may have (32 MiB): above it, [`NormaliserTable::fits`] is false.
+    pub const MAX_ROWS: usize = 1 << 20;
 }
 
 /// The beam model p(z | x, m) (Probabilistic Robotics table 6.1, NOTES §2), with expected
@@ -311,18 +347,27 @@ impl<C: RayCaster + ?Sized> BeamModel<C> {
     }
 }
 
-/// Per-beam constants of one scan (the conditioning phase).
-struct Beam {
-    /// Measured range [m] (z_max for a max-range reading).
-    z: f64,
-    /// `z_max` weight for a max-range reading, else `z_rand / z_max`: the part of p that does
-    /// not depend on z*.
-    base: f64,
-    /// `z_short · λ · exp(−λ z)`: the short density's numerator, times η_short(z*) when z <= z*.
-    short: f64,
-    /// `(z − z*)²/(2σ²)` above which the hit term is below 2⁻⁶⁰ of `base` (infinite when
-    /// `base = 0`): skipping its `exp` there changes p by less than a rounding error.
-    cutoff: f64,
+impl<C: RayCaster + ?Sized> BeamModel<C> {
+    /// The per-beam constants of the valid and max-range beams among `beams`.
+    fn condition(&self, scan: &LaserScan, beams: &[usize]) -> Beams {
+        let status = scan.status();
+        let z_max = scan.range_max();
+        let p = &self.params;
+        let mut out = Beams::default();
+        for &k in beams {
+            if k >= scan.len() || status[k] == BeamStatus::Invalid {
+                continue;
+            }
+            let is_max = status[k] == BeamStatus::MaxRange;
+            let z = if is_max { z_max } else { (scan.ranges()[k] as f64).min(z_max) };
+            out.z.push(z);
+            out.base.push(if is_max { p.z_max } else { p.z_rand / z_max });
+            out.short.push(p.z_short * p.lambda_short * (-p.lambda_short * z).exp());
+            out.angle.push(scan.beam_angle(k));
+            out.is_max.push(is_max);
+        }
+        out
+    }
 }
 
 impl<C: RayCaster + ?Sized> ObservationModel for BeamModel<C> {
@@ -333,69 +378,42 @@ impl<C: RayCaster + ?Sized> ObservationModel for BeamModel<C> {
         poses: PoseSlice<'_>,
         out: &mut [f64],
     ) -> u64 {
-        let status = scan.status();
         let z_max = scan.range_max();
         let p = &self.params;
         let hit_coef = p.z_hit * 0.398_942_280_401_432_7 / p.sigma_hit;
         let inv_2s2 = 0.5 / (p.sigma_hit * p.sigma_hit);
-        let (beam_list, angles): (Vec<Beam>, Vec<f64>) = beams
-            .iter()
-            .filter(|&&k| k < scan.len() && status[k] != BeamStatus::Invalid)
-            .map(|&k| {
-                let is_max = status[k] == BeamStatus::MaxRange;
-                let z = if is_max { z_max } else { (scan.ranges()[k] as f64).min(z_max) };
-                let base = if is_max { p.z_max } else { p.z_rand / z_max };
-                // η_hit <= 2, so the hit term is below 2·hit_coef·exp(−x).
-                let cutoff = if base > 0.0 && hit_coef > 0.0 {
-                    (2.0 * hit_coef / base).ln() + 60.0 * std::f64::consts::LN_2
-                } else {
-                    f64::INFINITY
-                };
-                let short = p.z_short * p.lambda_short * (-p.lambda_short * z).exp();
-                (Beam { z, base, short, cutoff }, scan.beam_angle(k))
-            })
-            .unzip();
-        let table = match self.normaliser {
-            Normaliser::Tabulated => Some(NormaliserTable::new(z_max, p.sigma_hit, p.lambda_short)),
-            Normaliser::Exact => None,
-        };
+        let b = self.condition(scan, beams);
+        let tabulated = self.normaliser == Normaliser::Tabulated
+            && NormaliserTable::fits(z_max, p.sigma_hit, p.lambda_short);
+        let table = tabulated.then(|| NormaliserTable::new(z_max, p.sigma_hit, p.lambda_short));
+        let kernel = table.as_ref().map(|table| Kernel {
+            table,
+            exp_neg: ExpNeg::new(),
+            z_max,
+            hit_coef,
+            inv_2s2,
+            lambda: p.lambda_short,
+        });
         let blf = scan.base_from_laser();
         let n = poses.len().min(out.len());
         let combine = self.combine;
         let product = matches!(combine, Combine::Product { .. });
         out[..n].par_chunks_mut(CHUNK).enumerate().for_each(|(c, chunk)| {
             // One buffer per chunk, none per particle.
-            let mut expected = vec![0f32; beam_list.len()];
-            let mut pz_buf = vec![0f64; beam_list.len()];
+            let mut expected = vec![0f32; b.z.len()];
+            let mut pz_buf = vec![0f64; b.z.len()];
             for (o, i) in chunk.iter_mut().zip(c * CHUNK..) {
                 let laser = laser_pose(poses, i, blf);
                 // `cast_pose` lets table-driven casters share the cell lookup between beams.
-                self.caster.cast_pose(laser.x, laser.y, laser.yaw, &angles, &mut expected);
-                for ((b, &e), pz_out) in beam_list.iter().zip(&expected).zip(&mut pz_buf) {
-                    // NaN (a caster's answer to a non-finite pose) → z_max via `min`.
-                    let zs = (e as f64).min(z_max).max(0.0);
-                    let d = b.z - zs;
-                    let x = d * d * inv_2s2;
-                    let near = x < b.cutoff;
-                    let short_on = b.z <= zs && zs > 0.0;
-                    let mut pz = b.base;
-                    // Far from z* and longer than z*: p is the constant `base`, no normaliser
-                    // needed (most beam·particle pairs under global localization).
-                    if near || short_on {
-                        let (eta_hit, eta_short) = match &table {
-                            Some(t) => t.eval(zs),
-                            None => (
-                                hit_normaliser(zs, z_max, p.sigma_hit),
-                                short_normaliser(zs, p.lambda_short),
-                            ),
-                        };
-                        if near {
-                            pz += hit_coef * eta_hit * (-x).exp();
+                self.caster.cast_pose(laser.x, laser.y, laser.yaw, &b.angle, &mut expected);
+                match &kernel {
+                    Some(kernel) => kernel.eval(&b, &expected, &mut pz_buf),
+                    None => {
+                        for k in 0..pz_buf.len() {
+                            let zs = (expected[k] as f64).min(z_max).max(0.0);
+                            pz_buf[k] = p.likelihood(b.z[k], b.is_max[k], zs, z_max);
                         }
-                        let short = b.short * eta_short;
-                        pz += if short_on { short } else { 0.0 };
                     }
-                    *pz_out = pz;
                 }
                 // Product: no `ln` per beam (see `sum_of_logs`); amcl: 1 + Σ p³.
                 let total = if product {
@@ -406,6 +424,6 @@ impl<C: RayCaster + ?Sized> ObservationModel for BeamModel<C> {
                 *o = combine.finish(total);
             }
         });
-        (n * beam_list.len()) as u64
+        (n * b.z.len()) as u64
     }
 }

@@ -37,8 +37,10 @@
 //! scan's `range_max`.
 
 mod beam;
+mod beam_kernel;
 mod combine;
 mod em;
+mod expneg;
 mod likelihood_field;
 mod peaks;
 mod scan;

@@ -1,0 +1,249 @@
+//! The beam model's per-(beam, particle) loop with tabulated normalisers: `p(z_k | z*_k)` for
+//! every beam of one particle, given the expected ranges.
+//!
+//! Two builds of one computation: a portable one, lane by lane, and on x86-64 an AVX2 one, four
+//! beams at a time, picked at run time. Both do the same IEEE operations in the same order (no
+//! FMA contraction, the same rounding trick, the same table reads), so they give **identical
+//! bits** and a run does not depend on the CPU it runs on (`tests` below checks it on every
+//! beam of many random blocks). Everything is branch-free except the rare exact η_short
+//! (`z <= z* < 64 h`), which sends its block of four to the portable code.
+
+use super::beam::{short_normaliser, NormaliserTable};
+use super::expneg::ExpNeg;
+
+/// Per-beam constants of one scan (the conditioning phase), as parallel arrays.
+#[derive(Debug, Default)]
+pub(super) struct Beams {
+    /// Measured range [m] (z_max for a max-range reading).
+    pub z: Vec<f64>,
+    /// `z_max` weight for a max-range reading, else `z_rand / z_max`: the part of p that does
+    /// not depend on z*.
+    pub base: Vec<f64>,
+    /// `z_short · λ · exp(−λ z)`: the short density's numerator, times η_short(z*) when z <= z*.
+    pub short: Vec<f64>,
+    /// Beam angle in the laser frame [rad].
+    pub angle: Vec<f64>,
+    /// A max-range reading.
+    pub is_max: Vec<bool>,
+}
+
+/// The scan-wide constants of the loop.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Kernel<'a> {
+    pub table: &'a NormaliserTable,
+    pub exp_neg: ExpNeg,
+    /// The scan's `range_max` [m].
+    pub z_max: f64,
+    /// `z_hit / (σ √(2π))`.
+    pub hit_coef: f64,
+    /// `1 / (2σ²)`.
+    pub inv_2s2: f64,
+    /// λ_short [1/m].
+    pub lambda: f64,
+}
+
+impl Kernel<'_> {
+    /// `p(z_k | z*_k)` for every beam: `pz[k]` from `expected[k]` (f32 as cast, NaN read as
+    /// z_max) and the constants of beam `k`. All slices have the length of `b.z`.
+    pub(super) fn eval(&self, b: &Beams, expected: &[f32], pz: &mut [f64]) {
+        let m = b.z.len();
+        assert!(expected.len() == m && pz.len() == m && b.base.len() == m && b.short.len() == m);
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU supports AVX2 (checked just above); lengths asserted above.
+                unsafe { self.eval_avx2(b, expected, pz) };
+                return;
+            }
+        }
+        self.eval_lanes(b, expected, pz, 0..m);
+    }
+
+    /// The portable build over the beams `range`.
+    #[inline]
+    fn eval_lanes(
+        &self,
+        b: &Beams,
+        expected: &[f32],
+        pz: &mut [f64],
+        range: std::ops::Range<usize>,
+    ) {
+        for k in range {
+            pz[k] = self.lane(expected[k], b.z[k], b.base[k], b.short[k]);
+        }
+    }
+
+    /// One beam: `base + hit_coef·η_hit(z*)·exp(−(z − z*)²/(2σ²)) + [z <= z*]·short·η_short(z*)`.
+    #[inline(always)]
+    fn lane(&self, e: f32, z: f64, base: f64, short: f64) -> f64 {
+        // NaN (a caster's answer to a non-finite pose) → z_max via `min`.
+        let zs = (e as f64).min(self.z_max).max(0.0);
+        let d = z - zs;
+        let (eta_hit, mut eta_short) = self.table.interpolate(zs);
+        let short_on = (z <= zs) & (zs > 0.0);
+        if short_on & (zs < self.table.exact_below()) {
+            eta_short = short_normaliser(zs, self.lambda);
+        }
+        let hit = self.hit_coef * eta_hit * self.exp_neg.eval(d * d * self.inv_2s2);
+        let mask = (short_on as u64).wrapping_neg();
+        let short = f64::from_bits((short * eta_short).to_bits() & mask);
+        base + hit + short
+    }
+
+    /// The AVX2 build: four beams per step, the remainder lane by lane.
+    ///
+    /// # Safety
+    /// The CPU must support AVX2, and `expected`, `pz`, `b.z`, `b.base`, `b.short` must have
+    /// one length.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn eval_avx2(&self, b: &Beams, expected: &[f32], pz: &mut [f64]) {
+        use std::arch::x86_64::*;
+        const INV_LN2_64: f64 = 64.0 / std::f64::consts::LN_2;
+        const LN2_64: f64 = std::f64::consts::LN_2 / 64.0;
+        const SHIFT: f64 = 6_755_399_441_055_744.0;
+        let m = b.z.len();
+        let blocks = m / 4;
+        let (rows, last_row, inv_step) = self.table.raw();
+        let rows = rows.as_ptr() as *const f64;
+        let exp2 = self.exp_neg.table().as_ptr();
+        let z_max = _mm256_set1_pd(self.z_max);
+        let zero = _mm256_setzero_pd();
+        let inv_step = _mm256_set1_pd(inv_step);
+        let last_row = _mm_set1_epi32(last_row as i32);
+        let exact_below = _mm256_set1_pd(self.table.exact_below());
+        let hit_coef = _mm256_set1_pd(self.hit_coef);
+        let inv_2s2 = _mm256_set1_pd(self.inv_2s2);
+        let underflow = _mm256_set1_pd(ExpNeg::UNDERFLOW);
+        let inv_ln2_64 = _mm256_set1_pd(INV_LN2_64);
+        let ln2_64 = _mm256_set1_pd(LN2_64);
+        let shift = _mm256_set1_pd(SHIFT);
+        let one = _mm256_set1_pd(1.0);
+        let c2 = _mm256_set1_pd(0.5);
+        let c3 = _mm256_set1_pd(1.0 / 6.0);
+        let c4 = _mm256_set1_pd(1.0 / 24.0);
+        for j in 0..blocks {
+            let k0 = 4 * j;
+            // SAFETY (loads and stores): k0 + 4 <= m, the common length of the slices.
+            let e = _mm256_cvtps_pd(_mm_loadu_ps(expected.as_ptr().add(k0)));
+            let z = _mm256_loadu_pd(b.z.as_ptr().add(k0));
+            let base = _mm256_loadu_pd(b.base.as_ptr().add(k0));
+            let short = _mm256_loadu_pd(b.short.as_ptr().add(k0));
+            // `min` returns its second operand when the first is NaN: NaN → z_max, as `f64::min`.
+            let zs = _mm256_max_pd(_mm256_min_pd(e, z_max), zero);
+            let short_on = _mm256_and_pd(
+                _mm256_cmp_pd::<_CMP_LE_OQ>(z, zs),
+                _mm256_cmp_pd::<_CMP_GT_OQ>(zs, zero),
+            );
+            let exact = _mm256_and_pd(short_on, _mm256_cmp_pd::<_CMP_LT_OQ>(zs, exact_below));
+            if _mm256_movemask_pd(exact) != 0 {
+                self.eval_lanes(b, expected, pz, k0..k0 + 4);
+                continue;
+            }
+            // Normalisers: row i = min(⌊z*/h⌋, last), both interpolants (as `interpolate`).
+            let t = _mm256_mul_pd(zs, inv_step);
+            let i = _mm_min_epi32(_mm256_cvttpd_epi32(t), last_row);
+            let f = _mm256_sub_pd(t, _mm256_cvtepi32_pd(i));
+            let i4 = _mm_slli_epi32::<2>(i);
+            // SAFETY: 0 <= i <= last, so the four doubles of row i are in the table.
+            let h = _mm256_i32gather_pd::<8>(rows, i4);
+            let dh = _mm256_i32gather_pd::<8>(rows.add(1), i4);
+            let s = _mm256_i32gather_pd::<8>(rows.add(2), i4);
+            let ds = _mm256_i32gather_pd::<8>(rows.add(3), i4);
+            let eta_hit = _mm256_add_pd(h, _mm256_mul_pd(f, dh));
+            let eta_short = _mm256_add_pd(s, _mm256_mul_pd(f, ds));
+            // exp(−x), as `ExpNeg::eval`.
+            let d = _mm256_sub_pd(z, zs);
+            let x = _mm256_mul_pd(_mm256_mul_pd(d, d), inv_2s2);
+            let y = _mm256_sub_pd(zero, _mm256_min_pd(x, underflow));
+            let kf = _mm256_sub_pd(_mm256_add_pd(_mm256_mul_pd(y, inv_ln2_64), shift), shift);
+            let r = _mm256_sub_pd(y, _mm256_mul_pd(kf, ln2_64));
+            let p = _mm256_add_pd(c3, _mm256_mul_pd(r, c4));
+            let p = _mm256_add_pd(c2, _mm256_mul_pd(r, p));
+            let p = _mm256_add_pd(one, _mm256_mul_pd(r, p));
+            let p = _mm256_add_pd(one, _mm256_mul_pd(r, p));
+            let k = _mm256_cvttpd_epi32(kf);
+            // SAFETY: k & 63 indexes the 64-entry table.
+            let frac = _mm256_i32gather_pd::<8>(exp2, _mm_and_si128(k, _mm_set1_epi32(63)));
+            let q = _mm_add_epi32(_mm_srai_epi32::<6>(k), _mm_set1_epi32(1023));
+            let scale = _mm256_castsi256_pd(_mm256_slli_epi64::<52>(_mm256_cvtepi32_epi64(q)));
+            let ex = _mm256_mul_pd(_mm256_mul_pd(frac, p), scale);
+            let ex = _mm256_and_pd(ex, _mm256_cmp_pd::<_CMP_LT_OQ>(x, underflow));
+            let hit = _mm256_mul_pd(_mm256_mul_pd(hit_coef, eta_hit), ex);
+            let short = _mm256_and_pd(_mm256_mul_pd(short, eta_short), short_on);
+            let out = _mm256_add_pd(_mm256_add_pd(base, hit), short);
+            _mm256_storeu_pd(pz.as_mut_ptr().add(k0), out);
+        }
+        self.eval_lanes(b, expected, pz, 4 * blocks..m);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A pseudo-random scan's beams and expected ranges, with the awkward cases mixed in:
+    /// NaN and over-range expected ranges, z* = 0, z = z*, short readings near the sensor.
+    fn case(seed: u64, m: usize, z_max: f64) -> (Beams, Vec<f32>) {
+        let mut s = seed;
+        let mut next = move || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut b = Beams::default();
+        let mut expected = Vec::new();
+        for k in 0..m {
+            let is_max = k % 11 == 3;
+            let z = if is_max { z_max } else { next() * z_max };
+            let e = match k % 17 {
+                0 => f32::NAN,
+                1 => (z_max * 1.5) as f32,
+                2 => 0.0,
+                3 => z as f32,
+                4 => (next() * 0.3) as f32,
+                _ => (next() * z_max) as f32,
+            };
+            b.z.push(if k % 17 == 4 { next() * 0.3 } else { z });
+            b.base.push(if is_max { 0.05 } else { 0.05 / z_max });
+            b.short.push(0.1 * 0.7 * (-0.7 * z).exp());
+            b.angle.push(0.0);
+            b.is_max.push(is_max);
+            expected.push(e);
+        }
+        (b, expected)
+    }
+
+    #[test]
+    fn avx2_and_portable_builds_give_identical_bits() {
+        for (sigma, lambda, z_max) in [(0.2, 0.7, 12.0), (0.05, 2.0, 4.0), (1.0, 0.1, 30.0)] {
+            let table = NormaliserTable::new(z_max, sigma, lambda);
+            let kernel = Kernel {
+                table: &table,
+                exp_neg: ExpNeg::new(),
+                z_max,
+                hit_coef: 0.8 * 0.398_942_280_401_432_7 / sigma,
+                inv_2s2: 0.5 / (sigma * sigma),
+                lambda,
+            };
+            for seed in 1..40u64 {
+                let m = 357 + (seed as usize % 4);
+                let (b, expected) = case(seed, m, z_max);
+                let mut fast = vec![0.0; m];
+                kernel.eval(&b, &expected, &mut fast);
+                let mut portable = vec![0.0; m];
+                kernel.eval_lanes(&b, &expected, &mut portable, 0..m);
+                for k in 0..m {
+                    assert_eq!(
+                        fast[k].to_bits(),
+                        portable[k].to_bits(),
+                        "σ {sigma} seed {seed} beam {k}: {} vs {}",
+                        fast[k],
+                        portable[k]
+                    );
+                }
+            }
+        }
+    }
+}
