@@ -451,3 +451,47 @@ fn lut_table_over_budget_is_refused_before_allocating() {
     let err = Caster::build(&g, &RayCastConfig { max_range: -1.0, ..cfg }).unwrap_err();
     assert!(matches!(err, sievemcl::Error::Config { ref key, .. } if key == "max_range"), "{err}");
 }
+
+#[test]
+fn lut_cast_pose_equals_cast_bit_for_bit() {
+    // `cast_pose` (four beams at a time where the CPU has AVX2) against `cast`, beam by beam:
+    // headings within a turn, several turns away, and non-finite beam angles (NaN out), on
+    // rotated maps, for scan lengths that leave every remainder of four.
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(11);
+    for _ in 0..20 {
+        let g = random_grid(&mut rng, true);
+        let bins = rng.random_range(1..400usize);
+        let config = RayCastConfig {
+            theta_bins: bins,
+            ..RayCastConfig::new(RayCastMethod::Lut, 15.0, ObstaclePolicy::default())
+        };
+        let caster = Caster::build(&g, &config).unwrap();
+        for m in [1usize, 4, 7, 361] {
+            let mut angles: Vec<f64> =
+                (0..m).map(|_| rng.random_range(-2.0 * PI..2.0 * PI)).collect();
+            if m == 361 {
+                angles[5] = f64::NAN;
+                angles[100] = f64::INFINITY;
+                angles[200] = 1e9;
+            }
+            for _ in 0..30 {
+                let (x, y) = random_point(&mut rng, &g);
+                let yaw = if rng.random_bool(0.2) {
+                    rng.random_range(-200.0..200.0)
+                } else {
+                    rng.random_range(-PI..PI)
+                };
+                let mut out = vec![0f32; m];
+                caster.cast_pose(x, y, yaw, &angles, &mut out);
+                for (k, &a) in angles.iter().enumerate() {
+                    let one = caster.cast(x, y, yaw + a);
+                    assert!(
+                        out[k].to_bits() == one.to_bits() || (out[k].is_nan() && one.is_nan()),
+                        "bins {bins} beam {k} angle {a} yaw {yaw}: {} vs {one}",
+                        out[k]
+                    );
+                }
+            }
+        }
+    }
+}

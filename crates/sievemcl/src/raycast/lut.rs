@@ -92,23 +92,27 @@ impl LutCaster {
             })
             .collect();
         let cells_per_code = rays.max_range_cells / MAX_CODE as f64;
-        let mut table = vec![0u16; w * h * theta_bins];
-        table.par_chunks_mut(w * theta_bins).enumerate().for_each(|(row, line)| {
-            for (col, bins) in line.chunks_exact_mut(theta_bins).enumerate() {
-                if rays.mask[rays.padded_index(col, row)] != FREE {
-                    continue; // the centre lies in an obstacle: 0 in every direction
+        // One spare entry after the last cell: the vectorised `cast_pose` reads entries as
+        // 32-bit words, two bytes past the one it keeps.
+        let mut table = vec![0u16; w * h * theta_bins + 1];
+        table[..w * h * theta_bins].par_chunks_mut(w * theta_bins).enumerate().for_each(
+            |(row, line)| {
+                for (col, bins) in line.chunks_exact_mut(theta_bins).enumerate() {
+                    if rays.mask[rays.padded_index(col, row)] != FREE {
+                        continue; // the centre lies in an obstacle: 0 in every direction
+                    }
+                    let (cx, cy) = (col as f64 + 0.5, row as f64 + 0.5);
+                    for (v, &(dx, dy)) in bins.iter_mut().zip(&dirs) {
+                        let t = marcher.trace(cx, cy, dx, dy);
+                        *v = if t.is_finite() {
+                            (t / cells_per_code).round().min(MAX_CODE as f64) as u16
+                        } else {
+                            NO_HIT
+                        };
+                    }
                 }
-                let (cx, cy) = (col as f64 + 0.5, row as f64 + 0.5);
-                for (v, &(dx, dy)) in bins.iter_mut().zip(&dirs) {
-                    let t = marcher.trace(cx, cy, dx, dy);
-                    *v = if t.is_finite() {
-                        (t / cells_per_code).round().min(MAX_CODE as f64) as u16
-                    } else {
-                        NO_HIT
-                    };
-                }
-            }
-        });
+            },
+        );
         Ok(LutCaster {
             theta_bins,
             bins_per_rad: theta_bins as f64 / std::f64::consts::TAU,
@@ -123,9 +127,68 @@ impl LutCaster {
         self.theta_bins
     }
 
-    /// Bytes held by the table.
+    /// Bytes held by the table (with its one spare entry).
     pub fn table_len_bytes(&self) -> u64 {
         (self.table.len() * std::mem::size_of::<u16>()) as u64
+    }
+
+    /// The ranges of the beams `angles` [rad] (laser frame) from the on-grid cell `cell` and
+    /// laser yaw `yaw` [rad] (map frame), four beams at a time; bit-identical to [`Self::cast`].
+    ///
+    /// # Safety
+    /// The CPU must support AVX2; `cell` must be on the grid; `out.len() == angles.len()`.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn cast_cell_avx2(&self, cell: usize, yaw: f64, angles: &[f64], out: &mut [f32]) {
+        use std::arch::x86_64::*;
+        let n = self.theta_bins;
+        let first = cell * n;
+        let bins = &self.table[first..first + n];
+        // SAFETY: a 32-bit read at entry `first + k`, k < n, ends at most at entry
+        // `first + n`, which exists: the table has one spare entry after the last cell.
+        let words = self.table.as_ptr().add(first) as *const i32;
+        let yaw_v = _mm256_set1_pd(yaw);
+        let yaw0 = _mm256_set1_pd(self.rays.origin_yaw);
+        let per_rad = _mm256_set1_pd(self.bins_per_rad);
+        let lo = _mm256_set1_pd(-(n as f64));
+        let hi = _mm256_set1_pd(2.0 * n as f64);
+        let nv = _mm_set1_epi32(n as i32);
+        let zero = _mm_setzero_si128();
+        let low16 = _mm_set1_epi32(0xffff);
+        let per_code = _mm_set1_ps(self.metres_per_code);
+        let max_range = _mm_set1_ps(self.rays.max_range as f32);
+        let blocks = angles.len() / 4;
+        for j in 0..blocks {
+            let k0 = 4 * j;
+            // SAFETY (loads and stores): k0 + 4 <= angles.len() == out.len().
+            let a = _mm256_loadu_pd(angles.as_ptr().add(k0));
+            // As `cast`: grid_angle(yaw + a) · bins_per_rad, then `floor`.
+            let t = _mm256_mul_pd(_mm256_sub_pd(_mm256_add_pd(yaw_v, a), yaw0), per_rad);
+            let t = _mm256_floor_pd(t);
+            let inside = _mm256_and_pd(
+                _mm256_cmp_pd::<_CMP_GE_OQ>(t, lo),
+                _mm256_cmp_pd::<_CMP_LT_OQ>(t, hi),
+            );
+            if _mm256_movemask_pd(inside) != 0b1111 {
+                // More than a turn away, or not finite: the general path.
+                for k in k0..k0 + 4 {
+                    let b = self.bin(self.rays.grid_angle(yaw + angles[k]));
+                    out[k] = if angles[k].is_finite() { self.decode(bins[b]) } else { f32::NAN };
+                }
+                continue;
+            }
+            // Wrap [−n, 2n) into [0, n).
+            let k = _mm256_cvttpd_epi32(t);
+            let k = _mm_add_epi32(k, _mm_and_si128(_mm_cmplt_epi32(k, zero), nv));
+            let k = _mm_sub_epi32(k, _mm_andnot_si128(_mm_cmplt_epi32(k, nv), nv));
+            let v = _mm_and_si128(_mm_i32gather_epi32::<2>(words, k), low16);
+            let r = _mm_min_ps(_mm_mul_ps(_mm_cvtepi32_ps(v), per_code), max_range);
+            _mm_storeu_ps(out.as_mut_ptr().add(k0), r);
+        }
+        for k in 4 * blocks..angles.len() {
+            let b = self.bin(self.rays.grid_angle(yaw + angles[k]));
+            out[k] = if angles[k].is_finite() { self.decode(bins[b]) } else { f32::NAN };
+        }
     }
 
     /// The bin of the grid-frame heading `a` [rad], any finite value.
@@ -144,13 +207,11 @@ impl LutCaster {
         (if (k as u64) < n as u64 { k } else { k.rem_euclid(n) }) as usize
     }
 
+    /// The range [m] of a stored value; `NO_HIT` (one code above `MAX_CODE`) decodes above
+    /// `max_range` and is clamped to it with the rest, without a branch.
     #[inline(always)]
     fn decode(&self, v: u16) -> f32 {
-        if v == NO_HIT {
-            self.rays.max_range as f32
-        } else {
-            (v as f32 * self.metres_per_code).min(self.rays.max_range as f32)
-        }
+        (v as f32 * self.metres_per_code).min(self.rays.max_range as f32)
     }
 
     /// Exact cast for origins off the grid (not in the table).
@@ -194,6 +255,14 @@ impl RayCaster for LutCaster {
             return;
         }
         let cell = gy as usize * self.rays.width + gx as usize;
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2") && out.len() == angles.len() {
+                // SAFETY: AVX2 is available, the cell is on the grid, the lengths agree.
+                unsafe { self.cast_cell_avx2(cell, yaw, angles, out) };
+                return;
+            }
+        }
         let bins = &self.table[cell * self.theta_bins..(cell + 1) * self.theta_bins];
         for (o, a) in out.iter_mut().zip(angles) {
             // The same expression as `cast`, so both give bit-identical results.

@@ -29,7 +29,7 @@ pub(crate) struct GridRays {
     origin_y: f64,
     cos_yaw: f64,
     sin_yaw: f64,
-    origin_yaw: f64,
+    pub origin_yaw: f64,
     pub policy: ObstaclePolicy,
     /// Padded mask, `(height + 2) × stride`; cell `(col, row)` at `(row + 1)·stride + col + 1`.
     pub mask: Vec<u8>,
