@@ -19,6 +19,7 @@ LaserScan = _core.LaserScan
 RayCaster = _core.RayCaster
 BeamModel = _core.BeamModel
 LikelihoodFieldModel = _core.LikelihoodFieldModel
+LikelihoodFieldProbModel = _core.LikelihoodFieldProbModel
 select_beams = _core.select_beams
 learn_beam_model = _core.learn_beam_model
 peak_ratio = _core.peak_ratio
@@ -32,6 +33,7 @@ __all__ = [
     "Estimate",
     "LaserScan",
     "LikelihoodFieldModel",
+    "LikelihoodFieldProbModel",
     "Localizer",
     "LogError",
     "MapError",

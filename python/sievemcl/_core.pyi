@@ -189,6 +189,67 @@ class LikelihoodFieldModel:
         raycaster: str | RayCaster | None = None,
     ) -> tuple[npt.NDArray[np.float64], int]: ...
 
+class LikelihoodFieldProbModel:
+    def __new__(
+        cls,
+        z_hit: float = 0.5,
+        z_rand: float = 0.5,
+        sigma_hit: float = 0.2,
+        max_dist: float = 2.0,
+        do_beamskip: bool = False,
+        beam_skip_distance: float = 0.5,
+        beam_skip_threshold: float = 0.3,
+        beam_skip_error_threshold: float = 0.9,
+        unknown_is_obstacle: bool = False,
+        normalize_gaussian: bool = False,
+    ) -> LikelihoodFieldProbModel: ...
+    @property
+    def z_hit(self) -> float: ...
+    @property
+    def z_rand(self) -> float: ...
+    @property
+    def sigma_hit(self) -> float: ...
+    @property
+    def max_dist(self) -> float: ...
+    @property
+    def do_beamskip(self) -> bool: ...
+    @property
+    def beam_skip_distance(self) -> float: ...
+    @property
+    def beam_skip_threshold(self) -> float: ...
+    @property
+    def beam_skip_error_threshold(self) -> float: ...
+    def beam_likelihoods(
+        self,
+        grid: OccupancyGrid,
+        pose: tuple[float, float, float],
+        scan: LaserScan,
+        raycaster: str | RayCaster | None = None,
+    ) -> npt.NDArray[np.float64]: ...
+    def integrated_beams(
+        self,
+        grid: OccupancyGrid,
+        poses: npt.ArrayLike,
+        scan: LaserScan,
+        select: str | Sequence[int] | npt.NDArray[np.integer] | None = None,
+        d: float = 0.7,
+        max_beams: int = 30,
+        converged: bool = True,
+    ) -> npt.NDArray[np.int64]: ...
+    def log_likelihood(
+        self,
+        grid: OccupancyGrid,
+        poses: npt.ArrayLike,
+        scan: LaserScan,
+        select: str | Sequence[int] | npt.NDArray[np.integer] | None = None,
+        d: float = 0.7,
+        max_beams: int = 30,
+        weights: npt.NDArray[np.float64] | None = None,
+        gamma: float = 0.99,
+        raycaster: str | RayCaster | None = None,
+        converged: bool = True,
+    ) -> npt.NDArray[np.float64]: ...
+
 def select_beams(
     scan: LaserScan,
     method: str = "sieve",
@@ -209,7 +270,7 @@ def peak_ratio(
     scans: Sequence[LaserScan],
     poses: npt.ArrayLike,
     d: float | Sequence[float] | None = None,
-    model: BeamModel | LikelihoodFieldModel | None = None,
+    model: BeamModel | LikelihoodFieldModel | LikelihoodFieldProbModel | None = None,
     min_separation: float = 0.0,
     raycaster: str | RayCaster | None = None,
 ) -> dict[str, npt.NDArray[np.float64] | npt.NDArray[np.int64]]: ...

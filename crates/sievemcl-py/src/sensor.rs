@@ -10,8 +10,8 @@ use pyo3::types::PyDict;
 use sievemcl::raycast::{Caster, ObstaclePolicy, RayCastConfig, RayCastMethod, RayCaster};
 use sievemcl::sensor::{
     learn_beam_model, peak_ratio, BeamModel, BeamModelParams, BeamSelection, BeamStatus, Combine,
-    EmOptions, LaserScan, LikelihoodField, LikelihoodFieldParams, Normaliser, ObservationModel,
-    PoseSlice,
+    EmOptions, LaserScan, LikelihoodField, LikelihoodFieldParams, LikelihoodFieldProb,
+    LikelihoodFieldProbParams, Normaliser, ObservationModel, PoseSlice,
 };
 use sievemcl::{OccupancyGrid, Pose2};
 
@@ -786,6 +786,229 @@ impl PyLikelihoodFieldModel {
     }
 }
 
+/// `LikelihoodFieldProb` with amcl's convergence flag fixed, as an `ObservationModel`.
+struct Gated<'a> {
+    model: &'a LikelihoodFieldProb,
+    converged: bool,
+}
+
+impl ObservationModel for Gated<'_> {
+    fn log_likelihoods(
+        &self,
+        scan: &LaserScan,
+        beams: &[usize],
+        poses: PoseSlice<'_>,
+        out: &mut [f64],
+    ) -> u64 {
+        self.model.log_likelihoods_converged(scan, beams, poses, self.converged, out)
+    }
+}
+
+/// ROS amcl's `likelihood_field_prob`: the likelihood field as a product (Σ ln p) with amcl's
+/// beam skipping.
+#[pyclass(name = "LikelihoodFieldProbModel", module = "sievemcl._core", frozen)]
+pub struct PyLikelihoodFieldProbModel {
+    params: LikelihoodFieldProbParams,
+    field: Mutex<Option<(Arc<OccupancyGrid>, Arc<LikelihoodFieldProb>)>>,
+    cache: Mutex<Option<CasterCache>>,
+}
+
+impl PyLikelihoodFieldProbModel {
+    fn model(&self, grid: &Arc<OccupancyGrid>) -> PyResult<Arc<LikelihoodFieldProb>> {
+        let mut guard = lock(&self.field);
+        if let Some((g, m)) = guard.as_ref() {
+            if Arc::ptr_eq(g, grid) {
+                return Ok(Arc::clone(m));
+            }
+        }
+        let m = Arc::new(LikelihoodFieldProb::new(grid, self.params, Combine::PRODUCT).py()?);
+        *guard = Some((Arc::clone(grid), Arc::clone(&m)));
+        Ok(m)
+    }
+}
+
+#[pymethods]
+impl PyLikelihoodFieldProbModel {
+    /// The likelihood field's parameters as for `LikelihoodFieldModel` (amcl's rule is the
+    /// product, so there is no `combine`), and amcl's beam skipping: `do_beamskip` (off by
+    /// default, as amcl), `beam_skip_distance` [m] > 0, `beam_skip_threshold` and
+    /// `beam_skip_error_threshold` in [0, 1] (ROS keys and defaults).
+    #[new]
+    #[pyo3(signature = (z_hit = 0.5, z_rand = 0.5, sigma_hit = 0.2, max_dist = 2.0, do_beamskip = false, beam_skip_distance = 0.5, beam_skip_threshold = 0.3, beam_skip_error_threshold = 0.9, unknown_is_obstacle = false, normalize_gaussian = false))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        z_hit: f64,
+        z_rand: f64,
+        sigma_hit: f64,
+        max_dist: f64,
+        do_beamskip: bool,
+        beam_skip_distance: f64,
+        beam_skip_threshold: f64,
+        beam_skip_error_threshold: f64,
+        unknown_is_obstacle: bool,
+        normalize_gaussian: bool,
+    ) -> PyResult<Self> {
+        let params = LikelihoodFieldProbParams {
+            field: LikelihoodFieldParams {
+                z_hit,
+                z_rand,
+                sigma_hit,
+                max_dist,
+                unknown_is_obstacle,
+                normalize_gaussian,
+            },
+            do_beamskip,
+            beam_skip_distance,
+            beam_skip_threshold,
+            beam_skip_error_threshold,
+        };
+        params.validate().py()?;
+        Ok(PyLikelihoodFieldProbModel { params, field: Mutex::new(None), cache: Mutex::new(None) })
+    }
+
+    /// Weight of the hit Gaussian [-].
+    #[getter]
+    fn z_hit(&self) -> f64 {
+        self.params.field.z_hit
+    }
+    /// Weight of the random component [-].
+    #[getter]
+    fn z_rand(&self) -> f64 {
+        self.params.field.z_rand
+    }
+    /// Std-dev of the hit Gaussian [m].
+    #[getter]
+    fn sigma_hit(&self) -> f64 {
+        self.params.field.sigma_hit
+    }
+    /// Truncation of the distance transform [m] (ROS `laser_likelihood_max_dist`).
+    #[getter]
+    fn max_dist(&self) -> f64 {
+        self.params.field.max_dist
+    }
+    /// Whether beam skipping is on (ROS `do_beamskip`).
+    #[getter]
+    fn do_beamskip(&self) -> bool {
+        self.params.do_beamskip
+    }
+    /// End points closer than this to an obstacle agree with the map [m].
+    #[getter]
+    fn beam_skip_distance(&self) -> f64 {
+        self.params.beam_skip_distance
+    }
+    /// Fraction of agreeing particles above which a beam is integrated [-].
+    #[getter]
+    fn beam_skip_threshold(&self) -> f64 {
+        self.params.beam_skip_threshold
+    }
+    /// Fraction of skipped beams from which every beam is integrated again [-].
+    #[getter]
+    fn beam_skip_error_threshold(&self) -> f64 {
+        self.params.beam_skip_error_threshold
+    }
+
+    /// p(z_k | x, m) for every beam, (M,) float64; NaN for max-range and invalid beams.
+    /// `pose`: base pose (x m, y m, yaw rad) in the map frame. `raycaster` is unused.
+    #[pyo3(signature = (grid, pose, scan, raycaster = None))]
+    fn beam_likelihoods<'py>(
+        &self,
+        py: Python<'py>,
+        grid: PyRef<'_, PyOccupancyGrid>,
+        pose: (f64, f64, f64),
+        scan: PyRef<'_, PyLaserScan>,
+        raycaster: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let _ = raycaster;
+        let pose = one_pose(pose)?;
+        let model = self.model(&grid.inner)?;
+        let scan = &scan.inner;
+        let ps = py.detach(|| model.beam_likelihoods(scan, pose));
+        Ok(PyArray1::from_vec(py, ps))
+    }
+
+    /// The beams (int64, ascending) that beam skipping integrates for the particles `poses`
+    /// out of the selection `select` (as in `log_likelihood`): every valid selected beam when
+    /// `do_beamskip` is off or `converged` is False (amcl skips beams only once the filter
+    /// has converged).
+    #[pyo3(signature = (grid, poses, scan, select = None, d = 0.7, max_beams = 30, converged = true))]
+    #[allow(clippy::too_many_arguments)]
+    fn integrated_beams<'py>(
+        &self,
+        py: Python<'py>,
+        grid: PyRef<'_, PyOccupancyGrid>,
+        poses: &Bound<'py, PyAny>,
+        scan: PyRef<'_, PyLaserScan>,
+        select: Option<&Bound<'py, PyAny>>,
+        d: f64,
+        max_beams: usize,
+        converged: bool,
+    ) -> PyResult<Bound<'py, PyArray1<i64>>> {
+        let model = self.model(&grid.inner)?;
+        let all = pyo3::types::PyString::new(py, "all").into_any();
+        let beams = selected_beams(&scan.inner, select.unwrap_or(&all), d, max_beams, false)?;
+        let (x, y, yaw) = poses_soa(poses, "poses")?;
+        let slice = PoseSlice { x: &x, y: &y, yaw: &yaw };
+        let scan = &scan.inner;
+        let kept = py.detach(|| model.integrated_beams(scan, &beams, slice, converged));
+        Ok(PyArray1::from_vec(py, kept.into_iter().map(|k| k as i64).collect()))
+    }
+
+    /// Log weights of the scan at each pose, (N,) float64; `select`, `d`, `max_beams`,
+    /// `weights`, `gamma`, `raycaster` as `BeamModel.log_likelihood`; beam skipping (when on)
+    /// runs over these particles if `converged`.
+    #[pyo3(signature = (grid, poses, scan, select = None, d = 0.7, max_beams = 30, weights = None, gamma = 0.99, raycaster = None, converged = true))]
+    #[allow(clippy::too_many_arguments)]
+    fn log_likelihood<'py>(
+        &self,
+        py: Python<'py>,
+        grid: PyRef<'_, PyOccupancyGrid>,
+        poses: &Bound<'py, PyAny>,
+        scan: PyRef<'_, PyLaserScan>,
+        select: Option<&Bound<'py, PyAny>>,
+        d: f64,
+        max_beams: usize,
+        weights: Option<PyReadonlyArray1<'py, f64>>,
+        gamma: f64,
+        raycaster: Option<&Bound<'_, PyAny>>,
+        converged: bool,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let model = self.model(&grid.inner)?;
+        let all = pyo3::types::PyString::new(py, "all").into_any();
+        let e = Eval {
+            scan: &scan.inner,
+            poses,
+            select: select.unwrap_or(&all),
+            d,
+            max_beams,
+            weights,
+            gamma,
+            sigma: self.params.field.sigma_hit,
+            keep_max_range: false,
+        };
+        let gated = Gated { model: model.as_ref(), converged };
+        let (out, _) = evaluate(py, &gated, e, || {
+            caster_for(&self.cache, &grid.inner, raycaster, scan.inner.range_max())
+        })?;
+        Ok(PyArray1::from_vec(py, out))
+    }
+
+    fn __repr__(&self) -> String {
+        let p = &self.params;
+        let f = &p.field;
+        format!(
+            "LikelihoodFieldProbModel(z_hit={}, z_rand={}, sigma_hit={}, max_dist={}, do_beamskip={}, beam_skip_distance={}, beam_skip_threshold={}, beam_skip_error_threshold={})",
+            f.z_hit,
+            f.z_rand,
+            f.sigma_hit,
+            f.max_dist,
+            if p.do_beamskip { "True" } else { "False" },
+            p.beam_skip_distance,
+            p.beam_skip_threshold,
+            p.beam_skip_error_threshold
+        )
+    }
+}
+
 /// Beam indices (int64, ascending) chosen by a particle-independent selector: `"all"`,
 /// `"stride"` (amcl's `max_beams` rule), `"stride_ceil"` (amcl likelihood_field_prob's),
 /// `"sieve"` (paper eq. 13, distance `d` [m]), `"stride_sieve"`, `"sieve_cap"`. Only valid
@@ -893,9 +1116,11 @@ fn peak_ratio_py<'py>(
                 Box::new(b.get().model(&grid.inner, raycaster, range)?)
             } else if let Ok(l) = m.cast::<PyLikelihoodFieldModel>() {
                 Box::new(l.get().model(&grid.inner)?)
+            } else if let Ok(l) = m.cast::<PyLikelihoodFieldProbModel>() {
+                Box::new(l.get().model(&grid.inner)?)
             } else {
                 return Err(PyTypeError::new_err(
-                    "`model` must be a BeamModel or a LikelihoodFieldModel",
+                    "`model` must be a BeamModel, LikelihoodFieldModel or LikelihoodFieldProbModel",
                 ));
             }
         }
@@ -931,6 +1156,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyLaserScan>()?;
     m.add_class::<PyBeamModel>()?;
     m.add_class::<PyLikelihoodFieldModel>()?;
+    m.add_class::<PyLikelihoodFieldProbModel>()?;
     m.add_function(wrap_pyfunction!(select_beams, m)?)?;
     let f = wrap_pyfunction!(learn_beam_model_py, m)?;
     m.add("learn_beam_model", f)?;

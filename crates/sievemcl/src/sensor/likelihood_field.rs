@@ -470,6 +470,28 @@ pub struct LikelihoodFieldProbParams {
     pub beam_skip_error_threshold: f64,
 }
 
+impl LikelihoodFieldProbParams {
+    /// Checks every field (the likelihood field's too); errors name the ROS key.
+    pub fn validate(&self) -> Result<()> {
+        self.field.validate()?;
+        if !(self.beam_skip_distance.is_finite() && self.beam_skip_distance > 0.0) {
+            return Err(Error::config(
+                "beam_skip_distance",
+                format!("must be finite and > 0 [m], got {}", self.beam_skip_distance),
+            ));
+        }
+        for (key, v) in [
+            ("beam_skip_threshold", self.beam_skip_threshold),
+            ("beam_skip_error_threshold", self.beam_skip_error_threshold),
+        ] {
+            if !(v.is_finite() && (0.0..=1.0).contains(&v)) {
+                return Err(Error::config(key, format!("must be in [0, 1], got {v}")));
+            }
+        }
+        Ok(())
+    }
+}
+
 impl Default for LikelihoodFieldProbParams {
     fn default() -> Self {
         LikelihoodFieldProbParams {
@@ -511,20 +533,7 @@ impl LikelihoodFieldProb {
         params: LikelihoodFieldProbParams,
         combine: Combine,
     ) -> Result<Self> {
-        if !(params.beam_skip_distance.is_finite() && params.beam_skip_distance > 0.0) {
-            return Err(Error::config(
-                "beam_skip_distance",
-                format!("must be finite and > 0 [m], got {}", params.beam_skip_distance),
-            ));
-        }
-        for (key, v) in [
-            ("beam_skip_threshold", params.beam_skip_threshold),
-            ("beam_skip_error_threshold", params.beam_skip_error_threshold),
-        ] {
-            if !(v.is_finite() && (0.0..=1.0).contains(&v)) {
-                return Err(Error::config(key, format!("must be in [0, 1], got {v}")));
-            }
-        }
+        params.validate()?;
         let lf = LikelihoodField::new(grid, params.field, combine)?;
         Ok(LikelihoodFieldProb { params, lf })
     }
