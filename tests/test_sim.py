@@ -19,7 +19,7 @@ def test_simulate_returns_a_complete_log() -> None:
     assert log.ranges.shape == (51, 181) and log.ranges.dtype == np.float32
     assert log.true_poses.shape == (51, 3) and log.odom_poses.shape == (51, 3)
     np.testing.assert_allclose(log.odom_poses[0], [0.0, 0.0, 0.0])
-    assert log.object_positions.shape == (51, 11, 2)
+    assert log.object_positions.shape == (51, 12, 2)
     assert isinstance(log.map, sievemcl.OccupancyGrid) and log.map.resolution == 0.05
     scan = log.scan(10)
     assert isinstance(scan, sievemcl.LaserScan)
@@ -60,8 +60,8 @@ def test_moving_obstacles_move() -> None:
     log = sim.simulate("paper-moving", "figure8", 10.0)
     pos = log.object_positions
     moved = np.linalg.norm(pos - pos[0], axis=2).max(axis=0)
-    assert (moved[:3] == 0).all()  # walls and the modeled obstacles
-    assert (moved[3:] > 0.3).all()
+    assert (moved[:4] == 0).all()  # walls and the modeled obstacles
+    assert (moved[4:] > 0.3).all()
 
 
 def test_config_errors_name_the_key() -> None:

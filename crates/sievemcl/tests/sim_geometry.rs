@@ -198,14 +198,14 @@ fn rasterised_map_matches_the_geometry() {
     let at = w.at(0.0);
     let modeled: Vec<usize> =
         w.objects().iter().enumerate().filter(|(_, o)| o.modeled).map(|(i, _)| i).collect();
-    assert_eq!(modeled, vec![0, 1, 2]);
+    assert_eq!(modeled, vec![0, 1, 2, 3]);
     let mut checked = 0;
     for row in 0..g.height() as i64 {
         for col in 0..g.width() as i64 {
             let (x, y) = g.cell_center(col, row);
             let class = g.class_at(col, row);
             let occupant = at.occupant(x, y);
-            let in_modeled = matches!(occupant, Some(Occupant::Object(i)) if i <= 2);
+            let in_modeled = matches!(occupant, Some(Occupant::Object(i)) if i <= 3);
             // Cell centre inside a modeled object ⇔ occupied. Unmodeled objects are not drawn.
             assert_eq!(
                 class == CellClass::Occupied,
@@ -232,10 +232,12 @@ fn rasterised_map_matches_the_geometry() {
         })
         .count();
     assert_eq!(cells, 20 * 16);
-    // The free interior is 9.6 m × 6.6 m minus both obstacles (0.8 + 0.6 m²).
+    // The free interior is 9.6 m × 6.6 m minus both obstacles (0.8 + 0.6 m²) and the cut
+    // corner (a right triangle with legs √2 m: 1 m²), within the cells the cut's 2 m diagonal
+    // passes through (40 cells at 0.05 m, each counted by its centre).
     let (free, _, _) = g.class_counts();
-    let expect = ((9.6 * 6.6 - 0.8 - 0.6) / 0.0025f64).round() as usize;
-    assert_eq!(free, expect);
+    let expect = ((9.6 * 6.6 - 0.8 - 0.6 - 1.0) / 0.0025f64).round() as usize;
+    assert!(free.abs_diff(expect) <= 40, "{free} vs {expect}");
     // The map has no rotational symmetry: rotating it by 180° about the room centre does not
     // reproduce it (global localization cannot be fooled by a symmetric pose).
     let occ = |x: f64, y: f64| {

@@ -155,13 +155,13 @@ fn moving_obstacles_move_and_static_ones_do_not() {
     let path = Path::builtin("figure8", &world).unwrap();
     let log = simulate(&world, &path, &quiet(), 10.0, 0).unwrap();
     let n = log.objects;
-    assert_eq!(n, 11); // walls, 2 modeled, 8 unmodeled
+    assert_eq!(n, 12); // walls, 3 modeled, 8 unmodeled
     let first = &log.object_positions[..n];
     let last = &log.object_positions[(log.len() - 1) * n..];
-    for k in 0..3 {
+    for k in 0..4 {
         assert_eq!(first[k], last[k], "object {k} is fixed");
     }
-    for (k, start) in first.iter().enumerate().skip(3) {
+    for (k, start) in first.iter().enumerate().skip(4) {
         let d = (0..log.len())
             .map(|i| {
                 let p = log.object_positions[i * n + k];
@@ -170,8 +170,8 @@ fn moving_obstacles_move_and_static_ones_do_not() {
             .fold(0.0, f64::max);
         assert!(d > 0.3, "object {k} moved only {d} m");
     }
-    // Speed along the motion: object 3 moves at 0.3 m/s on a 0.8 m segment, back and forth.
-    let m = world.objects()[3].motion.as_ref().unwrap();
+    // Speed along the motion: object 4 moves at 0.3 m/s on a 0.8 m segment, back and forth.
+    let m = world.objects()[4].motion.as_ref().unwrap();
     assert_eq!(m.position(0.0), (4.6, 2.1));
     let p = m.position(2.0);
     assert!((p.0 - 5.2).abs() < 1e-12 && (p.1 - 2.1).abs() < 1e-12);
@@ -220,7 +220,7 @@ fn collisions_are_errors_naming_the_object() {
     let w2 = World::new("paper-person", objs).unwrap();
     let stand = Path::stationary(Pose2::new(5.0, 3.0, 0.0)).unwrap();
     let e = simulate(&w2, &stand, &quiet(), 5.0, 0).unwrap_err();
-    assert!(matches!(e, Error::World { object: Some(3), .. }), "{e}");
+    assert!(matches!(e, Error::World { object: Some(4), .. }), "{e}");
     assert!(e.to_string().contains("robot at t ="), "{e}");
 }
 

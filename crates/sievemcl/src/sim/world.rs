@@ -379,7 +379,13 @@ impl World {
     /// ours): a 10 m × 7 m room (free interior x ∈ [0.2, 9.8], y ∈ [0.2, 6.8] inside 0.4 m
     /// walls centred on x = 0, 10 and y = 0, 7), two modeled rectangular obstacles of different
     /// size inside the two lobes of the figure-8 path — 1.0 × 0.8 m at (7.0, 3.5) and
-    /// 0.5 × 1.2 m at (2.9, 3.5), so that no rotation maps the map onto itself — and, in
+    /// 0.5 × 1.2 m at (2.9, 3.5) — and the top right corner cut on the diagonal (a third
+    /// modeled object, a 2 m square turned 45° about the interior's corner (9.8, 6.8): the
+    /// interior loses the triangle with legs √2 m along the top and right walls). Without the
+    /// cut the room is nearly symmetric under a half turn about its centre and global
+    /// localization settled on the mirrored pose in about half the runs; with it, a 180° view
+    /// from the room's centre sees either the cut corner or the plain corner opposite, which the
+    /// mirrored pose would see cut. And, in
     /// `paper-static` and `paper-moving`, 8 unmodeled boxes and cylinders placed clear of both
     /// paths (in `paper-moving` they move back and forth at 0.3–0.6 m/s, always keeping ≥ 0.3 m
     /// from the robot's footprint on either path). `paper-person` is `paper-empty` with one
@@ -398,6 +404,9 @@ impl World {
             ),
             Object::rectangle((7.0, 3.5), (1.0, 0.8), 0.0, true),
             Object::rectangle((2.9, 3.5), (0.5, 1.2), 0.0, true),
+            // Cuts the top right corner on the diagonal (a 2 m square turned 45° about the
+            // interior's corner): the room is no longer symmetric under a half turn.
+            Object::rectangle((9.8, 6.8), (2.0, 2.0), std::f64::consts::FRAC_PI_4, true),
         ];
         let extra = paper_extra_obstacles();
         match name {
@@ -614,7 +623,7 @@ fn paper_extra_obstacles() -> Vec<(Object, Motion)> {
         // Right of the room, upper.
         (
             Object::rectangle((9.3, 4.5), (0.5, 0.3), 0.0, false),
-            bf(vec![(9.3, 4.5), (9.3, 6.3)], 0.4, 0.0),
+            bf(vec![(9.3, 4.5), (9.3, 5.2)], 0.4, 0.0),
         ),
         // Right of the room, lower.
         (Object::circle((9.3, 0.7), 0.25, false), bf(vec![(9.3, 0.7), (9.3, 2.5)], 0.4, 0.9)),
