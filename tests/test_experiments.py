@@ -96,3 +96,18 @@ def test_spec_validation() -> None:
         dataclasses.replace(TINY, map="gmapping").validate()
     with pytest.raises(ValueError, match="warmup"):
         dataclasses.replace(TINY, duration=2.0).validate()
+
+
+def test_reproduce_cli_combine_rule(tmp_path: Path) -> None:
+    pytest.importorskip("matplotlib")
+    from sievemcl.cli import main
+
+    args = ["reproduce", "--quick", "--seeds", "1", "--duration", "6", "--d", "0.7"]
+    args += ["--groups", "empty", "--paths", "figure8", "--no-distance-filter", "--quiet"]
+    for rule in ("product", "amcl"):
+        out = tmp_path / rule
+        assert main([*args, "--combine", rule, "--out", str(out)]) == 0
+        report = (out / "report.md").read_text()
+        assert f"`combine={rule}`" in report
+    # The default is amcl's rule, what the paper's experiments ran.
+    assert paper.QUICK.config["combine"] == "amcl" and paper.FULL.config["combine"] == "amcl"

@@ -30,6 +30,8 @@ def run(args: argparse.Namespace) -> int:
         over["distance_filter"] = False
     if args.map is not None:
         over["map"] = args.map
+    if args.combine is not None:
+        over["config"] = {**spec.config, "combine": args.combine}
     spec = dataclasses.replace(spec, **over)
     try:
         spec.validate()
@@ -84,6 +86,13 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         choices=("slam", "exact"),
         default=None,
         help="the localizer's map: SLAM-like (default, as the paper's gmapping map) or exact",
+    )
+    p.add_argument(
+        "--combine",
+        choices=("amcl", "product"),
+        default=None,
+        help="how the beam model combines beams: amcl's 1 + sum p^3 (default, what the paper's "
+        "experiments ran in ROS amcl) or the product of the paper's equations",
     )
     p.add_argument("--quiet", action="store_true", help="no per-run lines")
     p.set_defaults(func=run)

@@ -44,8 +44,8 @@ GROUPS: dict[str, str] = {
 }
 PATHS: tuple[str, ...] = ("figure8", "c-shape")
 
-#: A scan whose translation error exceeds this [m] counts as "lost" (a wrong mode, e.g. the
-#: room's near-symmetric pose).
+#: A scan whose translation error exceeds this [m] counts as "lost" (on a wrong mode, or not yet
+#: on the right one).
 LOST_THRESHOLD = 0.5
 
 #: Table 1 of the paper: ray casts normalised to standard MCL.
@@ -83,7 +83,9 @@ class PaperSpec:
     config: dict[str, Any] = field(
         default_factory=lambda: {
             "laser_model_type": "beam",
-            "combine": "product",
+            # What the paper's experiments ran (ROS amcl's 1 + Σ p³); the CLI's
+            # `--combine product` gives the product of the paper's equations.
+            "combine": "amcl",
             "raycast_method": "bresenham",
             "laser_max_range": 8.0,
         }

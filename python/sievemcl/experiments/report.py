@@ -68,8 +68,8 @@ def write_report(
         "still converging before), then over seeds. Computation: ray casts made. Normalised "
         "values divide by the d = 0 run of the same group and path. *Converged*: share of those "
         "scans the filter flagged converged; *lost*: share with a translation error over "
-        f"{LOST_THRESHOLD:g} m (a wrong mode: the room is nearly symmetric under a half turn, "
-        "so global localization can settle on the mirrored pose, which dominates a mean error); "
+        f"{LOST_THRESHOLD:g} m (global localization settled on a wrong mode, or has not "
+        "found the right one yet; such scans dominate a mean error); "
         "*localized*: the error over the scans that are not lost, i.e. tracking accuracy apart "
         "from which mode global localization chose."
     )
@@ -92,10 +92,21 @@ def write_report(
         "- The paper gives no room dimensions, obstacle positions or path shapes; the built-in "
         "room follows its figure 4 (see docs/simulator.md)."
     )
-    add(
-        "- The paper ran ROS amcl (its beam model combines beams with amcl's 1 + Σp³ rule); "
-        "the setting used here is listed above (`combine`)."
-    )
+    combine = spec.config.get("combine", "product")
+    if combine == "amcl":
+        add(
+            "- The paper ran ROS amcl, whose beam model combines beams with amcl's 1 + Σp³ rule "
+            "(`combine=amcl`, used here); the paper's equations write the product "
+            "(`sievemcl reproduce --combine product`)."
+        )
+    else:
+        add(
+            "- The paper's equations combine beams as a product (`combine=product`, used "
+            "here), but its experiments ran inside ROS amcl, which adds p³ instead "
+            "(`sievemcl reproduce --combine amcl`). With the product, 1200 particles and "
+            "global localization, the first updates collapse the weights onto whichever mode "
+            "holds the luckiest particle, right or wrong: expect many *lost* runs."
+        )
     add("")
     add("## Normalised error and computation versus d (paper figures 5-10)")
     add("")
