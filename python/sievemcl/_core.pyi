@@ -189,6 +189,7 @@ class LikelihoodFieldModel:
         raycaster: str | RayCaster | None = None,
     ) -> tuple[npt.NDArray[np.float64], int]: ...
 
+@final
 class LikelihoodFieldProbModel:
     def __new__(
         cls,
