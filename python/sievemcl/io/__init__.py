@@ -1,0 +1,20 @@
+"""Reading and writing logs: real-data readers in pure Python, and ROS 2 bags.
+
+- :class:`RecordedLog` (:mod:`.log`): a recorded log that
+  :func:`sievemcl.experiments.run_log` runs on, as it runs on a simulated
+  :class:`sievemcl.sim.SimLog`.
+- :func:`read_carmen` (:mod:`.carmen`): CARMEN logs (``FLASER``, ``RLASER``, ``ROBOTLASER1``,
+  ``ODOM``).
+- :mod:`.rosbag2`: writing simulator logs as ROS 2 bags; import it as ``sievemcl.io.rosbag2``
+  (it needs the optional ``rosbags`` package, imported only when a bag is written).
+"""
+
+from __future__ import annotations
+
+from sievemcl.io.carmen import read_carmen
+from sievemcl.io.log import RecordedLog
+
+__all__ = [
+    "RecordedLog",
+    "read_carmen",
+]

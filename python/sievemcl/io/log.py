@@ -1,0 +1,394 @@
+"""A recorded (real) log in memory: :class:`RecordedLog`, what the file readers return.
+
+A :class:`RecordedLog` holds one laser's scans and the odometry at each scan, with the frames of
+REP-105: ``odom_poses`` are ``odom_from_base``, ``true_poses`` ``map_from_base`` (NaN where the
+log has no ground truth), the scan geometry is the laser's (``base_from_laser`` is its mounting
+pose in ``base_link``). It has the attributes :func:`sievemcl.experiments.run_log` reads
+(``map``, ``times``, ``odom_poses``, ``true_poses``, ``scan(i)``), as :class:`sievemcl.sim.SimLog`
+does; the ranges are one (T, M) float32 array, so ``scan(i)`` builds a
+:class:`sievemcl.LaserScan` from a row without parsing anything.
+
+Units are SI (m, rad, s) whatever the file's were; angles are wrapped to (−π, π].
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import gzip
+import math
+import os
+import zlib
+from collections.abc import Iterator, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from sievemcl import _core
+from sievemcl.errors import LogError, ScanError
+from sievemcl.maps import OccupancyGrid
+from sievemcl.metrics import wrap_angle as _wrap_any
+
+__all__ = ["RecordedLog"]
+
+_GZIP_MAGIC = b"\x1f\x8b"
+
+
+def _empty_poses() -> npt.NDArray[np.float64]:
+    return np.zeros((0, 3), dtype=np.float64)
+
+
+def _empty_times() -> npt.NDArray[np.float64]:
+    return np.zeros(0, dtype=np.float64)
+
+
+@dataclass(frozen=True, eq=False)
+class RecordedLog:
+    """One laser's scans with the odometry at each scan, as read from a log file.
+
+    Per scan (T ≥ 1 rows, in time order):
+
+    - ``ranges``: (T, M) float32 [m], the readings as recorded. NaN marks a reading the log
+      flagged invalid (the core skips it), +inf or ``>= range_max`` a max-range reading.
+    - ``times``: (T,) float64 [s], non-decreasing (see ``times_synthesized``).
+    - ``odom_poses``: (T, 3) float64 ``odom_from_base`` [x m, y m, yaw rad] at each scan.
+    - ``true_poses``: (T, 3) float64 ``map_from_base`` ground truth; rows of NaN where there is
+      none. The default, an empty (0, 3) array, means "no ground truth at all" (all NaN).
+
+    Scan geometry, shared by every scan: ``angle_min`` [rad] (beam 0 in the laser frame),
+    ``angle_increment`` [rad] (non-zero; positive is counter-clockwise), ``range_min`` and
+    ``range_max`` [m] (``0 <= range_min < range_max``), ``base_from_laser`` (x m, y m, yaw rad).
+
+    Other fields: ``map``, the localizer's map if the log comes with one (a
+    :class:`sievemcl.OccupancyGrid`; a core grid is wrapped in one) or None; ``source``, the
+    file it was read from; ``name``;
+    ``odom_times`` (K,) [s] and ``odom_stream`` (K, 3) ``odom_from_base``, the odometry messages
+    of the log apart from the scans (K may be 0; ``odom_times`` is NaN where the log has no
+    time stamps); ``times_synthesized``, True when the log had no usable time stamps and
+    ``times`` were made from the scan index; ``notes``, sentences saying how the reader
+    interpreted the file; ``meta``, format-specific extras (documented by each reader).
+
+    Arrays are stored as read-only copies, validated on construction: a bad shape or value
+    raises :class:`sievemcl.LogError` naming the field.
+    """
+
+    ranges: npt.NDArray[np.float32]
+    times: npt.NDArray[np.float64]
+    odom_poses: npt.NDArray[np.float64]
+    angle_min: float
+    angle_increment: float
+    range_min: float
+    range_max: float
+    base_from_laser: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    true_poses: npt.NDArray[np.float64] = field(default_factory=_empty_poses)
+    map: OccupancyGrid | None = None
+    source: str = "<memory>"
+    name: str = ""
+    odom_times: npt.NDArray[np.float64] = field(default_factory=_empty_times)
+    odom_stream: npt.NDArray[np.float64] = field(default_factory=_empty_poses)
+    times_synthesized: bool = False
+    notes: tuple[str, ...] = ()
+    meta: Mapping[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        src = self.source
+
+        def fail(name: str, why: str) -> LogError:
+            return LogError(f"{src}: field `{name}`: {why}")
+
+        def setattr_(name: str, value: Any) -> None:
+            object.__setattr__(self, name, value)
+
+        try:
+            ranges = np.array(self.ranges, dtype=np.float32)
+        except (TypeError, ValueError) as exc:
+            raise fail("ranges", f"expected a (T, M) array of numbers: {exc}") from None
+        if ranges.ndim != 2 or ranges.shape[0] == 0 or ranges.shape[1] == 0:
+            raise fail("ranges", f"expected shape (T, M) with T, M >= 1, got {ranges.shape}")
+        t = ranges.shape[0]
+
+        def array(
+            name: str, value: Any, shape: tuple[int, ...], label: str
+        ) -> npt.NDArray[np.float64]:
+            try:
+                a = np.array(value, dtype=np.float64)
+            except (TypeError, ValueError) as exc:
+                raise fail(name, f"expected an array of numbers: {exc}") from None
+            if a.shape != shape:
+                raise fail(name, f"expected shape {label} = {shape}, got {a.shape}")
+            return a
+
+        times = array("times", self.times, (t,), "(T,)")
+        if not np.isfinite(times).all():
+            raise fail("times", f"must be finite; scan {_first(~np.isfinite(times))} is not")
+        back = np.diff(times) < 0
+        if back.any():
+            i = _first(back) + 1
+            raise fail(
+                "times", f"must not decrease: scan {i} at {times[i]} s follows {times[i - 1]} s"
+            )
+        odom = array("odom_poses", self.odom_poses, (t, 3), "(T, 3)")
+        if not np.isfinite(odom).all():
+            raise fail("odom_poses", f"must be finite; row {_first(~np.isfinite(odom).all(1))}")
+        odom[:, 2] = wrap_angle(odom[:, 2])
+
+        try:
+            truth = np.array(self.true_poses, dtype=np.float64)
+        except (TypeError, ValueError) as exc:
+            raise fail("true_poses", f"expected an array of numbers: {exc}") from None
+        if truth.shape == (0, 3):
+            truth = np.full((t, 3), np.nan)
+        else:
+            truth = array("true_poses", truth, (t, 3), "(T, 3)")
+            fin = np.isfinite(truth)
+            nan = np.isnan(truth)
+            mixed = ~(fin.all(1) | nan.all(1))
+            if mixed.any():
+                raise fail(
+                    "true_poses",
+                    f"each row must be all finite or all NaN; row {_first(mixed)} is "
+                    f"{truth[_first(mixed)].tolist()}",
+                )
+            truth[:, 2] = wrap_angle(truth[:, 2])
+
+        try:
+            odom_times = np.array(self.odom_times, dtype=np.float64)
+        except (TypeError, ValueError) as exc:
+            raise fail("odom_times", f"expected an array of numbers: {exc}") from None
+        if odom_times.ndim != 1:
+            raise fail("odom_times", f"expected shape (K,), got {odom_times.shape}")
+        k = odom_times.shape[0]
+        if np.isinf(odom_times).any():
+            raise fail("odom_times", "must be finite or NaN (no time stamp)")
+        odom_stream = array("odom_stream", self.odom_stream, (k, 3), "(K, 3)")
+        if not np.isfinite(odom_stream).all():
+            raise fail(
+                "odom_stream", f"must be finite; row {_first(~np.isfinite(odom_stream).all(1))}"
+            )
+        odom_stream[:, 2] = wrap_angle(odom_stream[:, 2])
+
+        geometry = {}
+        for key in ("angle_min", "angle_increment", "range_min", "range_max"):
+            v = getattr(self, key)
+            if isinstance(v, bool) or not isinstance(v, int | float | np.floating | np.integer):
+                raise fail(key, f"expected a number, got {v!r}")
+            geometry[key] = float(v)
+        b = self.base_from_laser
+        try:
+            bfl = tuple(float(v) for v in b)
+        except (TypeError, ValueError):
+            raise fail("base_from_laser", f"expected (x, y, yaw), got {b!r}") from None
+        if len(bfl) != 3 or not all(math.isfinite(v) for v in bfl):
+            raise fail("base_from_laser", f"expected three finite numbers (x, y, yaw), got {b!r}")
+        try:
+            _core.LaserScan(
+                ranges[0],
+                geometry["angle_min"],
+                geometry["angle_increment"],
+                geometry["range_min"],
+                geometry["range_max"],
+                base_from_laser=(bfl[0], bfl[1], bfl[2]),
+            )
+        except ScanError as exc:
+            raise LogError(f"{src}: {exc}") from None
+        grid = self.map
+        if grid is not None and not isinstance(grid, _core.OccupancyGrid):
+            raise fail("map", f"expected an OccupancyGrid or None, got {type(grid).__name__}")
+        if grid is not None and not isinstance(grid, OccupancyGrid):
+            grid = OccupancyGrid(grid.data, grid.resolution, grid.origin)  # with map_server I/O
+
+        for name, a in (
+            ("ranges", ranges),
+            ("times", times),
+            ("odom_poses", odom),
+            ("true_poses", truth),
+            ("odom_times", odom_times),
+            ("odom_stream", odom_stream),
+        ):
+            a.setflags(write=False)
+            setattr_(name, a)
+        for key, v in geometry.items():
+            setattr_(key, v)
+        setattr_("base_from_laser", (bfl[0], bfl[1], float(wrap_angle(bfl[2]))))
+        setattr_("map", grid)
+        setattr_("source", str(self.source))
+        setattr_("name", str(self.name))
+        setattr_("times_synthesized", bool(self.times_synthesized))
+        setattr_("notes", tuple(str(n) for n in self.notes))
+        setattr_("meta", dict(self.meta))
+
+    def __len__(self) -> int:
+        return int(self.ranges.shape[0])
+
+    @property
+    def beams(self) -> int:
+        """Beams per scan, M."""
+        return int(self.ranges.shape[1])
+
+    @property
+    def angles(self) -> npt.NDArray[np.float64]:
+        """Beam angles in the laser frame [rad], (M,): ``angle_min + k·angle_increment``."""
+        k = np.arange(self.beams, dtype=np.float64)
+        return np.asarray(self.angle_min + self.angle_increment * k, dtype=np.float64)
+
+    @property
+    def has_truth(self) -> bool:
+        """Whether any scan has a ground-truth pose."""
+        return bool(np.isfinite(self.true_poses[:, 0]).any())
+
+    def scan(self, i: int) -> _core.LaserScan:
+        """Scan ``i`` as a :class:`sievemcl.LaserScan` (negative indices count from the end)."""
+        return _core.LaserScan(
+            self.ranges[i],
+            self.angle_min,
+            self.angle_increment,
+            self.range_min,
+            self.range_max,
+            base_from_laser=self.base_from_laser,
+        )
+
+    def scans(self) -> Iterator[_core.LaserScan]:
+        """Every scan as a :class:`sievemcl.LaserScan`, in time order."""
+        for i in range(len(self)):
+            yield self.scan(i)
+
+    def subset(self, start: int = 0, stop: int | None = None, step: int = 1) -> RecordedLog:
+        """The scans ``start:stop:step`` as a new log (same map and geometry).
+
+        The odometry stream keeps the samples from the first kept scan's time to the last
+        one's (all of it where its times are NaN). Raises :class:`sievemcl.LogError` if the
+        selection is empty.
+        """
+        idx = np.arange(len(self))[start:stop:step]
+        if idx.size == 0:
+            raise LogError(f"{self.source}: subset({start}, {stop}, {step}) selects no scans")
+        t0, t1 = self.times[idx].min(), self.times[idx].max()
+        keep = np.isnan(self.odom_times) | ((self.odom_times >= t0) & (self.odom_times <= t1))
+        return dataclasses.replace(
+            self,
+            ranges=self.ranges[idx],
+            times=self.times[idx],
+            odom_poses=self.odom_poses[idx],
+            true_poses=self.true_poses[idx],
+            odom_times=self.odom_times[keep],
+            odom_stream=self.odom_stream[keep],
+        )
+
+    def with_map(self, grid: _core.OccupancyGrid | None) -> RecordedLog:
+        """The same log with ``map`` set to ``grid``."""
+        return dataclasses.replace(self, map=grid)  # type: ignore[arg-type]
+
+    def __repr__(self) -> str:
+        return (
+            f"RecordedLog(name={self.name!r}, scans={len(self)}, beams={self.beams}, "
+            f"map={'yes' if self.map is not None else 'no'}, source={self.source!r})"
+        )
+
+
+def wrap_angle(a: npt.ArrayLike) -> npt.NDArray[np.float64]:
+    """Angles [rad] wrapped to (−π, π]; angles already there are returned bit for bit."""
+    a = np.asarray(a, dtype=np.float64)
+    inside = (a > -np.pi) & (a <= np.pi)
+    return np.where(inside | np.isnan(a), a, _wrap_any(a))
+
+
+def _first(mask: npt.NDArray[np.bool_]) -> int:
+    return int(np.flatnonzero(mask)[0])
+
+
+# --- helpers shared by the readers of this package ------------------------------------------
+
+
+def read_text_lines(path: str | os.PathLike[str], error: type[Exception] = LogError) -> list[str]:
+    """The lines of a text file, gunzipped when it starts with the gzip magic bytes.
+
+    Decoded as Latin-1 (every byte is a character, so no decoding error; the formats read here
+    are ASCII numbers plus host names). Raises ``error`` naming the file when it is missing,
+    unreadable or a truncated gzip stream.
+    """
+    p = Path(path)
+    try:
+        raw = p.read_bytes()
+    except FileNotFoundError:
+        raise error(f"{p}: file not found") from None
+    except OSError as exc:
+        raise error(f"{p}: cannot read: {exc.strerror or exc}") from None
+    if raw[:2] == _GZIP_MAGIC:
+        try:
+            raw = gzip.decompress(raw)
+        except (OSError, EOFError, zlib.error) as exc:
+            raise error(f"{p}: cannot decompress the gzip stream (truncated?): {exc}") from None
+    return raw.decode("latin-1").splitlines()
+
+
+def log_name(path: str | os.PathLike[str]) -> str:
+    """A log's default name: the file name without ``.gz`` and its format suffix."""
+    name = Path(path).name
+    if name.endswith(".gz"):
+        name = name[:-3]
+    stem = Path(name).stem
+    return stem or name
+
+
+def parse_floats(
+    tokens: Sequence[str], names: Sequence[str] | str, where: str
+) -> npt.NDArray[np.float64]:
+    """``tokens`` as float64; a non-number raises :class:`sievemcl.LogError` naming its field.
+
+    ``names``: one field name per token, or a prefix (``"range"`` names token k
+    ``range[k]``). ``where``: the ``"<file>: line <n>"`` prefix of the message.
+    """
+    try:
+        return np.array(tokens, dtype=np.float64)
+    except ValueError:
+        pass
+    for k, tok in enumerate(tokens):
+        try:
+            float(tok)
+        except ValueError:
+            name = f"{names}[{k}]" if isinstance(names, str) else names[k]
+            raise LogError(f"{where}: field `{name}`: expected a number, got {tok!r}") from None
+    raise LogError(f"{where}: expected numbers")  # pragma: no cover - float() and numpy agree
+
+
+def check_finite(values: npt.NDArray[np.float64], names: Sequence[str], where: str) -> None:
+    """Raises :class:`sievemcl.LogError` naming the first non-finite value's field."""
+    bad = ~np.isfinite(values)
+    if bad.any():
+        k = _first(bad)
+        raise LogError(f"{where}: field `{names[k]}`: expected a finite number, got {values[k]}")
+
+
+def check_ranges(ranges: npt.NDArray[np.float64], where: str, name: str = "range") -> None:
+    """Range readings may be NaN (invalid) or +inf (no return), never negative or −inf."""
+    bad = ranges < 0  # False for NaN
+    if bad.any():
+        k = _first(bad)
+        raise LogError(f"{where}: field `{name}[{k}]`: a range cannot be negative, got {ranges[k]}")
+
+
+def between(a: npt.NDArray[np.float64], b: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+    """``a⁻¹ ∘ b`` row by row: the pose of frame b in frame a, (N, 3) [x m, y m, yaw rad]."""
+    c, s = np.cos(a[:, 2]), np.sin(a[:, 2])
+    dx, dy = b[:, 0] - a[:, 0], b[:, 1] - a[:, 1]
+    return np.stack([c * dx + s * dy, -s * dx + c * dy, wrap_angle(b[:, 2] - a[:, 2])], axis=1)
+
+
+def compose(
+    a: npt.NDArray[np.float64], b: tuple[float, float, float] | npt.NDArray[np.float64]
+) -> npt.NDArray[np.float64]:
+    """``a ∘ b`` for (N, 3) poses ``a`` and one pose ``b`` (x m, y m, yaw rad)."""
+    bx, by, byaw = (float(v) for v in b)
+    c, s = np.cos(a[:, 2]), np.sin(a[:, 2])
+    return np.stack(
+        [a[:, 0] + c * bx - s * by, a[:, 1] + s * bx + c * by, wrap_angle(a[:, 2] + byaw)], axis=1
+    )
+
+
+def inverse(p: tuple[float, float, float]) -> tuple[float, float, float]:
+    """The inverse of one SE(2) pose (x m, y m, yaw rad)."""
+    x, y, yaw = p
+    c, s = math.cos(yaw), math.sin(yaw)
+    return (-c * x - s * y, s * x - c * y, float(wrap_angle(-yaw)))
