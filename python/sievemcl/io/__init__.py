@@ -5,6 +5,7 @@
   :class:`sievemcl.sim.SimLog`.
 - :func:`read_carmen` (:mod:`.carmen`): CARMEN logs (``FLASER``, ``RLASER``, ``ROBOTLASER1``,
   ``ODOM``).
+- :func:`read_wean_map`, :func:`read_wean_log` (:mod:`.wean`): the CMU Wean Hall map and logs.
 - :mod:`.rosbag2`: writing simulator logs as ROS 2 bags; import it as ``sievemcl.io.rosbag2``
   (it needs the optional ``rosbags`` package, imported only when a bag is written).
 """
@@ -13,8 +14,11 @@ from __future__ import annotations
 
 from sievemcl.io.carmen import read_carmen
 from sievemcl.io.log import RecordedLog
+from sievemcl.io.wean import read_wean_log, read_wean_map
 
 __all__ = [
     "RecordedLog",
     "read_carmen",
+    "read_wean_log",
+    "read_wean_map",
 ]
