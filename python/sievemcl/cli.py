@@ -14,7 +14,7 @@ import sys
 from collections.abc import Sequence
 
 # Modules that contribute subcommands, in the order they appear in --help.
-_SUBCOMMAND_MODULES = ("sievemcl.experiments.cli", "sievemcl.sim.cli")
+_SUBCOMMAND_MODULES = ("sievemcl.experiments.cli", "sievemcl.localize_cli", "sievemcl.sim.cli")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1,0 +1,172 @@
+"""``sievemcl localize``: run the localizer over a recorded log and write its trajectory.
+
+The log is a CARMEN log (``FLASER``/``RLASER``/``ROBOTLASER1`` lines) or a CMU Wean Hall robot
+log; the map is a map_server YAML or a BeeSoft ``.dat`` map; the filter is configured from an
+amcl / nav2 parameter file and ``--set`` overrides. The estimate after every scan goes to a TUM
+trajectory file (``timestamp x y z qx qy qz qw``), which evo and most SLAM tools read.
+"""
+
+from __future__ import annotations
+
+import argparse
+import gzip
+import math
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from sievemcl.errors import ConfigError, LogError
+
+#: Log formats ``--format`` accepts (``auto`` sniffs the first records).
+FORMATS = ("auto", "carmen", "wean")
+
+_CARMEN_WORDS = ("FLASER", "RLASER", "ROBOTLASER1", "ODOM", "PARAM", "SYNC", "TRUEPOS")
+
+
+def sniff_format(path: str | os.PathLike[str]) -> str:
+    """``"carmen"`` or ``"wean"`` from the first records of the log at ``path`` (plain or gzip).
+
+    Raises :class:`sievemcl.LogError` naming the file when neither fits.
+    """
+    src = os.fspath(path)
+    opener: Any = gzip.open if src.endswith(".gz") else open
+    try:
+        with opener(src, "rt", encoding="utf-8", errors="replace") as f:
+            for _, line in zip(range(200), f, strict=False):
+                word = line.split(maxsplit=1)[0] if line.strip() else ""
+                if not word or word.startswith("#"):
+                    continue
+                if word in _CARMEN_WORDS:
+                    return "carmen"
+                if word in ("O", "L"):
+                    return "wean"
+    except OSError as e:
+        raise LogError(f"{src}: cannot read: {e.strerror or e}") from e
+    raise LogError(
+        f"{src}: not a CARMEN log (no FLASER/ROBOTLASER1/ODOM record) nor a Wean Hall log "
+        "(no O/L record) in its first 200 lines; pass --format"
+    )
+
+
+def _read_log(path: str, fmt: str) -> Any:
+    from sievemcl import io
+
+    fmt = sniff_format(path) if fmt == "auto" else fmt
+    if fmt == "carmen":
+        return io.read_carmen(path)
+    return io.read_wean_log(path)
+
+
+def _read_map(path: str) -> Any:
+    from sievemcl import OccupancyGrid, io
+
+    name = path.lower()
+    if name.endswith((".yaml", ".yml")):
+        return OccupancyGrid.from_yaml(path)
+    if name.endswith((".dat", ".dat.gz")):
+        return io.read_wean_map(path)
+    raise ConfigError(f"--map {path}: expected a map_server .yaml or a BeeSoft .dat[.gz] map")
+
+
+def _overrides(items: list[str]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise ConfigError(f"--set {item!r}: expected KEY=VALUE")
+        try:
+            out[key.strip()] = yaml.safe_load(value)
+        except yaml.YAMLError as e:
+            raise ConfigError(f"--set {item!r}: value is not valid YAML: {e}") from e
+    return out
+
+
+def run(args: argparse.Namespace) -> int:
+    """Localizes over the log and writes the trajectory; returns the exit code."""
+    from sievemcl import Config
+    from sievemcl.experiments import run_log
+    from sievemcl.io import write_tum
+
+    log = _read_log(args.log, args.format)
+    if args.first is not None:
+        if args.first < 1:
+            raise ConfigError(f"--first must be >= 1, got {args.first}")
+        log = log.subset(0, args.first)
+    grid = _read_map(args.map) if args.map is not None else None
+    if grid is None and getattr(log, "map", None) is None:
+        raise ConfigError(f"{args.log}: the log has no map; pass --map")
+    base = Config.from_yaml(args.params).to_dict() if args.params is not None else {}
+    over = _overrides(args.set or [])
+    if args.seed is not None:
+        over["seed"] = args.seed
+    cfg = Config(**{**base, **over})
+    init: Any = "global"
+    if args.pose is not None:
+        x, y, yaw = args.pose
+        sxy, syaw = args.pose_std
+        init = ((x, y, yaw), np.diag([sxy**2, sxy**2, syaw**2]))
+    res = run_log(log, cfg, init=init, grid=grid)
+    out = Path(args.out)
+    write_tum(out, res.times, res.estimates)
+    n = len(res.times)
+    if not args.quiet:
+        last = res.estimates[-1]
+        print(
+            f"{args.log}: {n} scans, {int(res.updated.sum())} updates, "
+            f"{100.0 * float(res.converged.mean()):.0f} % converged, {res.rays_cast} ray casts, "
+            f"{res.wall_time:.2f} s"
+        )
+        print(
+            f"  final estimate: x {last[0]:.3f} m, y {last[1]:.3f} m, yaw {last[2]:.3f} rad"
+            f" ({math.degrees(last[2]):.1f} deg)"
+        )
+        truth = ~np.isnan(res.truth).any(axis=1)
+        if truth.any():
+            te = res.translation_errors[truth]
+            re = res.rotation_errors[truth]
+            print(
+                f"  against the log's ground truth ({int(truth.sum())} scans): translation "
+                f"{float(te.mean()):.3f} m mean, rotation {float(re.mean()):.3f} rad mean"
+            )
+    print(f"trajectory: {out}")
+    return 0
+
+
+def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    """Adds the ``localize`` subcommand."""
+    p = sub.add_parser(
+        "localize",
+        help="run the localizer over a recorded log (CARMEN, Wean Hall) and write a trajectory",
+        description="Runs a fresh localizer over every scan of LOG and writes the estimate "
+        "after each scan as a TUM trajectory. Initialisation is global unless --pose is given.",
+    )
+    p.add_argument("log", help="the log file (plain or .gz)")
+    p.add_argument("--format", choices=FORMATS, default="auto", help="log format (default: auto)")
+    p.add_argument("--map", help="map_server .yaml or BeeSoft .dat[.gz] map (else the log's)")
+    p.add_argument("--params", help="amcl / nav2 parameter file (YAML)")
+    p.add_argument(
+        "--set", action="append", metavar="KEY=VALUE", help="override one parameter (repeatable)"
+    )
+    p.add_argument("--seed", type=int, default=None, help="the filter's random seed")
+    p.add_argument(
+        "--pose",
+        type=float,
+        nargs=3,
+        metavar=("X", "Y", "YAW"),
+        help="initial pose [m, m, rad] in the map frame (default: global localization)",
+    )
+    p.add_argument(
+        "--pose-std",
+        type=float,
+        nargs=2,
+        default=(0.5, 0.3),
+        metavar=("XY", "YAW"),
+        help="std-devs of the initial pose [m, rad] (default: 0.5 0.3)",
+    )
+    p.add_argument("--first", type=int, default=None, help="use only the first N scans")
+    p.add_argument("--out", default="trajectory.tum", help="output file (default: %(default)s)")
+    p.add_argument("--quiet", action="store_true", help="print only the output path")
+    p.set_defaults(func=run)

@@ -1,0 +1,128 @@
+"""``sievemcl localize``: a CARMEN log written here from exact ray casts in a hand-made room is
+tracked from a given initial pose, the trajectory file is right, bad input exits 2 with one line;
+and a short run on the real Wean Hall data (shared data)."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import sievemcl
+from sievemcl.cli import main
+from sievemcl.io import read_tum
+from sievemcl.localize_cli import sniff_format
+
+
+def room() -> sievemcl.OccupancyGrid:
+    """10 m × 8 m at 0.1 m: border walls and two boxes of different size (no symmetry)."""
+    data = np.zeros((80, 100), dtype=np.int8)
+    data[0, :] = data[-1, :] = data[:, 0] = data[:, -1] = 100
+    data[50:60, 20:26] = 100
+    data[20:24, 60:75] = 100
+    return sievemcl.OccupancyGrid(data, 0.1)
+
+
+def truth_path() -> np.ndarray:
+    """(T, 3) poses a differential drive can drive: 3 m along an arc of radius 2 m from
+    (2, 3.5) heading +x (sideways motion would make the diff model's rotation noise huge)."""
+    s = np.linspace(0.0, 3.0, 61)
+    return np.column_stack([2.0 + 2.0 * np.sin(s / 2), 3.5 + 2.0 * (1 - np.cos(s / 2)), s / 2])
+
+
+def write_carmen(path: Path, grid: sievemcl.OccupancyGrid, poses: np.ndarray) -> None:
+    """FLASER lines with exact ranges (181 beams over 180°, CARMEN's convention) and the true
+    pose as odometry, 0.1 s apart."""
+    angles = -math.pi / 2 + np.arange(181) * (math.pi / 180)
+    ranges = sievemcl.RayCaster(grid, "exact", max_range=20.0).cast(poses, angles)
+    lines = ["# CARMEN Logfile", "PARAM robot_frontlaser_offset 0.0 nohost 0.0"]
+    for i, (p, r) in enumerate(zip(poses, ranges, strict=True)):
+        t = 0.1 * i
+        fields = " ".join(f"{v:.4f}" for v in r)
+        pose = " ".join(f"{v:.6f}" for v in p)
+        lines.append(f"FLASER 181 {fields} {pose} {pose} {t:.3f} host {t:.3f}")
+    path.write_text("\n".join(lines) + "\n")
+
+
+def test_tracks_a_carmen_log_and_writes_tum(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    grid = room()
+    grid.to_yaml(tmp_path / "room.yaml")
+    poses = truth_path()
+    log = tmp_path / "run.log"
+    write_carmen(log, grid, poses)
+    assert sniff_format(log) == "carmen"
+    out = tmp_path / "est.tum"
+    args = ["localize", str(log), "--map", str(tmp_path / "room.yaml"), "--out", str(out)]
+    args += ["--pose", "2.0", "3.5", "0.0", "--pose-std", "0.1", "0.05", "--seed", "3"]
+    args += ["--set", "max_particles=2000", "--set", "update_min_d=0.05"]
+    assert main(args) == 0
+    printed = capsys.readouterr().out
+    assert "61 scans" in printed and f"trajectory: {out}" in printed
+    times, est = read_tum(out)
+    np.testing.assert_allclose(times, 0.1 * np.arange(61), atol=1e-9)
+    # Exact ranges, noiseless odometry: the estimate stays within a few cm of the truth.
+    err = np.hypot(*(est[:, :2] - poses[:, :2]).T)
+    assert err.max() < 0.15, err.max()
+    assert err[-20:].mean() < 0.06, err[-20:].mean()
+    yaw_err = np.abs(np.angle(np.exp(1j * (est[:, 2] - poses[:, 2]))))
+    assert yaw_err[-20:].max() < 0.05
+
+
+def test_same_seed_same_trajectory(tmp_path: Path) -> None:
+    grid = room()
+    grid.to_yaml(tmp_path / "room.yaml")
+    log = tmp_path / "run.log"
+    write_carmen(log, grid, truth_path())
+    outs = []
+    for k in range(2):
+        out = tmp_path / f"est{k}.tum"
+        args = ["localize", str(log), "--map", str(tmp_path / "room.yaml"), "--out", str(out)]
+        args += ["--seed", "5", "--set", "max_particles=3000", "--quiet"]
+        assert main(args) == 0
+        outs.append(out.read_bytes())
+    assert outs[0] == outs[1]
+
+
+def test_bad_input_exits_2_with_one_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    grid = room()
+    grid.to_yaml(tmp_path / "room.yaml")
+    log = tmp_path / "run.log"
+    write_carmen(log, grid, truth_path()[:5])
+    junk = tmp_path / "junk.log"
+    junk.write_text("hello world\n")
+    cases = [
+        (["localize", str(log)], "no map"),
+        (["localize", str(junk), "--map", str(tmp_path / "room.yaml")], "not a CARMEN log"),
+        (["localize", str(log), "--map", str(tmp_path / "room.png")], "expected a map_server"),
+        (["localize", str(log), "--map", str(tmp_path / "room.yaml"), "--set", "x"], "KEY=VALUE"),
+        (
+            ["localize", str(log), "--map", str(tmp_path / "room.yaml"), "--set", "alpha1=-1"],
+            "alpha1",
+        ),
+        (["localize", str(log), "--map", str(tmp_path / "room.yaml"), "--first", "0"], "--first"),
+        (["localize", str(tmp_path / "missing.log"), "--map", "m.yaml"], "missing.log"),
+    ]
+    for args, pattern in cases:
+        assert main([*args, "--out", str(tmp_path / "x.tum")]) == 2, args
+        err = capsys.readouterr().err.strip()
+        assert err.startswith("sievemcl: error:") and pattern in err, (args, err)
+        assert len(err.splitlines()) == 1
+    assert not (tmp_path / "x.tum").exists()
+
+
+def test_wean_hall_real_log(shared_data: Path, tmp_path: Path) -> None:
+    wean = shared_data / "cmu_wean_hall"
+    if not (wean / "robotdata1.log.gz").is_file() or not (wean / "wean.dat.gz").is_file():
+        pytest.skip(f"Wean Hall data not found in {wean}")
+    out = tmp_path / "wean.tum"
+    args = ["localize", str(wean / "robotdata1.log.gz"), "--map", str(wean / "wean.dat.gz")]
+    args += ["--first", "100", "--set", "max_particles=5000", "--seed", "1", "--out", str(out)]
+    assert main([*args, "--quiet"]) == 0
+    times, est = read_tum(out)
+    assert len(times) == 100 and np.isfinite(est).all()
