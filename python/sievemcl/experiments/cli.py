@@ -53,7 +53,9 @@ def run(args: argparse.Namespace) -> int:
                 flush=True,
             )
 
-    files = paper.reproduce(spec, Path(args.out), workers=args.workers, progress=progress)
+    files = paper.reproduce(
+        spec, Path(args.out), workers=args.workers, progress=progress, scheduler=args.scheduler
+    )
     print(f"report: {files['report']}")
     t1 = Path(files["table1"]).read_text().strip().splitlines()[1:]
     for line in t1:
@@ -74,7 +76,20 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     size.add_argument("--quick", action="store_true", help="the quick size (default)")
     size.add_argument("--full", action="store_true", help="the full sweep (5 seeds, 16 d values)")
     p.add_argument("--out", default="reproduction", help="output folder (default: %(default)s)")
-    p.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help="processes of the local pool, or workers of `--scheduler local` (default: all cores)",
+    )
+    p.add_argument(
+        "--scheduler",
+        metavar="ADDRESS|local",
+        default=None,
+        help="run on a Dask cluster: a scheduler address (tcp://host:8786; its workers need "
+        "this sievemcl version installed) or `local` for a Dask LocalCluster on this machine "
+        "(default: the local process pool; needs `pip install 'sievemcl[dask]'`)",
+    )
     p.add_argument("--seeds", type=int, default=None, help="number of seeds (1..N)")
     p.add_argument("--duration", type=float, default=None, help="seconds per run")
     p.add_argument("--d", type=float, nargs="+", default=None, help="sieve distances [m]")

@@ -9,8 +9,9 @@ fixed number of particles (1200, as in the paper) and the beam model.
 Runs are independent and seeded: run ``(group, path, seed, variant)`` simulates the world with
 ``seed`` and seeds the filter with ``seed`` too, so every variant of one ``(group, path, seed)``
 sees the same log and the same filter random streams (common random numbers: the comparison
-between variants is not blurred by unrelated noise). They execute on a local process pool;
-results do not depend on the number of workers.
+between variants is not blurred by unrelated noise). They execute on a local process pool, or on
+a Dask cluster when asked (``scheduler=``; the ``dask`` extra, and sievemcl installed on every
+worker); results do not depend on the number of workers nor on where they ran.
 
 Metrics (documented in the report): the translation error [m] and rotation error [rad] per scan
 between the estimate and the ground truth, averaged over the scans after a warm-up (the first
@@ -220,27 +221,56 @@ def _run_packed(args: tuple[PaperSpec, Task]) -> dict[str, Any]:
     return run_task(*args)
 
 
+#: Seconds allowed to reach a Dask scheduler and to see its first worker.
+DASK_TIMEOUT = 10.0
+
+
 def run_sweep(
     spec: PaperSpec,
     *,
     workers: int | None = None,
     progress: Callable[[int, int, dict[str, Any]], None] | None = None,
+    scheduler: str | None = None,
+    timeout: float = DASK_TIMEOUT,
 ) -> list[dict[str, Any]]:
-    """Runs every task of ``spec`` on a local process pool (``workers``: default all cores).
+    """Runs every task of ``spec``; returns the dicts of :func:`run_task`, in task order.
 
-    Results come back in task order whatever the number of workers; each is the dict of
-    :func:`run_task`.
+    ``scheduler``: ``None`` (default) runs on a local process pool of ``workers`` processes
+    (default: all cores); a Dask scheduler address (``"tcp://host:8786"``) runs on that
+    cluster, whose workers must have the same sievemcl version installed (checked first);
+    ``"local"`` starts a ``dask.distributed.LocalCluster`` of ``workers`` single-threaded
+    worker processes for this sweep and closes it afterwards. Dask needs the ``dask`` extra.
+    ``timeout`` [s]: how long to wait for the scheduler and its first worker.
+
+    ``progress(done, total, result)`` is called as each run finishes (in completion order
+    on a cluster). The numbers are the same whatever the number of workers or where they ran:
+    every run is seeded. Raises :class:`sievemcl.ConfigError` when Dask is missing, the
+    scheduler cannot be reached or its workers lack sievemcl; a run that fails on a worker
+    re-raises its exception with the run named.
     """
+    return _sweep(spec, workers, progress, scheduler, timeout)[0]
+
+
+def _sweep(
+    spec: PaperSpec,
+    workers: int | None,
+    progress: Callable[[int, int, dict[str, Any]], None] | None,
+    scheduler: str | None,
+    timeout: float,
+) -> tuple[list[dict[str, Any]], str]:
+    """:func:`run_sweep`, plus where it ran (a phrase for the report: "on ...")."""
     spec.validate()
     tasks = tasks_of(spec)
     workers = max(1, min(workers or os.cpu_count() or 1, len(tasks)))
+    if scheduler is not None:
+        return _run_on_dask(spec, tasks, scheduler, workers, progress, timeout)
     results: list[dict[str, Any]] = []
     if workers == 1:
         for i, t in enumerate(tasks):
             results.append(run_task(spec, t))
             if progress:
                 progress(i + 1, len(tasks), results[-1])
-        return results
+        return results, "in one process"
     # `spawn`: the Rust thread pool of a parent must never be forked into a child.
     ctx = multiprocessing.get_context("spawn")
     with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
@@ -248,7 +278,136 @@ def run_sweep(
             results.append(r)
             if progress:
                 progress(i + 1, len(tasks), r)
-    return results
+    return results, f"on a local pool of {workers} processes"
+
+
+# --- Dask ----------------------------------------------------------------------------------
+
+
+def _run_on_dask(
+    spec: PaperSpec,
+    tasks: Sequence[Task],
+    scheduler: str,
+    workers: int,
+    progress: Callable[[int, int, dict[str, Any]], None] | None,
+    timeout: float,
+) -> tuple[list[dict[str, Any]], str]:
+    from sievemcl.errors import ConfigError
+
+    try:
+        import distributed
+    except ImportError as exc:
+        raise ConfigError(
+            f"scheduler={scheduler!r} needs Dask: pip install 'sievemcl[dask]'"
+        ) from exc
+
+    cluster = None
+    if scheduler == "local":
+        # One thread per worker: each run already uses one core (threads=1 in run_task), and
+        # several runs in one process would share its lru_caches' memory, not its speed.
+        cluster = distributed.LocalCluster(
+            n_workers=workers,
+            threads_per_worker=1,
+            processes=True,
+            # The scheduler's HTTP server starts even without a dashboard: any free port, so
+            # that a cluster already on the default 8787 does not clash with this one.
+            dashboard_address=":0",
+        )
+        address = cluster.scheduler_address
+    else:
+        address = scheduler
+    try:
+        try:
+            client = distributed.Client(address, timeout=timeout)
+        except (OSError, TimeoutError) as exc:
+            raise ConfigError(
+                f"cannot reach the Dask scheduler at {address} within {timeout:g} s ({exc})"
+            ) from exc
+        with client:
+            n_workers = _check_dask_workers(client, address, timeout)
+            where = (
+                f"on a Dask LocalCluster of {n_workers} worker processes"
+                if cluster is not None
+                else f"on a Dask cluster at {address} ({n_workers} workers at the start)"
+            )
+            return _gather_in_order(distributed, client, spec, tasks, progress), where
+    finally:
+        if cluster is not None:
+            cluster.close()
+
+
+def _check_dask_workers(client: Any, address: str, timeout: float) -> int:
+    """Waits for a worker, checks every worker's sievemcl version; returns the worker count."""
+    import sievemcl
+    from sievemcl.errors import ConfigError
+
+    try:
+        client.wait_for_workers(1, timeout=timeout)
+    except TimeoutError as exc:
+        raise ConfigError(
+            f"the Dask scheduler at {address} has no workers (waited {timeout:g} s)"
+        ) from exc
+
+    # Nested on purpose: a function that cannot be found by its qualified name is pickled by
+    # value, so this probe unpickles on a worker where sievemcl itself is missing.
+    def probe() -> str | None:
+        try:
+            import sievemcl
+        except ImportError:
+            return None
+        return str(sievemcl.__version__)
+
+    versions = client.run(probe)
+    missing = sorted(w for w, v in versions.items() if v is None)
+    if missing:
+        raise ConfigError(
+            f"sievemcl is not installed on Dask worker(s) {', '.join(missing)} of the scheduler "
+            f"at {address}: install sievemcl {sievemcl.__version__} there"
+        )
+    wrong = sorted(f"{w} ({v})" for w, v in versions.items() if v != sievemcl.__version__)
+    if wrong:
+        raise ConfigError(
+            f"Dask worker(s) {', '.join(wrong)} of the scheduler at {address} run another "
+            f"sievemcl version than this client's {sievemcl.__version__}"
+        )
+    return len(versions)
+
+
+def _gather_in_order(
+    distributed: Any,
+    client: Any,
+    spec: PaperSpec,
+    tasks: Sequence[Task],
+    progress: Callable[[int, int, dict[str, Any]], None] | None,
+) -> list[dict[str, Any]]:
+    """Submits one future per task; reports them as they finish, returns them in task order."""
+    futures = client.map(run_task, [spec] * len(tasks), list(tasks), pure=True)
+    index = {f.key: i for i, f in enumerate(futures)}
+    done: dict[int, dict[str, Any]] = {}
+    try:
+        for future in distributed.as_completed(futures):
+            i = index[future.key]
+            try:
+                done[i] = future.result()
+            except Exception as exc:
+                raise _named(exc, tasks[i]) from exc
+            if progress:
+                progress(len(done), len(tasks), done[i])
+    finally:
+        # On an error, the other runs must not keep a shared cluster busy.
+        client.cancel([f for f in futures if not f.done()])
+    return [done[i] for i in range(len(tasks))]
+
+
+def _named(exc: Exception, task: Task) -> Exception:
+    """``exc`` again, its message prefixed with the run that raised it."""
+    msg = (
+        f"run {task.group}/{task.path}/seed{task.seed}/{task.label} failed on a Dask worker: {exc}"
+    )
+    try:
+        return type(exc)(msg)
+    except Exception:
+        return RuntimeError(msg)
 
 
 # --- aggregation ---------------------------------------------------------------------------
@@ -431,9 +590,18 @@ def _write_csv(path: Path, rows: Sequence[dict[str, Any]], columns: Sequence[str
 
 
 def write_outputs(
-    spec: PaperSpec, results: Sequence[dict[str, Any]], out_dir: Path, *, elapsed: float
+    spec: PaperSpec,
+    results: Sequence[dict[str, Any]],
+    out_dir: Path,
+    *,
+    elapsed: float,
+    ran_on: str | None = None,
 ) -> dict[str, Path]:
-    """Writes runs.csv, summary.csv, table1.csv, errors.npz, the figures and report.md."""
+    """Writes runs.csv, summary.csv, table1.csv, errors.npz, the figures and report.md.
+
+    ``ran_on``: where the runs executed, for the report header ("on a local pool of 2
+    processes"); omitted when unknown.
+    """
     from sievemcl.experiments import plots, report
 
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -465,7 +633,9 @@ def write_outputs(
     files["spec"].write_text(json.dumps(asdict(spec), indent=2) + "\n")
     figures = plots.write_figures(spec, summary, results, out_dir)
     files.update(figures)
-    report.write_report(files["report"], spec, summary, t1, checked, figures, elapsed=elapsed)
+    report.write_report(
+        files["report"], spec, summary, t1, checked, figures, elapsed=elapsed, ran_on=ran_on
+    )
     return files
 
 
@@ -475,14 +645,22 @@ def reproduce(
     *,
     workers: int | None = None,
     progress: Callable[[int, int, dict[str, Any]], None] | None = None,
+    scheduler: str | None = None,
+    timeout: float = DASK_TIMEOUT,
 ) -> dict[str, Path]:
-    """Runs the sweep and writes every output into ``out_dir``; returns the written files."""
+    """Runs the sweep and writes every output into ``out_dir``; returns the written files.
+
+    ``workers``, ``progress``, ``scheduler`` and ``timeout`` are those of :func:`run_sweep`.
+    """
     start = time.perf_counter()
-    results = run_sweep(spec, workers=workers, progress=progress)
-    return write_outputs(spec, results, Path(out_dir), elapsed=time.perf_counter() - start)
+    results, ran_on = _sweep(spec, workers, progress, scheduler, timeout)
+    return write_outputs(
+        spec, results, Path(out_dir), elapsed=time.perf_counter() - start, ran_on=ran_on
+    )
 
 
 __all__ = [
+    "DASK_TIMEOUT",
     "FULL",
     "GROUPS",
     "LOST_THRESHOLD",
