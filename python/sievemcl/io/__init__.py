@@ -15,11 +15,13 @@ from __future__ import annotations
 
 from sievemcl.io.carmen import read_carmen
 from sievemcl.io.log import RecordedLog
+from sievemcl.io.rosbag import read_bag
 from sievemcl.io.tum import read_tum, write_tum
 from sievemcl.io.wean import read_wean_log, read_wean_map
 
 __all__ = [
     "RecordedLog",
+    "read_bag",
     "read_carmen",
     "read_tum",
     "read_wean_log",

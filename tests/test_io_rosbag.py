@@ -1,0 +1,487 @@
+"""ROS 1 and ROS 2 bags (sievemcl.io.rosbag): read without ROS, through rosbags.
+
+What these tests prove:
+
+- Round trip: a simulator log written by our ROS 2 writer (sqlite3 and mcap) reads back with
+  the same ranges, stamps, odometry, ground truth and mounting pose (from /tf_static).
+- Hand-made bags (written here with rosbags' writers, ROS 1 and ROS 2) check what the writer
+  cannot produce: odometry interpolated between samples (yaw across ±π), scans outside the
+  odometry's span dropped, scans out of order sorted, a tf chain composed, ROS 1 frame ids
+  with a leading slash, PoseStamped ground truth, and every error path.
+- The shared real ROS 1 bag (ccny demo.bag, an old bag rosbags alone cannot open) reads in full.
+- End to end: the localizer tracks the round-tripped bag within 0.3 m of the truth.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+pytest.importorskip("rosbags")
+
+import sievemcl  # noqa: E402
+from sievemcl import LogError  # noqa: E402
+from sievemcl.experiments import run_log  # noqa: E402
+from sievemcl.io import RecordedLog, read_bag  # noqa: E402
+from sievemcl.io.rosbag2 import DEFAULT_START_TIME, write_bag  # noqa: E402
+
+T0 = 1_700_000_000
+
+
+@pytest.fixture(scope="module")
+def sim() -> sievemcl.sim.SimLog:
+    return sievemcl.sim.simulate("paper-static", path="figure8", duration=5.0, seed=1)
+
+
+@pytest.fixture(scope="module")
+def sim_bag(sim: sievemcl.sim.SimLog, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return write_bag(sim, tmp_path_factory.mktemp("rt") / "bag")
+
+
+def shared_file(shared_data: Path, rel: str) -> Path:
+    p = shared_data / rel
+    if not p.is_file():
+        pytest.skip(f"shared data file {rel} not found in {shared_data}")
+    return p
+
+
+# --- a tiny bag writer for hand-made bags -----------------------------------------------------
+
+
+class Bag:
+    """Messages for a hand-made bag: ``(topic, msgtype, t [s after T0], fields)``."""
+
+    def __init__(self) -> None:
+        self.msgs: list[tuple[str, str, float, dict[str, Any]]] = []
+
+    def scan(
+        self,
+        t: float,
+        ranges: Sequence[float] = (1.0, 2.0, 3.0),
+        *,
+        frame: str = "laser",
+        angle_min: float = -0.5,
+        angle_increment: float = 0.5,
+        range_max: float = 10.0,
+        topic: str = "/scan",
+    ) -> None:
+        self.msgs.append(
+            (
+                topic,
+                "sensor_msgs/msg/LaserScan",
+                t,
+                dict(
+                    frame=frame,
+                    angle_min=angle_min,
+                    angle_increment=angle_increment,
+                    range_max=range_max,
+                    ranges=ranges,
+                ),
+            )
+        )
+
+    def odom(
+        self,
+        t: float,
+        pose: tuple[float, float, float],
+        *,
+        topic: str = "/odom",
+        frame: str = "odom",
+        child: str = "base_link",
+        msgtype: str = "nav_msgs/msg/Odometry",
+    ) -> None:
+        self.msgs.append((topic, msgtype, t, dict(frame=frame, child=child, pose=pose)))
+
+    def tf(
+        self, t: float, parent: str, child: str, xyz: Sequence[float], rpy: Sequence[float]
+    ) -> None:
+        topic = "/tf_static" if math.isnan(t) else "/tf"
+        msg = dict(parent=parent, child=child, xyz=xyz, rpy=rpy)
+        self.msgs.append((topic, "tf2_msgs/msg/TFMessage", 0.0 if math.isnan(t) else t, msg))
+
+    def write(self, path: Path, ros: int = 2) -> Path:
+        from rosbags.typesys import Stores, get_typestore
+
+        ts = get_typestore(Stores.ROS1_NOETIC if ros == 1 else Stores.ROS2_HUMBLE)
+        if ros == 1:  # rosbags' Noetic store has no tf2_msgs
+            from rosbags.typesys import get_types_from_msg
+
+            tf_def = "geometry_msgs/TransformStamped[] transforms"
+            ts.register(get_types_from_msg(tf_def, "tf2_msgs/msg/TFMessage"))
+        T = ts.types
+
+        def stamp(t: float) -> Any:
+            ns = T0 * 10**9 + int(round(t * 1e9))
+            return T["builtin_interfaces/msg/Time"](sec=ns // 10**9, nanosec=ns % 10**9)
+
+        def header(t: float, frame: str) -> Any:
+            kw = dict(seq=0) if ros == 1 else {}
+            return T["std_msgs/msg/Header"](stamp=stamp(t), frame_id=frame, **kw)
+
+        def quat(r: float, p: float, y: float) -> Any:
+            cr, sr, cp, sp = math.cos(r / 2), math.sin(r / 2), math.cos(p / 2), math.sin(p / 2)
+            cy, sy = math.cos(y / 2), math.sin(y / 2)
+            return T["geometry_msgs/msg/Quaternion"](
+                x=sr * cp * cy - cr * sp * sy,
+                y=cr * sp * cy + sr * cp * sy,
+                z=cr * cp * sy - sr * sp * cy,
+                w=cr * cp * cy + sr * sp * sy,
+            )
+
+        def pose(p: Sequence[float]) -> Any:
+            return T["geometry_msgs/msg/Pose"](
+                position=T["geometry_msgs/msg/Point"](x=p[0], y=p[1], z=0.0),
+                orientation=quat(0.0, 0.0, p[2]),
+            )
+
+        def build(msgtype: str, t: float, f: dict[str, Any]) -> Any:
+            if msgtype == "sensor_msgs/msg/LaserScan":
+                r = np.asarray(f["ranges"], dtype=np.float32)
+                return T[msgtype](
+                    header=header(t, f["frame"]),
+                    angle_min=f["angle_min"],
+                    angle_max=f["angle_min"] + (len(r) - 1) * f["angle_increment"],
+                    angle_increment=f["angle_increment"],
+                    time_increment=0.0,
+                    scan_time=0.1,
+                    range_min=0.1,
+                    range_max=f["range_max"],
+                    ranges=r,
+                    intensities=np.zeros(0, dtype=np.float32),
+                )
+            if msgtype == "nav_msgs/msg/Odometry":
+                cov = np.zeros(36)
+                vec = T["geometry_msgs/msg/Vector3"]
+                return T[msgtype](
+                    header=header(t, f["frame"]),
+                    child_frame_id=f["child"],
+                    pose=T["geometry_msgs/msg/PoseWithCovariance"](
+                        pose=pose(f["pose"]), covariance=cov
+                    ),
+                    twist=T["geometry_msgs/msg/TwistWithCovariance"](
+                        twist=T["geometry_msgs/msg/Twist"](
+                            linear=vec(x=0.0, y=0.0, z=0.0), angular=vec(x=0.0, y=0.0, z=0.0)
+                        ),
+                        covariance=cov,
+                    ),
+                )
+            if msgtype == "geometry_msgs/msg/PoseStamped":
+                return T[msgtype](header=header(t, f["frame"]), pose=pose(f["pose"]))
+            x, y, z = f["xyz"]
+            tfm = T["geometry_msgs/msg/TransformStamped"](
+                header=header(t, f["parent"]),
+                child_frame_id=f["child"],
+                transform=T["geometry_msgs/msg/Transform"](
+                    translation=T["geometry_msgs/msg/Vector3"](x=x, y=y, z=z),
+                    rotation=quat(*f["rpy"]),
+                ),
+            )
+            return T[msgtype](transforms=[tfm])
+
+        types = {topic: msgtype for topic, msgtype, _, _ in self.msgs}
+        # Record times never decrease (a recorder's clock); stamps are the messages' own.
+        record, last = [], -1
+        for _, _, t, _ in self.msgs:
+            last = max(last + 1, T0 * 10**9 + int(round(t * 1e9)))
+            record.append(last)
+        if ros == 1:
+            from rosbags.rosbag1 import Writer as Writer1
+
+            with Writer1(path) as w:
+                conns = {k: w.add_connection(k, m, typestore=ts) for k, m in types.items()}
+                for (topic, msgtype, t, f), rec in zip(self.msgs, record, strict=True):
+                    raw = ts.serialize_ros1(build(msgtype, t, f), msgtype)
+                    w.write(conns[topic], rec, raw)
+        else:
+            from rosbags.rosbag2 import Writer as Writer2
+
+            with Writer2(path, version=8) as w:
+                conns = {k: w.add_connection(k, m, typestore=ts) for k, m in types.items()}
+                for (topic, msgtype, t, f), rec in zip(self.msgs, record, strict=True):
+                    raw = ts.serialize_cdr(build(msgtype, t, f), msgtype)
+                    w.write(conns[topic], rec, raw)
+        return path
+
+
+# --- round trip with our writer ---------------------------------------------------------------
+
+
+@pytest.mark.parametrize("storage", ["sqlite3", "mcap"])
+def test_round_trip_of_our_writer(sim: sievemcl.sim.SimLog, tmp_path: Path, storage: str) -> None:
+    bag = write_bag(sim, tmp_path / "bag", storage=storage)
+    log = read_bag(bag, truth_topic="/ground_truth")
+    assert isinstance(log, RecordedLog)
+    assert log.meta["ros_version"] == 2 and log.meta["scan_topic"] == "/scan"
+    assert log.meta["odom_topic"] == "/odom"  # /ground_truth is the truth, not a candidate
+    assert len(log) == len(sim.times) and log.beams == sim.ranges.shape[1]
+    np.testing.assert_array_equal(log.ranges, np.asarray(sim.ranges, dtype=np.float32))
+    # Absolute stamps: the writer's start time + sim time, to the nanosecond of the stamp.
+    np.testing.assert_allclose(log.times, DEFAULT_START_TIME + sim.times, rtol=0, atol=1e-6)
+    assert log.angle_min == pytest.approx(sim.angle_min, abs=1e-7)  # float32 in the message
+    assert log.angle_increment == pytest.approx(sim.angle_increment, abs=1e-8)
+    assert log.range_min == pytest.approx(sim.range_min) and log.range_max == pytest.approx(
+        sim.range_max
+    )
+    # The writer writes /odom at the odometry rate, and scan stamps coincide with odometry
+    # samples, so the interpolated pose is the sample (float64 in the message).
+    np.testing.assert_allclose(log.odom_poses, sim.odom_poses, atol=1e-9)
+    np.testing.assert_allclose(log.true_poses, sim.true_poses, atol=1e-9)
+    np.testing.assert_allclose(log.base_from_laser, sim.base_from_laser, atol=1e-12)
+    np.testing.assert_allclose(log.odom_stream, sim.odom_stream, atol=1e-9)
+    assert log.notes == () and log.name == "bag" and log.source == str(bag)
+
+
+def test_round_trip_interpolates_a_faster_odometry(tmp_path: Path) -> None:
+    # Odometry at 50 Hz, scans at 10 Hz: each scan still has an odometry sample at its stamp.
+    sim = sievemcl.sim.simulate(
+        "paper-static", path="figure8", duration=3.0, seed=2, odom_rate=50.0, scan_rate=10.0
+    )
+    log = read_bag(write_bag(sim, tmp_path / "bag"), truth_topic="/ground_truth")
+    assert len(log.odom_times) == len(sim.odom_times) > len(log)
+    np.testing.assert_allclose(log.odom_poses, sim.odom_poses, atol=1e-9)
+    np.testing.assert_allclose(log.true_poses, sim.true_poses, atol=1e-9)
+
+
+def test_default_odom_choice_is_noted(sim_bag: Path) -> None:
+    log = read_bag(sim_bag)  # /odom and /ground_truth are both Odometry: /odom wins
+    assert log.meta["odom_topic"] == "/odom" and not log.has_truth
+    assert any("several odom topics" in n and "/odom" in n for n in log.notes)
+    # Ask for the other one: the ground truth as odometry.
+    log = read_bag(sim_bag, odom_topic="/ground_truth", base_from_laser=(0.0, 0.0, 0.0))
+    assert log.meta["odom_topic"] == "/ground_truth" and log.base_from_laser == (0.0, 0.0, 0.0)
+
+
+def test_tf_false_and_explicit_mounting(sim_bag: Path) -> None:
+    log = read_bag(sim_bag, tf=False)
+    assert log.base_from_laser == (0.0, 0.0, 0.0) and any("tf=False" in n for n in log.notes)
+    log = read_bag(sim_bag, base_from_laser=(0.2, 0.1, 0.3), name="mine")
+    assert log.base_from_laser == pytest.approx((0.2, 0.1, 0.3)) and log.name == "mine"
+
+
+def test_localizes_the_round_tripped_bag(sim: sievemcl.sim.SimLog, sim_bag: Path) -> None:
+    log = read_bag(sim_bag, truth_topic="/ground_truth").with_map(sim.map)
+    x, y, yaw = (float(v) for v in log.true_poses[0])
+    # An update at every scan (the default 0.25 m gating leaves 19 updates in this 5 s log).
+    cfg = {"seed": 1, "update_min_d": 0.05, "update_min_a": 0.05}
+    res = run_log(log, cfg, init=((x, y, yaw), np.diag([0.1**2, 0.1**2, 0.05**2])))
+    assert len(res.times) == len(log) and np.isfinite(res.estimates).all()
+    assert res.updated.all()
+    # The simulator's noisy odometry and laser: the filter ends within 0.3 m of the truth.
+    assert res.translation_errors[-1] < 0.3, res.translation_errors[-1]
+
+
+# --- hand-made bags ---------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("ros", [1, 2])
+def test_interpolation_drop_and_tf_chain(tmp_path: Path, ros: int) -> None:
+    b = Bag()
+    b.tf(math.nan, "base_link", "mount", (0.2, 0.0, 0.5), (0.0, 0.0, math.pi / 2))
+    b.tf(math.nan, "mount", "laser", (0.1, 0.0, 0.0), (0.0, 0.0, 0.25))
+    b.scan(0.5)  # before the odometry: dropped
+    b.odom(1.0, (0.0, 0.0, 3.0))
+    b.scan(1.25)
+    b.odom(2.0, (1.0, 2.0, -3.0))  # yaw crosses ±π: the short way is +0.283 rad
+    b.scan(2.0)
+    b.scan(2.5)  # after: dropped
+    log = read_bag(b.write(tmp_path / ("x.bag" if ros == 1 else "x"), ros))
+    assert log.meta["ros_version"] == ros
+    assert len(log) == 2
+    assert any("dropped 2 of 4 scans" in n for n in log.notes)
+    np.testing.assert_allclose(log.times, [T0 + 1.25, T0 + 2.0], rtol=0, atol=1e-6)
+    np.testing.assert_array_equal(log.meta["bag_index"], [1, 2])
+    short = 2 * math.pi - 6.0
+    expect_yaw = math.remainder(3.0 + 0.25 * short, 2 * math.pi)
+    np.testing.assert_allclose(log.odom_poses[0], [0.25, 0.5, expect_yaw], atol=1e-9)
+    np.testing.assert_allclose(log.odom_poses[1], [1.0, 2.0, -3.0], atol=1e-9)
+    # base_from_mount ∘ mount_from_laser: (0.2, 0) + R(π/2)(0.1, 0) = (0.2, 0.1), yaw π/2 + 0.25.
+    assert log.base_from_laser == pytest.approx((0.2, 0.1, math.pi / 2 + 0.25), abs=1e-9)
+    np.testing.assert_allclose(log.angles, [-0.5, 0.0, 0.5], atol=1e-7)
+    assert log.odom_times.shape == (2,) and not log.has_truth
+
+
+def test_ros1_slash_frames_static_on_tf_and_pose_truth(tmp_path: Path) -> None:
+    b = Bag()
+    for k in range(3):  # ROS 1 static_transform_publisher repeats the transform on /tf
+        b.tf(0.1 * k, "/base_link", "/laser", (0.3, -0.1, 0.2), (0.0, 0.0, 0.1))
+        b.tf(0.1 * k, "/odom", "/base_link", (0.1 * k, 0.0, 0.0), (0.0, 0.0, 0.0))  # moves
+    b.odom(0.0, (0.0, 0.0, 0.0), frame="/odom", child="/base_link")
+    b.odom(1.0, (1.0, 0.0, 0.0), frame="/odom", child="/base_link")
+    b.odom(0.0, (5.0, 5.0, 1.0), topic="/truth", msgtype="geometry_msgs/msg/PoseStamped")
+    b.odom(0.4, (6.0, 5.0, 1.0), topic="/truth", msgtype="geometry_msgs/msg/PoseStamped")
+    b.scan(0.2, frame="/laser")
+    b.scan(0.8, frame="/laser")
+    log = read_bag(b.write(tmp_path / "slash.bag", 1), truth_topic="/truth")
+    assert log.meta["base_frame"] == "base_link" and log.meta["laser_frame"] == "laser"
+    assert log.base_from_laser == pytest.approx((0.3, -0.1, 0.1), abs=1e-9)
+    np.testing.assert_allclose(log.odom_poses[:, 0], [0.2, 0.8], atol=1e-9)
+    np.testing.assert_allclose(log.true_poses[0], [5.5, 5.0, 1.0], atol=1e-9)
+    assert np.isnan(log.true_poses[1]).all()  # after the truth's last message
+    assert any("1 scans outside the time span of /truth" in n for n in log.notes)
+
+
+def test_out_of_order_scans_are_sorted(tmp_path: Path) -> None:
+    b = Bag()
+    b.scan(0.2, (2.0, 2.0, 2.0))
+    b.scan(0.1, (1.0, 1.0, 1.0))  # recorded later, stamped earlier
+    b.scan(0.3, (3.0, 3.0, 3.0))
+    log = read_bag(b.write(tmp_path / "b"))
+    np.testing.assert_allclose(log.times - T0, [0.1, 0.2, 0.3], atol=1e-6)
+    np.testing.assert_array_equal(log.ranges[:, 0], [1.0, 2.0, 3.0])
+    np.testing.assert_array_equal(log.meta["bag_index"], [1, 0, 2])
+    assert any("out of stamp order" in n for n in log.notes)
+    assert any("stationary" in n for n in log.notes)
+    assert any("no static transform" in n for n in log.notes)
+    np.testing.assert_array_equal(log.odom_poses, np.zeros((3, 3)))
+
+
+def test_tilted_laser_is_noted(tmp_path: Path) -> None:
+    b = Bag()
+    b.tf(math.nan, "base_link", "laser", (0.0, 0.0, 0.0), (0.0, 0.3, 0.0))
+    b.scan(0.0)
+    log = read_bag(b.write(tmp_path / "b"))
+    assert any("tilted 0.300 rad" in n for n in log.notes)
+
+
+# --- the shared real ROS 1 bag ----------------------------------------------------------------
+
+
+def test_ccny_demo_bag(shared_data: Path) -> None:
+    bag = shared_file(shared_data, "ccny_scan_tools_demo/demo.bag")
+    log = read_bag(bag)
+    # SOURCES.md: 360 LaserScan on /scan, 681 beams, 240°, 5.6 m, no odometry.
+    assert len(log) == 360 and log.beams == 681
+    assert log.meta["ros_version"] == 1 and log.meta["scan_topic"] == "/scan"
+    # 240° nominal (a Hokuyo URG-04LX): the first to the last beam span 239.06°, centred.
+    span = log.angle_increment * (log.beams - 1)
+    assert math.degrees(span) == pytest.approx(240.0, abs=1.0)
+    assert log.angle_min == pytest.approx(-span / 2, abs=1e-6)
+    assert log.range_max == pytest.approx(5.6) and log.range_min == pytest.approx(0.02)
+    assert any("no odometry" in n for n in log.notes)
+    assert not log.odom_poses.any() and not log.has_truth
+    assert (np.diff(log.times) > 0).all() and log.times[0] > 1e9  # epoch seconds (2010)
+    assert np.nanmax(log.ranges) <= log.range_max
+
+
+# --- errors -----------------------------------------------------------------------------------
+
+
+def test_missing_bag(tmp_path: Path) -> None:
+    with pytest.raises(LogError, match=r"nope\.bag: file not found"):
+        read_bag(tmp_path / "nope.bag")
+
+
+def test_truncated_ros1_bag(shared_data: Path, tmp_path: Path) -> None:
+    raw = shared_file(shared_data, "ccny_scan_tools_demo/demo.bag").read_bytes()
+    for cut in (len(raw) // 2, len(raw) - 100, 20):
+        bad = tmp_path / f"cut{cut}.bag"
+        bad.write_bytes(raw[:cut])
+        with pytest.raises(LogError, match=rf"cut{cut}\.bag"):
+            read_bag(bad)
+
+
+@pytest.mark.parametrize("storage", ["sqlite3", "mcap"])
+def test_truncated_or_corrupt_ros2_bag(
+    sim: sievemcl.sim.SimLog, tmp_path: Path, storage: str
+) -> None:
+    bag = write_bag(sim, tmp_path / "bag", storage=storage)
+    (data,) = [p for p in bag.iterdir() if p.name != "metadata.yaml"]
+    raw = data.read_bytes()
+    data.write_bytes(raw[: len(raw) // 3])
+    with pytest.raises(LogError, match=str(bag)):
+        read_bag(bag)
+    data.write_bytes(b"\0" * 1000)
+    with pytest.raises(LogError, match=str(bag)):
+        read_bag(bag)
+    (bag / "metadata.yaml").write_text("rosbag2_bagfile_information: [\n")
+    with pytest.raises(LogError, match=str(bag)):
+        read_bag(bag)
+
+
+def test_not_a_bag(tmp_path: Path) -> None:
+    (tmp_path / "junk.bag").write_text("hello\n")
+    with pytest.raises(LogError, match=r"junk\.bag"):
+        read_bag(tmp_path / "junk.bag")
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(LogError, match="empty"):
+        read_bag(tmp_path / "empty")
+
+
+def test_no_scan_topic(tmp_path: Path) -> None:
+    b = Bag()
+    b.odom(0.0, (0.0, 0.0, 0.0))
+    with pytest.raises(LogError, match=r"no sensor_msgs/msg/LaserScan topic.*/odom"):
+        read_bag(b.write(tmp_path / "b"))
+
+
+def test_unknown_or_ambiguous_topics(sim_bag: Path, tmp_path: Path) -> None:
+    with pytest.raises(LogError, match=r"no topic '/laser'.*/scan \(sensor_msgs"):
+        read_bag(sim_bag, scan_topic="/laser")
+    with pytest.raises(LogError, match=r"'/odom' has type nav_msgs/msg/Odometry"):
+        read_bag(sim_bag, scan_topic="/odom")
+    with pytest.raises(LogError, match=r"'/scan' has type sensor_msgs"):
+        read_bag(sim_bag, truth_topic="/scan")
+    with pytest.raises(LogError, match=r"no topic '/gt'"):
+        read_bag(sim_bag, truth_topic="/gt")
+    b = Bag()
+    b.scan(0.0)
+    b.scan(0.0, topic="/scan2")
+    b.odom(0.0, (0, 0, 0), topic="/wheel")
+    b.odom(0.0, (0, 0, 0), topic="/ekf")
+    with pytest.raises(LogError, match=r"several .*LaserScan topics \(/scan, /scan2\)"):
+        read_bag(b.write(tmp_path / "b"))
+    with pytest.raises(LogError, match=r"several .*Odometry topics \(/ekf, /wheel\)"):
+        read_bag(tmp_path / "b", scan_topic="/scan2")
+    assert len(read_bag(tmp_path / "b", scan_topic="/scan2", odom_topic="/ekf")) == 1
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "field"),
+    [
+        (dict(ranges=(1.0, 2.0)), "number of beams"),
+        (dict(angle_increment=0.4), "angle_increment"),
+        (dict(angle_min=-0.4), "angle_min"),
+        (dict(range_max=9.0), "range_max"),
+    ],
+)
+def test_mixed_geometry(tmp_path: Path, kwargs: dict[str, Any], field: str) -> None:
+    b = Bag()
+    b.scan(0.0)
+    b.scan(0.1)
+    b.scan(0.2, **kwargs)
+    with pytest.raises(LogError, match=rf"b: topic /scan: scan message 2: field `{field}"):
+        read_bag(b.write(tmp_path / "b"))
+
+
+def test_no_scan_inside_the_odometry(tmp_path: Path) -> None:
+    b = Bag()
+    b.scan(0.0)
+    b.odom(1.0, (0, 0, 0))
+    b.odom(2.0, (0, 0, 0))
+    with pytest.raises(LogError, match=r"no scan of /scan .* lies in the time span of /odom"):
+        read_bag(b.write(tmp_path / "b"))
+
+
+def test_importing_io_does_not_import_rosbags() -> None:
+    import subprocess
+    import sys
+
+    code = "import sys, sievemcl.io; assert not any(m.startswith('rosbags') for m in sys.modules)"
+    subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_missing_rosbags_says_how_to_install(
+    monkeypatch: pytest.MonkeyPatch, sim_bag: Path
+) -> None:
+    import sys
+
+    for mod in [m for m in sys.modules if m == "rosbags" or m.startswith("rosbags.")]:
+        monkeypatch.delitem(sys.modules, mod)
+    monkeypatch.setitem(sys.modules, "rosbags", None)  # makes `import rosbags…` fail
+    with pytest.raises(LogError, match=r"pip install 'sievemcl\[bag\]'"):
+        read_bag(sim_bag)
