@@ -126,3 +126,29 @@ def test_wean_hall_real_log(shared_data: Path, tmp_path: Path) -> None:
     assert main([*args, "--quiet"]) == 0
     times, est = read_tum(out)
     assert len(times) == 100 and np.isfinite(est).all()
+
+
+def test_localizes_a_ros2_bag(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    pytest.importorskip("rosbags")
+    from sievemcl.io.rosbag2 import DEFAULT_START_TIME, write_bag
+
+    sim = sievemcl.sim.simulate("paper-static", path="figure8", duration=5.0, seed=1)
+    bag = write_bag(sim, tmp_path / "bag")
+    sim.map.to_yaml(tmp_path / "map.yaml")
+    assert sniff_format(bag) == "bag"  # a folder with metadata.yaml
+    (tmp_path / "x.bag").write_bytes(b"#ROSBAG V2.0\n")
+    assert sniff_format(tmp_path / "x.bag") == "bag"  # by name; read_bag judges the contents
+    out = tmp_path / "est.tum"
+    x, y, yaw = (str(float(v)) for v in sim.true_poses[0])
+    args = ["localize", str(bag), "--map", str(tmp_path / "map.yaml"), "--out", str(out)]
+    args += ["--pose", x, y, yaw, "--pose-std", "0.1", "0.05", "--seed", "1"]
+    args += ["--set", "update_min_d=0.05", "--set", "update_min_a=0.05"]
+    assert main(args) == 0
+    assert f"{len(sim.times)} scans" in capsys.readouterr().out
+    times, est = read_tum(out)
+    # The bag's absolute stamps (the writer's start time + sim time).
+    np.testing.assert_allclose(times, DEFAULT_START_TIME + sim.times, rtol=0, atol=1e-5)
+    err = np.hypot(*(est[:, :2] - sim.true_poses[:, :2]).T)
+    assert err[-1] < 0.3, err[-1]
+    assert main(["localize", str(bag), "--format", "bag", "--first", "3", "--quiet"]) == 2
+    assert "no map" in capsys.readouterr().err

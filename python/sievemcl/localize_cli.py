@@ -1,8 +1,9 @@
 """``sievemcl localize``: run the localizer over a recorded log and write its trajectory.
 
-The log is a CARMEN log (``FLASER``/``RLASER``/``ROBOTLASER1`` lines) or a CMU Wean Hall robot
-log; the map is a map_server YAML or a BeeSoft ``.dat`` map; the filter is configured from an
-amcl / nav2 parameter file and ``--set`` overrides. The estimate after every scan goes to a TUM
+The log is a CARMEN log (``FLASER``/``RLASER``/``ROBOTLASER1`` lines), a CMU Wean Hall robot
+log or a ROS 1 / ROS 2 bag (:func:`sievemcl.io.read_bag`, default topics); the map is a
+map_server YAML or a BeeSoft ``.dat`` map; the filter is configured from an amcl / nav2
+parameter file and ``--set`` overrides. The estimate after every scan goes to a TUM
 trajectory file (``timestamp x y z qx qy qz qw``), which evo and most SLAM tools read.
 """
 
@@ -21,17 +22,21 @@ import yaml
 from sievemcl.errors import ConfigError, LogError
 
 #: Log formats ``--format`` accepts (``auto`` sniffs the first records).
-FORMATS = ("auto", "carmen", "wean")
+FORMATS = ("auto", "carmen", "wean", "bag")
 
 _CARMEN_WORDS = ("FLASER", "RLASER", "ROBOTLASER1", "ODOM", "PARAM", "SYNC", "TRUEPOS")
 
 
 def sniff_format(path: str | os.PathLike[str]) -> str:
-    """``"carmen"`` or ``"wean"`` from the first records of the log at ``path`` (plain or gzip).
+    """``"carmen"`` or ``"wean"`` from the first records of the log at ``path`` (plain or gzip);
+    ``"bag"`` for a ``.bag`` file (ROS 1) or a folder holding ``metadata.yaml`` (ROS 2).
 
-    Raises :class:`sievemcl.LogError` naming the file when neither fits.
+    Raises :class:`sievemcl.LogError` naming the file when none fits.
     """
     src = os.fspath(path)
+    p = Path(src)
+    if (p.suffix == ".bag" and p.is_file()) or (p.is_dir() and (p / "metadata.yaml").is_file()):
+        return "bag"
     opener: Any = gzip.open if src.endswith(".gz") else open
     try:
         with opener(src, "rt", encoding="utf-8", errors="replace") as f:
@@ -57,6 +62,8 @@ def _read_log(path: str, fmt: str) -> Any:
     fmt = sniff_format(path) if fmt == "auto" else fmt
     if fmt == "carmen":
         return io.read_carmen(path)
+    if fmt == "bag":
+        return io.read_bag(path)
     return io.read_wean_log(path)
 
 
@@ -139,11 +146,11 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     """Adds the ``localize`` subcommand."""
     p = sub.add_parser(
         "localize",
-        help="run the localizer over a recorded log (CARMEN, Wean Hall) and write a trajectory",
+        help="run the localizer over a log (CARMEN, Wean Hall, ROS bag) and write a trajectory",
         description="Runs a fresh localizer over every scan of LOG and writes the estimate "
         "after each scan as a TUM trajectory. Initialisation is global unless --pose is given.",
     )
-    p.add_argument("log", help="the log file (plain or .gz)")
+    p.add_argument("log", help="the log file (plain or .gz), or a ROS bag (file or folder)")
     p.add_argument("--format", choices=FORMATS, default="auto", help="log format (default: auto)")
     p.add_argument("--map", help="map_server .yaml or BeeSoft .dat[.gz] map (else the log's)")
     p.add_argument("--params", help="amcl / nav2 parameter file (YAML)")
