@@ -112,6 +112,37 @@ fn global_localization_converges() {
     assert!(mcl.estimate().converged);
 }
 
+#[test]
+fn tracking_from_a_known_pose_keeps_it() {
+    // Initialised tightly on the true pose, with recovery on (the default): the first
+    // likelihood is the highest of the run, before motion noise spreads the particles. The
+    // recovery averages must not read the later, lower likelihoods as a kidnapping: when both
+    // started at the first likelihood, w_slow stayed above w_fast for hundreds of updates and
+    // the injected random particles took the estimate 3.4 m away within 30 s.
+    let log = run_log("paper-static", "figure8", 30.0, 1);
+    let cfg = config(&[
+        ("max_particles", ConfigValue::Int(1200)),
+        ("min_particles", ConfigValue::Int(1200)),
+        ("seed", ConfigValue::Int(1)),
+        ("laser_model_type", "beam".into()),
+        ("combine", "amcl".into()),
+        ("raycast_method", "bresenham".into()),
+        ("laser_max_range", ConfigValue::Float(8.0)),
+    ]);
+    let mut mcl = Mcl::new(Arc::new(log.map.clone()), cfg).unwrap();
+    let cov = [[0.01, 0.0, 0.0], [0.0, 0.01, 0.0], [0.0, 0.0, 0.0025]];
+    mcl.init_pose(log.true_poses[0], cov).unwrap();
+    let errs = drive(&mut mcl, &log, 0, log.len());
+    assert!(errs.len() > 100, "{} updates", errs.len());
+    let worst = errs.iter().map(|e| e.0).fold(0.0, f64::max);
+    let (et, er) = mean(&errs);
+    eprintln!(
+        "known pose: {} updates, mean {et:.3} m, {er:.4} rad, worst {worst:.3} m",
+        errs.len()
+    );
+    assert!(worst < 0.3 && et < 0.1, "mean {et:.3} m, worst {worst:.3} m");
+}
+
 /// Tracks for 8 s, then kidnaps the robot: from scan `k` on, the filter is fed the scans of a
 /// later part of the run (the robot elsewhere in the room) while its odometry goes on smoothly,
 /// as if the robot had been carried there. Returns the mean errors over the last 10 updates.

@@ -103,6 +103,8 @@ pub struct Mcl {
     resample_count: u64,
     log_w_slow: Option<f64>,
     log_w_fast: Option<f64>,
+    /// Updates that fed the recovery averages since the last initialisation.
+    recovery_updates: u64,
     rays_cast: u64,
     last: Estimate,
 }
@@ -232,6 +234,7 @@ impl Mcl {
             resample_count: 0,
             log_w_slow: None,
             log_w_fast: None,
+            recovery_updates: 0,
             rays_cast: 0,
             last: Estimate {
                 pose: Pose2::IDENTITY,
@@ -312,6 +315,7 @@ impl Mcl {
         self.force = true;
         self.log_w_slow = None;
         self.log_w_fast = None;
+        self.recovery_updates = 0;
         self.resample_count = 0;
         if let Some(e) = self.estimator.estimate(&self.particles) {
             self.set_estimate_from(&e);
@@ -523,9 +527,23 @@ impl Mcl {
                 Combine::AmclCubicSum => rw.log_mean_likelihood,
             };
             if l < f64::INFINITY {
+                // Exponential averages with their start-up bias removed: the k-th update uses
+                // the rate max(α, 1/k), so each average is the plain mean of the likelihoods
+                // seen until 1/α updates have passed, then the book's exponential average.
+                // Starting both at the first l and averaging with α alone made a filter
+                // initialised on the right pose (a high first l, before motion noise spreads
+                // the particles) keep w_slow above w_fast for ~1/α_slow updates, injecting
+                // random particles all along until it lost the pose
+                // (`tracking_from_a_known_pose_keeps_it`); starting at 0, as the book and amcl
+                // do, blinds recovery for those ~1/α_slow updates instead.
+                self.recovery_updates += 1;
+                let k = self.recovery_updates as f64;
                 let upd = |prev: Option<f64>, a: f64| match prev {
                     None => l,
-                    Some(p) => log_add_exp((1.0 - a).ln() + p, a.ln() + l),
+                    Some(p) => {
+                        let a = a.max(1.0 / k);
+                        log_add_exp((1.0 - a).ln() + p, a.ln() + l)
+                    }
                 };
                 self.log_w_slow = Some(upd(self.log_w_slow, self.config.recovery_alpha_slow));
                 self.log_w_fast = Some(upd(self.log_w_fast, self.config.recovery_alpha_fast));
