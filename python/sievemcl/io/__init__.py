@@ -6,6 +6,8 @@
 - :func:`read_carmen` (:mod:`.carmen`): CARMEN logs (``FLASER``, ``RLASER``, ``ROBOTLASER1``,
   ``ODOM``).
 - :func:`read_wean_map`, :func:`read_wean_log` (:mod:`.wean`): the CMU Wean Hall map and logs.
+- :func:`read_bag` (:mod:`.rosbag`): ROS 1 ``.bag`` files and ROS 2 bag folders (the optional
+  ``rosbags`` package, imported only when a bag is read).
 - :func:`read_tum`, :func:`write_tum` (:mod:`.tum`): 2D trajectories in the TUM RGB-D format.
 - :mod:`.rosbag2`: writing simulator logs as ROS 2 bags; import it as ``sievemcl.io.rosbag2``
   (it needs the optional ``rosbags`` package, imported only when a bag is written).
