@@ -69,15 +69,14 @@ import numpy.typing as npt
 from sievemcl.errors import ConfigError, LogError
 from sievemcl.io.log import (
     RecordedLog,
-    between,
     check_finite,
     check_ranges,
     compose,
     inverse,
     log_name,
+    mounting_pose,
     parse_floats,
     read_text_lines,
-    wrap_angle,
 )
 
 __all__ = [
@@ -106,8 +105,6 @@ _NEW_HEAD = (
 _NEW_POSE = ("laser_x", "laser_y", "laser_theta", "robot_x", "robot_y", "robot_theta")
 _NEW_TAIL = ("tv", "rv", "forward_safety_dist", "side_safety_dist", "turn_axis")
 _ODOM = ("x", "y", "theta", "tv", "rv", "accel")
-# How far ROBOTLASER1's robot⁻¹ ∘ laser may vary over a log and still be one mounting pose.
-_OFFSET_TOL_M, _OFFSET_TOL_RAD = 1e-3, 1e-3
 
 
 def guess_laser_geometry(num_readings: int) -> tuple[float, float]:
@@ -405,20 +402,7 @@ def read_carmen(
         bfl = bfl_arg
         notes.append("base_from_laser given by the caller")
     elif laser == "ROBOTLASER1":
-        offsets = between(odom, first_pose)
-        bfl_arr = np.median(offsets, axis=0)
-        bfl_arr[2] = float(np.angle(np.mean(np.exp(1j * offsets[:, 2]))))
-        dev = np.hypot(offsets[:, 0] - bfl_arr[0], offsets[:, 1] - bfl_arr[1])
-        dyaw = np.abs(wrap_angle(offsets[:, 2] - bfl_arr[2]))
-        worst = int(np.argmax(np.maximum(dev / _OFFSET_TOL_M, dyaw / _OFFSET_TOL_RAD)))
-        if dev[worst] > _OFFSET_TOL_M or dyaw[worst] > _OFFSET_TOL_RAD:
-            raise LogError(
-                f"{src}: line {lines_of[worst]}: field `laser_x`: the laser pose seen from the "
-                f"robot pose is {offsets[worst].round(4).tolist()} here but "
-                f"{bfl_arr.round(4).tolist()} typically (a corrected log?); pass "
-                "base_from_laser=(x, y, yaw)"
-            )
-        bfl = (float(bfl_arr[0]), float(bfl_arr[1]), float(bfl_arr[2]))
+        bfl = mounting_pose(odom, first_pose, lines_of, src, "laser_x")
         notes.append("base_from_laser: robot⁻¹ ∘ laser pose of the ROBOTLASER1 lines (constant)")
     else:
         front = laser == "FLASER"

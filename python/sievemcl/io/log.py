@@ -376,6 +376,41 @@ def between(a: npt.NDArray[np.float64], b: npt.NDArray[np.float64]) -> npt.NDArr
     return np.stack([c * dx + s * dy, -s * dx + c * dy, wrap_angle(b[:, 2] - a[:, 2])], axis=1)
 
 
+#: How far ``robot⁻¹ ∘ laser`` may vary over a log and still be one mounting pose [m], [rad].
+MOUNTING_TOL_M, MOUNTING_TOL_RAD = 1e-3, 1e-3
+
+
+def mounting_pose(
+    robot: npt.NDArray[np.float64],
+    laser: npt.NDArray[np.float64],
+    lines: npt.NDArray[np.int64] | Sequence[int],
+    where: str,
+    field: str,
+) -> tuple[float, float, float]:
+    """The constant ``base_from_laser`` of a log that records, per scan, the robot's and the
+    laser's poses ((N, 3) each, in one frame): the median of ``robot⁻¹ ∘ laser`` (the circular
+    mean for its yaw).
+
+    Raises :class:`sievemcl.LogError` (``where``: the file; ``lines``: each row's file line;
+    ``field``: the laser pose's first field) naming the row that strays furthest when any row
+    differs by more than :data:`MOUNTING_TOL_M` / :data:`MOUNTING_TOL_RAD`.
+    """
+    offsets = between(robot, laser)
+    bfl = np.median(offsets, axis=0)
+    bfl[2] = float(np.angle(np.mean(np.exp(1j * offsets[:, 2]))))
+    dev = np.hypot(offsets[:, 0] - bfl[0], offsets[:, 1] - bfl[1])
+    dyaw = np.abs(wrap_angle(offsets[:, 2] - bfl[2]))
+    worst = int(np.argmax(np.maximum(dev / MOUNTING_TOL_M, dyaw / MOUNTING_TOL_RAD)))
+    if dev[worst] > MOUNTING_TOL_M or dyaw[worst] > MOUNTING_TOL_RAD:
+        raise LogError(
+            f"{where}: line {lines[worst]}: field `{field}`: the laser pose seen from the robot "
+            f"pose is {offsets[worst].round(4).tolist()} [m, m, rad] here but "
+            f"{bfl.round(4).tolist()} typically (a corrected log?); pass "
+            "base_from_laser=(x, y, yaw)"
+        )
+    return (float(bfl[0]), float(bfl[1]), float(bfl[2]))
+
+
 def compose(
     a: npt.NDArray[np.float64], b: tuple[float, float, float] | npt.NDArray[np.float64]
 ) -> npt.NDArray[np.float64]:

@@ -43,13 +43,12 @@ import numpy.typing as npt
 from sievemcl.errors import ConfigError, LogError, MapError
 from sievemcl.io.log import (
     RecordedLog,
-    between,
     check_finite,
     check_ranges,
     log_name,
+    mounting_pose,
     parse_floats,
     read_text_lines,
-    wrap_angle,
 )
 from sievemcl.maps import OccupancyGrid
 
@@ -69,7 +68,6 @@ _HEADER_PREFIX = "robot_specifications->"
 _MAP_START = "global_map[0]:"
 _O_FIELDS = ("x", "y", "theta", "ts")
 _L_POSE = ("x", "y", "theta", "xl", "yl", "thetal")
-_OFFSET_TOL_M, _OFFSET_TOL_RAD = 1e-3, 1e-3
 
 
 def read_wean_map(
@@ -277,19 +275,7 @@ def read_wean_log(
         "(instruct.txt; CARMEN's 180-beam geometry)",
     ]
     if base_from_laser is None:
-        offsets = between(robot, laser_pose)
-        bfl_arr = np.median(offsets, axis=0)
-        bfl_arr[2] = float(np.angle(np.mean(np.exp(1j * offsets[:, 2]))))
-        dev = np.hypot(offsets[:, 0] - bfl_arr[0], offsets[:, 1] - bfl_arr[1])
-        dyaw = np.abs(wrap_angle(offsets[:, 2] - bfl_arr[2]))
-        worst = int(np.argmax(np.maximum(dev / _OFFSET_TOL_M, dyaw / _OFFSET_TOL_RAD)))
-        if dev[worst] > _OFFSET_TOL_M or dyaw[worst] > _OFFSET_TOL_RAD:
-            raise LogError(
-                f"{src}: line {lines_of[worst]}: field `xl`: the laser pose seen from the robot "
-                f"is {offsets[worst].round(4).tolist()} [m, m, rad] here but "
-                f"{bfl_arr.round(4).tolist()} typically; pass base_from_laser=(x, y, yaw)"
-            )
-        bfl = (float(bfl_arr[0]), float(bfl_arr[1]), float(bfl_arr[2]))
+        bfl = mounting_pose(robot, laser_pose, lines_of, src, "xl")
         notes.append(
             f"base_from_laser ({bfl[0]:.4f} m, {bfl[1]:.4f} m, {bfl[2]:.4f} rad): the laser "
             "pose seen from the robot pose on the L lines (constant over the log)"
