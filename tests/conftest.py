@@ -7,6 +7,7 @@ Third-party data lives outside the repository, in ``../shared/data`` beside the 
 from __future__ import annotations
 
 import os
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -22,3 +23,17 @@ def shared_data() -> Path:
     if not SHARED_DATA.is_dir():
         pytest.skip(f"shared test data not found at {SHARED_DATA} (set SIEVEMCL_SHARED_DATA)")
     return SHARED_DATA
+
+
+@pytest.fixture
+def shared_file(shared_data: Path) -> Callable[[str], Path]:
+    """``get(rel)``: the file ``rel`` of the shared data folder; skips the test when it is
+    missing."""
+
+    def get(rel: str) -> Path:
+        p = shared_data / rel
+        if not p.is_file():
+            pytest.skip(f"shared data file {rel} not found in {shared_data}")
+        return p
+
+    return get

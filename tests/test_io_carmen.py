@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import gzip
 import math
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -22,13 +23,6 @@ from sievemcl.io.carmen import guess_laser_geometry
 def write(tmp_path: Path, text: str, name: str = "tiny.log") -> Path:
     p = tmp_path / name
     p.write_text(text)
-    return p
-
-
-def shared_file(shared_data: Path, rel: str) -> Path:
-    p = shared_data / rel
-    if not p.is_file():
-        pytest.skip(f"shared data file {rel} not found in {shared_data}")
     return p
 
 
@@ -363,8 +357,8 @@ def test_recorded_log_validates_each_field(over: dict[str, object], field: str) 
 # --- the shared real log ----------------------------------------------------------------------
 
 
-def test_laserazos_real_log(shared_data: Path) -> None:
-    p = shared_file(shared_data, "csm_laserazos/laserazosSM3.log")
+def test_laserazos_real_log(shared_file: Callable[[str], Path]) -> None:
+    p = shared_file("csm_laserazos/laserazosSM3.log")
     log = read_carmen(p)
     assert len(log) == 778 and log.beams == 361  # SOURCES.md
     assert log.meta["laser_message"] == "FLASER"

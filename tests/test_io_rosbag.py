@@ -15,7 +15,7 @@ What these tests prove:
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -41,13 +41,6 @@ def sim() -> sievemcl.sim.SimLog:
 @pytest.fixture(scope="module")
 def sim_bag(sim: sievemcl.sim.SimLog, tmp_path_factory: pytest.TempPathFactory) -> Path:
     return write_bag(sim, tmp_path_factory.mktemp("rt") / "bag")
-
-
-def shared_file(shared_data: Path, rel: str) -> Path:
-    p = shared_data / rel
-    if not p.is_file():
-        pytest.skip(f"shared data file {rel} not found in {shared_data}")
-    return p
 
 
 # --- a tiny bag writer for hand-made bags -----------------------------------------------------
@@ -351,8 +344,8 @@ def test_tilted_laser_is_noted(tmp_path: Path) -> None:
 # --- the shared real ROS 1 bag ----------------------------------------------------------------
 
 
-def test_ccny_demo_bag(shared_data: Path) -> None:
-    bag = shared_file(shared_data, "ccny_scan_tools_demo/demo.bag")
+def test_ccny_demo_bag(shared_file: Callable[[str], Path]) -> None:
+    bag = shared_file("ccny_scan_tools_demo/demo.bag")
     log = read_bag(bag)
     # SOURCES.md: 360 LaserScan on /scan, 681 beams, 240°, 5.6 m, no odometry.
     assert len(log) == 360 and log.beams == 681
@@ -376,8 +369,8 @@ def test_missing_bag(tmp_path: Path) -> None:
         read_bag(tmp_path / "nope.bag")
 
 
-def test_truncated_ros1_bag(shared_data: Path, tmp_path: Path) -> None:
-    raw = shared_file(shared_data, "ccny_scan_tools_demo/demo.bag").read_bytes()
+def test_truncated_ros1_bag(shared_file: Callable[[str], Path], tmp_path: Path) -> None:
+    raw = shared_file("ccny_scan_tools_demo/demo.bag").read_bytes()
     for cut in (len(raw) // 2, len(raw) - 100, 20):
         bad = tmp_path / f"cut{cut}.bag"
         bad.write_bytes(raw[:cut])

@@ -10,6 +10,7 @@ from __future__ import annotations
 import gzip
 import math
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -35,13 +36,6 @@ TINY_MAP = HEADER + "global_map[0]: 3 2\n1.0 0.0 -1\n0.9 0.5 0.1\n"
 def write(tmp_path: Path, text: str, name: str) -> Path:
     p = tmp_path / name
     p.write_text(text)
-    return p
-
-
-def shared_file(shared_data: Path, rel: str) -> Path:
-    p = shared_data / rel
-    if not p.is_file():
-        pytest.skip(f"shared data file {rel} not found in {shared_data}")
     return p
 
 
@@ -116,8 +110,8 @@ def test_bad_map_arguments_and_files(tmp_path: Path) -> None:
         read_wean_map(tmp_path / "absent.dat")
 
 
-def test_real_map_counts_and_orientation(shared_data: Path) -> None:
-    grid = read_wean_map(shared_file(shared_data, "cmu_wean_hall/wean.dat.gz"))
+def test_real_map_counts_and_orientation(shared_file: Callable[[str], Path]) -> None:
+    grid = read_wean_map(shared_file("cmu_wean_hall/wean.dat.gz"))
     assert grid.shape == (800, 800) and grid.resolution == pytest.approx(0.1)
     # (free, occupied, unknown) at map_saver's thresholds on occ = 1 − value: the corridors
     # are free (values near 1), the walls occupied, the outside unknown.
@@ -242,8 +236,8 @@ def test_missing_log_file(tmp_path: Path) -> None:
 
 
 @pytest.mark.parametrize("name", ["robotdata1.log.gz", "robotdata3.log.gz"])
-def test_real_logs(shared_data: Path, name: str) -> None:
-    p = shared_file(shared_data, f"cmu_wean_hall/{name}")
+def test_real_logs(shared_file: Callable[[str], Path], name: str) -> None:
+    p = shared_file(f"cmu_wean_hall/{name}")
     with gzip.open(p, "rt") as f:
         kinds = [line.split(maxsplit=1)[0] for line in f if line.strip()]
     n_l, n_o = kinds.count("L"), kinds.count("O")
@@ -265,12 +259,12 @@ def test_real_logs(shared_data: Path, name: str) -> None:
     assert log.scan(i).max_range.sum() == no_return[i].sum()
 
 
-def test_real_log_runs_through_the_localizer(shared_data: Path) -> None:
+def test_real_log_runs_through_the_localizer(shared_file: Callable[[str], Path]) -> None:
     """Proves the pieces fit (reader → RecordedLog → run_log on the Wean map); no accuracy
     claim: 50 scans are far too few to localize globally in a building."""
     log = read_wean_log(
-        shared_file(shared_data, "cmu_wean_hall/robotdata1.log.gz"),
-        map_path=shared_file(shared_data, "cmu_wean_hall/wean.dat.gz"),
+        shared_file("cmu_wean_hall/robotdata1.log.gz"),
+        map_path=shared_file("cmu_wean_hall/wean.dat.gz"),
     ).subset(0, 50)
     start = time.perf_counter()
     res = run_log(log, {"min_particles": 200, "max_particles": 1000, "seed": 7}, init="global")

@@ -5,6 +5,7 @@ and a short run on the real Wean Hall data (shared data)."""
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -116,12 +117,13 @@ def test_bad_input_exits_2_with_one_line(
     assert not (tmp_path / "x.tum").exists()
 
 
-def test_wean_hall_real_log(shared_data: Path, tmp_path: Path) -> None:
-    wean = shared_data / "cmu_wean_hall"
-    if not (wean / "robotdata1.log.gz").is_file() or not (wean / "wean.dat.gz").is_file():
-        pytest.skip(f"Wean Hall data not found in {wean}")
+def test_wean_hall_real_log(shared_file: Callable[[str], Path], tmp_path: Path) -> None:
+    log, grid = (
+        shared_file("cmu_wean_hall/robotdata1.log.gz"),
+        shared_file("cmu_wean_hall/wean.dat.gz"),
+    )
     out = tmp_path / "wean.tum"
-    args = ["localize", str(wean / "robotdata1.log.gz"), "--map", str(wean / "wean.dat.gz")]
+    args = ["localize", str(log), "--map", str(grid)]
     args += ["--first", "100", "--set", "max_particles=5000", "--seed", "1", "--out", str(out)]
     assert main([*args, "--quiet"]) == 0
     times, est = read_tum(out)
