@@ -77,6 +77,32 @@ def test_config_errors_name_the_key() -> None:
         sim.simulate("no-such-world", duration=1.0)
 
 
+def test_kidnap_moves_the_robot_but_not_the_odometry() -> None:
+    plain = sim.simulate("paper-static", "figure8", 12.0, seed=4)
+    to = (3.249, 4.686, 2.777)  # on the left lobe, 5 m on, heading along the path
+    log = sim.simulate("paper-static", "figure8", 12.0, seed=4, kidnap_time=5.0, kidnap_pose=to)
+    k = 50  # the scan at 5.0 s is taken where the robot was put down
+    np.testing.assert_array_equal(log.true_poses[:k], plain.true_poses[:k])
+    np.testing.assert_array_equal(log.odom_poses[:k], plain.odom_poses[:k])
+    np.testing.assert_allclose(log.true_poses[k], to, atol=1e-12)
+    assert np.hypot(*(log.true_poses[k, :2] - log.true_poses[k - 1, :2])) > 4.0
+    # The odometry goes on smoothly (one 0.1 s increment at 1 m/s), and measures the motion
+    # after the jump as before it: the same driven distance per step.
+    step = np.hypot(*np.diff(log.odom_poses[:, :2], axis=0).T)
+    assert step.max() < 0.12
+    true_step = np.hypot(*np.diff(log.true_poses[k:, :2], axis=0).T)
+    np.testing.assert_allclose(step[k:].sum(), true_step.sum(), rtol=0.05)
+    # The robot picks the path up again and follows it.
+    path = sim.load_path("figure8", sim.World.builtin("paper-static"))
+    assert path.distance_to(log.true_poses[k + 20 :, :2]).max() < 0.05
+    with pytest.raises(ConfigError, match="kidnap"):
+        sim.simulate("paper-static", duration=1.0, kidnap_time=0.5)
+    with pytest.raises(ConfigError, match="kidnap_time"):
+        sim.simulate("paper-static", duration=1.0, kidnap_time=-1.0, kidnap_pose=to)
+    with pytest.raises(ConfigError, match="kidnap_pose"):
+        sim.simulate("paper-static", duration=1.0, kidnap_time=0.5, kidnap_pose=(np.nan, 0, 0))
+
+
 def test_collision_is_a_world_error_naming_object_and_time() -> None:
     with pytest.raises(WorldError, match=r"object 1.*t = ") as e:
         sim.simulate("paper-empty", path=[[5.0, 3.5], [9.0, 3.5]], duration=5.0)

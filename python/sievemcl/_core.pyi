@@ -495,6 +495,8 @@ def simulate(
     laser_p_dropout: float = 0.0,
     laser_p_short: float = 0.0,
     laser_lambda_short: float = 0.1,
+    kidnap_time: float | None = None,
+    kidnap_pose: tuple[float, float, float] | None = None,
 ) -> SimLog: ...
 def map_from_log(
     log: SimLog,

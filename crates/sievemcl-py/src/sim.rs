@@ -10,12 +10,13 @@ use numpy::{PyArray1, PyArray2, PyArray3, PyReadonlyArray1};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use sievemcl::sim::{
-    map_from_log as core_map_from_log, simulate as core_simulate, LaserConfig, MappingConfig,
-    Motion, MotionMode, Object, OdometryNoise, Path, PathMode, Shape, SimConfig, SimLog, World,
+    map_from_log as core_map_from_log, simulate as core_simulate, Kidnap, LaserConfig,
+    MappingConfig, Motion, MotionMode, Object, OdometryNoise, Path, PathMode, Shape, SimConfig,
+    SimLog, World,
 };
 use sievemcl::{Error, Pose2};
 
-use crate::errors::{to_py, IntoPyResult};
+use crate::errors::{to_py, ConfigError, IntoPyResult};
 use crate::map::PyOccupancyGrid;
 use crate::sensor::PyLaserScan;
 
@@ -546,7 +547,8 @@ impl PySimLog {
     scan_rate = 10.0, odom_alphas = (0.005, 0.001, 0.005, 0.001), robot_radius = 0.2,
     map_resolution = 0.05, laser_fov = std::f64::consts::PI, laser_beams = 181,
     laser_range_min = 0.0, laser_range_max = 8.0, base_from_laser = (0.1, 0.0, 0.0),
-    laser_sigma = 0.01, laser_p_dropout = 0.0, laser_p_short = 0.0, laser_lambda_short = 0.1
+    laser_sigma = 0.01, laser_p_dropout = 0.0, laser_p_short = 0.0, laser_lambda_short = 0.1,
+    kidnap_time = None, kidnap_pose = None
 ))]
 #[allow(clippy::too_many_arguments)]
 fn simulate(
@@ -573,7 +575,18 @@ fn simulate(
     laser_p_dropout: f64,
     laser_p_short: f64,
     laser_lambda_short: f64,
+    kidnap_time: Option<f64>,
+    kidnap_pose: Option<(f64, f64, f64)>,
 ) -> PyResult<PySimLog> {
+    let kidnap = match (kidnap_time, kidnap_pose) {
+        (None, None) => None,
+        (Some(time), Some(p)) => Some(Kidnap { time, pose: Pose2::new(p.0, p.1, p.2) }),
+        _ => {
+            return Err(ConfigError::new_err(
+                "invalid configuration `kidnap_pose`: kidnap_time and kidnap_pose go together",
+            ))
+        }
+    };
     let cfg = SimConfig {
         speed,
         max_angular_speed,
@@ -600,6 +613,7 @@ fn simulate(
         },
         robot_radius,
         map_resolution,
+        kidnap,
     };
     let w = world.inner.clone();
     let p = path.inner.clone();

@@ -54,6 +54,8 @@ CONFIG_DEFAULTS: dict[str, Any] = {
     "laser_p_dropout": 0.0,
     "laser_p_short": 0.0,
     "laser_lambda_short": 0.1,
+    "kidnap_time": None,
+    "kidnap_pose": None,
 }
 
 __all__ = [
@@ -443,7 +445,10 @@ def simulate(
     (α1..α4 of the diff motion model), ``robot_radius`` [m], ``map_resolution`` [m],
     ``laser_fov`` [rad], ``laser_beams``, ``laser_range_min``/``laser_range_max`` [m],
     ``base_from_laser`` (x m, y m, yaw rad), ``laser_sigma`` [m], ``laser_p_dropout``,
-    ``laser_p_short`` (probabilities), ``laser_lambda_short`` [1/m].
+    ``laser_p_short`` (probabilities), ``laser_lambda_short`` [1/m]; ``kidnap_time`` [s] and
+    ``kidnap_pose`` (x m, y m, yaw rad), given together: the kidnapped robot, carried at that
+    time to that pose without the odometry seeing it (``true_poses`` jump, ``odom_poses`` do
+    not); put it down on or near the path, heading along it.
 
     Raises :class:`sievemcl.ConfigError` naming a bad key, :class:`sievemcl.WorldError` for a bad
     world or a collision (naming the object and the time).
@@ -461,6 +466,8 @@ def simulate(
     w = load_world(world)
     p = load_path(path, w, path_mode)
     full = {**CONFIG_DEFAULTS, **config}
+    if full["kidnap_pose"] is not None:
+        full["kidnap_pose"] = tuple(float(v) for v in full["kidnap_pose"])
     core = _core.simulate(w._core, p, float(duration), int(seed), **full)
     return SimLog(core, w, p, full, int(seed), float(duration))
 

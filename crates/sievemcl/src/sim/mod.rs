@@ -15,6 +15,8 @@
 //! - [`OdometryNoise`]: the diff motion model's error model (α1..α4) at a configurable rate;
 //!   [`LaserConfig`]: FOV, beams, range limits, mounting pose, Gaussian noise, dropouts, spurious
 //!   short readings (defaults like Stage's `sicklaser`: 180°, 181 beams, 8 m, σ = 0.01 m).
+//! - [`Kidnap`]: the robot carried to another pose mid-run, unseen by the odometry (the
+//!   kidnapped-robot test of a localizer's recovery).
 //! - [`map_from_log`]: an imperfect map built from a log the way SLAM builds one (registration
 //!   error, gmapping's counting model), for experiments that need the paper's gmapping-like map.
 //! - [`simulate`] runs it and returns a [`SimLog`]. Seeded: the same seed gives a bit-identical
@@ -84,6 +86,23 @@ pub struct SimConfig {
     pub robot_radius: f64,
     /// Cell side of the localizer's map [m], > 0 (the paper: 0.05 m).
     pub map_resolution: f64,
+    /// A kidnapping: the robot carried to another pose mid-run, unseen by the odometry.
+    /// Default none.
+    pub kidnap: Option<Kidnap>,
+}
+
+/// The kidnapped-robot problem (Engelson and McDermott 1992): at `time` the robot is lifted and
+/// put down at `pose`, and the odometry does not show it (its increments go on from the new pose
+/// as if nothing had happened; `odom_poses` stay continuous while `true_poses` jump). The
+/// controller then picks up the path at its closest point to `pose` (searched over the whole
+/// path), so put the robot down on or near the path, heading along it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Kidnap {
+    /// Time of the teleport [s], finite, > 0: the first odometry sample at or after it is taken
+    /// at `pose`.
+    pub time: f64,
+    /// Where the robot is put down, `map_from_base`, finite.
+    pub pose: Pose2,
 }
 
 impl Default for SimConfig {
@@ -102,6 +121,7 @@ impl Default for SimConfig {
             laser: LaserConfig::default(),
             robot_radius: 0.2,
             map_resolution: 0.05,
+            kidnap: None,
         }
     }
 }
@@ -141,6 +161,20 @@ impl SimConfig {
                 "robot_radius",
                 format!("must be finite and >= 0, got {}", self.robot_radius),
             ));
+        }
+        if let Some(k) = &self.kidnap {
+            if !(k.time.is_finite() && k.time > 0.0) {
+                return Err(Error::config(
+                    "kidnap_time",
+                    format!("must be finite and > 0 [s], got {}", k.time),
+                ));
+            }
+            if !k.pose.is_finite() {
+                return Err(Error::config(
+                    "kidnap_pose",
+                    format!("must be finite, got {:?}", k.pose),
+                ));
+            }
         }
         self.odometry.validate()?;
         self.laser.validate()?;
@@ -275,6 +309,7 @@ pub fn simulate(
     let mut pose = path.start_pose();
     let mut odom = Pose2::IDENTITY;
     let mut last_odom_true = pose;
+    let mut kidnap = config.kidnap;
     for k in 0..n_odom {
         // Time from the integer count, not by accumulation, so times are exact multiples.
         let t = k as f64 / config.odom_rate;
@@ -282,6 +317,13 @@ pub fn simulate(
             let inc = config.odometry.perturb(&last_odom_true, &pose, &mut odom_rng);
             odom = odom.compose(&inc);
             last_odom_true = pose;
+        }
+        if let Some(kn) = kidnap.filter(|kn| t >= kn.time - 1e-9) {
+            // The odometry measured the motion up to here; the jump itself is not measured.
+            pose = Pose2::new(kn.pose.x, kn.pose.y, kn.pose.yaw);
+            last_odom_true = pose;
+            controller.reacquire(path, &pose);
+            kidnap = None;
         }
         log.odom_times.push(t);
         log.odom_stream.push(odom);

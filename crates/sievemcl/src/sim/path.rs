@@ -267,6 +267,15 @@ impl Controller {
         Controller { cfg, s: 0.0, dir: 1.0, turning: false, done: false }
     }
 
+    /// Picks the path up again from `pose` after a teleport: the closest point over the whole
+    /// path, forwards, no turn in progress.
+    pub(crate) fn reacquire(&mut self, path: &Path, pose: &Pose2) {
+        self.s = path.closest_in(pose.x, pose.y, 0.0, path.length()).0;
+        self.dir = 1.0;
+        self.turning = false;
+        self.done = false;
+    }
+
     /// The command `(v [m/s], ω [rad/s])` for the robot at `pose`.
     pub(crate) fn command(&mut self, path: &Path, pose: &Pose2) -> (f64, f64) {
         let PathKind::Polyline { mode, .. } = &path.kind else {
