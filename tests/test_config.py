@@ -15,18 +15,24 @@ DATA = Path(__file__).parent / "data" / "config"
 DOCS = Path(__file__).parent.parent / "docs" / "config.md"
 
 
-def test_defaults_are_nav2_except_recovery_and_pf_z():
+def test_defaults_are_nav2_except_where_documented():
     c = Config()
-    assert (c.min_particles, c.max_particles) == (500, 2000)
-    assert (c.pf_err, c.update_min_d, c.update_min_a) == (0.05, 0.25, 0.2)
+    assert c.pf_err == 0.05
     assert c.laser_model_type == "likelihood_field"
     assert c.robot_model_type == "diff-corrected"
     assert (c.z_hit, c.z_short, c.z_max, c.z_rand) == (0.5, 0.05, 0.05, 0.5)
     assert [c.alpha1, c.alpha2, c.alpha3, c.alpha4, c.alpha5] == [0.2] * 5
     assert c.max_beams == 60
-    # Ours: recovery on, a real quantile for pf_z.
-    assert (c.recovery_alpha_slow, c.recovery_alpha_fast) == (0.001, 0.1)
+    # Ours (docs/config.md says why): a real quantile for pf_z; particle counts, update gates
+    # and selective resampling from cost and data; a global set sized to the free area;
+    # recovery by fit-gated global re-initialisation, augmented MCL off as in nav2.
     assert c.pf_z == 3.0
+    assert (c.min_particles, c.max_particles) == (2000, 5000)
+    assert (c.update_min_d, c.update_min_a) == (0.05, 0.05)
+    assert c.selective_resampling and c.selective_resampling_threshold == 0.5
+    assert (c.global_particles_per_m2, c.global_max_particles) == (400.0, 500_000)
+    assert (c.recovery_alpha_slow, c.recovery_alpha_fast) == (0.0, 0.0)
+    assert c.recovery_fit_threshold == 0.5
     assert c.unknown_keys == [] and c.ignored_keys == []
 
 

@@ -30,7 +30,8 @@ TINY = dataclasses.replace(
 def test_run_log_tracks_from_a_known_pose() -> None:
     log = sim.simulate("paper-empty", path="figure8", duration=6.0, seed=2)
     cov = np.diag([0.05**2, 0.05**2, 0.03**2])
-    res = run_log(log, {"max_particles": 500, "seed": 1}, init=(tuple(log.true_poses[0]), cov))
+    cfg = {"min_particles": 500, "max_particles": 500, "seed": 1}
+    res = run_log(log, cfg, init=(tuple(log.true_poses[0]), cov))
     assert res.estimates.shape == (len(log), 3)
     # Pose tracking from the true start: stays within a few cells of the truth.
     assert res.translation_errors.max() < 0.3

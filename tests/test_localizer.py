@@ -19,7 +19,9 @@ def yaw_err(a, b):
 
 def test_tracking_on_a_figure8(run):
     # The beam model with the product rule (the paper's eqs. 10-13); amcl's initial covariance.
-    cfg = Config(laser_model_type="beam", combine="product", max_particles=1000, seed=1)
+    cfg = Config(
+        laser_model_type="beam", combine="product", max_particles=1000, min_particles=500, seed=1
+    )
     loc = Localizer(run.map, cfg)
     a = np.pi / 12
     loc.init_pose(tuple(run.true_poses[0]), np.diag([0.25, 0.25, a * a]))
@@ -38,9 +40,12 @@ def test_tracking_on_a_figure8(run):
 
 
 def test_estimate_and_state_api(run):
-    cfg = Config(max_particles=800, min_particles=200, seed=2)
+    # Resampling at every update (nav2's way), so the first one resamples.
+    cfg = Config(max_particles=800, min_particles=200, seed=2, selective_resampling=False)
     loc = Localizer(run.map, cfg)
-    assert loc.n_particles == 800  # global initialisation by default
+    # Global initialisation by default: global_particles_per_m2 over the free area.
+    free = float((np.asarray(run.map.data) == 0).sum()) * run.map.resolution**2
+    assert loc.n_particles == int(np.ceil(cfg.global_particles_per_m2 * free))
     loc.init_pose(tuple(run.true_poses[0]), np.diag([0.04, 0.04, 0.01]))
     est = loc.update(tuple(run.odom_poses[0]), run.scan(0))
     assert isinstance(est, Estimate)
@@ -134,3 +139,28 @@ def test_invalid_arguments(run):
         loc.update((0, 0, 0), "not a scan")
     scan = LaserScan(np.ones(5), 0.0, 0.1, 0.0, 8.0)
     assert loc.update((0, 0, 0), scan).updated
+
+
+def test_fit_of_the_estimate(run):
+    # paper-static: 8 obstacles are not in the map, so some end points miss it even at the truth.
+    t0 = tuple(run.true_poses[0])
+    loc = Localizer(run.map, Config(seed=5))
+    loc.init_pose(t0, np.diag([1e-4, 1e-4, 1e-6]))
+    est = loc.update(tuple(run.odom_poses[0]), run.scan(0))
+    assert 0.7 <= est.fit <= 1.0, est.fit
+    # 1.5 m off and turned: most end points miss the walls.
+    wrong = Localizer(run.map, Config(seed=5))
+    wrong.init_pose((t0[0] + 1.5, t0[1] - 1.0, t0[2] + 0.5), np.diag([1e-4, 1e-4, 1e-6]))
+    bad = wrong.update(tuple(run.odom_poses[0]), run.scan(0))
+    assert bad.fit < 0.4 and not bad.converged, bad.fit
+    # A scan of max-range readings only has nothing to fit.
+    s = run.scan(0)
+    empty = LaserScan(
+        np.full(len(s.ranges), s.range_max, np.float32),
+        s.angle_min,
+        s.angle_increment,
+        s.range_min,
+        s.range_max,
+    )
+    loc.force_update()
+    assert np.isnan(loc.update(tuple(run.odom_poses[0]), empty).fit)

@@ -334,6 +334,12 @@ impl PyEstimate {
     fn kld_bins(&self) -> usize {
         self.inner.kld_bins
     }
+    /// Fit of the scan at `pose`: the share of its valid end points within 0.2 m (at least one
+    /// map cell) of the map's surfaces, in [0, 1]; NaN when the scan has no valid reading.
+    #[getter]
+    fn fit(&self) -> f64 {
+        self.inner.fit
+    }
     fn __repr__(&self) -> String {
         let e = &self.inner;
         format!(

@@ -2,15 +2,16 @@
 //! laser, noisy odometry, the modeled objects rasterised at 0.05 m as the map).
 //!
 //! What these prove: pose tracking holds within 0.1 m / 0.05 rad mean error on a figure-8;
-//! global localization from a uniform belief ends within 0.2 m; a kidnapped filter (belief moved
-//! 3 m away) is recovered with recovery on and not with it off; results depend on the seed only,
+//! global localization from a uniform belief ends within 0.2 m; a kidnapped robot (carried 5 m
+//! by the simulator, unseen by the odometry) is found again with the default recovery, flagged
+//! unconverged while lost, and stays lost with recovery off; results depend on the seed only,
 //! not on the thread count.
 
 use std::sync::Arc;
 
 use sievemcl::filter::{Config, ConfigValue, Estimate, Mcl};
 use sievemcl::geometry::{angle_diff, Pose2};
-use sievemcl::sim::{simulate, Object, Path, SimConfig, SimLog, World};
+use sievemcl::sim::{simulate, Kidnap, Object, Path, SimConfig, SimLog, World};
 
 /// The paper's room with five more modeled objects near the walls, clear of the figure-8: a
 /// richer map, in which a kidnapped filter's wrong hypothesis explains the scans clearly worse
@@ -28,10 +29,14 @@ fn furnished_room() -> World {
 }
 
 fn run_log(world: &str, path: &str, duration: f64, seed: u64) -> SimLog {
+    run_log_with(world, path, duration, seed, &SimConfig::default())
+}
+
+fn run_log_with(world: &str, path: &str, duration: f64, seed: u64, cfg: &SimConfig) -> SimLog {
     let world =
         if world == "paper-furnished" { furnished_room() } else { World::builtin(world).unwrap() };
     let path = Path::builtin(path, &world).unwrap();
-    simulate(&world, &path, &SimConfig::default(), duration, seed).unwrap()
+    simulate(&world, &path, cfg, duration, seed).unwrap()
 }
 
 fn config(pairs: &[(&str, ConfigValue)]) -> Config {
@@ -66,10 +71,11 @@ fn mean(v: &[(f64, f64)]) -> (f64, f64) {
 
 #[test]
 fn pose_tracking_holds_on_a_figure8() {
-    // 25 s at 1 m/s: about 1.4 laps, ~100 filter updates (update_min_d 0.25 m).
+    // 25 s at 1 m/s: about 1.4 laps, an update at every scan (update_min_d 0.05 m).
     let log = run_log("paper-static", "figure8", 25.0, 7);
     let cfg = config(&[
         ("max_particles", ConfigValue::Int(1000)),
+        ("min_particles", ConfigValue::Int(500)),
         ("seed", ConfigValue::Int(1)),
         ("laser_model_type", "beam".into()),
         ("combine", "product".into()),
@@ -114,7 +120,7 @@ fn global_localization_converges() {
 
 #[test]
 fn tracking_from_a_known_pose_keeps_it() {
-    // Initialised tightly on the true pose, with recovery on (the default): the first
+    // Initialised tightly on the true pose, with augmented-MCL recovery on: the first
     // likelihood is the highest of the run, before motion noise spreads the particles. The
     // recovery averages must not read the later, lower likelihoods as a kidnapping: when both
     // started at the first likelihood, w_slow stayed above w_fast for hundreds of updates and
@@ -128,6 +134,8 @@ fn tracking_from_a_known_pose_keeps_it() {
         ("combine", "amcl".into()),
         ("raycast_method", "bresenham".into()),
         ("laser_max_range", ConfigValue::Float(8.0)),
+        ("recovery_alpha_slow", ConfigValue::Float(0.001)),
+        ("recovery_alpha_fast", ConfigValue::Float(0.1)),
     ]);
     let mut mcl = Mcl::new(Arc::new(log.map.clone()), cfg).unwrap();
     let cov = [[0.01, 0.0, 0.0], [0.0, 0.01, 0.0], [0.0, 0.0, 0.0025]];
@@ -143,56 +151,100 @@ fn tracking_from_a_known_pose_keeps_it() {
     assert!(worst < 0.3 && et < 0.1, "mean {et:.3} m, worst {worst:.3} m");
 }
 
-/// Tracks for 8 s, then kidnaps the robot: from scan `k` on, the filter is fed the scans of a
-/// later part of the run (the robot elsewhere in the room) while its odometry goes on smoothly,
-/// as if the robot had been carried there. Returns the mean errors over the last 10 updates.
-fn kidnap(recovery: bool) -> (f64, f64) {
-    let log = run_log("paper-furnished", "figure8", 42.0, 5);
-    let mut pairs = vec![
-        ("max_particles", ConfigValue::Int(2000)),
-        ("seed", ConfigValue::Int(3)),
-        ("laser_model_type", ConfigValue::from("beam")),
-        ("combine", ConfigValue::from("product")),
-    ];
+/// Tracks the robot in the furnished room for 12 s, then the simulator carries it 5 m along
+/// the figure-8 to a part of the room that looks different, without the odometry showing it.
+/// Returns, per update after the kidnap, (seconds since the kidnap, error [m], converged).
+fn kidnapped_log() -> (SimLog, usize) {
+    let world = furnished_room();
+    let path = Path::builtin("figure8", &world).unwrap();
+    let plain = simulate(&world, &path, &SimConfig::default(), 12.0, 5).unwrap();
+    let k = plain.len() - 1;
+    // The first pose further along the path that is 5 m away as the crow flies.
+    let ahead = simulate(&world, &path, &SimConfig::default(), 30.0, 5).unwrap();
+    let from = plain.true_poses[k];
+    let to = *ahead.true_poses[k..].iter().find(|p| p.distance(&from) >= 5.0).unwrap();
+    let cfg = SimConfig {
+        kidnap: Some(Kidnap { time: plain.times[k], pose: to }),
+        ..SimConfig::default()
+    };
+    let log = run_log_with("paper-furnished", "figure8", 32.0, 5, &cfg);
+    assert!(log.true_poses[k].distance(&log.true_poses[k - 1]) > 4.5);
+    assert!(log.odom_poses[k].distance(&log.odom_poses[k - 1]) < 0.2);
+    (log, k)
+}
+
+fn kidnap(recovery: bool) -> Vec<(f64, f64, bool)> {
+    let (log, k) = kidnapped_log();
+    let mut pairs = vec![("seed", ConfigValue::Int(3))];
     if !recovery {
-        pairs.push(("recovery_alpha_slow", ConfigValue::Float(0.0)));
-        pairs.push(("recovery_alpha_fast", ConfigValue::Float(0.0)));
+        pairs.push(("recovery_fit_threshold", ConfigValue::Float(0.0)));
     }
     let mut mcl = Mcl::new(Arc::new(log.map.clone()), config(&pairs)).unwrap();
     let cov = [[0.01, 0.0, 0.0], [0.0, 0.01, 0.0], [0.0, 0.0, 0.003]];
     mcl.init_pose(log.true_poses[0], cov).unwrap();
-    let (k, j) = (80, 160);
     let before = drive(&mut mcl, &log, 0, k);
-    assert!(mean(&before[3..]).0 < 0.1);
-    assert!(log.true_poses[k].distance(&log.true_poses[j]) > 2.0);
-    // Odometry fed after the jump: continuous at k, then the increments of scans j, j+1, ….
-    let odom_k = log.odom_poses[k - 1];
-    let jump = odom_k * log.odom_poses[j - 1].inverse();
-    let mut errs = Vec::new();
-    for i in j..log.len() {
-        let e = mcl.update(jump * log.odom_poses[i], &log.scan(i).unwrap()).unwrap();
-        if e.updated {
-            errs.push(errors(&e, &log.true_poses[i]));
-        }
+    assert!(mean(&before[3..]).0 < 0.3, "{:?}", mean(&before[3..]));
+    let mut out = Vec::new();
+    for i in k..log.len() {
+        let e = mcl.update(log.odom_poses[i], &log.scan(i).unwrap()).unwrap();
+        out.push((log.times[i] - log.times[k], e.pose.distance(&log.true_poses[i]), e.converged));
     }
     eprintln!(
-        "kidnap (recovery {recovery}): errors after {:?}",
-        errs.iter().map(|e| (e.0 * 100.0).round() / 100.0).collect::<Vec<_>>()
+        "kidnap (recovery {recovery}): errors {:?}",
+        out.iter().step_by(5).map(|e| (e.1 * 100.0).round() / 100.0).collect::<Vec<_>>()
     );
-    assert!(errs.len() > 60, "{}", errs.len());
-    mean(&errs[errs.len() - 10..])
+    out
 }
 
 #[test]
-fn kidnapped_robot_recovered_with_recovery_on() {
-    let (et, er) = kidnap(true);
-    assert!(et < 0.2 && er < 0.1, "recovery on: {et:.3} m, {er:.3} rad");
+fn kidnapped_robot_found_with_the_default_recovery() {
+    let run = kidnap(true);
+    // Found: from some time on every estimate is within 0.5 m (the room's tracking error with
+    // the default likelihood field reaches 0.3 m); the bound is 10 s.
+    let last_off = run.iter().rposition(|e| e.1 > 0.5).unwrap();
+    let found = run[last_off + 1].0;
+    assert!(found < 10.0, "found after {found:.1} s");
+    // While lost (more than 1 m off), the filter says so.
+    let lost: Vec<_> = run.iter().filter(|e| e.1 > 1.0).collect();
+    assert!(!lost.is_empty());
+    assert!(lost.iter().all(|e| !e.2), "converged while lost: {lost:?}");
+    assert!(run.last().unwrap().2, "not converged at the end");
 }
 
 #[test]
 fn kidnapped_robot_stays_lost_with_recovery_off() {
-    let (et, _) = kidnap(false);
-    assert!(et > 1.0, "recovery off should stay lost, error {et:.3} m");
+    let run = kidnap(false);
+    let tail = &run[run.len() - 20..];
+    assert!(tail.iter().all(|e| e.1 > 1.0), "recovery off should stay lost: {tail:?}");
+}
+
+#[test]
+fn a_recovery_reset_is_the_same_at_any_thread_count() {
+    let (log, k) = kidnapped_log();
+    let run = |threads: i64| {
+        let pairs = [("seed", ConfigValue::Int(3)), ("threads", ConfigValue::Int(threads))];
+        let mut mcl = Mcl::new(Arc::new(log.map.clone()), config(&pairs)).unwrap();
+        mcl.init_pose(log.true_poses[0], [[0.01, 0.0, 0.0], [0.0, 0.01, 0.0], [0.0, 0.0, 0.003]])
+            .unwrap();
+        let mut injected = 0;
+        for i in 0..k + 15 {
+            injected += mcl.update(log.odom_poses[i], &log.scan(i).unwrap()).unwrap().injected;
+        }
+        let p = mcl.particles();
+        let bits: Vec<u64> = p
+            .x()
+            .iter()
+            .chain(p.y())
+            .chain(p.yaw())
+            .chain(p.weights())
+            .map(|v| v.to_bits())
+            .collect();
+        (injected, bits)
+    };
+    let (a, b) = (run(1), run(2));
+    assert!(a.0 > 10_000, "no global set was added: {}", a.0);
+    assert_eq!(a.0, b.0);
+    assert!(a.1 == b.1, "particles differ between 1 and 2 threads");
 }
 
 /// Runs 50 forced updates (KLD, recovery and resampling active) and returns the particles.
@@ -244,8 +296,13 @@ fn gated_updates_carry_the_estimate_forward_by_odometry() {
     // not stay where the last update left it: at 1 m/s and update_min_d = 0.25 m a frozen
     // estimate lags the robot by up to 0.25 m.
     let log = run_log("paper-empty", "figure8", 1.0, 3);
-    let mut mcl =
-        Mcl::new(Arc::new(log.map.clone()), config(&[("seed", ConfigValue::Int(2))])).unwrap();
+    let gates =
+        [("update_min_d", 0.25), ("update_min_a", 0.2)].map(|(k, v)| (k, ConfigValue::Float(v)));
+    let mut mcl = Mcl::new(
+        Arc::new(log.map.clone()),
+        config(&[("seed", ConfigValue::Int(2)), gates[0].clone(), gates[1].clone()]),
+    )
+    .unwrap();
     mcl.init_pose(log.true_poses[0], [[0.01, 0.0, 0.0], [0.0, 0.01, 0.0], [0.0, 0.0, 0.01]])
         .unwrap();
     let scan = log.scan(0).unwrap();

@@ -89,6 +89,14 @@ class PaperSpec:
             "combine": "amcl",
             "raycast_method": "bresenham",
             "laser_max_range": 8.0,
+            # The filter settings the reproduction was run and recorded with (nav2's gates and
+            # resampling, augmented-MCL recovery), not today's defaults (docs/config.md).
+            "update_min_d": 0.25,
+            "update_min_a": 0.2,
+            "selective_resampling": False,
+            "recovery_alpha_slow": 0.001,
+            "recovery_alpha_fast": 0.1,
+            "recovery_fit_threshold": 0.0,
         }
     )
 

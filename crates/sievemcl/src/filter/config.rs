@@ -1,10 +1,14 @@
 //! The one validated configuration of the filter, built from key/value pairs with ROS 1 amcl and
 //! nav2_amcl parameter names.
 //!
-//! Defaults are nav2_amcl's, with three deliberate exceptions, each documented on its field and
-//! in `docs/config.md`: recovery is on (`recovery_alpha_slow` 0.001, `recovery_alpha_fast` 0.1),
-//! `pf_z` is 3.0 (a real standard-normal quantile; amcl's 0.99 is accepted and used as amcl uses
-//! it), and the beam model's mixture weights default to values that sum to 1.
+//! Defaults are nav2_amcl's, with deliberate exceptions, each documented on its field and in
+//! `docs/config.md`: `pf_z` is 3.0 (a real standard-normal quantile; amcl's 0.99 is accepted and
+//! used as amcl uses it); the beam model's mixture weights default to values that sum to 1; and,
+//! chosen from what the filter costs and what real logs need (issue 11, measured on the Wean
+//! Hall logs and in the simulator): 2000 to 5000 particles, an update every 5 cm / 0.05 rad,
+//! selective resampling, a global initialisation sized to the map's free area, and recovery by
+//! fit-gated global re-initialisation instead of augmented MCL (whose averages stay at nav2's
+//! 0, off).
 
 use std::collections::HashMap;
 use std::fmt;
@@ -164,6 +168,25 @@ impl CombineRule {
 pub const BEAM_SELECTIONS: &[&str] =
     &["all", "stride", "stride_ceil", "sieve", "stride_sieve", "sieve_cap", "distance_filter"];
 
+/// Default of `global_particles_per_m2` [1/m²]: two particles for every pose the sensor model
+/// can tell apart. With the likelihood field's `sigma_hit` of 0.2 m, a particle within ±0.2 m
+/// and ±0.1 rad of the truth (an end point 2 m away moves by 0.2 m) puts its end points near
+/// the surfaces the scan hit; that basin is 0.4 m × 0.4 m × 0.2 rad, 196 of them per m² over a
+/// full turn. One particle per basin (200/m²) found the pose in every Wean Hall run, 50/m² in
+/// most; 400 doubles that margin. Wean Hall's 485 m² get 194 000 particles, whose first updates
+/// take about 0.1 s on one core before KLD-sampling shrinks the set.
+pub const GLOBAL_PARTICLES_PER_M2: f64 = 400.0;
+/// Default of `global_max_particles` [-]: the memory bound. The filter holds about 150 bytes per
+/// particle (poses, weights, resampling and clustering scratch), so 500 000 particles are about
+/// 75 MB, and an update of them about 0.3 s on one core. Maps with more than 1250 m² of free
+/// space get this many, at a lower density (a 5000 m² floor: 100/m²).
+pub const GLOBAL_MAX_PARTICLES: usize = 500_000;
+/// Default of `recovery_fit_threshold` [-]: lost when, over the last 10 updates, fewer than half
+/// of the end points lay within 0.2 m of the map's surfaces on average. At the right pose the fit
+/// is above 0.6 on 99 % of the Wean Hall scans and 99.9 % of the simulator's (whose rooms hold 8
+/// unmapped obstacles); after a 5 m kidnapping it falls to 0.2–0.5.
+pub const RECOVERY_FIT_THRESHOLD: f64 = 0.5;
+
 /// The filter's configuration. Field names are nav2_amcl's parameter names; every numeric field
 /// documents its unit, default and valid range. Build it from pairs with [`Config::from_pairs`]
 /// (which accepts the ROS 1 spellings too) or as a struct literal over [`Config::default`], then
@@ -171,10 +194,15 @@ pub const BEAM_SELECTIONS: &[&str] =
 #[derive(Debug, Clone, PartialEq)]
 pub struct Config {
     // --- particle filter --------------------------------------------------------------------
-    /// Fewest particles [-], ≥ 1. Default 500 (nav2; ROS 1: 100).
+    /// Fewest particles [-], ≥ 1. Default **2000** (nav2: 500; ROS 1: 100). Where the scans do
+    /// not pin the pose down (along a corridor), the cloud's mean wanders by about σ/√N per
+    /// resampling (σ its spread, 0.3–0.4 m there); over the ~100 resamplings of 10 m of corridor
+    /// at one update per 5 cm that is σ·√(100/N): 0.18 m with nav2's 500, 0.09 m with 2000. An
+    /// update of 2000 particles costs about 1 ms on one core, far below a scan period.
     pub min_particles: usize,
-    /// Most particles [-], ≥ `min_particles`. Default 2000 (nav2; ROS 1: 5000). Equal to
-    /// `min_particles` turns KLD-sampling off.
+    /// Most particles [-], ≥ `min_particles`. Default **5000** (ROS 1's; nav2: 2000). Equal to
+    /// `min_particles` turns KLD-sampling off. The cap of KLD-sampling while tracking; a global
+    /// initialisation starts larger (`global_particles_per_m2`) and shrinks to it.
     pub max_particles: usize,
     /// KLD-sampling ε: bound on the KL divergence [-], in (0, 1). Default 0.05 (nav2 `pf_err`;
     /// ROS 1 `kld_err`, 0.01).
@@ -185,21 +213,56 @@ pub struct Config {
     /// and mean the same as in amcl (z = 0.99, fewer particles).
     pub pf_z: f64,
     /// Translation [m] of the odometry since the last filter update that triggers the next one,
-    /// ≥ 0 (Euclidean; amcl compares |dx| and |dy| separately). Default 0.25 (nav2; ROS 1: 0.2).
+    /// ≥ 0 (Euclidean; amcl compares |dx| and |dy| separately). Default **0.05** (nav2: 0.25;
+    /// ROS 1: 0.2). nav2's gate saves computation a 2000-particle update no longer needs (1 ms);
+    /// every update is a scan's worth of evidence, and the odometry model's variance grows with
+    /// the square of each step, so five 5 cm updates diffuse the particles a fifth as much as one
+    /// of 25 cm. Below about one cell of a typical map (0.05 m) a new scan adds little that the
+    /// last one did not, and a standing robot must not re-weight with the same scan over and
+    /// over, so the gate stays.
     pub update_min_d: f64,
-    /// Rotation [rad] that triggers an update, ≥ 0. Default 0.2 (nav2; ROS 1: π/6).
+    /// Rotation [rad] that triggers an update, ≥ 0. Default **0.05** (nav2: 0.2; ROS 1: π/6):
+    /// turning by it moves an end point 1 m away by one 0.05 m cell, as `update_min_d` does.
     pub update_min_a: f64,
     /// Resample every this many filter updates [-], ≥ 1. Default 1 (nav2; ROS 1: 2).
     pub resample_interval: usize,
-    /// Resample only when the effective sample size is below N/2 (ROS 1 `selective_resampling`;
-    /// nav2 has none). Default false.
+    /// Resample only when the effective sample size is below `selective_resampling_threshold`
+    /// times N (ROS 1 `selective_resampling`, default false; nav2 has none). Default **true**:
+    /// with an update every 5 cm, most updates change the weights little, and resampling them
+    /// anyway only adds noise that kills minority hypotheses before the scans have judged them
+    /// (measured on Wean Hall: the converged flag is right earlier, see `docs/config.md`).
     pub selective_resampling: bool,
-    /// Augmented MCL long-term averaging rate [-], in [0, 1). Default **0.001** (nav2 and ROS 1:
-    /// 0, recovery off). 0 together with `recovery_alpha_fast` 0 turns recovery off.
+    /// With `selective_resampling`: resample when the effective sample size falls below this
+    /// share of the particle count [-], in (0, 1]. Default 0.5 (ROS 1's fixed N/2; nav2: —).
+    pub selective_resampling_threshold: f64,
+    /// Global localization: particles per m² of free space [1/m²], > 0, heading uniform
+    /// (ours; amcl and nav2 spread `max_particles` whatever the map's size). The initial set
+    /// has `⌈global_particles_per_m2 · free area⌉` particles, at least `max_particles` and at
+    /// most `global_max_particles`; KLD-sampling then shrinks it (the resampling cap is the
+    /// larger of `max_particles` and the current count, so the set never grows back). A fixed
+    /// count (`min_particles == max_particles`) keeps `max_particles` here too, as amcl.
+    /// Default see [`GLOBAL_PARTICLES_PER_M2`].
+    pub global_particles_per_m2: f64,
+    /// Global localization: most particles of the initial set [-], ≥ `max_particles` (ours).
+    /// On a map whose free area asks for more, the density is lower. Default see
+    /// [`GLOBAL_MAX_PARTICLES`].
+    pub global_max_particles: usize,
+    /// Augmented MCL long-term averaging rate [-], in [0, 1). Default 0 (nav2 and ROS 1: 0,
+    /// augmented MCL off). 0 together with `recovery_alpha_fast` 0 turns it off. It injects
+    /// random particles whenever the short-term likelihood average drops below the long-term
+    /// one, which happens whenever the robot drives from a well-mapped stretch into a cluttered
+    /// one: with 0.001 / 0.1 it threw a well-localized filter 27 m across Wean Hall. Recovery
+    /// is `recovery_fit_threshold`'s.
     pub recovery_alpha_slow: f64,
-    /// Augmented MCL short-term averaging rate [-], in (`recovery_alpha_slow`, 1]. Default
-    /// **0.1** (nav2 and ROS 1: 0).
+    /// Augmented MCL short-term averaging rate [-], in (`recovery_alpha_slow`, 1]. Default 0
+    /// (nav2 and ROS 1: 0).
     pub recovery_alpha_fast: f64,
+    /// Recovery by global re-initialisation (ours; nav2 and ROS 1 have none, their recovery is
+    /// augmented MCL): when the estimate's scan fit, averaged over the last 10 updates of a
+    /// tracking-size set, is below this [-], in [0, 1), a fresh global set of
+    /// `global_particles_per_m2` is added to the particles with half the probability mass (see
+    /// `filter::global`). 0 turns it off. Default see [`RECOVERY_FIT_THRESHOLD`].
+    pub recovery_fit_threshold: f64,
     // --- motion -----------------------------------------------------------------------------
     /// The motion model. Default `diff-corrected` (= nav2's
     /// `nav2_amcl::DifferentialMotionModel`; ROS 1 `odom_model_type` default `diff`).
@@ -273,16 +336,20 @@ pub struct Config {
 impl Default for Config {
     fn default() -> Self {
         Config {
-            min_particles: 500,
-            max_particles: 2000,
+            min_particles: 2000,
+            max_particles: 5000,
             pf_err: 0.05,
             pf_z: 3.0,
-            update_min_d: 0.25,
-            update_min_a: 0.2,
+            update_min_d: 0.05,
+            update_min_a: 0.05,
             resample_interval: 1,
-            selective_resampling: false,
-            recovery_alpha_slow: 0.001,
-            recovery_alpha_fast: 0.1,
+            selective_resampling: true,
+            selective_resampling_threshold: 0.5,
+            global_particles_per_m2: GLOBAL_PARTICLES_PER_M2,
+            global_max_particles: GLOBAL_MAX_PARTICLES,
+            recovery_alpha_slow: 0.0,
+            recovery_alpha_fast: 0.0,
+            recovery_fit_threshold: RECOVERY_FIT_THRESHOLD,
             robot_model_type: MotionModelType::DiffCorrected,
             alphas: [0.2; 5],
             stationary_translation_stddev: 0.02,
@@ -324,8 +391,12 @@ pub const KEYS: &[(&str, &[&str])] = &[
     ("update_min_a", &[]),
     ("resample_interval", &[]),
     ("selective_resampling", &[]),
+    ("selective_resampling_threshold", &[]),
+    ("global_particles_per_m2", &[]),
+    ("global_max_particles", &[]),
     ("recovery_alpha_slow", &[]),
     ("recovery_alpha_fast", &[]),
+    ("recovery_fit_threshold", &[]),
     ("robot_model_type", &["odom_model_type"]),
     ("alpha1", &["odom_alpha1"]),
     ("alpha2", &["odom_alpha2"]),
@@ -512,8 +583,14 @@ impl Config {
             "update_min_a" => self.update_min_a = as_f64(key, v)?,
             "resample_interval" => self.resample_interval = as_usize(key, v)?,
             "selective_resampling" => self.selective_resampling = as_bool(key, v)?,
+            "selective_resampling_threshold" => {
+                self.selective_resampling_threshold = as_f64(key, v)?
+            }
+            "global_particles_per_m2" => self.global_particles_per_m2 = as_f64(key, v)?,
+            "global_max_particles" => self.global_max_particles = as_usize(key, v)?,
             "recovery_alpha_slow" => self.recovery_alpha_slow = as_f64(key, v)?,
             "recovery_alpha_fast" => self.recovery_alpha_fast = as_f64(key, v)?,
+            "recovery_fit_threshold" => self.recovery_fit_threshold = as_f64(key, v)?,
             "robot_model_type" => {
                 let s = as_str(key, v)?;
                 self.robot_model_type = MotionModelType::from_name(s).ok_or_else(|| {
@@ -642,6 +719,40 @@ impl Config {
         finite_in("update_min_a", self.update_min_a, 0.0, f64::MAX, "finite and >= 0 [rad]")?;
         if self.resample_interval < 1 {
             return Err(Error::config("resample_interval", "must be >= 1, got 0"));
+        }
+        let t = self.selective_resampling_threshold;
+        if !(t.is_finite() && t > 0.0 && t <= 1.0) {
+            return Err(Error::config(
+                "selective_resampling_threshold",
+                format!("must be in (0, 1], got {t}"),
+            ));
+        }
+        finite_in(
+            "global_particles_per_m2",
+            self.global_particles_per_m2,
+            f64::MIN_POSITIVE,
+            f64::MAX,
+            "finite and > 0 [1/m²]",
+        )?;
+        if self.global_max_particles < self.max_particles
+            || self.global_max_particles > u32::MAX as usize / 2
+        {
+            return Err(Error::config(
+                "global_max_particles",
+                format!(
+                    "must be in [max_particles ({}), {}], got {}",
+                    self.max_particles,
+                    u32::MAX / 2,
+                    self.global_max_particles
+                ),
+            ));
+        }
+        let r = self.recovery_fit_threshold;
+        if !(r.is_finite() && (0.0..1.0).contains(&r)) {
+            return Err(Error::config(
+                "recovery_fit_threshold",
+                format!("must be in [0, 1), got {r}"),
+            ));
         }
         let (s, f) = (self.recovery_alpha_slow, self.recovery_alpha_fast);
         finite_in("recovery_alpha_slow", s, 0.0, 1.0, "in [0, 1]")?;
@@ -805,8 +916,12 @@ impl Config {
             "update_min_a" => f(self.update_min_a),
             "resample_interval" => u(self.resample_interval),
             "selective_resampling" => ConfigValue::Bool(self.selective_resampling),
+            "selective_resampling_threshold" => f(self.selective_resampling_threshold),
+            "global_particles_per_m2" => f(self.global_particles_per_m2),
+            "global_max_particles" => u(self.global_max_particles),
             "recovery_alpha_slow" => f(self.recovery_alpha_slow),
             "recovery_alpha_fast" => f(self.recovery_alpha_fast),
+            "recovery_fit_threshold" => f(self.recovery_fit_threshold),
             "robot_model_type" => s(self.robot_model_type.name()),
             "alpha1" => f(self.alphas[0]),
             "alpha2" => f(self.alphas[1]),
@@ -865,10 +980,13 @@ mod tests {
     use super::*;
 
     #[test]
-    fn defaults_validate_and_recovery_is_on() {
+    fn defaults_validate_and_recovery_is_fit_gated() {
         let c = Config::default();
         c.validate().unwrap();
-        assert!(c.recovery_enabled());
+        // Augmented MCL off (as nav2 and ROS 1), the fit-gated global reset on.
+        assert!(!c.recovery_enabled());
+        assert!(c.recovery_fit_threshold > 0.0);
+        assert!(c.selective_resampling);
         assert_eq!(c.z_weights(), (0.5, 0.05, 0.05, 0.5));
         let b = Config { laser_model_type: LaserModelType::Beam, ..Config::default() };
         b.validate().unwrap();

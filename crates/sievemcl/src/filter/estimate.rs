@@ -5,13 +5,29 @@ use super::kld::{bin_coords, pack_bin, BinTable, YAW_BINS};
 use super::particles::ParticleSet;
 use crate::geometry::{angle_diff, Pose2};
 
-/// A converged filter's best cluster carries at least this share of the weight.
-pub const CONVERGED_MIN_CLUSTER_WEIGHT: f64 = 0.95;
+/// A converged filter's best cluster carries at least this share of the weight [-]. amcl has no
+/// such test (it only checks the spread); 0.9 says that the filter's own posterior puts at most
+/// one chance in ten elsewhere. After Wean Hall's global localization the last alternatives
+/// keep 2–10 % for a while; a stricter share would hold the flag back for tens of seconds after
+/// the estimate is right.
+pub const CONVERGED_MIN_CLUSTER_WEIGHT: f64 = 0.9;
 /// ... and its position standard deviation (square root of the larger eigenvalue of its x-y
-/// covariance) is at most this [m]. amcl calls a filter converged when every particle lies within
-/// ±0.5 m of the mean in x and y; a 0.25 m standard deviation puts about 95 % of a Gaussian
-/// cloud inside that box without letting one stray particle decide.
-pub const CONVERGED_MAX_STDDEV: f64 = 0.25;
+/// covariance) is at most this [m]. Twice this is the 1 m that the `converged` flag vouches for
+/// (amcl calls a filter converged when every particle lies within ±0.5 m of the mean). A
+/// localized filter's cloud in a Wean Hall corridor has 0.25–0.45 m along the corridor.
+pub const CONVERGED_MAX_STDDEV: f64 = 0.5;
+/// ... and the scan fits the map at the estimate [-]: at least this share of its valid end
+/// points lies within [`super::FIT_TOLERANCE`] of the map's surfaces, on this scan and on
+/// average over the recent updates (a kidnapped filter's cloud can find a pose that fits one
+/// scan). At the right pose the fit is above 0.6 on 99 % of the Wean Hall scans and 99.9 % of
+/// the simulator's, whose rooms hold unmapped obstacles.
+pub const CONVERGED_MIN_FIT: f64 = 0.6;
+/// ... and no distinct alternative ([`ClusterEstimate::alternative`]) with at least this share of
+/// the weight [-] fits the scan better than the estimate. The observation model's weights and
+/// the fit are two views of the same scan; when they disagree about which hypothesis explains
+/// it, the filter is not sure. 1 % is the weight below which an alternative is a few dozen
+/// particles, about to be resampled away.
+pub const CONVERGED_MAX_RIVAL_WEIGHT: f64 = 0.01;
 
 /// Weighted statistics of a set of particles.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -28,6 +44,19 @@ pub struct PoseStats {
     pub count: usize,
 }
 
+/// Clusters whose mean lies farther than this from the best cluster's mean [m] are distinct
+/// hypotheses for [`ClusterEstimate::alternative`] (the `converged` target's "more than 1 m off").
+pub const ALTERNATIVE_MIN_DISTANCE: f64 = 1.0;
+
+/// A distinct hypothesis of the particle set: a cluster other than the best one.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Alternative {
+    /// Weighted mean of its particles (circular mean for yaw).
+    pub mean: Pose2,
+    /// Its share of the weight, in [0, 1].
+    pub weight: f64,
+}
+
 /// The estimate of one filter state.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ClusterEstimate {
@@ -37,6 +66,9 @@ pub struct ClusterEstimate {
     pub all: PoseStats,
     /// Number of clusters.
     pub n_clusters: usize,
+    /// The highest-weight cluster whose mean is more than [`ALTERNATIVE_MIN_DISTANCE`] from the
+    /// best cluster's, if any.
+    pub alternative: Option<Alternative>,
     /// Whether the filter has converged: see [`CONVERGED_MIN_CLUSTER_WEIGHT`] and
     /// [`CONVERGED_MAX_STDDEV`].
     pub converged: bool,
@@ -49,7 +81,8 @@ pub struct Estimator {
     particle_bin: Vec<u32>,
     parent: Vec<u32>,
     cluster_of_root: Vec<u32>,
-    acc: Vec<[f64; 2]>,
+    /// Per cluster: Σw, count, Σw·x, Σw·y, Σw·cos(yaw), Σw·sin(yaw).
+    acc: Vec<[f64; 6]>,
     member: Vec<u32>,
 }
 
@@ -121,14 +154,18 @@ impl Estimator {
             if self.cluster_of_root[r] == u32::MAX {
                 self.cluster_of_root[r] = n_clusters;
                 n_clusters += 1;
-                self.acc.push([0.0; 2]);
+                self.acc.push([0.0; 6]);
             }
         }
-        for (&b, &wi) in self.particle_bin.iter().zip(w) {
+        for (i, (&b, &wi)) in self.particle_bin.iter().zip(w).enumerate() {
             let r = find(&mut self.parent, b) as usize;
-            let c = self.cluster_of_root[r] as usize;
-            self.acc[c][0] += wi;
-            self.acc[c][1] += 1.0;
+            let a = &mut self.acc[self.cluster_of_root[r] as usize];
+            a[0] += wi;
+            a[1] += 1.0;
+            a[2] += wi * x[i];
+            a[3] += wi * y[i];
+            a[4] += wi * yaw[i].cos();
+            a[5] += wi * yaw[i].sin();
         }
         let best_c = (0..self.acc.len())
             .max_by(|&a, &b| self.acc[a][0].total_cmp(&self.acc[b][0]))
@@ -144,7 +181,18 @@ impl Estimator {
         let all = stats(set, 0..n);
         let sd = max_eigen_2x2(&best.covariance).sqrt();
         let converged = best.weight >= CONVERGED_MIN_CLUSTER_WEIGHT && sd <= CONVERGED_MAX_STDDEV;
-        Some(ClusterEstimate { best, all, n_clusters: n_clusters as usize, converged })
+        let alternative = self
+            .acc
+            .iter()
+            .enumerate()
+            .filter(|&(c, a)| c as u32 != best_c && a[0] > 0.0)
+            .map(|(_, a)| Alternative {
+                mean: Pose2::new(a[2] / a[0], a[3] / a[0], a[5].atan2(a[4])),
+                weight: a[0],
+            })
+            .filter(|alt| alt.mean.distance(&best.mean) > ALTERNATIVE_MIN_DISTANCE)
+            .max_by(|a, b| a.weight.total_cmp(&b.weight));
+        Some(ClusterEstimate { best, all, n_clusters: n_clusters as usize, alternative, converged })
     }
 }
 
@@ -226,6 +274,10 @@ mod tests {
         assert!((e.best.weight - 2.0 * e1 / (3.0 + 2.0 * e1)).abs() < 1e-12);
         assert!(!e.converged);
         assert_eq!(e.all.count, 5);
+        // The lighter cluster is the distinct alternative, with its weighted mean.
+        let alt = e.alternative.unwrap();
+        assert!((alt.weight - 3.0 / (3.0 + 2.0 * e1)).abs() < 1e-12);
+        assert!((alt.mean.x - 0.2).abs() < 1e-12 && (alt.mean.y - 0.4 / 3.0).abs() < 1e-12);
     }
 
     #[test]

@@ -6,7 +6,9 @@ use rand_xoshiro::Xoshiro256PlusPlus;
 use rayon::prelude::*;
 
 use super::config::{CombineRule, Config, LaserModelType, MotionModelType};
-use super::estimate::{ClusterEstimate, Estimator};
+use super::estimate::{Alternative, ClusterEstimate, Estimator};
+use super::fit::FitScorer;
+use super::global::{global_particle_count, LostDetector, LOST_GLOBAL_MASS};
 use super::init::{covariance_factor, sample_gaussian, FreeSpaceSampler};
 use super::particles::ParticleSet;
 use super::resample::{ResampleParams, Resampler};
@@ -44,7 +46,9 @@ pub struct Estimate {
     pub uniform_fallback: bool,
     /// Number of particles after the update.
     pub n_particles: usize,
-    /// Whether the filter has converged (see [`super::CONVERGED_MAX_STDDEV`]).
+    /// Whether the filter has converged: its best cluster holds most of the weight and is
+    /// tight (see [`super::CONVERGED_MIN_CLUSTER_WEIGHT`], [`super::CONVERGED_MAX_STDDEV`]),
+    /// and the scan fits the map at `pose` (`fit` ≥ [`super::CONVERGED_MIN_FIT`]).
     pub converged: bool,
     /// Effective sample size `1/Σw²` after weighting, before resampling, in [1, N].
     pub ess: f64,
@@ -52,7 +56,8 @@ pub struct Estimate {
     pub rays_cast: u64,
     /// Beams the observation model evaluated.
     pub beams_used: usize,
-    /// Random particles injected by recovery in this update.
+    /// Random particles injected by recovery in this update (augmented MCL, or the global set
+    /// added when the filter declared itself lost).
     pub injected: usize,
     /// Number of clusters of the weighted particle set.
     pub n_clusters: usize,
@@ -60,6 +65,10 @@ pub struct Estimate {
     pub cluster_weight: f64,
     /// Histogram bins counted by KLD-sampling (0 when not resampled or the count is fixed).
     pub kld_bins: usize,
+    /// Fit of this scan at `pose` ([`FitScorer`]): the share of its valid end points within
+    /// [`super::FIT_TOLERANCE`] of the map's surfaces, in [0, 1]; NaN when the scan has no valid
+    /// reading. Computed for every scan, also when the update was gated.
+    pub fit: f64,
 }
 
 /// The observation model in use.
@@ -86,6 +95,10 @@ pub struct Mcl {
     config: Config,
     grid: Arc<OccupancyGrid>,
     free: FreeSpaceSampler,
+    fit: FitScorer,
+    lost: LostDetector,
+    /// The best distinct alternative of the last estimate (for `converged`).
+    alternative: Option<Alternative>,
     motion: AnyMotionModel,
     sensor: Sensor,
     combine: Combine,
@@ -213,10 +226,15 @@ impl Mcl {
                 })?),
             };
         let free = FreeSpaceSampler::new(grid.clone())?;
+        let fit = FitScorer::new(&grid);
+        let lost = LostDetector::new(config.recovery_fit_threshold);
         let mut mcl = Mcl {
             config,
             grid,
             free,
+            fit,
+            lost,
+            alternative: None,
             motion,
             sensor,
             combine,
@@ -252,6 +270,7 @@ impl Mcl {
                 n_clusters: 0,
                 cluster_weight: 0.0,
                 kld_bins: 0,
+                fit: f64::NAN,
             },
         };
         // Casters for a configured laser_max_range are built now, so a bad method or memory
@@ -316,12 +335,16 @@ impl Mcl {
         self.log_w_slow = None;
         self.log_w_fast = None;
         self.recovery_updates = 0;
+        self.lost.restart();
         self.resample_count = 0;
         if let Some(e) = self.estimator.estimate(&self.particles) {
             self.set_estimate_from(&e);
         }
         self.last.n_particles = self.particles.len();
         self.last.updated = false;
+        // No scan has been seen since: nothing says the pose fits the map yet.
+        self.last.converged = false;
+        self.last.fit = f64::NAN;
     }
 
     fn set_estimate_from(&mut self, e: &ClusterEstimate) {
@@ -331,6 +354,7 @@ impl Mcl {
         self.last.converged = e.converged;
         self.last.n_clusters = e.n_clusters;
         self.last.cluster_weight = e.best.weight;
+        self.alternative = e.alternative;
     }
 
     /// Starts tracking: `max_particles` particles drawn from a Gaussian around `map_from_base`
@@ -343,14 +367,35 @@ impl Mcl {
         }
         let l = covariance_factor(&cov)?;
         let mean = Pose2::new(map_from_base.x, map_from_base.y, map_from_base.yaw);
-        self.reinitialise(|_, rng, x, y, yaw| sample_gaussian(&mean, &l, x, y, yaw, rng));
+        let n = self.config.max_particles;
+        self.reinitialise(n, |_, rng, x, y, yaw| sample_gaussian(&mean, &l, x, y, yaw, rng));
         Ok(())
     }
 
-    /// Global localization: `max_particles` particles uniform over the free cells, yaw uniform.
-    /// The next update is forced and re-anchors the odometry.
+    /// Particles of a global initialisation: `global_particles_per_m2` times the free area,
+    /// clamped to [`max_particles`, `global_max_particles`]; `max_particles` when the count is
+    /// fixed (`min_particles == max_particles`, KLD-sampling off).
+    pub fn global_particle_count(&self) -> usize {
+        let c = &self.config;
+        if c.min_particles == c.max_particles {
+            return c.max_particles;
+        }
+        let area = self.free.len() as f64 * self.grid.resolution() * self.grid.resolution();
+        global_particle_count(
+            area,
+            c.global_particles_per_m2,
+            c.max_particles,
+            c.global_max_particles,
+        )
+    }
+
+    /// Global localization: [`global_particle_count`](Self::global_particle_count) particles
+    /// uniform over the free cells, yaw uniform. The next update is forced and re-anchors the
+    /// odometry. Resampling shrinks the set with KLD-sampling: its cap is the larger of
+    /// `max_particles` and the current count, so the set never grows back beyond its size.
     pub fn init_global(&mut self) -> Result<()> {
-        self.reinitialise(|free, rng, x, y, yaw| {
+        let n = self.global_particle_count();
+        self.reinitialise(n, |free, rng, x, y, yaw| {
             for ((x, y), yaw) in x.iter_mut().zip(y.iter_mut()).zip(yaw.iter_mut()) {
                 let p = free.sample(rng);
                 (*x, *y, *yaw) = (p.x, p.y, p.yaw);
@@ -359,10 +404,10 @@ impl Mcl {
         Ok(())
     }
 
-    /// Replaces the particle set by `max_particles` poses drawn chunk by chunk by `fill` (each
-    /// chunk from its own stream of a new epoch, so the draw is the same at any thread count),
-    /// then resets the filter state for a fresh start.
-    fn reinitialise<F>(&mut self, fill: F)
+    /// Replaces the particle set by `n` poses drawn chunk by chunk by `fill` (each chunk from
+    /// its own stream of a new epoch, so the draw is the same at any thread count), then resets
+    /// the filter state for a fresh start.
+    fn reinitialise<F>(&mut self, n: usize, fill: F)
     where
         F: Fn(&FreeSpaceSampler, &mut Xoshiro256PlusPlus, &mut [f64], &mut [f64], &mut [f64])
             + Send
@@ -370,7 +415,6 @@ impl Mcl {
     {
         self.epoch += 1;
         let (seed, epoch) = (self.config.seed, self.epoch);
-        let n = self.config.max_particles;
         self.particles.resize_uniform(n);
         let free = &self.free;
         let (x, y, yaw) = self.particles.poses_mut();
@@ -436,6 +480,7 @@ impl Mcl {
             e.injected = 0;
             e.kld_bins = 0;
             e.uniform_fallback = false;
+            e.fit = self.scan_fit(scan, e.pose)?;
             return Ok(e);
         }
         self.force = false;
@@ -559,7 +604,8 @@ impl Mcl {
         self.resample_count += 1;
         let mut outcome = None;
         let due = self.resample_count % self.config.resample_interval as u64 == 0;
-        if due && (!self.config.selective_resampling || ess < 0.5 * n as f64) {
+        let ess_low = ess < self.config.selective_resampling_threshold * n as f64;
+        if due && (!self.config.selective_resampling || ess_low) {
             let inject = match (self.log_w_slow, self.log_w_fast) {
                 (Some(s), Some(f)) if self.config.recovery_enabled() => {
                     let r = (f - s).exp();
@@ -573,7 +619,9 @@ impl Mcl {
             };
             let params = ResampleParams {
                 min_particles: self.config.min_particles,
-                max_particles: self.config.max_particles,
+                // After a global initialisation the set is larger than max_particles; it may
+                // shrink (KLD) but never grow back.
+                max_particles: self.config.max_particles.max(n),
                 err: self.config.pf_err,
                 z: self.config.pf_z,
             };
@@ -605,7 +653,69 @@ impl Mcl {
         e.beams_used = beams.len();
         e.injected = outcome.map_or(0, |o| o.injected);
         e.kld_bins = outcome.map_or(0, |o| o.bins);
-        Ok(*e)
+
+        // 7. Fit of the estimate: part of `converged`, and recovery when it stays low. Only
+        //    fits seen while the set is a tracking set (at most max_particles) count, so a
+        //    global localization in progress is neither judged nor restarted. `converged` needs
+        //    this scan to fit, the recent ones on average too (a kidnapped filter's cloud can
+        //    find a pose that fits one scan), and no distinct hypothesis that fits it better.
+        e.fit = self.fit.fit(scan, e.pose).unwrap_or(f64::NAN);
+        if self.particles.len() > self.config.max_particles {
+            self.lost.restart();
+        } else {
+            self.lost.observe(e.fit);
+        }
+        let min_fit = super::CONVERGED_MIN_FIT;
+        let fits = e.fit >= min_fit && self.lost.average().is_none_or(|a| a >= min_fit);
+        let rival = self.alternative.is_some_and(|a| {
+            a.weight >= super::CONVERGED_MAX_RIVAL_WEIGHT
+                && self.fit.fit(scan, a.mean).is_some_and(|f| f > e.fit)
+        });
+        e.converged = e.converged && fits && !rival;
+        if self.lost.lost() {
+            let m = self.global_particle_count();
+            self.add_global_set(m);
+            self.lost.restart();
+            let e = &mut self.last;
+            e.injected += m;
+            e.n_particles = self.particles.len();
+        }
+        Ok(self.last)
+    }
+
+    /// Adds `m` particles uniform over the free cells holding [`LOST_GLOBAL_MASS`] of the
+    /// probability mass (drawn chunk by chunk from streams of a new epoch, as an
+    /// initialisation).
+    fn add_global_set(&mut self, m: usize) {
+        self.epoch += 1;
+        let (seed, epoch) = (self.config.seed, self.epoch);
+        let first = self.particles.append_with_mass(m, LOST_GLOBAL_MASS);
+        let free = &self.free;
+        let (x, y, yaw) = self.particles.poses_mut();
+        let (x, y, yaw) = (&mut x[first..], &mut y[first..], &mut yaw[first..]);
+        let mut job = move || {
+            x.par_chunks_mut(CHUNK)
+                .zip(y.par_chunks_mut(CHUNK))
+                .zip(yaw.par_chunks_mut(CHUNK))
+                .enumerate()
+                .for_each(|(c, ((x, y), yaw))| {
+                    let mut rng = stream(seed, epoch, Stage::Init, c as u64);
+                    for ((x, y), yaw) in x.iter_mut().zip(y.iter_mut()).zip(yaw.iter_mut()) {
+                        let p = free.sample(&mut rng);
+                        (*x, *y, *yaw) = (p.x, p.y, p.yaw);
+                    }
+                })
+        };
+        match &self.pool {
+            Some(p) => p.install(job),
+            None => job(),
+        }
+    }
+
+    /// The fit of `scan` (with the configured range limits) at `pose`, NaN without valid beams.
+    fn scan_fit(&self, scan: &LaserScan, pose: Pose2) -> Result<f64> {
+        let s = self.effective_scan(scan)?;
+        Ok(self.fit.fit(s.as_ref().unwrap_or(scan), pose).unwrap_or(f64::NAN))
     }
 
     /// The scan with `laser_min_range` / `laser_max_range` applied, or `None` when they change

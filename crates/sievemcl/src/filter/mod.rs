@@ -9,6 +9,8 @@
 
 mod config;
 mod estimate;
+mod fit;
+mod global;
 mod init;
 mod kld;
 mod mcl;
@@ -18,12 +20,16 @@ pub mod rng;
 
 pub use config::{
     canonical_key, CombineRule, Config, ConfigReport, ConfigValue, LaserModelType, MotionModelType,
-    BEAM_SELECTIONS, IGNORED_KEYS, KEYS,
+    BEAM_SELECTIONS, GLOBAL_MAX_PARTICLES, GLOBAL_PARTICLES_PER_M2, IGNORED_KEYS, KEYS,
+    RECOVERY_FIT_THRESHOLD,
 };
 pub use estimate::{
-    stats, ClusterEstimate, Estimator, PoseStats, CONVERGED_MAX_STDDEV,
-    CONVERGED_MIN_CLUSTER_WEIGHT,
+    stats, Alternative, ClusterEstimate, Estimator, PoseStats, ALTERNATIVE_MIN_DISTANCE,
+    CONVERGED_MAX_RIVAL_WEIGHT, CONVERGED_MAX_STDDEV, CONVERGED_MIN_CLUSTER_WEIGHT,
+    CONVERGED_MIN_FIT,
 };
+pub use fit::{FitScorer, FIT_TOLERANCE};
+pub use global::{global_particle_count, LostDetector, LOST_FIT_UPDATES, LOST_GLOBAL_MASS};
 pub use init::{covariance_factor, sample_gaussian, FreeSpaceSampler};
 pub use kld::{kld_sample_bound, BIN_XY, BIN_YAW};
 pub use mcl::{Estimate, Mcl};

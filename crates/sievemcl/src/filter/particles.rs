@@ -127,6 +127,28 @@ impl ParticleSet {
         (&mut self.x, &mut self.y, &mut self.yaw)
     }
 
+    /// Appends `m` particles at the origin that share the probability mass `mass` in (0, 1)
+    /// equally, scaling the current weights by `1 − mass`; returns the index of the first new
+    /// particle, whose poses the caller then writes. An empty set gets weights `1/m`.
+    pub(crate) fn append_with_mass(&mut self, m: usize, mass: f64) -> usize {
+        let first = self.len();
+        if m == 0 {
+            return first;
+        }
+        let (keep, each) =
+            if first == 0 { (0.0, 1.0 / m as f64) } else { (1.0 - mass, mass / m as f64) };
+        for (lw, w) in self.log_w.iter_mut().zip(self.w.iter_mut()) {
+            *w *= keep;
+            *lw += keep.ln();
+        }
+        self.x.resize(first + m, 0.0);
+        self.y.resize(first + m, 0.0);
+        self.yaw.resize(first + m, 0.0);
+        self.w.resize(first + m, each);
+        self.log_w.resize(first + m, each.ln());
+        first
+    }
+
     /// Multiplies every weight by `exp(log_likelihoods[i])` and renormalises, in log space with
     /// the log-sum-exp trick, so no finite input produces NaN or all-zero weights. NaN
     /// likelihoods count as 0. If every product is 0 (all −∞), the weights become uniform and the
@@ -193,6 +215,19 @@ mod tests {
         assert!(r.uniform_fallback);
         assert!(s.weights().iter().all(|&w| w == 0.25));
         assert!((s.ess() - 4.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn appended_particles_share_their_mass() {
+        let mut s = ParticleSet::from_poses(&[0.0; 2], &[0.0; 2], &[0.0; 2]);
+        s.reweight(&[0.0, 3f64.ln()]);
+        let first = s.append_with_mass(4, 0.5);
+        assert_eq!((first, s.len()), (2, 6));
+        let w = s.weights();
+        assert!((w[0] - 0.125).abs() < 1e-12 && (w[1] - 0.375).abs() < 1e-12, "{w:?}");
+        assert!(w[2..].iter().all(|&v| (v - 0.125).abs() < 1e-12));
+        assert!((w.iter().sum::<f64>() - 1.0).abs() < 1e-12);
+        assert!(s.log_weights().iter().zip(w).all(|(l, v)| (l - v.ln()).abs() < 1e-12));
     }
 
     #[test]
