@@ -63,7 +63,24 @@ def test_tracks_a_carmen_log_and_writes_tum(
     assert main(args) == 0
     printed = capsys.readouterr().out
     assert "61 scans" in printed and f"trajectory: {out}" in printed
+    # The reader's notes, then a one-line summary.
+    assert "note: base_from_laser (0.0, 0.0, 0.0) from PARAM robot_frontlaser_offset" in printed
+    summary = next(line for line in printed.splitlines() if "converged after" in line)
+    assert "median fit" in summary and "scans/s" in summary and "x real time" in summary
+    # The CSV beside the trajectory: one row per scan.
+    csv = out.with_suffix(".csv")
+    assert f"per-scan estimates: {csv}" in printed
+    lines = csv.read_text().splitlines()
+    assert lines[0] == "time,x,y,yaw,var_x,var_y,var_yaw,converged,particles,fit"
+    table = np.genfromtxt(csv, delimiter=",", skip_header=1)
+    assert table.shape == (61, 10)
     times, est = read_tum(out)
+    np.testing.assert_allclose(table[:, 0], times, atol=1e-6)
+    np.testing.assert_allclose(table[:, 1:4], est, atol=1e-6)
+    assert (table[:, 4:7] >= 0).all() and set(np.unique(table[:, 7])) <= {0.0, 1.0}
+    assert (table[:, 8] >= 500).all() and ((table[:, 9] >= 0) & (table[:, 9] <= 1)).all()
+    # Exact ranges in the right map: every end point on a wall, the filter sure of itself.
+    assert np.median(table[:, 9]) > 0.95 and table[-20:, 7].all()
     np.testing.assert_allclose(times, 0.1 * np.arange(61), atol=1e-9)
     # Exact ranges, noiseless odometry: the estimate stays within a few cm of the truth.
     err = np.hypot(*(est[:, :2] - poses[:, :2]).T)
@@ -86,6 +103,25 @@ def test_same_seed_same_trajectory(tmp_path: Path) -> None:
         assert main(args) == 0
         outs.append(out.read_bytes())
     assert outs[0] == outs[1]
+
+
+def test_scans_that_do_not_fit_the_map_end_with_a_warning_and_exit_1(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    grid = room()
+    log = tmp_path / "run.log"
+    write_carmen(log, grid, truth_path())
+    # The wrong map: a 20 m square hall of pillars 1.5 m apart, no wall a scan could lie along.
+    other = np.zeros((200, 200), dtype=np.int8)
+    other[5::15, 5::15] = 100
+    sievemcl.OccupancyGrid(other, 0.1).to_yaml(tmp_path / "hall.yaml")
+    out = tmp_path / "est.tum"
+    args = ["localize", str(log), "--map", str(tmp_path / "hall.yaml"), "--out", str(out)]
+    args += ["--seed", "1", "--set", "global_particles_per_m2=5", "--quiet"]
+    assert main(args) == 1
+    captured = capsys.readouterr()
+    assert "warning: the scans do not fit the map: median fit 0." in captured.err
+    assert out.exists() and out.with_suffix(".csv").exists()  # the results are still written
 
 
 def test_bad_input_exits_2_with_one_line(

@@ -4,7 +4,12 @@ The log is a CARMEN log (``FLASER``/``RLASER``/``ROBOTLASER1`` lines), a CMU Wea
 log or a ROS 1 / ROS 2 bag (:func:`sievemcl.io.read_bag`, default topics); the map is a
 map_server YAML or a BeeSoft ``.dat`` map; the filter is configured from an amcl / nav2
 parameter file and ``--set`` overrides. The estimate after every scan goes to a TUM
-trajectory file (``timestamp x y z qx qy qz qw``), which evo and most SLAM tools read.
+trajectory file (``timestamp x y z qx qy qz qw``), which evo and most SLAM tools read, and
+beside it a CSV with every scan's estimate, covariance diagonal, ``converged`` flag, particle
+count and scan fit (:meth:`sievemcl.experiments.RunResult.write_csv`). It prints the log
+reader's notes and a summary (time to convergence, share of scans converged, median fit,
+scans/s); when the scans do not fit the map (median fit below :data:`MIN_MEDIAN_FIT`) it ends
+with a warning and exit code 1.
 """
 
 from __future__ import annotations
@@ -13,6 +18,7 @@ import argparse
 import gzip
 import math
 import os
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -20,6 +26,11 @@ import numpy as np
 import yaml
 
 from sievemcl.errors import ConfigError, LogError
+
+#: Below this median scan fit the run ends with a warning and exit code 1: fewer than half of
+#: the end points lie near the map's surfaces (the core's ``CONVERGED_MIN_FIT``), which a right
+#: pose in the right map does not give (wrong map, mounting pose, units or frame).
+MIN_MEDIAN_FIT = 0.5
 
 #: Log formats ``--format`` accepts (``auto`` sniffs the first records).
 FORMATS = ("auto", "carmen", "wean", "bag")
@@ -98,6 +109,9 @@ def run(args: argparse.Namespace) -> int:
     from sievemcl.io import write_tum
 
     log = _read_log(args.log, args.format)
+    if not args.quiet:
+        for note in getattr(log, "notes", ()):
+            print(f"{args.log}: note: {note}")
     if args.first is not None:
         if args.first < 1:
             raise ConfigError(f"--first must be >= 1, got {args.first}")
@@ -118,13 +132,23 @@ def run(args: argparse.Namespace) -> int:
     res = run_log(log, cfg, init=init, grid=grid)
     out = Path(args.out)
     write_tum(out, res.times, res.estimates)
+    csv = res.write_csv(
+        out.with_name(out.stem + (".estimates" if out.suffix == ".csv" else "") + ".csv")
+    )
     n = len(res.times)
+    s = res.summary()
     if not args.quiet:
         last = res.estimates[-1]
         print(
             f"{args.log}: {n} scans, {int(res.updated.sum())} updates, "
-            f"{100.0 * float(res.converged.mean()):.0f} % converged, {res.rays_cast} ray casts, "
+            f"{res.rays_cast} ray casts, "
             f"{res.wall_time:.2f} s"
+        )
+        ttc = "never" if s["time_to_converged"] is None else f"{s['time_to_converged']:.1f} s"
+        print(
+            f"  converged after {ttc}, on {100.0 * s['converged_share']:.0f} % of the scans; "
+            f"median fit {s['median_fit']:.2f}; {s['scans_per_s']:.0f} scans/s "
+            f"({s['real_time_factor']:.0f}x real time)"
         )
         print(
             f"  final estimate: x {last[0]:.3f} m, y {last[1]:.3f} m, yaw {last[2]:.3f} rad"
@@ -138,7 +162,18 @@ def run(args: argparse.Namespace) -> int:
                 f"  against the log's ground truth ({int(truth.sum())} scans): translation "
                 f"{float(te.mean()):.3f} m mean, rotation {float(re.mean()):.3f} rad mean"
             )
-    print(f"trajectory: {out}")
+    print(f"trajectory: {out}, per-scan estimates: {csv}")
+    if not s["median_fit"] >= MIN_MEDIAN_FIT:
+        print(
+            f"sievemcl: warning: the scans do not fit the map: median fit {s['median_fit']:.2f} "
+            f"(share of end points within 0.2 m of the map's surfaces; a localized robot gives "
+            f"0.7-1). Check the map, its resolution and origin, the log's units and the laser's "
+            f"mounting pose.",
+            file=sys.stderr,
+        )
+        return 1
+    if s["time_to_converged"] is None:
+        print("sievemcl: warning: the filter never converged on this log", file=sys.stderr)
     return 0
 
 

@@ -6,9 +6,12 @@ Python touches individual beams or particles.
 
 from __future__ import annotations
 
+import math
+import os
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -17,6 +20,10 @@ import numpy.typing as npt
 from sievemcl import metrics
 from sievemcl.config import Config
 from sievemcl.localizer import Localizer
+from sievemcl.maps import _atomic_write
+
+#: The header line of :meth:`RunResult.write_csv`.
+CSV_HEADER = "time,x,y,yaw,var_x,var_y,var_yaw,converged,particles,fit"
 
 
 @dataclass
@@ -39,6 +46,14 @@ class RunResult:
     wall_time: float
     #: Settings the run used (config fields and run options).
     settings: dict[str, Any] = field(default_factory=dict)
+    #: Diagonal of the estimate's covariance (x [m²], y [m²], yaw [rad²]) after each update
+    #: call, (T, 3).
+    covariance_diag: npt.NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 3)))
+    #: Particles after each update call, (T,).
+    n_particles: npt.NDArray[np.int64] = field(default_factory=lambda: np.zeros(0, np.int64))
+    #: Scan fit at the estimate (share of valid end points near the map's surfaces, NaN for a
+    #: scan without valid readings), (T,).
+    fit: npt.NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))
 
     @property
     def translation_errors(self) -> npt.NDArray[np.float64]:
@@ -53,6 +68,41 @@ class RunResult:
     def after(self, warmup: float) -> npt.NDArray[np.bool_]:
         """Mask of scans at least ``warmup`` [s] after the first one."""
         return self.times >= self.times[0] + warmup
+
+    def summary(self) -> dict[str, Any]:
+        """Figures of the run that need no ground truth: ``scans``, ``updates``,
+        ``time_to_converged`` [s] from the first scan to the first converged one (None if
+        never), ``converged_share`` of the scans, ``median_fit`` of the scans with a fit (NaN if
+        none), ``scans_per_s`` over the update calls' wall-clock time and ``real_time_factor``
+        (log duration over that time; NaN for a log of one instant)."""
+        n = len(self.times)
+        conv = np.flatnonzero(self.converged)
+        fit = self.fit[np.isfinite(self.fit)] if len(self.fit) else np.zeros(0)
+        span = float(self.times[-1] - self.times[0]) if n else 0.0
+        wall = max(self.wall_time, 1e-12)
+        return {
+            "scans": n,
+            "updates": int(self.updated.sum()),
+            "time_to_converged": float(self.times[conv[0]] - self.times[0]) if conv.size else None,
+            "converged_share": float(self.converged.mean()) if n else 0.0,
+            "median_fit": float(np.median(fit)) if fit.size else math.nan,
+            "scans_per_s": n / wall,
+            "real_time_factor": span / wall if span > 0 else math.nan,
+        }
+
+    def write_csv(self, path: str | os.PathLike[str]) -> Path:
+        """Writes one row per scan (``time,x,y,yaw,var_x,var_y,var_yaw,converged,particles,fit``:
+        [s], [m], [m], [rad], the estimate's covariance diagonal [m², m², rad²], 0/1, the particle
+        count, the scan fit or ``nan``) under a header line, atomically; returns the path."""
+        p = Path(path)
+        cols = np.column_stack([self.times, self.estimates, self.covariance_diag])
+        rows = [
+            ",".join(f"{v:.9g}" for v in c) + f",{int(k)},{int(m)},{f:.4f}"
+            for c, k, m, f in zip(cols, self.converged, self.n_particles, self.fit, strict=True)
+        ]
+        text = CSV_HEADER + "\n" + "".join(r + "\n" for r in rows)
+        _atomic_write(p, lambda f: f.write(text.encode()))
+        return p
 
 
 def run_log(
@@ -83,6 +133,9 @@ def run_log(
     estimates = np.empty((n, 3))
     updated = np.zeros(n, dtype=bool)
     converged = np.zeros(n, dtype=bool)
+    cov = np.empty((n, 3))
+    n_particles = np.empty(n, dtype=np.int64)
+    fit = np.empty(n)
     odom = np.asarray(log.odom_poses, dtype=np.float64)
     start = time.perf_counter()
     for i in range(n):
@@ -90,6 +143,9 @@ def run_log(
         estimates[i] = est.pose
         updated[i] = est.updated
         converged[i] = est.converged
+        cov[i] = np.diagonal(est.covariance)
+        n_particles[i] = est.n_particles
+        fit[i] = est.fit
     wall = time.perf_counter() - start
     truth = np.asarray(log.true_poses, dtype=np.float64)
     return RunResult(
@@ -101,7 +157,10 @@ def run_log(
         rays_cast=int(loc.rays_cast),
         wall_time=wall,
         settings=dict(cfg.to_dict()),
+        covariance_diag=cov,
+        n_particles=n_particles,
+        fit=fit,
     )
 
 
-__all__ = ["RunResult", "run_log"]
+__all__ = ["CSV_HEADER", "RunResult", "run_log"]
