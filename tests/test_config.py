@@ -30,7 +30,7 @@ def test_defaults_are_nav2_except_where_documented():
     assert (c.min_particles, c.max_particles) == (2000, 5000)
     assert (c.update_min_d, c.update_min_a) == (0.05, 0.05)
     assert c.selective_resampling and c.selective_resampling_threshold == 0.5
-    assert (c.global_particles_per_m2, c.global_max_particles) == (400.0, 500_000)
+    assert (c.global_particles_per_m2, c.global_max_particles) == (200.0, 500_000)
     assert (c.recovery_alpha_slow, c.recovery_alpha_fast) == (0.0, 0.0)
     assert c.recovery_fit_threshold == 0.5
     assert c.unknown_keys == [] and c.ignored_keys == []

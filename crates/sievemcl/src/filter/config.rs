@@ -168,17 +168,18 @@ impl CombineRule {
 pub const BEAM_SELECTIONS: &[&str] =
     &["all", "stride", "stride_ceil", "sieve", "stride_sieve", "sieve_cap", "distance_filter"];
 
-/// Default of `global_particles_per_m2` [1/m²]: two particles for every pose the sensor model
+/// Default of `global_particles_per_m2` [1/m²]: one particle for every pose the sensor model
 /// can tell apart. With the likelihood field's `sigma_hit` of 0.2 m, a particle within ±0.2 m
 /// and ±0.1 rad of the truth (an end point 2 m away moves by 0.2 m) puts its end points near
 /// the surfaces the scan hit; that basin is 0.4 m × 0.4 m × 0.2 rad, 196 of them per m² over a
-/// full turn. One particle per basin (200/m²) found the pose in every Wean Hall run, 50/m² in
-/// most; 400 doubles that margin. Wean Hall's 485 m² get 194 000 particles, whose first updates
-/// take about 0.1 s on one core before KLD-sampling shrinks the set.
-pub const GLOBAL_PARTICLES_PER_M2: f64 = 400.0;
+/// full turn. Motion and resampling carry particles into a basin over the first updates, so
+/// fewer suffice: 50/m² found the pose in every Wean Hall run as well (a margin of 4). Wean
+/// Hall's 485 m² get 97 000 particles, whose first updates take about 50 ms on one core before
+/// KLD-sampling shrinks the set.
+pub const GLOBAL_PARTICLES_PER_M2: f64 = 200.0;
 /// Default of `global_max_particles` [-]: the memory bound. The filter holds about 150 bytes per
 /// particle (poses, weights, resampling and clustering scratch), so 500 000 particles are about
-/// 75 MB, and an update of them about 0.3 s on one core. Maps with more than 1250 m² of free
+/// 75 MB, and an update of them about 1 s on one core. Maps with more than 2500 m² of free
 /// space get this many, at a lower density (a 5000 m² floor: 100/m²).
 pub const GLOBAL_MAX_PARTICLES: usize = 500_000;
 /// Default of `recovery_fit_threshold` [-]: lost when, over the last 10 updates, fewer than half

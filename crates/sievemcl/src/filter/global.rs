@@ -2,7 +2,7 @@
 //!
 //! **Initial set.** amcl spreads `max_particles` uniformly over the free cells, whatever the
 //! map's size: 2000 particles over Wean Hall's 485 m² of free space are 4 per m², one for every
-//! 17 of KLD-sampling's 0.5 m × 0.5 m × 10° histogram bins, so the right pose is usually not
+//! 35 of KLD-sampling's 0.5 m × 0.5 m × 10° histogram bins, so the right pose is usually not
 //! among them. Here the set is sized to the free area ([`global_particle_count`]) and KLD-sampling
 //! shrinks it once the weights concentrate.
 //!
@@ -18,9 +18,9 @@
 //! well-mapped stretch into a cluttered one; the fit threshold is absolute.
 
 /// Updates over which the fit of the estimate is averaged before the filter may declare itself
-/// lost [-]. With updates every 5 cm of travel (the default gating) this is 0.5 m of driving,
-/// the time a person takes to walk through a laser's view at 1 m/s; a single cluttered scan
-/// does not reset the filter.
+/// lost [-]. With an update every 5 cm of travel (the default gating) this is 0.5 m of driving:
+/// a few cluttered scans (a person crossing the laser's view) do not reset the filter, and a
+/// kidnapped one is noticed within a second at 1 m/s.
 pub const LOST_FIT_UPDATES: u64 = 10;
 
 /// Prior probability mass given to the fresh global set when the filter declares itself lost

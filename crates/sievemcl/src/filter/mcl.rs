@@ -48,7 +48,9 @@ pub struct Estimate {
     pub n_particles: usize,
     /// Whether the filter has converged: its best cluster holds most of the weight and is
     /// tight (see [`super::CONVERGED_MIN_CLUSTER_WEIGHT`], [`super::CONVERGED_MAX_STDDEV`]),
-    /// and the scan fits the map at `pose` (`fit` ≥ [`super::CONVERGED_MIN_FIT`]).
+    /// this scan and the recent ones fit the map at `pose` (≥ [`super::CONVERGED_MIN_FIT`]),
+    /// and no distinct hypothesis (≥ [`super::CONVERGED_MAX_RIVAL_WEIGHT`] of the weight, more
+    /// than 1 m away) fits the scan better.
     pub converged: bool,
     /// Effective sample size `1/Σw²` after weighting, before resampling, in [1, N].
     pub ess: f64,
@@ -86,8 +88,9 @@ enum Sensor {
 /// the motion model; select beams once for the scan; weight every particle with the observation
 /// model (log space, log-sum-exp normalisation); update the recovery averages; estimate
 /// (clusters of the weighted set); every `resample_interval` updates (and, with
-/// `selective_resampling`, only when ESS < N/2) resample with KLD-sampling and recovery
-/// injection.
+/// `selective_resampling`, only when ESS < `selective_resampling_threshold`·N) resample with
+/// KLD-sampling and augmented-MCL injection; score the scan's fit at the estimate (part of
+/// `converged`), and add a fresh global set when the fit stays low (`filter::global`).
 ///
 /// Random numbers come from streams keyed by `(seed, epoch, stage, chunk of 1024 particles)`:
 /// the particles after any sequence of calls depend on the seed only, not on `threads`.

@@ -5,7 +5,9 @@
 //! log-sum-exp), resample (systematic / KLD / recovery), estimate (clusters) — under the update
 //! policies of amcl: update only after `update_min_d` / `update_min_a` of odometry motion,
 //! resample every `resample_interval` updates, optionally only when the effective sample size
-//! drops below N/2.
+//! drops below a share of N. Beyond amcl: a global set sized to the map's free area, the scan
+//! fit of the estimate ([`FitScorer`]), and recovery by adding a global set when that fit stays
+//! low (`global.rs`).
 
 mod config;
 mod estimate;
