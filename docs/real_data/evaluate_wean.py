@@ -5,7 +5,9 @@
                                            [--out docs/real_data] [--tag NAME]
 
 For every seed it runs what `sievemcl localize LOG --map wean.dat.gz --seed N` runs (the
-default configuration plus the `--set` overrides, one thread per run):
+default configuration plus the `--set` overrides, one thread per run; `real_time_factor` is
+the log's duration over the wall-clock time of the update calls, `real_time_factor_cpu` over
+the CPU time of the whole run, which does not depend on what else the machine runs):
 
 - `robotdata1`, global localization, scored against `reference/robotdata1.txt` the way
   `shared/tools/score_reference.py` scores a TUM file (the valid reference rows of the last two
@@ -14,7 +16,10 @@ default configuration plus the `--set` overrides, one thread per run):
   `--pose-std` 0.5 m, 0.3 rad);
 - `robotdata3`, global localization: it has no reference, so the seeds are compared with each
   other (per scan, every seed within 0.3 m of the seeds' median position), and the converged
-  flag is checked where they disagree.
+  flag is checked where they disagree;
+- with `--starts 100,200,…`: `robotdata1`, global localization from those scans on (the log cut
+  there, scored over the last two thirds of what remains): the same building and reference,
+  other starting places, most of them in the aliased corridor.
 
 It prints one table per run kind, writes `wean_<tag>.json` with every figure and draws
 `wean_<log>_<tag>.png`: the trajectories of all seeds on the map (the reference in black), the
@@ -56,6 +61,10 @@ def _overrides(items: list[str]) -> dict[str, Any]:
     return out
 
 
+def _start(kind: str) -> int:
+    return int(kind.partition("@")[2] or 0)
+
+
 def run_one(job: tuple[str, str, int, dict[str, Any], str]) -> dict[str, Any]:
     """One localization run; returns per-scan arrays as lists (picklable)."""
     from sievemcl import Config, io
@@ -64,15 +73,17 @@ def run_one(job: tuple[str, str, int, dict[str, Any], str]) -> dict[str, Any]:
     log_name, kind, seed, over, data = job
     d = Path(data)
     log = io.read_wean_log(d / f"{log_name}.log.gz")
+    if _start(kind):
+        log = log.subset(_start(kind), len(log.times))
     grid = io.read_wean_map(d / "wean.dat.gz")
     cfg = Config(**{**over, "seed": seed, "threads": 1})
     init: Any = "global"
     if kind == "tracking":
         ref = np.loadtxt(d / "reference" / f"{log_name}.txt", ndmin=2)
         init = (tuple(ref[0, 1:4]), np.diag([0.5**2, 0.5**2, 0.3**2]))
-    t = time.perf_counter()
+    t, cpu = time.perf_counter(), time.process_time()
     r = run_log(log, cfg, init=init, grid=grid)
-    wall = time.perf_counter() - t
+    wall, cpu = time.perf_counter() - t, time.process_time() - cpu
     return {
         "log": log_name,
         "kind": kind,
@@ -84,6 +95,7 @@ def run_one(job: tuple[str, str, int, dict[str, Any], str]) -> dict[str, Any]:
         "n_particles": r.n_particles.tolist(),
         "update_wall": r.wall_time,
         "wall": wall,
+        "cpu": cpu,
     }
 
 
@@ -111,6 +123,9 @@ def run_metrics(r: dict[str, Any]) -> dict[str, Any]:
         "largest_step_once_converged_m": float(after.max()) if len(after) else 0.0,
         "scans_per_s": n / r["update_wall"],
         "real_time_factor": float(t[-1] - t[0]) / r["update_wall"],
+        # CPU time of the whole run (one thread): what one core needs, whatever else the
+        # machine runs at the time.
+        "real_time_factor_cpu": float(t[-1] - t[0]) / r["cpu"],
         "max_particles_after_start": int(np.max(r["n_particles"][1:])) if n > 1 else 0,
     }
 
@@ -193,8 +208,9 @@ def draw(
         pc = np.where(c[:, None], p[:, :2], np.nan)
         ax.plot(pc[:, 0], pc[:, 1], "-", color=col, lw=1.1, label=f"seed {r['seed']}")
     if ref is not None:
-        ax.plot(ref[:, 1], ref[:, 2], "k--", lw=1.0, label="reference")
-        ax.plot(ref[0, 1], ref[0, 2], "ko", ms=4)
+        ax.plot(ref[:, 1], ref[:, 2], "k--", lw=0.8, label="reference", zorder=5)
+        ax.plot(ref[0, 1], ref[0, 2], "ko", ms=4, zorder=5)
+    ax.plot([], [], ":", color="0.4", lw=0.7, label="not converged")
     ax.set_xlim(lo[0], hi[0])
     ax.set_ylim(lo[1], hi[1])
     ax.set_xlabel("x [m]")
@@ -230,6 +246,11 @@ def main() -> None:
     ap.add_argument("--out", default=str(Path(__file__).resolve().parent))
     ap.add_argument("--tag", default="defaults")
     ap.add_argument("--no-tracking", action="store_true")
+    ap.add_argument(
+        "--starts",
+        default="",
+        help="robotdata1 scans to start global localization at, e.g. 100,300",
+    )
     a = ap.parse_args()
     from sievemcl import io
 
@@ -241,6 +262,7 @@ def main() -> None:
     kinds = [("robotdata1", "global"), ("robotdata3", "global")]
     if not a.no_tracking:
         kinds.insert(1, ("robotdata1", "tracking"))
+    kinds += [("robotdata1", f"global@{int(k)}") for k in a.starts.split(",") if k.strip()]
     jobs = [(log, kind, s, over, str(data)) for log, kind in kinds for s in seeds]
     t0 = time.perf_counter()
     with ProcessPoolExecutor(max_workers=a.jobs) as pool:
@@ -262,9 +284,10 @@ def main() -> None:
             "largest_step_once_converged_m",
             "scans_per_s",
             "real_time_factor",
+            "real_time_factor_cpu",
         ]
         if log == "robotdata1":
-            rm = [reference_metrics(r, ref) for r in runs]
+            rm = [reference_metrics(r, ref[_start(kind) :]) for r in runs]
             for row, m in zip(rows, rm, strict=True):
                 row.update({k: v for k, v in m.items() if not k.startswith("_")})
             good = np.concatenate(
@@ -294,12 +317,16 @@ def main() -> None:
         print()
         print(json.dumps({k: v for k, v in entry.items() if k != "per_seed"}, indent=1))
         print()
-        if kind == "global":
+        if kind.startswith("global"):
             title = f"{log}, global localization, {len(runs)} seeds"
+            if _start(kind):
+                title += f", from scan {_start(kind)}"
             if over:
                 title += f", {over}"
-            png = out / f"wean_{log}_{a.tag}.png"
-            draw(runs, ref if log == "robotdata1" else None, grid, title, png)
+            at = f"_from{_start(kind)}" if _start(kind) else ""
+            png = out / f"wean_{log}{at}_{a.tag}.png"
+            r_ref = ref[_start(kind) :] if log == "robotdata1" else None
+            draw(runs, r_ref, grid, title, png)
             print(f"figure: {png}\n")
     js = out / f"wean_{a.tag}.json"
     js.write_text(json.dumps(report, indent=1))
