@@ -39,7 +39,8 @@ def _localize_args(tmp_path: Path) -> list[str]:
     params = tmp_path / "amcl.yaml"
     params.write_text("min_particles: 100\nbogus_key: 1\n")
     args = ["localize", str(log), "--map", str(tmp_path / "room.yaml"), "--params", str(params)]
-    return [*args, "--out", str(tmp_path / "x.tum"), "--quiet"]
+    start = ["--pose", "2.0", "3.5", "0.0", "--pose-std", "0.1", "0.05"]
+    return [*args, *start, "--out", str(tmp_path / "x.tum"), "--quiet"]
 
 
 def test_warnings_print_one_clean_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

@@ -24,7 +24,7 @@ def scan() -> sievemcl.LaserScan:
 
 
 def localizer() -> sievemcl.Localizer:
-    loc = sievemcl.Localizer(grid(), sievemcl.Config(max_particles=500, seed=1))
+    loc = sievemcl.Localizer(grid(), sievemcl.Config(max_particles=500, min_particles=500, seed=1))
     loc.init_pose((2.0, 2.0, 0.0), np.diag([0.01, 0.01, 0.01]))
     return loc
 

@@ -20,7 +20,9 @@ def yaw_err(a, b):
 
 def test_tracking_on_a_figure8(run):
     # The beam model with the product rule (the paper's eqs. 10-13); amcl's initial covariance.
-    cfg = Config(laser_model_type="beam", combine="product", max_particles=1000, seed=1)
+    cfg = Config(
+        laser_model_type="beam", combine="product", max_particles=1000, min_particles=500, seed=1
+    )
     loc = Localizer(run.map, cfg)
     a = np.pi / 12
     loc.init_pose(tuple(run.true_poses[0]), np.diag([0.25, 0.25, a * a]))
@@ -39,9 +41,12 @@ def test_tracking_on_a_figure8(run):
 
 
 def test_estimate_and_state_api(run):
-    cfg = Config(max_particles=800, min_particles=200, seed=2)
+    # Resampling at every update (nav2's way), so the first one resamples.
+    cfg = Config(max_particles=800, min_particles=200, seed=2, selective_resampling=False)
     loc = Localizer(run.map, cfg)
-    assert loc.n_particles == 800  # global initialisation by default
+    # Global initialisation by default: global_particles_per_m2 over the free area.
+    free = float((np.asarray(run.map.data) == 0).sum()) * run.map.resolution**2
+    assert loc.n_particles == int(np.ceil(cfg.global_particles_per_m2 * free))
     loc.init_pose(tuple(run.true_poses[0]), np.diag([0.04, 0.04, 0.01]))
     est = loc.update(tuple(run.odom_poses[0]), run.scan(0))
     assert isinstance(est, Estimate)
@@ -144,7 +149,9 @@ def test_the_ray_caster_is_chosen_for_the_scans_range_and_says_why() -> None:
     data = np.zeros((60, 80), dtype=np.int8)
     data[0, :] = data[-1, :] = data[:, 0] = data[:, -1] = 100
     grid = sievemcl.OccupancyGrid(data, 0.05)
-    loc = sievemcl.Localizer(grid, sievemcl.Config(laser_model_type="beam", max_particles=500))
+    loc = sievemcl.Localizer(
+        grid, sievemcl.Config(laser_model_type="beam", max_particles=500, min_particles=500)
+    )
     assert loc.raycaster is None and loc.raycaster_choice is None
     assert loc.build_progress == (0, 0)
     loc.prepare(8.0)
@@ -156,8 +163,33 @@ def test_the_ray_caster_is_chosen_for_the_scans_range_and_says_why() -> None:
     if choice["method"] in ("lut", "cddt", "pcddt"):
         assert total > 0 and done == total
     # The likelihood field casts no rays: no caster, ever.
-    lf = sievemcl.Localizer(grid, sievemcl.Config(max_particles=500))
+    lf = sievemcl.Localizer(grid, sievemcl.Config(max_particles=500, min_particles=500))
     lf.prepare(8.0)
     assert lf.raycaster is None
     with pytest.raises(sievemcl.ArgumentError, match="range_max"):
         loc.prepare(float("nan"))
+
+
+def test_fit_of_the_estimate(run):
+    # paper-static: 8 obstacles are not in the map, so some end points miss it even at the truth.
+    t0 = tuple(run.true_poses[0])
+    loc = Localizer(run.map, Config(seed=5))
+    loc.init_pose(t0, np.diag([1e-4, 1e-4, 1e-6]))
+    est = loc.update(tuple(run.odom_poses[0]), run.scan(0))
+    assert 0.7 <= est.fit <= 1.0, est.fit
+    # 1.5 m off and turned: most end points miss the walls.
+    wrong = Localizer(run.map, Config(seed=5))
+    wrong.init_pose((t0[0] + 1.5, t0[1] - 1.0, t0[2] + 0.5), np.diag([1e-4, 1e-4, 1e-6]))
+    bad = wrong.update(tuple(run.odom_poses[0]), run.scan(0))
+    assert bad.fit < 0.4 and not bad.converged, bad.fit
+    # A scan of max-range readings only has nothing to fit.
+    s = run.scan(0)
+    empty = LaserScan(
+        np.full(len(s.ranges), s.range_max, np.float32),
+        s.angle_min,
+        s.angle_increment,
+        s.range_min,
+        s.range_max,
+    )
+    loc.force_update()
+    assert np.isnan(loc.update(tuple(run.odom_poses[0]), empty).fit)

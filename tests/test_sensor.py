@@ -127,14 +127,23 @@ def test_likelihood_field_closed_form() -> None:
     pose = (1.5, 2.5, math.pi / 2)
     p0 = 0.6 * math.exp(-0.125) + 0.08
     p1 = 0.6 * math.exp(-8.0) + 0.08
-    lf = LikelihoodFieldModel(z_hit=0.6, z_rand=0.4, sigma_hit=0.5, max_dist=2.0)
+    lf = LikelihoodFieldModel(
+        z_hit=0.6, z_rand=0.4, sigma_hit=0.5, max_dist=2.0, likelihood_field_distance="surface"
+    )
     ps = lf.beam_likelihoods(grid, pose, scan)
     assert ps[:3] == pytest.approx([p0, p1, p1], rel=1e-12)
     assert np.isnan(ps[3])
     ll, rays = lf.log_likelihood_with_rays(grid, np.array([pose]), scan)
     assert rays == 0
     assert ll[0] == pytest.approx(math.log(p0) + 2 * math.log(p1), rel=1e-6)
-    amcl = LikelihoodFieldModel(z_hit=0.6, z_rand=0.4, sigma_hit=0.5, max_dist=2.0, combine="amcl")
+    amcl = LikelihoodFieldModel(
+        z_hit=0.6,
+        z_rand=0.4,
+        sigma_hit=0.5,
+        max_dist=2.0,
+        combine="amcl",
+        likelihood_field_distance="surface",
+    )
     assert amcl.log_likelihood(grid, [pose], scan)[0] == pytest.approx(
         math.log(1 + p0**3 + 2 * p1**3), rel=1e-6
     )

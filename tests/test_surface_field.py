@@ -1,18 +1,20 @@
-"""The likelihood field measured to the obstacle surface (the default
-``likelihood_field_distance: surface``) against amcl's cell-centre field and the beam model, in
-the simulator's paper rooms: tracking error and bias, and global localization.
+"""The likelihood field measured to the obstacle surface (``likelihood_field_distance:
+surface``) against amcl's cell-centre field (the default) and the beam model, in the simulator's
+paper rooms: tracking error and bias, and global localization. The default stays amcl's field
+because the surface field fails on the Wean Hall map, built from range data
+(``docs/config.md``, deviation 8); these tests hold the surface field to issue 10's targets.
 
 Runs: figure-8 and C-shaped paths at 1 m/s (the paper's), ``DURATION`` s each, 5 simulator seeds
 per world and path, the localizer started at the true pose with a small covariance. 40 s covers
 2.2 laps of the figure-8 (17.8 m) and the whole C (17.7 m), its in-place turn and half the way
-back: every wall, obstacle and turn of the path is seen, with about 160 filter updates
-(``update_min_d`` 0.25 m) and 400 scans per run. The simulator's noise is small (odometry
+back: every wall, obstacle and turn of the path is seen, with 400 scans and as many filter
+updates per run (``update_min_d`` 0.05 m). The simulator's noise is small (odometry
 alphas 0.005/0.001, laser σ 0.01 m), so the five seeds differ little: the errors below are
 systematic, not luck, and a 5-run mean resolves differences of a few millimetres. Each
-localizer uses its ``Config`` defaults but for the model (seed 0, deterministic at any thread
-count), so a result changes only with the code.
+localizer uses its ``Config`` defaults but for the model and field (seed 0, deterministic at
+any thread count), so a result changes only with the code.
 
-Limits are the issue's targets (issue 10), not today's numbers. Where the default model misses
+Limits are the issue's targets (issue 10), not today's numbers. Where the surface field misses
 one, the case is marked ``xfail(strict=True)`` with the measured value: it documents the gap and
 fails the suite the day the gap closes, so that the marker goes.
 """
@@ -32,8 +34,9 @@ SEEDS = tuple(range(1, 6))
 WORLDS = ("paper-moving", "paper-static", "paper-empty")
 PATHS = ("figure8", "c-shape")
 MODELS = {
-    "surface": {},  # the default Config()
-    "cell_centre": {"likelihood_field_distance": "cell_centre"},
+    # The default Config() but for the field; the default field is amcl's `cell_centre`.
+    "surface": {"likelihood_field_distance": "surface"},
+    "cell_centre": {},
     "beam": {"laser_model_type": "beam", "raycast_method": "lut"},
 }
 # Initial covariance: 0.1 m, 0.05 rad standard deviations around the true pose.
@@ -74,40 +77,23 @@ def cases(xfail: dict[tuple[str, str], str]) -> list[object]:
     ]
 
 
-# Measured misses of the default model (means of the 5 runs; the table is in
-# docs/benchmarks/2026-12-14-surface-field.md). What is left is amcl's `1 + Σ p³` combination,
-# which the default `combine: auto` keeps for `likelihood_field`: with nav2's z_hit = z_rand =
-# 0.5 a beam's p lies in [0.06, 0.56], so a particle's weight spans at most a factor
-# (1 + 61 · 0.56³) / (1 + 61 · 0.06³) ≈ 10 over the 61 default beams: too flat to hold the pose
-# to the map's precision. With `combine: product` the same field tracks within 0.015 m in the
-# empty room; amcl's field with either rule stays 0.13-0.3 m off.
-ERROR_MISSES = {
-    ("paper-moving", "figure8"): "0.055 m > 0.05 m (combine=product: 0.014 m)",
-    ("paper-moving", "c-shape"): "0.057 m > 0.05 m (combine=product: 0.049 m)",
-    ("paper-static", "c-shape"): "0.060 m > 0.05 m (combine=product: 0.060 m; beam: 0.088 m)",
-    ("paper-empty", "figure8"): "0.047 m > 0.04 m (combine=product: 0.011 m)",
-}
-BIAS_MISSES = {
-    # The C's long straight legs: every model lags there (beam model −0.06 m).
-    ("paper-moving", "c-shape"): "−0.024 m (combine=product: +0.005 m; beam: −0.064 m)",
-    ("paper-static", "c-shape"): "−0.023 m (combine=product: −0.003 m; beam: −0.061 m)",
-}
-BEAM_MISSES = {
-    ("paper-moving", "figure8"): "0.055 m > 1.2 × 0.034 m (combine=product: 0.014 m)",
-    ("paper-static", "figure8"): "0.050 m > 1.2 × 0.038 m (combine=product: 0.042 m)",
-    ("paper-empty", "figure8"): "0.047 m > 1.2 × 0.027 m (combine=product: 0.011 m)",
-}
+# Measured misses of the surface field: none. Means of the 5 runs (2026-12-15): 0.012-0.020 m,
+# −0.001…+0.005 m along the heading; the beam model 0.014-0.026 m, amcl's field 0.18-0.24 m
+# (+0.08…+0.12 m). The table is in docs/benchmarks/2026-12-14-surface-field.md.
+ERROR_MISSES: dict[tuple[str, str], str] = {}
+BIAS_MISSES: dict[tuple[str, str], str] = {}
+BEAM_MISSES: dict[tuple[str, str], str] = {}
 
 
 @pytest.mark.parametrize(("world", "path"), cases(ERROR_MISSES))
-def test_default_model_tracks_within_the_target(world: str, path: str) -> None:
+def test_surface_field_tracks_within_the_target(world: str, path: str) -> None:
     errors, _ = tracking(world, path, "surface")
     limit = 0.04 if world == "paper-empty" else 0.05
     assert errors.mean() <= limit, errors
 
 
 @pytest.mark.parametrize(("world", "path"), cases(BIAS_MISSES))
-def test_default_model_has_no_forward_bias(world: str, path: str) -> None:
+def test_surface_field_has_no_forward_bias(world: str, path: str) -> None:
     # amcl's field leaves end points behind a wall's face free, which pulls the pose towards
     # the walls a forward-facing scanner sees: +0.06 to +0.09 m on the figure-8.
     _, forward = tracking(world, path, "surface")
@@ -130,7 +116,7 @@ def test_surface_within_20_percent_of_the_beam_model(world: str, path: str) -> N
 
 def test_global_localization_converges_at_least_as_often_as_cell_centre() -> None:
     # The paper room with its 8 unmodeled obstacles, 10 simulator and filter seeds, the
-    # default particle counts (500-2000), uniform start. Converged: within 0.3 m and 0.2 rad of
+    # default particle counts (2000-5000), uniform start. Converged: within 0.3 m and 0.2 rad of
     # the truth after 30 s (the room's near-symmetric wrong answer is 6 m away).
     def converged(model: dict[str, str], seed: int) -> bool:
         log = sim.simulate("paper-static", path="figure8", duration=30.0, seed=seed)
@@ -148,12 +134,18 @@ def test_global_localization_converges_at_least_as_often_as_cell_centre() -> Non
     assert surface >= centre and surface >= 9, (surface, centre)
 
 
-def test_scan_likelihood_peaks_at_the_true_pose_not_ahead_of_it() -> None:
+@pytest.mark.parametrize("tolerance", [0.0, 1.0])
+def test_scan_likelihood_peaks_at_the_true_pose_not_ahead_of_it(tolerance: float) -> None:
     # The field alone, without a filter: summed over 40 scans of the empty room (figure-8),
     # the product-rule log-likelihood of the pose shifted along the heading peaks within
-    # 1 cm of the truth (the field's sampling error is at most 1.8 cm and has no sign).
+    # 1 cm of the truth with the exact face distance (the field's sampling error is at most
+    # 1.8 cm and has no sign), and within a quarter cell (the default band's offset: one cell
+    # behind the face, half a cell in front) plus the 5 mm step of the shifts with the band.
     log = simulated("paper-empty", "figure8", 1)
-    model = LikelihoodFieldModel(combine="product")
+    limit = tolerance * log.map.resolution / 4 + 0.005 if tolerance else 0.01
+    model = LikelihoodFieldModel(
+        combine="product", likelihood_field_distance="surface", surface_tolerance=tolerance
+    )
     shifts = np.arange(-0.1, 0.1001, 0.005)
     total = np.zeros_like(shifts)
     for i in range(0, 400, 10):
@@ -163,4 +155,4 @@ def test_scan_likelihood_peaks_at_the_true_pose_not_ahead_of_it() -> None:
         )
         total += model.log_likelihood(log.map, poses, log.scan(i))
     profile = dict(zip(shifts.round(3), total.round(1), strict=True))
-    assert abs(shifts[np.argmax(total)]) <= 0.01, profile
+    assert abs(shifts[np.argmax(total)]) <= limit + 1e-9, profile

@@ -11,8 +11,9 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use sievemcl::config::NamedEnum;
 use sievemcl::sim::{
-    map_from_log as core_map_from_log, simulate as core_simulate, LaserConfig, MappingConfig,
-    Motion, MotionMode, Object, OdometryNoise, Path, PathMode, Shape, SimConfig, SimLog, World,
+    map_from_log as core_map_from_log, simulate as core_simulate, Kidnap, LaserConfig,
+    MappingConfig, Motion, MotionMode, Object, OdometryNoise, Path, PathMode, Shape, SimConfig,
+    SimLog, World,
 };
 use sievemcl::{Error, Pose2};
 
@@ -542,6 +543,8 @@ struct SimKwargs {
     laser_p_dropout: Option<f64>,
     laser_p_short: Option<f64>,
     laser_lambda_short: Option<f64>,
+    kidnap_time: Option<f64>,
+    kidnap_pose: Option<(f64, f64, f64)>,
 }
 
 /// The keyword names of `simulate`.
@@ -564,6 +567,8 @@ const SIM_KEYS: &[&str] = &[
     "laser_p_dropout",
     "laser_p_short",
     "laser_lambda_short",
+    "kidnap_time",
+    "kidnap_pose",
 ];
 
 /// `d[key]` as `T` if given; a value of the wrong type is a `ConfigError` naming the key.
@@ -598,10 +603,12 @@ impl SimKwargs {
             laser_p_dropout: opt(d, "laser_p_dropout")?,
             laser_p_short: opt(d, "laser_p_short")?,
             laser_lambda_short: opt(d, "laser_lambda_short")?,
+            kidnap_time: opt(d, "kidnap_time")?,
+            kidnap_pose: opt(d, "kidnap_pose")?,
         })
     }
 
-    fn config(self) -> SimConfig {
+    fn config(self) -> PyResult<SimConfig> {
         let d = SimConfig::default();
         let (dl, dof) = (d.laser, d.odometry);
         let blf = self.base_from_laser.map(|b| Pose2::new(b.0, b.1, b.2));
@@ -611,7 +618,7 @@ impl SimKwargs {
             alpha3: a.2,
             alpha4: a.3,
         });
-        SimConfig {
+        Ok(SimConfig {
             speed: self.speed.unwrap_or(d.speed),
             max_angular_speed: self.max_angular_speed.unwrap_or(d.max_angular_speed),
             lookahead: self.lookahead.unwrap_or(d.lookahead),
@@ -632,7 +639,17 @@ impl SimKwargs {
             },
             robot_radius: self.robot_radius.unwrap_or(d.robot_radius),
             map_resolution: self.map_resolution.unwrap_or(d.map_resolution),
-        }
+            kidnap: match (self.kidnap_time, self.kidnap_pose) {
+                (None, None) => d.kidnap,
+                (Some(time), Some(p)) => Some(Kidnap { time, pose: Pose2::new(p.0, p.1, p.2) }),
+                _ => {
+                    return Err(to_py(Error::config(
+                        "kidnap_pose",
+                        "kidnap_time and kidnap_pose go together",
+                    )))
+                }
+            },
+        })
     }
 }
 
@@ -661,6 +678,12 @@ fn sim_config_defaults(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
     d.set_item("laser_p_dropout", l.p_dropout)?;
     d.set_item("laser_p_short", l.p_short)?;
     d.set_item("laser_lambda_short", l.lambda_short)?;
+    let (kt, kp) = match c.kidnap {
+        Some(k) => (Some(k.time), Some((k.pose.x, k.pose.y, k.pose.yaw))),
+        None => (None, None),
+    };
+    d.set_item("kidnap_time", kt)?;
+    d.set_item("kidnap_pose", kp)?;
     Ok(d)
 }
 
@@ -691,7 +714,7 @@ fn simulate(
             SimKwargs::from_dict(d)?
         }
     };
-    let cfg = kw.config();
+    let cfg = kw.config()?;
     let w = world.inner.clone();
     let p = path.inner.clone();
     let log = py.detach(move || core_simulate(&w, &p, &cfg, duration, seed)).py()?;

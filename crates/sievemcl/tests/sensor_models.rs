@@ -235,7 +235,7 @@ fn likelihood_field_closed_form() {
 
 #[test]
 fn likelihood_field_surface_closed_form() {
-    // The default field: distance to the obstacle's faces, sampled at sub-cell centres (half a
+    // The surface field: distance to the obstacle's faces, sampled at sub-cell centres (half a
     // cell apart: (i + ½)/2 cells). Dot grid, 1 m cells: obstacle cell (4, 2) = [4, 5] × [2, 3];
     // its faces are x = 4, y = 2 and y = 3 (x = 5 is the grid border, no face).
     let grid = dot_grid();
@@ -244,6 +244,8 @@ fn likelihood_field_surface_closed_form() {
         z_rand: 0.4,
         sigma_hit: 0.5,
         max_dist: 2.0,
+        distance: FieldDistance::Surface,
+        surface_tolerance: 0.0,
         ..Default::default()
     };
     // Laser at (0.75, 2.25) facing +x (a sample centre's row); beams at 0 and π, range_max 5.
@@ -266,6 +268,18 @@ fn likelihood_field_surface_closed_form() {
     }
     assert!(close(lf.distance_at(3.75, 2.25), 0.25, 1e-12));
     assert!(close(lf.distance_at(4.75, 2.25), 0.25, 1e-12));
+    // The default band of one cell behind the face and half a cell in front: both end points
+    // lie in it (distance 0); one 0.75 in front is 0.25 from the band's edge. Quantised codes.
+    let banded = LikelihoodField::new(
+        &grid,
+        LikelihoodFieldParams { surface_tolerance: 1.0, ..params },
+        Combine::PRODUCT,
+    )
+    .unwrap();
+    let q = 2.0 / 131070.0;
+    assert!(banded.distance_at(3.75, 2.25) <= q && banded.distance_at(4.75, 2.25) <= q);
+    assert!(close(banded.distance_at(3.25, 2.25), 0.25, q));
+    assert!(close(banded.distance_at(0.25, 2.25), 2.0, q));
     let (x, y, yaw) = one_pose(base);
     let poses = PoseSlice { x: &x, y: &y, yaw: &yaw };
     // The per-sample table is f32: relative error ~6e-8 per term.

@@ -482,10 +482,13 @@ mod tests {
     }
 
     #[test]
-    fn defaults_validate_and_recovery_is_on() {
+    fn defaults_validate_and_recovery_is_fit_gated() {
         let c = Config::default();
         c.validate().unwrap();
-        assert!(c.recovery_enabled());
+        // Augmented MCL off (as nav2 and ROS 1), the fit-gated global reset on.
+        assert!(!c.recovery_enabled());
+        let fp = c.filter().unwrap();
+        assert!(fp.recovery_fit_threshold > 0.0 && fp.selective_resampling);
         let z = |c: &Config| [f(c, "z_hit"), f(c, "z_short"), f(c, "z_max"), f(c, "z_rand")];
         // The likelihood field reads z_hit and z_rand only; z_short and z_max report the
         // defaults of the model that reads them.

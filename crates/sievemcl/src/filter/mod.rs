@@ -5,10 +5,14 @@
 //! log-sum-exp), resample (systematic / KLD / recovery), estimate (clusters) — under the update
 //! policies of amcl: update only after `update_min_d` / `update_min_a` of odometry motion,
 //! resample every `resample_interval` updates, optionally only when the effective sample size
-//! drops below N/2.
+//! drops below a share of N. Beyond amcl: a global set sized to the map's free area, the scan
+//! fit of the estimate ([`FitScorer`]), and recovery by adding a global set when that fit stays
+//! low (`global.rs`).
 
 mod config;
 mod estimate;
+mod fit;
+mod global;
 mod init;
 mod kld;
 mod mcl;
@@ -19,13 +23,19 @@ pub mod rng;
 
 pub use config::{canonical_key, Config, ConfigReport, IGNORED_KEYS};
 pub use estimate::{
-    stats, ClusterEstimate, Estimator, PoseStats, CONVERGED_MAX_STDDEV,
-    CONVERGED_MIN_CLUSTER_WEIGHT,
+    stats, Alternative, ClusterEstimate, Estimator, PoseStats, ALTERNATIVE_MIN_DISTANCE,
+    CONVERGED_MAX_RIVAL_WEIGHT, CONVERGED_MAX_STDDEV, CONVERGED_MIN_CLUSTER_WEIGHT,
+    CONVERGED_MIN_FIT,
 };
+pub use fit::{FitScorer, FIT_TOLERANCE};
+pub use global::{global_particle_count, LostDetector, LOST_FIT_UPDATES, LOST_GLOBAL_MASS};
 pub use init::{covariance_factor, sample_gaussian, FreeSpaceSampler};
 pub use kld::{kld_sample_bound, BIN_XY, BIN_YAW};
 pub use mcl::{BuildProgress, Estimate, Mcl, MAX_ODOM_STEP};
-pub use params::{FilterParams, BYTES_PER_PARTICLE, MAX_PARTICLES};
+pub use params::{
+    FilterParams, BYTES_PER_PARTICLE, GLOBAL_MAX_PARTICLES, GLOBAL_PARTICLES_PER_M2, MAX_PARTICLES,
+    RECOVERY_FIT_THRESHOLD,
+};
 pub use particles::{ParticleSet, Reweight};
 pub use resample::{systematic_indices, AliasTable, ResampleOutcome, ResampleParams, Resampler};
 

@@ -3,9 +3,26 @@
 //!
 //! The distance of an end point to the map's obstacles is measured one of two ways
 //! ([`FieldDistance`], config key `likelihood_field_distance`): to the obstacle *surface*,
-//! signed, sub-cell ([`SurfaceDistanceField`](crate::map::SurfaceDistanceField), the default:
-//! a deliberate deviation from amcl), or amcl's and beluga's *cell-centre* distance
-//! ([`DistanceField`]), 0 inside obstacles.
+//! signed, sub-cell ([`SurfaceDistanceField`](crate::map::SurfaceDistanceField), ours), or
+//! amcl's and beluga's *cell-centre* distance ([`DistanceField`]), 0 inside obstacles (the
+//! default). Neither suits every map: on the simulator's rasterised rooms amcl's field tracks
+//! 0.18–0.24 m off, 0.08–0.12 m ahead of the truth, and the surface field 0.012–0.020 m, within
+//! 0.005 m of it along the heading; on the Wean Hall
+//! map, built from range data, the surface field settles 24 m off on `robotdata3` in every
+//! seed (band of one cell) where amcl's field agrees across seeds (`docs/config.md`,
+//! deviation 8).
+//!
+//! The surface distance can carry a band (`likelihood_field_surface_tolerance`, `t` cells of
+//! size `h`, default 0): with `s` the signed distance to the face (negative inside an obstacle),
+//! `d = max(0, −s − t·h)` behind the face and `d = max(0, s − t·h/2)` in front of it. A grid
+//! places a surface only to within a cell: a map built from range data marks the cell a beam
+//! ended in, so the surface lies anywhere up to a cell behind the face; a rasterised plan marks
+//! the cells whose centres are inside, so it lies within half a cell of the face. On the Wean
+//! Hall map (built from range data; 83 % of the end points at the reference poses of
+//! `robotdata1` lie in occupied cells, median depth 1.3 cells) a band of one cell takes global
+//! localization on `robotdata1` with the sieve from 0 to 0.96–1.00 of the scans right, but
+//! `robotdata3` still goes wrong; on the simulator's rooms it shifts the estimate about a quarter cell
+//! ahead.
 
 use std::sync::{Arc, Mutex};
 
@@ -29,15 +46,19 @@ use crate::map::{
 /// obstacles (config key `likelihood_field_distance`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
 pub enum FieldDistance {
-    /// `surface` (default): `d = |s|`, the distance to the obstacle surface in front of it and
-    /// the depth behind it, sampled at half the cell size
+    /// `surface`: `d = |s|` less the surface band, the distance to the obstacle surface in
+    /// front of it and the depth behind it, sampled at half the cell size
     /// ([`SurfaceDistanceField`](crate::map::SurfaceDistanceField): worst-case error
-    /// 0.354 × resolution). End points past a wall cost what end points short of it cost.
-    #[default]
+    /// 0.354 × resolution). End points past a wall cost what end points short of it cost. For
+    /// maps rasterised from geometry (plans, the simulator's worlds), where amcl's field pulls
+    /// the pose towards the walls the scanner faces.
     Surface,
-    /// `cell_centre`: amcl's and beluga's field, from the end point's cell centre to the
-    /// nearest obstacle cell centre ([`DistanceField`]); 0 anywhere inside an obstacle, so end
-    /// points past a wall surface cost nothing. For parity with amcl.
+    /// `cell_centre` (default): amcl's and beluga's field, from the end point's cell centre to
+    /// the nearest obstacle cell centre ([`DistanceField`]); 0 anywhere inside an obstacle, so
+    /// end points past a wall surface cost nothing. Maps built from range data hold most end
+    /// points inside their occupied cells, where this costs nothing and `surface` costs the
+    /// depth.
+    #[default]
     CellCentre,
 }
 
@@ -78,14 +99,25 @@ crate::params! {
         /// The hit Gaussian carries its normaliser 1/(σ√(2π)) (Thrun table 6.3: true; amcl:
         /// false, see its "should have a normalization" note); ours.
         normalize_gaussian: bool = false => crate::config::Key::new("normalize_gaussian"),
-        /// How an end point's distance to the obstacles is measured (ours): `surface` to the
-        /// obstacle surface, sub-cell, the depth behind it penalised as the gap in front;
-        /// `cell_centre` amcl's cell-centre to obstacle-centre distance, 0 inside obstacles
-        /// (biased towards the walls the scanner faces). A deliberate deviation from amcl.
-        distance: FieldDistance = FieldDistance::Surface
+        /// How an end point's distance to the obstacles is measured: `cell_centre` (default)
+        /// amcl's cell-centre to obstacle-centre distance, 0 inside obstacles, right for maps
+        /// built from range data but biased towards the walls the scanner faces on rasterised
+        /// ones; `surface` (ours) to the obstacle surface, sub-cell, the depth behind it
+        /// penalised as the gap in front, for maps rasterised from geometry (plans, the
+        /// simulator's worlds).
+        distance: FieldDistance = FieldDistance::CellCentre
             => crate::config::Key::new("likelihood_field_distance").aliases(&["distance"])
-                .nav2("`cell_centre`, amcl's field")
                 .choices(<FieldDistance as crate::config::NamedEnum>::choices),
+        /// The surface band [cells] (ours; `surface` only): end points up to this many cells
+        /// behind an obstacle face, or half as many in front of it, count as on the surface
+        /// (distance 0), the rest are measured from the band's edges. A map places a surface
+        /// only to within its cells: a map built from range data marks the cell a beam ended
+        /// in (the surface anywhere in it, behind the face), a rasterised plan marks the cells
+        /// whose centres are inside (the surface within half a cell of the face). 0 (default)
+        /// is the exact distance to the face, unbiased on rasterised maps; 1 shifts the
+        /// estimate there by about a quarter cell.
+        surface_tolerance: f64 = 0.0 => crate::config::Key::new("likelihood_field_surface_tolerance")
+            .aliases(&["surface_tolerance"]).unit("cells").closed(0.0, 16.0),
     }
 }
 
@@ -153,6 +185,7 @@ impl Field {
         max_dist: f64,
         unknown_is_obstacle: bool,
         distance: FieldDistance,
+        surface_tolerance: f64,
     ) -> Result<Self> {
         let (width, height, resolution, dist) = match distance {
             FieldDistance::CellCentre => {
@@ -177,21 +210,27 @@ impl Field {
                 let k = SAMPLES_PER_CELL;
                 let lattice_step = surface_lattice_step(grid.resolution());
                 let far = FAR_CODE as f64;
+                // The band around the obstacle face in which the map cannot place the surface
+                // (module doc): `t` cells behind the face, `t/2` in front of it.
+                let behind = surface_tolerance * grid.resolution();
+                let front = 0.5 * behind;
                 // Squared lattice distances below the cap are integers below (cap / step)²; a
                 // margin of one keeps them off FAR_CODE whatever the rounding of that bound.
-                let code = if (max_dist / lattice_step).powi(2) < far - 1.0 {
+                let code = if behind == 0.0 && (max_dist / lattice_step).powi(2) < far - 1.0 {
                     SurfaceCode::Exact { lattice_step }
                 } else {
                     SurfaceCode::Quantised
                 };
                 let mut codes = vec![0u16; n];
-                fill_surface_samples(grid, unknown_is_obstacle, max_dist, &mut codes, |d2, _| {
+                let cap = max_dist + behind;
+                fill_surface_samples(grid, unknown_is_obstacle, cap, &mut codes, |d2, inside| {
                     match (d2, code) {
                         (SURFACE_BEYOND_CAP, _) => FAR_CODE,
                         // d2 < (max_dist / lattice_step)² < 65534: fits, below FAR_CODE.
                         (_, SurfaceCode::Exact { .. }) => d2 as u16,
                         (_, SurfaceCode::Quantised) => {
-                            let d = (d2 as f64).sqrt() * lattice_step;
+                            let band = if inside { behind } else { front };
+                            let d = ((d2 as f64).sqrt() * lattice_step - band).max(0.0);
                             (d / max_dist * far).round().min(far) as u16
                         }
                     }
@@ -535,7 +574,13 @@ impl LikelihoodField {
     ) -> Result<Self> {
         params.validate()?;
         combine.validate()?;
-        let field = Field::new(grid, params.max_dist, params.unknown_is_obstacle, params.distance)?;
+        let field = Field::new(
+            grid,
+            params.max_dist,
+            params.unknown_is_obstacle,
+            params.distance,
+            params.surface_tolerance,
+        )?;
         Ok(LikelihoodField { params, combine, field, table: Mutex::new(None) })
     }
 
@@ -945,21 +990,31 @@ mod tests {
                 _ => 0,
             })
             .collect();
-        // 0.05 m: max_dist 2 m is 160 lattice steps, 160² < 65534: exact codes. 0.004 m: 2000
-        // steps: quantised codes, within max_dist / 131070.
-        for (res, tol) in [(0.05, 1e-6), (0.004, 2.0 / 131070.0 + 1e-6)] {
+        // 0.05 m: max_dist 2 m is 160 lattice steps, 160² < 65534: exact codes without a
+        // surface band. 0.004 m, or a band: quantised codes, within max_dist / 131070.
+        let quantised = 2.0 / 131070.0 + 1e-6;
+        for (res, band, tol) in [(0.05, 0.0, 1e-6), (0.004, 0.0, quantised), (0.05, 1.0, quantised)]
+        {
             let grid =
                 OccupancyGrid::new(w, h, res, Pose2::new(-1.0, 0.5, 0.3), data.clone()).unwrap();
-            let params = LikelihoodFieldParams::default();
+            let params = LikelihoodFieldParams {
+                distance: FieldDistance::Surface,
+                surface_tolerance: band,
+                ..LikelihoodFieldParams::default()
+            };
             let lf = LikelihoodField::new(&grid, params, Combine::PRODUCT).unwrap();
-            let sdf = SurfaceDistanceField::new(&grid, false, params.max_dist).unwrap();
+            let sdf = SurfaceDistanceField::new(&grid, false, params.max_dist + res).unwrap();
             let mut near = 0;
             for _ in 0..5000 {
                 // Points over and around the map (rotated origin).
                 let (gx, gy) = (r() * 1.2 - 0.1, r() * 1.2 - 0.1);
                 let (x, y) = grid.grid_to_world(gx * w as f64, gy * h as f64);
                 let got = lf.distance_at(x, y);
-                let want = sdf.at(x, y).map_or(params.max_dist, |s| s.abs() as f64);
+                // The band: `band` cells behind the face (s < 0), half as many in front.
+                let want = sdf.at(x, y).map_or(params.max_dist, |s| {
+                    let edge = if s < 0.0 { band * res } else { 0.5 * band * res };
+                    (s.abs() as f64 - edge).max(0.0).min(params.max_dist)
+                });
                 assert!((got - want).abs() <= tol, "res {res} ({x}, {y}): {got} vs {want}");
                 near += usize::from(want < 0.5);
             }
