@@ -250,6 +250,7 @@ impl Key {
             2147483647.0 => "2³¹−1".to_string(),
             4294967295.0 => "2³²−1".to_string(),
             1e9 => "10⁹".to_string(),
+            1e6 => "10⁶".to_string(),
             _ => format!("{x}"),
         };
         match (self.lo, self.hi) {

@@ -283,6 +283,19 @@ impl Mcl {
             ));
         }
         let l = covariance_factor(&cov)?;
+        // A spread beyond any map only puts particles where no map is, and at 10¹⁵⁰ m the
+        // estimate's covariance overflowed.
+        let max_var = OccupancyGrid::MAX_COORDINATE * OccupancyGrid::MAX_COORDINATE;
+        if let Some(v) = [cov[0][0], cov[1][1]].into_iter().find(|&v| v > max_var) {
+            return Err(Error::arg(
+                "cov",
+                format!(
+                    "a position variance of {v:e} m² spreads the particles beyond any map (at \
+                     most {max_var:e} m², a standard deviation of {:e} m)",
+                    OccupancyGrid::MAX_COORDINATE
+                ),
+            ));
+        }
         let mean = Pose2::new(map_from_base.x, map_from_base.y, map_from_base.yaw);
         self.reinitialise(|_, rng, x, y, yaw| sample_gaussian(&mean, &l, x, y, yaw, rng));
         Ok(())

@@ -36,6 +36,15 @@ impl OccupancyGrid {
     pub const OCCUPIED_MIN: i8 = 65;
     /// Values at or below this (and ≥ 0) are free [percent].
     pub const FREE_MAX: i8 = 25;
+    /// Largest |x| or |y| [m] of any corner of a grid: 10⁹ m (a million km), beyond any robot's
+    /// world yet far inside f64's range, so that squared distances and particle covariances
+    /// (≤ 10¹⁸ m² and a little more after motion noise) never overflow. A resolution of 10³⁰⁰
+    /// m, or an origin at 10³⁰⁸ m, made the estimate's covariance infinite (issue 15).
+    pub const MAX_COORDINATE: f64 = 1e9;
+    /// Most cells [`filled`](Self::filled) allocates (2²⁷, 128 MiB of cells, as the map_server
+    /// loader's limit): larger sizes are refused with the bytes they need, not a failed
+    /// allocation.
+    pub const MAX_FILLED_CELLS: usize = 1 << 27;
 
     /// A grid of `width × height` cells of side `resolution` [m] (> 0), whose cell (0, 0)
     /// lower-left corner sits at the map pose `origin`. `data` is row-major, row 0 at the bottom,
@@ -71,6 +80,33 @@ impl OccupancyGrid {
         if !origin.is_finite() {
             return Err(Error::map("origin", format!("must be finite, got {origin:?}")));
         }
+        let origin = Pose2::new(origin.x, origin.y, origin.yaw);
+        let (sin_yaw, cos_yaw) = origin.yaw.sin_cos();
+        let (sx, sy) = (width as f64 * resolution, height as f64 * resolution);
+        let far = [(0.0, 0.0), (sx, 0.0), (0.0, sy), (sx, sy)]
+            .iter()
+            .map(|&(gx, gy)| {
+                let x = origin.x + cos_yaw * gx - sin_yaw * gy;
+                let y = origin.y + sin_yaw * gx + cos_yaw * gy;
+                x.abs().max(y.abs())
+            })
+            .fold(0.0_f64, f64::max);
+        if !(far <= Self::MAX_COORDINATE) {
+            let field = if origin.x.abs().max(origin.y.abs()) > Self::MAX_COORDINATE {
+                "origin"
+            } else {
+                "resolution"
+            };
+            return Err(Error::map(
+                field,
+                format!(
+                    "a {width}×{height}-cell grid of {resolution} m at origin ({}, {}) reaches                      {far:e} m from (0, 0); every corner must lie within {:e} m",
+                    origin.x,
+                    origin.y,
+                    Self::MAX_COORDINATE
+                ),
+            ));
+        }
         if let Some((i, v)) = data.iter().enumerate().find(|(_, v)| !(-1..=100).contains(*v)) {
             return Err(Error::map(
                 "data",
@@ -81,8 +117,6 @@ impl OccupancyGrid {
                 ),
             ));
         }
-        let origin = Pose2::new(origin.x, origin.y, origin.yaw);
-        let (sin_yaw, cos_yaw) = origin.yaw.sin_cos();
         Ok(OccupancyGrid { width, height, resolution, origin, data, cos_yaw, sin_yaw })
     }
 
@@ -94,8 +128,18 @@ impl OccupancyGrid {
         origin: Pose2,
         value: i8,
     ) -> Result<Self> {
-        let n =
-            width.checked_mul(height).ok_or_else(|| Error::map("data", "grid size overflows"))?;
+        let n = width.checked_mul(height).filter(|&n| n <= Self::MAX_FILLED_CELLS).ok_or_else(
+            || {
+                Error::map(
+                    "data",
+                    format!(
+                        "a {width}×{height}-cell grid would need {} bytes; at most {} cells",
+                        (width as u128) * (height as u128),
+                        Self::MAX_FILLED_CELLS
+                    ),
+                )
+            },
+        )?;
         Self::new(width, height, resolution, origin, vec![value; n])
     }
 

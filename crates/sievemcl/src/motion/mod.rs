@@ -135,23 +135,23 @@ crate::params! {
         check = crate::config::no_check;
         /// Rotation noise from rotation.
         alpha1: f64 = 0.2 => crate::config::Key::new("alpha1").aliases(&["odom_alpha1"])
-            .ros1_named("odom_alpha1", "0.2").unit("rad²/rad²").at_least(0.0)
+            .ros1_named("odom_alpha1", "0.2").unit("rad²/rad²").closed(0.0, MAX_NOISE)
             .group(crate::config::Group::Motion),
         /// Rotation noise from translation.
         alpha2: f64 = 0.2 => crate::config::Key::new("alpha2").aliases(&["odom_alpha2"])
-            .ros1_named("odom_alpha2", "0.2").unit("rad²/m²").at_least(0.0)
+            .ros1_named("odom_alpha2", "0.2").unit("rad²/m²").closed(0.0, MAX_NOISE)
             .group(crate::config::Group::Motion),
         /// Translation noise from translation.
         alpha3: f64 = 0.2 => crate::config::Key::new("alpha3").aliases(&["odom_alpha3"])
-            .ros1_named("odom_alpha3", "0.2").unit("m²/m²").at_least(0.0)
+            .ros1_named("odom_alpha3", "0.2").unit("m²/m²").closed(0.0, MAX_NOISE)
             .group(crate::config::Group::Motion),
         /// Translation noise from rotation.
         alpha4: f64 = 0.2 => crate::config::Key::new("alpha4").aliases(&["odom_alpha4"])
-            .ros1_named("odom_alpha4", "0.2").unit("m²/rad²").at_least(0.0)
+            .ros1_named("odom_alpha4", "0.2").unit("m²/rad²").closed(0.0, MAX_NOISE)
             .group(crate::config::Group::Motion),
         /// Strafe noise from translation (omnidirectional models only).
         alpha5: f64 = 0.2 => crate::config::Key::new("alpha5").aliases(&["odom_alpha5"])
-            .ros1_named("odom_alpha5", "0.2").unit("m²/m²").at_least(0.0)
+            .ros1_named("odom_alpha5", "0.2").unit("m²/m²").closed(0.0, MAX_NOISE)
             .group(crate::config::Group::Motion),
     }
 }
@@ -163,12 +163,19 @@ impl OdometryNoise {
     }
 }
 
-/// Checks that every noise parameter is finite and ≥ 0; `names` are the parameter names used in
-/// the error (nav2 spelling).
+/// Largest value of any motion noise parameter (the `alpha`s, the stationary model's standard
+/// deviations): 10⁶. Far above any robot's (amcl's defaults are 0.2, a badly calibrated robot's
+/// about 1), and low enough that a noise draw (standard deviation ≤ 10³ × the odometry step of at
+/// most [`crate::filter::MAX_ODOM_STEP`], or 10⁶ m) can neither overflow nor push the particle
+/// covariance to infinity. At 10³⁰⁸ the draws overflowed and the estimate became NaN (issue 15).
+pub const MAX_NOISE: f64 = 1e6;
+
+/// Checks that every noise parameter is finite, ≥ 0 and ≤ [`MAX_NOISE`]; `names` are the
+/// parameter names used in the error (nav2 spelling).
 pub(crate) fn check_alphas(alphas: &[f64], names: &[&str]) -> Result<()> {
     for (a, name) in alphas.iter().zip(names) {
-        if !(a.is_finite() && *a >= 0.0) {
-            return Err(Error::config(*name, format!("must be finite and >= 0, got {a}")));
+        if !(a.is_finite() && (0.0..=MAX_NOISE).contains(a)) {
+            return Err(Error::config(*name, format!("must be in [0, 10⁶], got {a}")));
         }
     }
     Ok(())

@@ -40,7 +40,7 @@ pub struct Omnidirectional {
 }
 
 impl Omnidirectional {
-    /// A model with noise parameters `[α1, …, α5]` (each finite and ≥ 0).
+    /// A model with noise parameters `[α1, …, α5]` (each finite, in [0, [`super::MAX_NOISE`]]).
     pub fn new(alphas: [f64; 5], noise: NoiseForm, layout: OmniAlphaLayout) -> Result<Self> {
         check_alphas(&alphas, &["alpha1", "alpha2", "alpha3", "alpha4", "alpha5"])?;
         Ok(Omnidirectional { alphas, noise, layout })

@@ -17,14 +17,14 @@ pub struct Stationary {
 }
 
 impl Stationary {
-    /// A model with the given diffusion standard deviations (finite, ≥ 0).
+    /// A model with the given diffusion standard deviations (finite, in [0, [`super::MAX_NOISE`]]).
     pub fn new(translation_stddev: f64, rotation_stddev: f64) -> Result<Self> {
         for (v, key) in [
             (translation_stddev, "stationary_translation_stddev"),
             (rotation_stddev, "stationary_rotation_stddev"),
         ] {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(Error::config(key, format!("must be finite and >= 0, got {v}")));
+            if !(v.is_finite() && (0.0..=super::MAX_NOISE).contains(&v)) {
+                return Err(Error::config(key, format!("must be in [0, 10⁶], got {v}")));
             }
         }
         Ok(Stationary { translation_stddev, rotation_stddev })
@@ -68,11 +68,11 @@ crate::params! {
         check = crate::config::no_check;
         /// Diffusion of the `stationary` model in x and y.
         stationary_translation_stddev: f64 = 0.02
-            => crate::config::Key::new("stationary_translation_stddev").unit("m").at_least(0.0)
+            => crate::config::Key::new("stationary_translation_stddev").unit("m").closed(0.0, super::MAX_NOISE)
                 .group(crate::config::Group::Motion),
         /// Diffusion of the `stationary` model in yaw.
         stationary_rotation_stddev: f64 = 0.02
-            => crate::config::Key::new("stationary_rotation_stddev").unit("rad").at_least(0.0)
+            => crate::config::Key::new("stationary_rotation_stddev").unit("rad").closed(0.0, super::MAX_NOISE)
                 .group(crate::config::Group::Motion),
     }
 }

@@ -146,7 +146,10 @@ pub fn map_from_log(log: &SimLog, config: &MappingConfig, seed: u64) -> Result<O
             let end = template.world_to_cell(ox + c * length, oy + s * length);
             // Free along the beam up to (not into) the end cell; each cell counted once.
             let mut last = (i64::MIN, i64::MIN);
-            let n = (length / step).ceil() as usize;
+            // Past the grid's farthest corner every cell is off the map: the walk stops there
+            // (a max_range_free and range_max of 10³⁰⁰ m made it run for ever).
+            let walk = length.min(farthest_corner(template, ox, oy) + res);
+            let n = (walk / step).ceil() as usize;
             for j in 0..n {
                 let t = j as f64 * step;
                 let cell = template.world_to_cell(ox + c * t, oy + s * t);
@@ -179,6 +182,19 @@ pub fn map_from_log(log: &SimLog, config: &MappingConfig, seed: u64) -> Result<O
         })
         .collect();
     OccupancyGrid::new(w, h, res, template.origin(), data)
+}
+
+/// Distance [m] from the map point `(x, y)` to the farthest corner of `grid`.
+fn farthest_corner(grid: &OccupancyGrid, x: f64, y: f64) -> f64 {
+    let (w, h) =
+        (grid.width() as f64 * grid.resolution(), grid.height() as f64 * grid.resolution());
+    [(0.0, 0.0), (w, 0.0), (0.0, h), (w, h)]
+        .iter()
+        .map(|&(gx, gy)| {
+            let (cx, cy) = grid.origin().transform_point(gx, gy);
+            (cx - x).hypot(cy - y)
+        })
+        .fold(0.0, f64::max)
 }
 
 #[cfg(test)]

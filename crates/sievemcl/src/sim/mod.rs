@@ -236,10 +236,62 @@ fn integrate(p: &Pose2, v: f64, w: f64, dt: f64) -> Pose2 {
     p.compose(&Pose2::new(dx, dy, dth))
 }
 
+/// Most bytes the arrays of one [`SimLog`] may take (2 GiB; the Python bindings copy them once
+/// more): `duration` × the rates × the beams would otherwise size an allocation without limit.
+pub const MAX_LOG_BYTES: u64 = 2 << 30;
+
+/// Most control steps of one run (10¹⁰, about a minute of integration here): bounds the time a
+/// run takes where `control_rate` × `duration` is huge and the log itself small.
+pub const MAX_CONTROL_STEPS: f64 = 1e10;
+
+/// `(scans, odometry samples)` of a run, refused with [`Error::Config`] naming `duration` and
+/// the bytes when the log would exceed [`MAX_LOG_BYTES`] or the run [`MAX_CONTROL_STEPS`].
+fn log_size(
+    config: &SimConfig,
+    duration: f64,
+    per_odom: usize,
+    per_scan: usize,
+    n_obj: usize,
+) -> Result<(usize, usize)> {
+    let scans = (duration * config.scan_rate + 1e-9).floor() + 1.0;
+    let odoms = (scans - 1.0) * per_scan as f64 + 1.0;
+    // Per scan: ranges (f32), time, odometry and true poses, object positions; per odometry
+    // sample: time, odometry and true poses.
+    let per_scan_bytes = 4.0 * config.laser.beams as f64 + 8.0 + 48.0 + 16.0 * n_obj as f64;
+    let bytes = scans * per_scan_bytes + odoms * 56.0;
+    if !(bytes <= MAX_LOG_BYTES as f64) {
+        return Err(Error::config_value(
+            "duration",
+            format!(
+                "{duration} s at {} Hz is {scans:.0} scans of {} beams, a log of {bytes:.3e} \
+                 bytes; at most {MAX_LOG_BYTES} bytes (shorten the run or lower scan_rate, \
+                 odom_rate or laser_beams)",
+                config.scan_rate, config.laser.beams
+            ),
+            duration.to_string(),
+        ));
+    }
+    let steps = (odoms - 1.0) * per_odom as f64;
+    if !(steps <= MAX_CONTROL_STEPS) {
+        return Err(Error::config_value(
+            "duration",
+            format!(
+                "{duration} s at control_rate {} Hz is {steps:.3e} control steps; at most \
+                 {MAX_CONTROL_STEPS:e} (shorten the run or lower control_rate)",
+                config.control_rate
+            ),
+            duration.to_string(),
+        ));
+    }
+    Ok((scans as usize, odoms as usize))
+}
+
 /// Simulates `duration` [s] (≥ 0) of the robot following `path` in `world`, seeded by `seed`.
 ///
-/// Errors: invalid configuration (the field is named); the robot's footprint overlapping an
-/// object at a scan time (`Error::World` naming the object, or `base_map`).
+/// Errors: invalid configuration (the field is named); a log over [`MAX_LOG_BYTES`] or a run
+/// over [`MAX_CONTROL_STEPS`] (`Error::Config` on `duration`, with the bytes); the robot's
+/// footprint overlapping an object at a scan time (`Error::World` naming the object, or
+/// `base_map`).
 pub fn simulate(
     world: &World,
     path: &Path,
@@ -251,12 +303,11 @@ pub fn simulate(
     if !(duration.is_finite() && duration >= 0.0) {
         return Err(Error::arg("duration", format!("must be finite and >= 0, got {duration}")));
     }
-    let map = world.rasterize(config.map_resolution)?;
-    let dt = 1.0 / config.control_rate;
-    let n_scans = (duration * config.scan_rate + 1e-9).floor() as usize + 1;
-    let n_odom = (n_scans - 1) * per_scan + 1;
     let beams = config.laser.beams;
     let n_obj = world.objects().len();
+    let (n_scans, n_odom) = log_size(config, duration, per_odom, per_scan, n_obj)?;
+    let map = world.rasterize(config.map_resolution)?;
+    let dt = 1.0 / config.control_rate;
 
     let mut log = SimLog {
         times: Vec::with_capacity(n_scans),

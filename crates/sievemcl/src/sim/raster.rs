@@ -59,9 +59,21 @@ impl World {
                 (Pose2::new(x0, y0, 0.0), w.max(1), h.max(1))
             }
         };
-        let cells = width.checked_mul(height).filter(|&n| n <= 1 << 28).ok_or_else(|| {
-            Error::config("map_resolution", format!("{width}×{height} cells is too many"))
-        })?;
+        let cells = width
+            .checked_mul(height)
+            .filter(|&n| n <= OccupancyGrid::MAX_FILLED_CELLS)
+            .ok_or_else(|| {
+                Error::config_value(
+                    "map_resolution",
+                    format!(
+                        "a {width}×{height}-cell map at {resolution} m would need {} bytes; at \
+                             most {} cells (raise map_resolution)",
+                        width as u128 * height as u128,
+                        OccupancyGrid::MAX_FILLED_CELLS
+                    ),
+                    resolution.to_string(),
+                )
+            })?;
         let mut grid = OccupancyGrid::filled(width, height, resolution, origin, 0)?;
         let mut data = vec![0i8; cells];
         let modeled_solids: Vec<Solid> =

@@ -49,14 +49,26 @@ impl Default for LaserConfig {
 }
 
 impl LaserConfig {
+    /// Most beams a simulated scan may have (2²⁰, 4 MiB a scan): a hundred times a real
+    /// scanner's count, and a bound on the memory one scan sizes.
+    pub const MAX_BEAMS: usize = 1 << 20;
+
     /// Validates every field (errors name it as `laser.<field>`).
     pub fn validate(&self) -> Result<()> {
         let e = |k: &str, r: String| Error::config(format!("laser.{k}"), r);
         if !(self.fov.is_finite() && self.fov > 0.0 && self.fov <= std::f64::consts::TAU + 1e-12) {
             return Err(e("fov", format!("must be in (0, 2π] rad, got {}", self.fov)));
         }
-        if self.beams == 0 {
-            return Err(e("beams", "must be >= 1".into()));
+        if self.beams == 0 || self.beams > Self::MAX_BEAMS {
+            return Err(e(
+                "beams",
+                format!(
+                    "must be in [1, {}], got {} ({} bytes a scan)",
+                    Self::MAX_BEAMS,
+                    self.beams,
+                    self.beams as u128 * 4
+                ),
+            ));
         }
         if !(self.range_min.is_finite() && self.range_min >= 0.0) {
             return Err(e("range_min", format!("must be finite and >= 0, got {}", self.range_min)));
@@ -182,10 +194,10 @@ impl OdometryNoise {
     /// Validates the alphas (errors name `odom_alphaN`).
     pub fn validate(&self) -> Result<()> {
         for (i, a) in [self.alpha1, self.alpha2, self.alpha3, self.alpha4].iter().enumerate() {
-            if !(a.is_finite() && *a >= 0.0) {
+            if !(a.is_finite() && (0.0..=crate::motion::MAX_NOISE).contains(a)) {
                 return Err(Error::config(
                     format!("odom_alpha{}", i + 1),
-                    format!("must be finite and >= 0, got {a}"),
+                    format!("must be in [0, 10⁶], got {a}"),
                 ));
             }
         }
