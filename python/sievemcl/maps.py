@@ -28,7 +28,6 @@ from __future__ import annotations
 import math
 import os
 import warnings
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -69,13 +68,17 @@ class OccupancyGrid(_core.OccupancyGrid):
         image_path = Path(meta["image"])
         if not image_path.is_absolute():
             image_path = yaml_path.parent / image_path
-        data = load_image(
-            image_path,
-            negate=meta["negate"],
-            occupied_thresh=meta["occupied_thresh"],
-            free_thresh=meta["free_thresh"],
-            mode=meta["mode"],
-        )
+        try:
+            data = load_image(
+                image_path,
+                negate=meta["negate"],
+                occupied_thresh=meta["occupied_thresh"],
+                free_thresh=meta["free_thresh"],
+                mode=meta["mode"],
+            )
+        except MapError as exc:
+            # The image's errors name the image; the user named the YAML file.
+            raise MapError(f"{yaml_path}: {exc}") from None
         try:
             return cls(data, meta["resolution"], meta["origin"])
         except MapError as exc:
@@ -125,8 +128,8 @@ class OccupancyGrid(_core.OccupancyGrid):
         }
         import yaml
 
-        _atomic_write(image_path, write_image)
-        _atomic_write(
+        atomic_write(image_path, write_image)
+        atomic_write(
             yaml_path, lambda f: f.write(yaml.safe_dump(meta, sort_keys=False).encode("utf-8"))
         )
         return image_path
@@ -149,12 +152,6 @@ class OccupancyGrid(_core.OccupancyGrid):
         """Map-frame centres [m] of cells ``(col, row)``: (N, 2) int → (N, 2) float64."""
         g = (np.asarray(cells, dtype=np.float64).reshape(-1, 2) + 0.5) * self.resolution
         return se2.transform_points(self.origin, g)
-
-
-def _atomic_write(path: Path, write: Callable[[Any], None]) -> None:
-    """Writes ``path`` safely (:func:`sievemcl.files.atomic_write`: atomic for regular files,
-    through symlinks, directly to FIFOs and devices)."""
-    atomic_write(path, write)
 
 
 #: The most cells a map image may have (2²⁷ ≈ 134 M: 16 384 × 8 192, a 820 × 410 m building at

@@ -78,7 +78,12 @@ pub fn to_value(v: &Bound<'_, PyAny>) -> Option<ConfigValue> {
         return v.extract::<bool>().ok().map(ConfigValue::Bool);
     }
     if v.is_instance_of::<PyInt>() {
-        return v.extract::<i64>().ok().map(ConfigValue::Int);
+        // Past i64 (a seed up to 2^64 − 1, or a count far out of range): its decimal text,
+        // which the core reads as an integer and checks against the key's range.
+        return match v.extract::<i64>() {
+            Ok(i) => Some(ConfigValue::Int(i)),
+            Err(_) => v.str().ok().map(|s| ConfigValue::Str(s.to_string())),
+        };
     }
     if v.is_instance_of::<PyFloat>() {
         return v.extract::<f64>().ok().map(ConfigValue::Float);

@@ -14,6 +14,8 @@ import sys
 from dataclasses import asdict
 from pathlib import Path
 
+from sievemcl.files import write_text
+
 
 def run(args: argparse.Namespace) -> int:
     """Runs the ``bench`` subcommand."""
@@ -50,7 +52,7 @@ def run(args: argparse.Namespace) -> int:
     print(format_table(rows))
     print(f"Likelihood-field reference: {LF_REFERENCE}.")
     if args.json is not None:
-        Path(args.json).write_text(json.dumps([asdict(r) for r in rows], indent=1))
+        write_text(Path(args.json), json.dumps([asdict(r) for r in rows], indent=1))
     return 0
 
 

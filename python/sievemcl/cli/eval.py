@@ -15,6 +15,7 @@ import math
 from pathlib import Path
 
 from sievemcl.errors import ConfigError
+from sievemcl.files import write_text
 
 
 def run(args: argparse.Namespace) -> int:
@@ -58,7 +59,7 @@ def run(args: argparse.Namespace) -> int:
         )
         print(ev.table())
     if args.json is not None:
-        Path(args.json).write_text(json.dumps(ev.as_dict(), indent=2, allow_nan=False) + "\n")
+        write_text(Path(args.json), json.dumps(ev.as_dict(), indent=2, allow_nan=False) + "\n")
         if not args.quiet:
             print(f"json: {args.json}")
     if args.plot is not None:

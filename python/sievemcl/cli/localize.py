@@ -19,6 +19,7 @@ import numpy as np
 import yaml
 
 from sievemcl.errors import ConfigError
+from sievemcl.files import check_output
 from sievemcl.io.detect import FORMATS
 
 
@@ -52,6 +53,7 @@ def run(args: argparse.Namespace) -> int:
     from sievemcl.experiments import run_log
     from sievemcl.io import read_log, write_tum
 
+    check_output(args.out)  # a refused --out costs nothing
     log = read_log(args.log, args.format)
     if args.first is not None:
         if args.first < 1:
@@ -69,7 +71,9 @@ def run(args: argparse.Namespace) -> int:
     if args.pose is not None:
         x, y, yaw = args.pose
         sxy, syaw = args.pose_std
-        init = ((x, y, yaw), np.diag([sxy**2, sxy**2, syaw**2]))
+        # Products, not **: a float ** that overflows raises OverflowError; this gives inf,
+        # which init_pose reports as an ArgumentError naming `cov`.
+        init = ((x, y, yaw), np.diag([sxy * sxy, sxy * sxy, syaw * syaw]))
     res = run_log(log, cfg, init=init, grid=grid)
     out = Path(args.out)
     write_tum(out, res.times, res.estimates)

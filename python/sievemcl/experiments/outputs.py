@@ -9,7 +9,7 @@ import warnings
 from collections.abc import Sequence
 from dataclasses import asdict
 from pathlib import Path
-from typing import Any
+from typing import IO, Any
 
 import numpy as np
 
@@ -17,6 +17,7 @@ from sievemcl.errors import SievemclError
 from sievemcl.experiments import plots, report
 from sievemcl.experiments.analysis import claims, summarize, table1
 from sievemcl.experiments.spec import PAPER_TABLE1, PaperSpec
+from sievemcl.files import atomic_write, write_text
 
 __all__ = ["write_outputs"]
 
@@ -42,11 +43,13 @@ _RUN_COLUMNS = (
 
 
 def _write_csv(path: Path, rows: Sequence[dict[str, Any]], columns: Sequence[str]) -> None:
-    with open(path, "w", newline="") as f:
+    def write(f: IO[str]) -> None:
         w = csv.DictWriter(f, fieldnames=list(columns), extrasaction="ignore")
         w.writeheader()
         for r in rows:
             w.writerow({k: r[k] for k in columns})
+
+    atomic_write(path, write, text=True)
 
 
 def write_outputs(
@@ -79,19 +82,22 @@ def write_outputs(
     }
     _write_csv(files["runs"], results, _RUN_COLUMNS)
     _write_csv(files["summary"], summary, list(summary[0]))
-    with open(files["table1"], "w", newline="") as f:
+
+    def write_table1(f: IO[str]) -> None:
         w = csv.writer(f)
         w.writerow(["method", "normalised_ray_casts", "paper"])
         for k, v in t1.items():
             w.writerow([k, f"{v:.5f}", PAPER_TABLE1[k]])
+
+    atomic_write(files["table1"], write_table1, text=True)
     series = {}
     for r in results:
         key = f"{r['group']}/{r['path']}/seed{r['seed']}/{r['label']}"
         series[key + "/times"] = r["times"]
         series[key + "/trans_err"] = r["trans_err"]
         series[key + "/rot_err"] = r["rot_err"]
-    np.savez_compressed(files["errors"], **series)
-    files["spec"].write_text(json.dumps(asdict(spec), indent=2) + "\n")
+    atomic_write(files["errors"], lambda f: np.savez_compressed(f, **series))
+    write_text(files["spec"], json.dumps(asdict(spec), indent=2) + "\n")
     drawn: dict[str, Path] = {}
     note = None
     if not figures:

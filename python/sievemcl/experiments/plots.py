@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from sievemcl.errors import SievemclError
+from sievemcl.files import atomic_write
 
 if TYPE_CHECKING:
     from sievemcl.experiments.spec import PaperSpec
@@ -100,7 +101,7 @@ def write_figures(
             fig.tight_layout()
             name = f"fig_sweep_{group}_{path}"
             files[name] = out_dir / f"{name}.png"
-            fig.savefig(files[name])
+            atomic_write(files[name], lambda f, fig=fig: fig.savefig(f, format="png"))
             plt.close(fig)
     if spec.distance_filter:
         prop = f"d={spec.proposed_d:g}"
@@ -137,6 +138,6 @@ def write_figures(
             fig.tight_layout()
             name = f"fig_trajectory_{group}"
             files[name] = out_dir / f"{name}.png"
-            fig.savefig(files[name])
+            atomic_write(files[name], lambda f, fig=fig: fig.savefig(f, format="png"))
             plt.close(fig)
     return files

@@ -10,6 +10,7 @@ from typing import Any
 
 import sievemcl
 from sievemcl.experiments.spec import LOST_THRESHOLD, PAPER_TABLE1, PaperSpec
+from sievemcl.files import write_text
 
 
 def _fmt(v: float, digits: int = 3) -> str:
@@ -169,4 +170,4 @@ def write_report(
         )
     )
     add("")
-    path.write_text("\n".join(lines))
+    write_text(path, "\n".join(lines))

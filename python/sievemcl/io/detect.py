@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import gzip
 import os
+import zlib
 from pathlib import Path
 from typing import Any
 
@@ -58,6 +59,8 @@ def sniff_format(path: str | os.PathLike[str]) -> str:
                     return "wean"
     except OSError as e:
         raise LogError(f"{src}: cannot read: {e.strerror or e}") from e
+    except (EOFError, zlib.error) as e:  # a truncated or corrupt gzip stream
+        raise LogError(f"{src}: cannot decompress the gzip stream (truncated?): {e}") from e
     raise LogError(
         f"{src}: not a CARMEN log (no FLASER/ROBOTLASER1/ODOM record) nor a Wean Hall log "
         f"(no O/L record) in its first {_SNIFF_LINES} lines; pass --format (format= in Python)"

@@ -23,8 +23,8 @@ import numpy as np
 import numpy.typing as npt
 
 from sievemcl.errors import ConfigError, LogError
+from sievemcl.files import atomic_write
 from sievemcl.io.log import parse_floats, read_text_lines
-from sievemcl.maps import _atomic_write
 from sievemcl.se2 import quaternion_from_yaw, yaw_from_quaternion
 
 __all__ = ["HEADER", "read_tum", "write_tum"]
@@ -73,7 +73,7 @@ def write_tum(path: str | os.PathLike[str], times: npt.ArrayLike, poses: npt.Arr
         )
 
     try:
-        _atomic_write(p, write)
+        atomic_write(p, write)
     except OSError as exc:
         raise LogError(f"{p}: cannot write: {exc.strerror or exc}") from None
     return p

@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from sievemcl import se2
+from sievemcl.files import atomic_write
 
 if TYPE_CHECKING:
     from sievemcl.sim.run import SimLog
@@ -144,7 +145,8 @@ def render_png(
     draw.text((5, 4), f"world {log.world.name}", fill=(200, 0, 0), font=font)
     draw.text((pw + gap + 5, 4), f"map {w}x{h} @ {res:g} m", fill=(200, 0, 0), font=font)
     out = Path(path)
-    _with_legend(img, scale, font).save(out, format="PNG")
+    picture = _with_legend(img, scale, font)
+    atomic_write(out, lambda f: picture.save(f, format="PNG"))
     return out
 
 

@@ -44,6 +44,7 @@ from pathlib import Path
 from typing import Any
 
 from sievemcl.errors import WorldError
+from sievemcl.files import write_text
 
 __all__ = ["parse_world", "dump_world", "read_world_file", "write_world_file"]
 
@@ -294,8 +295,7 @@ def write_world_file(desc: dict[str, Any], path: str | os.PathLike[str]) -> Path
 
     p = Path(path)
     header = "# sievemcl world file (docs/simulator.md); lengths in metres, angles in radians.\n"
-    p.write_text(
-        header + yaml.safe_dump(dump_world(desc), sort_keys=False, default_flow_style=None),
-        encoding="utf-8",
+    write_text(
+        p, header + yaml.safe_dump(dump_world(desc), sort_keys=False, default_flow_style=None)
     )
     return p

@@ -24,6 +24,7 @@ import numpy.typing as npt
 
 from sievemcl import se2
 from sievemcl.errors import SievemclError
+from sievemcl.files import atomic_write
 
 if TYPE_CHECKING:
     from sievemcl.evaluation import Evaluation
@@ -341,7 +342,7 @@ def plot_run(
         ax.set_title(title, fontsize=10)
     _legend_below(fig, ax, handles, ncol=min(3, len(handles)))
     out = Path(path)
-    fig.savefig(out, format="png", bbox_inches="tight")
+    atomic_write(out, lambda f: fig.savefig(f, format="png", bbox_inches="tight"))
     return out
 
 
@@ -418,5 +419,5 @@ def plot_eval(
         fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     out = Path(path)
-    fig.savefig(out, format="png", bbox_inches="tight")
+    atomic_write(out, lambda f: fig.savefig(f, format="png", bbox_inches="tight"))
     return out

@@ -40,10 +40,9 @@ from __future__ import annotations
 
 import math
 import os
-import secrets
 from pathlib import Path
 from types import TracebackType
-from typing import IO, Any
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -51,6 +50,7 @@ import numpy.typing as npt
 import sievemcl
 from sievemcl import se2
 from sievemcl.errors import ConfigError, SievemclError
+from sievemcl.files import AtomicFile
 
 __all__ = ["TOPICS", "RunRecorder"]
 
@@ -189,16 +189,15 @@ class RunRecorder:
         self._last_ns: int | None = None
         self._last_est: npt.NDArray[np.float64] | None = None
         self._last_truth: npt.NDArray[np.float64] | None = None
-        # Not mkstemp: its files are mode 600; os.open with 666 gives the user's umask.
-        self._tmp = self.path.parent / f".{self.path.name}.{os.getpid()}.{secrets.token_hex(4)}"
+        # The rules of every output file (sievemcl.files): written beside the target and
+        # renamed at close; a symbolic link written through, a FIFO or a device directly.
         try:
-            fd = os.open(self._tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
+            self._out: AtomicFile | None = AtomicFile(self.path)
         except OSError as exc:
             raise SievemclError(
                 f"{self.path}: cannot write the recording: {exc.strerror or exc}"
             ) from None
-        self._file: IO[bytes] | None = os.fdopen(fd, "wb")
-        self._writer: Any = self._m.Writer(self._file)
+        self._writer: Any = self._m.Writer(self._out.file)
         self._writer.add_metadata(
             "sievemcl",
             {"version": sievemcl.__version__, "map_frame": map_frame, "base_frame": base_frame},
@@ -332,7 +331,7 @@ class RunRecorder:
         ``[x, y, yaw]`` (None or NaN: none). ``converged``: the filter's flag (colours the
         trajectory; None counts as converged).
         """
-        if self._file is None:
+        if self._out is None:
             raise SievemclError(f"{self.path}: the recording is already closed")
         if not (math.isfinite(t) and t >= 0):
             raise ConfigError(f"t: expected a finite time >= 0 [s], got {t!r}")
@@ -433,26 +432,29 @@ class RunRecorder:
 
         A recording with no frame still holds the map, at time 0.
         """
-        if self._file is None:
+        if self._out is None:
             return self.path
         try:
             if self._last_ns is None:
                 self._write("/map", self._map(0), 0)
             self._writer.finish()
-            self._file.close()
-            self._file = None
-            os.replace(self._tmp, self.path)
         except BaseException:
             self.abort()
             raise
+        out, self._out = self._out, None
+        try:
+            out.commit()
+        except OSError as exc:
+            raise SievemclError(
+                f"{self.path}: cannot write the recording: {exc.strerror or exc}"
+            ) from None
         return self.path
 
     def abort(self) -> None:
         """Drops the recording: nothing appears at ``path``."""
-        if self._file is not None:
-            self._file.close()
-            self._file = None
-        self._tmp.unlink(missing_ok=True)
+        if self._out is not None:
+            self._out.abort()
+            self._out = None
 
     def __enter__(self) -> RunRecorder:
         return self

@@ -131,8 +131,10 @@ fn integer(key: &Key, v: &ConfigValue) -> Result<i128> {
     match v {
         ConfigValue::Int(i) => Ok(*i as i128),
         ConfigValue::Float(x) => from_f64(*x),
-        ConfigValue::Str(s) => match s.trim().parse::<i64>() {
-            Ok(i) => Ok(i as i128),
+        // i128: an integer past the 64-bit range (the bindings pass Python's as decimal text)
+        // gets the key's range error, not "expected an integer".
+        ConfigValue::Str(s) => match s.trim().parse::<i128>() {
+            Ok(i) => Ok(i),
             Err(_) => s.trim().parse::<f64>().map_err(|_| bad()).and_then(from_f64),
         },
         ConfigValue::Bool(_) => Err(bad()),

@@ -1,0 +1,99 @@
+"""Regression tests of the bugs the fuzz targets (tests/fuzz_targets.py) and issue 15's probes
+found in the second round: each failed before its fix with a builtin exception, a non-finite
+estimate, an endless loop or an error that did not name the user's file or key."""
+
+from __future__ import annotations
+
+import gzip
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import sievemcl
+from sievemcl import ArgumentError, ConfigError, LogError, MapError
+
+
+def room(resolution: float = 0.1, origin: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> object:
+    data = np.zeros((20, 20), dtype=np.int8)
+    data[0, :] = data[-1, :] = data[:, 0] = data[:, -1] = 100
+    return sievemcl.OccupancyGrid(data, resolution, origin)
+
+
+def test_a_grid_beyond_a_million_km_is_a_map_error() -> None:
+    # Localizing on these gave an infinite, then NaN, covariance.
+    with pytest.raises(MapError) as e:
+        room(resolution=1e300)
+    assert e.value.field == "resolution"
+    with pytest.raises(MapError) as e:
+        room(origin=(1e308, 0.0, 0.0))
+    assert e.value.field == "origin"
+    room(origin=(500_000.0, 5_000_000.0, 0.0))  # UTM coordinates are fine
+
+
+@pytest.mark.parametrize(
+    "kw",
+    [
+        {"robot_model_type": "stationary", "stationary_translation_stddev": 1e308},
+        {"robot_model_type": "omni", "alpha5": 1e308},
+        {"alpha3": 1e308},
+    ],
+)
+def test_motion_noise_is_bounded(kw: dict[str, object]) -> None:
+    # These gave a NaN pose or an infinite covariance after one update.
+    with pytest.raises(ConfigError) as e:
+        sievemcl.Config(**kw)
+    key = [k for k in kw if k != "robot_model_type"][0]
+    assert e.value.key == key and "10⁶" in str(e.value)
+
+
+def test_an_initial_spread_beyond_any_map_is_refused() -> None:
+    loc = sievemcl.Localizer(room(), sievemcl.Config(max_particles=100, min_particles=50))
+    with pytest.raises(ArgumentError) as e:
+        loc.init_pose((1.0, 1.0, 0.0), np.diag([1e300, 1e300, 0.1]))
+    assert e.value.field == "cov"
+
+
+def test_integers_past_64_bits_get_the_keys_range_error() -> None:
+    # They were "unsupported value of type int"; a seed up to 2^64 - 1 is valid.
+    assert sievemcl.Config(seed=2**64 - 1) == sievemcl.Config(seed=-1)
+    for key in ("seed", "min_particles", "threads"):
+        with pytest.raises(ConfigError) as e:
+            sievemcl.Config(**{key: 2**70})
+        assert e.value.key == key and "64-bit range" in str(e.value)
+
+
+def test_a_truncated_or_corrupt_gzip_log_is_a_log_error(tmp_path: Path) -> None:
+    # sniff_format (read_log's format detection) raised EOFError and zlib.error.
+    text = b"FLASER 3 1.0 1.0 1.0 0 0 0 0 0 0 0.1 host 0.1\n" * 50
+    cut = tmp_path / "cut.log.gz"
+    cut.write_bytes(gzip.compress(text)[:30])
+    bad = tmp_path / "bad.log.gz"
+    z = bytearray(gzip.compress(text))
+    z[20] ^= 0xFF
+    bad.write_bytes(bytes(z))
+    for p in (cut, bad):
+        with pytest.raises(LogError, match=p.name):
+            sievemcl.io.read_log(p)
+
+
+def test_a_missing_map_image_names_the_yaml(tmp_path: Path) -> None:
+    y = tmp_path / "m.yaml"
+    y.write_text(
+        "image: gone.pgm\nresolution: 0.05\norigin: [0, 0, 0]\nnegate: 0\n"
+        "occupied_thresh: 0.65\nfree_thresh: 0.196\n"
+    )
+    with pytest.raises(MapError, match="m.yaml.*gone.pgm"):
+        sievemcl.OccupancyGrid.from_yaml(y)
+
+
+def test_simulator_sizes_are_bounded_with_the_bytes() -> None:
+    with pytest.raises(ConfigError) as e:
+        sievemcl.sim.simulate("paper-static", duration=1e12)
+    assert e.value.key == "duration" and "bytes" in str(e.value)
+    with pytest.raises(ConfigError) as e:
+        sievemcl.sim.simulate("paper-static", duration=1.0, map_resolution=1e-5)
+    assert e.value.key == "map_resolution" and "bytes" in str(e.value)
+    with pytest.raises(ConfigError) as e:
+        sievemcl.sim.simulate("paper-static", duration=1.0, laser_beams=1 << 30)
+    assert "beams" in str(e.value)
