@@ -300,16 +300,30 @@ def check_estimate(est: Any) -> None:
     assert -math.pi - 1e-9 <= pose[2] <= math.pi + 1e-9, f"yaw {pose[2]} not wrapped"
 
 
+#: The outcome of every guarded call since the last :func:`reset_outcomes`: None (a result) or
+#: the SievemclError; the seed tests read it to check that the readers accept their seeds.
+OUTCOMES: list[SievemclError | None] = []
+
+
+def reset_outcomes() -> None:
+    OUTCOMES.clear()
+
+
 def guarded(fn: Callable[[], Any], seconds: float = CALL_DEADLINE_S) -> tuple[Any, Any]:
     """``(result, None)`` or ``(None, error)`` for a :class:`SievemclError`; any other exception
     propagates (the property is broken)."""
     with deadline(seconds), warnings.catch_warnings():
         warnings.simplefilter("ignore")
         try:
-            return fn(), None
+            result = fn()
         except SievemclError as exc:
             assert str(exc).strip(), f"{type(exc).__name__} with an empty message"
+            if len(OUTCOMES) < 1000:
+                OUTCOMES.append(exc)
             return None, exc
+    if len(OUTCOMES) < 1000:
+        OUTCOMES.append(None)
+    return result, None
 
 
 def localize_on(grid: sievemcl.OccupancyGrid, steps: list[tuple[Any, Any]], **cfg: Any) -> None:
@@ -746,8 +760,10 @@ def seeds_tum(shared: Path) -> list[bytes]:
 
 
 def seeds_params(shared: Path) -> list[bytes]:
-    """The suite's own amcl / nav2 parameter files (tests/data/config; the shared data has none)."""
-    return [p.read_bytes() for p in sorted((REPO / "tests/data/config").glob("*.yaml"))]
+    """The suite's own valid amcl / nav2 parameter files (tests/data/config, without the
+    deliberately bad ones; the shared data has none)."""
+    files = sorted((REPO / "tests/data/config").glob("*.yaml"))
+    return [p.read_bytes() for p in files if "bad" not in p.name]
 
 
 def seeds_structured(shared: Path) -> list[bytes]:

@@ -4,11 +4,13 @@ crash or a hang. The targets, their seeds (the real files of the shared data) an
 are in ``tests/fuzz_targets.py``; ``make fuzz`` runs the same targets for longer, coverage-guided.
 
 Sizing: the suite's budget is about a minute for all of these on the 2 shared cores. An example
-costs 2-40 ms here (a parse of a trimmed seed plus, for a valid result, a 50-100-particle
+costs 1-7 ms of CPU here (a parse of a trimmed seed plus, for a valid result, a 50-100-particle
 localizer on a 40 × 30 map; the bag's first read builds rosbags' type store, ~0.3 s, once), so
-each target gets ``max_examples`` between 40 and 150 (see ``EXAMPLES``), ~35 s in all measured
-here. The examples are derandomized (the same inputs every run: a failing CI run is
-reproducible, and the suite stays deterministic); ``make fuzz`` explores new inputs.
+the file targets get 600-1000 examples and the structured ones 2000 (``EXAMPLES``): 23.5 s of
+CPU time in all (user + system, measured 2026-12-15), which was 132 s of wall time with the
+machine at a load average of 11 (a soak, a fuzz run and four other agents beside it), and
+about 30 s on quiet cores. The examples are derandomized (the same inputs every run: a failing
+CI run is reproducible, and the suite stays deterministic); ``make fuzz`` explores new inputs.
 ``deadline`` is 10 s a call: a generous multiple of the slowest example, so that a loaded
 machine never trips it and only a hang does (a hang inside native code is ended by
 ``fuzz_targets.deadline``'s faulthandler watchdog instead of blocking the suite).
@@ -30,19 +32,19 @@ import fuzz_targets  # noqa: E402
 
 #: Examples per target (see the module docstring for the sizing).
 EXAMPLES = {
-    "carmen": 120,
-    "wean_log": 120,
-    "wean_map": 80,
-    "read_log": 40,
-    "map_yaml": 120,
-    "map_pgm": 80,
-    "map_png": 60,
-    "bag": 60,
-    "tum": 120,
-    "params": 120,
-    "config": 150,
-    "laser_scan": 150,
-    "localizer": 100,
+    "carmen": 1000,
+    "wean_log": 1000,
+    "wean_map": 800,
+    "read_log": 600,
+    "map_yaml": 800,
+    "map_pgm": 600,
+    "map_png": 600,
+    "bag": 600,
+    "tum": 1000,
+    "params": 600,
+    "config": 2000,
+    "laser_scan": 2000,
+    "localizer": 2000,
 }
 
 #: Targets whose seeds are made from the shared data (the others need none).
@@ -86,4 +88,10 @@ def test_seeds_are_valid_inputs(name: str) -> None:
     if name == "bag":
         require_module("rosbags", "bag")
     for seed in fuzz_targets.seeds_of(target, find_shared() if name in NEEDS_SHARED else None):
+        fuzz_targets.reset_outcomes()
         target.run(seed)
+        if target.run_file is not None:
+            assert fuzz_targets.OUTCOMES[0] is None, (
+                f"the reader refused its seed: {fuzz_targets.OUTCOMES[0]}"
+            )
+            assert all(o is None for o in fuzz_targets.OUTCOMES), fuzz_targets.OUTCOMES
