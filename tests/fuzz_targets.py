@@ -186,6 +186,9 @@ EXTREME_TOKENS: tuple[bytes, ...] = (
     b"4294967296",
     b"2147483648",
     b"18446744073709551616",
+    b"1" + b"0" * 400,
+    b"100000",
+    b"1000000",
     b"1000000000",
     b"3.5e38",
     b"0x10",
@@ -494,6 +497,21 @@ def _run_tum(path: Path) -> None:
         assert (np.abs(poses[:, 2]) <= math.pi + 1e-12).all()
 
 
+def _run_world(path: Path) -> None:
+    world, err = guarded(lambda: sievemcl.sim.load_world(path))
+    _file_error_names_file(err, path)
+    if world is not None:
+        log, err = guarded(lambda: sievemcl.sim.simulate(world, "static", duration=0.2, seed=1))
+        if log is not None:
+            check_log_arrays(log)
+
+
+def check_log_arrays(log: Any) -> None:
+    """A simulated log: finite arrays of consistent shapes."""
+    assert np.isfinite(log.times).all() and np.isfinite(log.true_poses).all()
+    assert np.isfinite(log.odom_poses).all() and log.ranges.shape[0] == len(log.times)
+
+
 def _run_params(path: Path) -> None:
     cfg, err = guarded(lambda: sievemcl.Config.from_yaml(path))
     _file_error_names_file(err, path)
@@ -766,6 +784,18 @@ def seeds_params(shared: Path) -> list[bytes]:
     return [p.read_bytes() for p in files if "bad" not in p.name]
 
 
+def seeds_world(shared: Path) -> list[bytes]:
+    """World files of the built-in worlds, written here by ``World.to_yaml`` (neither the shared
+    data nor the repository ships one)."""
+    out = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for name in ("paper-static", "paper-moving", "paper-person"):
+            p = Path(tmp) / f"{name}.yaml"
+            sievemcl.sim.load_world(name).to_yaml(p)
+            out.append(p.read_bytes())
+    return out
+
+
 def seeds_structured(shared: Path) -> list[bytes]:
     return [bytes(64), bytes(range(256)), b"\xff" * 128]
 
@@ -783,6 +813,7 @@ TARGETS: dict[str, Target] = {
         Target("bag", _run_bag, None, seeds_bag, text=False, suffix=".bag"),
         Target("tum", _run_tum, None, seeds_tum, suffix=".tum"),
         Target("params", _run_params, None, seeds_params, suffix=".yaml"),
+        Target("world", _run_world, None, seeds_world, suffix=".yaml"),
         Target("config", None, _run_config, seeds_structured, text=False),
         Target("laser_scan", None, _run_laser_scan, seeds_structured, text=False),
         Target("localizer", None, _run_localizer, seeds_structured, text=False),

@@ -42,6 +42,7 @@ EXAMPLES = {
     "bag": 600,
     "tum": 1000,
     "params": 600,
+    "world": 400,
     "config": 2000,
     "laser_scan": 2000,
     "localizer": 2000,

@@ -97,3 +97,61 @@ def test_simulator_sizes_are_bounded_with_the_bytes() -> None:
     with pytest.raises(ConfigError) as e:
         sievemcl.sim.simulate("paper-static", duration=1.0, laser_beams=1 << 30)
     assert "beams" in str(e.value)
+
+
+def test_a_wean_map_header_over_the_cell_limit_is_refused_before_allocating(
+    tmp_path: Path,
+) -> None:
+    # numpy raised MemoryError ("Unable to allocate 74.5 GiB") for this header.
+    p = tmp_path / "big.dat"
+    p.write_text("robot_specifications->resolution 10\nglobal_map[0]: 100000 100000\n0.5 0.5\n")
+    with pytest.raises(MapError, match="big.dat.*bytes"):
+        sievemcl.io.read_wean_map(p)
+
+
+def test_yaml_alias_bombs_and_deep_nesting_are_errors(tmp_path: Path) -> None:
+    # An alias bomb made Config.from_yaml flatten 2^26 keys (it never finished); PyYAML raises
+    # RecursionError on deep nesting, in every YAML reader.
+    lines = ["l0: &l0 {min_particles: 100}"]
+    lines += [f"l{i}: &l{i} {{a: *l{i - 1}, b: *l{i - 1}}}" for i in range(1, 26)]
+    bomb = tmp_path / "bomb.yaml"
+    bomb.write_text("\n".join([*lines, "min_particles: 100", "x: *l25"]) + "\n")
+    with pytest.raises(ConfigError, match="bomb.yaml.*parameters"):
+        sievemcl.Config.from_yaml(bomb)
+    deep = "x: " + "[" * 20000 + "]" * 20000 + "\n"
+    for name, read, err in (
+        ("params.yaml", sievemcl.Config.from_yaml, ConfigError),
+        ("map.yaml", sievemcl.OccupancyGrid.from_yaml, MapError),
+        ("world.yaml", sievemcl.sim.load_world, sievemcl.WorldError),
+    ):
+        p = tmp_path / name
+        p.write_text("min_particles: 100\n" + deep)
+        with pytest.raises(err, match=f"{name}.*nested too deeply"):
+            read(p)
+
+
+def test_numbers_past_float_range_in_yaml_are_errors(tmp_path: Path) -> None:
+    # math.isfinite(10**400) raised OverflowError in the map YAML reader.
+    y = tmp_path / "m.yaml"
+    y.write_text(
+        f"image: m.pgm\nresolution: 1{'0' * 400}\norigin: [0, 0, 0]\nnegate: 0\n"
+        "occupied_thresh: 0.65\nfree_thresh: 0.196\n"
+    )
+    with pytest.raises(MapError, match="resolution"):
+        sievemcl.OccupancyGrid.from_yaml(y)
+    w = tmp_path / "path.yaml"
+    w.write_text(f"waypoints: [[0, 0], [1{'0' * 400}, 1]]\n")
+    with pytest.raises(ConfigError, match="waypoints"):
+        sievemcl.sim.simulate("paper-static", path=w, duration=1.0)
+
+
+def test_non_utf8_world_and_path_files_are_errors(tmp_path: Path) -> None:
+    # UnicodeDecodeError, not a SievemclError.
+    w = tmp_path / "w.yaml"
+    w.write_bytes("name: caf\xe9\n".encode("latin-1"))
+    with pytest.raises(sievemcl.WorldError, match="w.yaml.*UTF-8"):
+        sievemcl.sim.load_world(w)
+    p = tmp_path / "p.txt"
+    p.write_bytes("0 0 # caf\xe9\n1 1\n".encode("latin-1"))
+    with pytest.raises(ConfigError, match="p.txt.*UTF-8"):
+        sievemcl.sim.simulate("paper-static", path=p, duration=1.0)

@@ -71,12 +71,32 @@ def _find_parameters(doc: Any, source: str) -> dict[str, Any]:
     )
 
 
-def _flatten(d: dict[str, Any], prefix: str = "") -> list[tuple[str, Any]]:
+#: The most ``(key, value)`` pairs a parameter file may flatten to (amcl has about 50 keys; a
+#: whole nav2 file a few hundred): YAML aliases can make a small file name a nested mapping
+#: 2^k times (an "alias bomb"), which flattened without a bound never finished.
+MAX_PARAMETERS = 10_000
+
+
+def _flatten(d: dict[str, Any], source: str) -> list[tuple[str, Any]]:
+    """Depth first, in file order (as a recursion would), without recursing."""
     out: list[tuple[str, Any]] = []
-    for k, v in d.items():
+    stack: list[tuple[str, Any]] = [("", iter(d.items()))]
+    visited = 0
+    while stack:
+        prefix, items = stack[-1]
+        item = next(items, None)
+        if item is None:
+            stack.pop()
+            continue
+        visited += 1
+        if visited > MAX_PARAMETERS:
+            raise ConfigError(
+                f"{source}: more than {MAX_PARAMETERS} parameters (nested YAML aliases?)"
+            )
+        k, v = item
         key = f"{prefix}{k}"
         if isinstance(v, dict):
-            out.extend(_flatten(v, key + "."))
+            stack.append((key + ".", iter(v.items())))
         else:
             out.append((key, v))
     return out
@@ -97,8 +117,10 @@ def read_parameter_file(path: str | os.PathLike[str]) -> tuple[list[tuple[str, A
         raise ConfigError(f"{source}: not UTF-8 text (byte {e.start}): {e.reason}") from e
     except yaml.YAMLError as e:
         raise ConfigError(f"{source}: not valid YAML: {e}") from e
+    except RecursionError:  # PyYAML recurses once per nesting level
+        raise ConfigError(f"{source}: YAML nested too deeply to read") from None
     params = _find_parameters(doc, source)
-    return _flatten(params), source
+    return _flatten(params, source), source
 
 
 def _from_yaml(cls: type[Config], path: str | os.PathLike[str]) -> Config:

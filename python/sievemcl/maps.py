@@ -165,12 +165,18 @@ def _is_number(v: object) -> bool:
 
 def _number(v: object) -> object:
     """``v``, with a numeric string made a float: PyYAML reads ``5e-2`` (no dot) as a string,
-    map_server's YAML reader as a number."""
+    map_server's YAML reader as a number. An integer too large for a float becomes ±inf (a
+    400-digit ``resolution`` raised OverflowError in ``math.isfinite``)."""
     if isinstance(v, str):
         try:
             return float(v)
         except ValueError:
             return v
+    if isinstance(v, int) and not isinstance(v, bool):
+        try:
+            float(v)
+        except OverflowError:
+            return math.inf if v > 0 else -math.inf
     return v
 
 
@@ -187,6 +193,8 @@ def _read_yaml(path: Path) -> dict[str, Any]:
         doc = yaml.safe_load(text)
     except yaml.YAMLError as exc:
         raise MapError(f"{path}: not valid YAML: {exc}") from None
+    except RecursionError:  # PyYAML recurses once per nesting level
+        raise MapError(f"{path}: YAML nested too deeply to read") from None
     if not isinstance(doc, dict):
         raise MapError(f"{path}: expected a mapping of map_server keys, got {type(doc).__name__}")
 

@@ -50,7 +50,7 @@ from sievemcl.io.log import (
     parse_floats,
     read_text_lines,
 )
-from sievemcl.maps import OccupancyGrid
+from sievemcl.maps import MAX_MAP_CELLS, OccupancyGrid
 
 __all__ = [
     "NO_RETURN_RANGE",
@@ -151,6 +151,13 @@ def read_wean_map(
             f"> 0, got {' '.join(size)!r}"
         ) from None
 
+    if size_x * size_y > MAX_MAP_CELLS:
+        # Before allocating: the values are float64, 8 bytes a cell (a header of 100000 ×
+        # 100000 asked numpy for 75 GiB and raised MemoryError).
+        raise MapError(
+            f"{src}: line {start}: field `global_map[0]`: {size_y} × {size_x} cells is over the "
+            f"limit of {MAX_MAP_CELLS} cells (it would need {8 * size_x * size_y} bytes)"
+        )
     values = np.empty((size_x, size_y), dtype=np.float64)
     x = 0
     for lineno in range(start + 1, len(lines) + 1):

@@ -29,6 +29,10 @@ def _read_waypoint_file(p: Path) -> tuple[list[list[float]], str | None]:
             doc = yaml.safe_load(p.read_text(encoding="utf-8"))
         except yaml.YAMLError as exc:
             raise ConfigError(f"{p}: not valid YAML: {exc}") from None
+        except UnicodeDecodeError as exc:
+            raise ConfigError(f"{p}: not UTF-8 text (byte {exc.start}): {exc.reason}") from None
+        except RecursionError:  # PyYAML recurses once per nesting level
+            raise ConfigError(f"{p}: YAML nested too deeply to read") from None
         mode = None
         if isinstance(doc, dict):
             unknown = sorted(set(doc) - {"waypoints", "mode"})
@@ -46,10 +50,17 @@ def _read_waypoint_file(p: Path) -> tuple[list[list[float]], str | None]:
                 or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in q)
             ):
                 raise ConfigError(f"{p}: field `waypoints[{i}]`: expected [x, y], got {q!r}")
-            pts.append([float(q[0]), float(q[1])])
+            try:
+                pts.append([float(q[0]), float(q[1])])
+            except OverflowError:
+                raise ConfigError(f"{p}: field `waypoints[{i}]`: out of range, got {q!r}") from None
         return pts, mode
     pts = []
-    for n, line in enumerate(p.read_text(encoding="utf-8").splitlines(), start=1):
+    try:
+        text = p.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{p}: not UTF-8 text (byte {exc.start}): {exc.reason}") from None
+    for n, line in enumerate(text.splitlines(), start=1):
         line = line.split("#", 1)[0].strip()
         if not line:
             continue

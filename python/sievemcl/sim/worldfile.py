@@ -250,12 +250,16 @@ def read_world_file(path: str | os.PathLike[str]) -> dict[str, Any]:
         text = p.read_text(encoding="utf-8")
     except OSError as exc:
         raise WorldError(f"{p}: cannot read the world file: {exc.strerror or exc}") from None
+    except UnicodeDecodeError as exc:
+        raise WorldError(f"{p}: not UTF-8 text (byte {exc.start}): {exc.reason}") from None
     try:
         doc = yaml.safe_load(text)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" (line {mark.line + 1}, column {mark.column + 1})" if mark is not None else ""
         raise WorldError(f"{p}: not valid YAML{where}: {getattr(exc, 'problem', exc)}") from None
+    except RecursionError:  # PyYAML recurses once per nesting level
+        raise WorldError(f"{p}: YAML nested too deeply to read") from None
     return parse_world(doc, str(p), p.parent)
 
 

@@ -88,10 +88,15 @@ impl OccupancyGrid {
             .map(|&(gx, gy)| {
                 let x = origin.x + cos_yaw * gx - sin_yaw * gy;
                 let y = origin.y + sin_yaw * gx + cos_yaw * gy;
-                x.abs().max(y.abs())
+                // `max` drops NaN (an inf − inf corner): count it as infinitely far.
+                if x.is_nan() || y.is_nan() {
+                    f64::INFINITY
+                } else {
+                    x.abs().max(y.abs())
+                }
             })
             .fold(0.0_f64, f64::max);
-        if !(far <= Self::MAX_COORDINATE) {
+        if far > Self::MAX_COORDINATE {
             let field = if origin.x.abs().max(origin.y.abs()) > Self::MAX_COORDINATE {
                 "origin"
             } else {
@@ -100,7 +105,7 @@ impl OccupancyGrid {
             return Err(Error::map(
                 field,
                 format!(
-                    "a {width}×{height}-cell grid of {resolution} m at origin ({}, {}) reaches                      {far:e} m from (0, 0); every corner must lie within {:e} m",
+                    "a {width}×{height}-cell grid of {resolution} m at origin ({}, {}) reaches {far:e} m from (0, 0); every corner must lie within {:e} m",
                     origin.x,
                     origin.y,
                     Self::MAX_COORDINATE

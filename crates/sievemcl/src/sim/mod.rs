@@ -259,7 +259,7 @@ fn log_size(
     // sample: time, odometry and true poses.
     let per_scan_bytes = 4.0 * config.laser.beams as f64 + 8.0 + 48.0 + 16.0 * n_obj as f64;
     let bytes = scans * per_scan_bytes + odoms * 56.0;
-    if !(bytes <= MAX_LOG_BYTES as f64) {
+    if bytes.is_nan() || bytes > MAX_LOG_BYTES as f64 {
         return Err(Error::config_value(
             "duration",
             format!(
@@ -272,7 +272,7 @@ fn log_size(
         ));
     }
     let steps = (odoms - 1.0) * per_odom as f64;
-    if !(steps <= MAX_CONTROL_STEPS) {
+    if steps.is_nan() || steps > MAX_CONTROL_STEPS {
         return Err(Error::config_value(
             "duration",
             format!(
