@@ -155,3 +155,33 @@ def test_non_utf8_world_and_path_files_are_errors(tmp_path: Path) -> None:
     p.write_bytes("0 0 # caf\xe9\n1 1\n".encode("latin-1"))
     with pytest.raises(ConfigError, match="p.txt.*UTF-8"):
         sievemcl.sim.simulate("paper-static", path=p, duration=1.0)
+
+
+def test_eval_takes_equal_timestamps_and_refuses_overflowing_paths(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # write_tum and read_tum accept equal times (a log may stamp two scans alike), but
+    # evaluate() raised ValueError "times must be strictly increasing": a traceback in eval.
+    from sievemcl.cli import main
+    from sievemcl.io import write_tum
+
+    t = np.repeat(np.arange(10) * 0.5, 2)
+    poses = np.column_stack([t, np.zeros(20), np.zeros(20)])
+    write_tum(tmp_path / "dup.tum", t, poses)
+    assert main(["eval", str(tmp_path / "dup.tum"), str(tmp_path / "dup.tum"), "--quiet"]) == 0
+    ev = sievemcl.evaluation.evaluate(t, poses, t, poses)
+    assert ev.times.size == 10  # one pair per time: the earlier pose of the two
+    # Positions of 1e300 m: the travelled distance overflows; an error, not a ValueError.
+    write_tum(tmp_path / "far.tum", t, np.full((20, 3), 1e300))
+    far = str(tmp_path / "far.tum")
+    assert main(["eval", far, far, "--align"]) == 2
+    # (numpy's overflow warnings come first, one line each)
+    assert capsys.readouterr().err.splitlines()[-1].startswith("sievemcl: error: values")
+
+
+def test_an_unwritable_output_names_the_users_path(tmp_path: Path) -> None:
+    # The OSError named the temporary file (".x.json.t3temgji") instead.
+    from sievemcl.files import write_text
+
+    with pytest.raises(OSError, match=r"missing/x\.json'?$"):
+        write_text(tmp_path / "missing" / "x.json", "{}")

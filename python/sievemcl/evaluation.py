@@ -37,7 +37,7 @@ import numpy as np
 import numpy.typing as npt
 
 from sievemcl import se2
-from sievemcl.errors import ConfigError, LogError
+from sievemcl.errors import ArgumentError, ConfigError, LogError
 
 __all__ = [
     "ErrorStats",
@@ -105,11 +105,13 @@ class ErrorStats:
 def _times(name: str, t: npt.ArrayLike) -> Array:
     a = np.asarray(t, dtype=np.float64)
     if a.ndim != 1:
-        raise ValueError(f"{name}: expected shape (N,), got {a.shape}")
+        raise ArgumentError(f"{name}: expected shape (N,), got {a.shape}")
     if not np.isfinite(a).all():
-        raise ValueError(f"{name}: times must be finite")
-    if a.size > 1 and np.any(np.diff(a) <= 0):
-        raise ValueError(f"{name}: times must be strictly increasing")
+        raise ArgumentError(f"{name}: times must be finite")
+    if a.size > 1 and np.any(np.diff(a) < 0):
+        # Equal times are allowed, as every reader and write_tum allow them (a log may stamp
+        # two scans alike): association keeps the earlier of two poses at one time.
+        raise ArgumentError(f"{name}: times must not decrease")
     return a
 
 
@@ -117,7 +119,7 @@ def _poses(name: str, p: npt.ArrayLike, n: int | None = None) -> Array:
     a = np.asarray(p, dtype=np.float64)
     if a.ndim != 2 or a.shape[1] != 3 or (n is not None and a.shape[0] != n):
         want = f"({n}, 3)" if n is not None else "(N, 3)"
-        raise ValueError(f"{name}: expected shape {want} [x, y, yaw], got {a.shape}")
+        raise ArgumentError(f"{name}: expected shape {want} [x, y, yaw], got {a.shape}")
     return a
 
 
@@ -126,7 +128,7 @@ def associate(
 ) -> tuple[IndexArray, IndexArray]:
     """Pairs of indices ``(i_est (K,), i_ref (K,))`` of poses matched by time, both increasing.
 
-    ``est_times`` (N,), ``ref_times`` (M,): strictly increasing [s]. Each estimated pose takes
+    ``est_times`` (N,), ``ref_times`` (M,): non-decreasing [s]. Each estimated pose takes
     the nearest reference time (the earlier one on a tie) if it is within ``max_diff`` [s],
     ``>= 0``; a reference pose wanted by several estimated ones keeps the nearest (the earlier
     on a tie). Returns empty arrays when nothing matches.
@@ -165,7 +167,7 @@ def align_se2(est: npt.ArrayLike, ref: npt.ArrayLike) -> Array:
     """
     e, r = _poses("est", est), _poses("ref", ref, None)
     if e.shape != r.shape:
-        raise ValueError(f"est {e.shape} and ref {r.shape} differ in shape")
+        raise ArgumentError(f"est {e.shape} and ref {r.shape} differ in shape")
     ce, cr = e[:, :2].mean(axis=0), r[:, :2].mean(axis=0)
     a, b = e[:, :2] - ce, r[:, :2] - cr
     if e.shape[0] < 2 or not np.any(np.hypot(a[:, 0], a[:, 1]) > 1e-12):
@@ -185,7 +187,7 @@ def ape(est: npt.ArrayLike, ref: npt.ArrayLike) -> tuple[Array, Array]:
     """
     e, r = _poses("est", est), _poses("ref", ref)
     if e.shape != r.shape:
-        raise ValueError(f"est {e.shape} and ref {r.shape} differ in shape")
+        raise ArgumentError(f"est {e.shape} and ref {r.shape} differ in shape")
     err = se2.between(r, e)
     return np.hypot(err[:, 0], err[:, 1]), np.abs(err[:, 2])
 
@@ -205,7 +207,9 @@ def rpe_pairs(
     if not (isinstance(delta, int | float) and math.isfinite(delta) and delta > 0):
         raise ConfigError(f"delta: expected a finite number > 0, got {delta!r}")
     if s.size and (not np.isfinite(s).all() or np.any(np.diff(s) < 0)):
-        raise ValueError("values: expected finite, non-decreasing values")
+        raise ArgumentError(
+            "values: expected finite, non-decreasing values (a path length past float range?)"
+        )
     reach = delta * (1.0 - _REACH_RTOL)
     if not all_pairs:
         pairs: list[tuple[int, int]] = []
@@ -239,7 +243,7 @@ def rpe(est: npt.ArrayLike, ref: npt.ArrayLike, pairs: npt.ArrayLike) -> tuple[A
     [rad])``, with ``E_ij = (ref_i⁻¹ ∘ ref_j)⁻¹ ∘ (est_i⁻¹ ∘ est_j)``."""
     e, r = _poses("est", est), _poses("ref", ref)
     if e.shape != r.shape:
-        raise ValueError(f"est {e.shape} and ref {r.shape} differ in shape")
+        raise ArgumentError(f"est {e.shape} and ref {r.shape} differ in shape")
     p = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
     i, j = p[:, 0], p[:, 1]
     err = se2.between(se2.between(r[i], r[j]), se2.between(e[i], e[j]))
@@ -332,7 +336,7 @@ def evaluate(
     """APE and RPE of ``est`` against ``ref``; see the module docstring for every definition.
 
     ``est_times`` (N,), ``est_poses`` (N, 3), ``ref_times`` (M,), ``ref_poses`` (M, 3):
-    ``[x m, y m, yaw rad]``, times strictly increasing [s]. ``max_diff`` [s]: the association
+    ``[x m, y m, yaw rad]``, times non-decreasing [s]. ``max_diff`` [s]: the association
     tolerance. ``delta`` > 0 in ``delta_unit`` (``"m"`` travelled, ``"s"`` elapsed) and
     ``all_pairs``, ``rel_tol``, ``pairs_from``: how the RPE pairs are chosen. ``align``: apply
     :func:`align_se2` first. Raises :class:`sievemcl.LogError` when no pose associates.

@@ -99,7 +99,10 @@ class AtomicFile:
             return
         new_mode = stat.S_IMODE(st.st_mode) if st is not None else 0o666 & ~_umask()
         parent = self.target.parent if str(self.target.parent) else Path(".")
-        fd, self._tmp = tempfile.mkstemp(prefix="." + self.target.name + ".", dir=parent)
+        try:
+            fd, self._tmp = tempfile.mkstemp(prefix="." + self.target.name + ".", dir=parent)
+        except OSError as exc:  # named after the user's path, not the temporary file's
+            raise OSError(exc.errno, exc.strerror, str(p)) from None
         try:
             os.fchmod(fd, new_mode)
             self.file = os.fdopen(fd, mode, **enc)  # type: ignore[call-overload]
