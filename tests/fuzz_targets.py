@@ -495,6 +495,19 @@ def _run_tum(path: Path) -> None:
         assert np.isfinite(times).all() and (np.diff(times) >= 0).all()
         assert np.isfinite(poses).all()
         assert (np.abs(poses[:, 2]) <= math.pi + 1e-12).all()
+        # What `sievemcl eval` does with it: against itself, and against itself shifted.
+        if len(times):
+            from sievemcl.evaluation import evaluate
+
+            shifted = poses + np.array([0.1, -0.2, 0.05])
+            for align in (False, True):
+                ev, _ = guarded(lambda a=align: evaluate(times, poses, times, shifted, align=a))
+                if ev is not None:
+                    assert (
+                        np.isfinite(ev.ape_trans).all()
+                        or not np.isfinite(poses).all()
+                        or (np.abs(poses[:, :2]).max() > 1e150)
+                    )
 
 
 def _run_world(path: Path) -> None:
