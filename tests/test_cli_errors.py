@@ -166,3 +166,18 @@ def test_out_is_checked_before_the_run(
     monkeypatch.setattr(sievemcl.experiments, "run_log", no_run)
     assert main(localize(files, "--out", str(files["folder"]))) == 2
     assert "directory" in capsys.readouterr().err
+
+
+def test_out_of_memory_is_one_line(
+    files: dict[str, Path], capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """An input larger than the machine's memory (a whole log is read at once) is one line and
+    exit 2, not a traceback. The real MemoryError is numpy's, raised while reading."""
+
+    def huge(*args: object, **kwargs: object) -> None:
+        np.empty((1 << 30, 1 << 20))  # 8 PiB: numpy raises MemoryError at once
+
+    monkeypatch.setattr(sievemcl.io, "read_log", huge)
+    assert main(localize(files, "--out", str(files["dir"] / "o.tum"))) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("sievemcl: error: out of memory") and len(err.splitlines()) == 1, err

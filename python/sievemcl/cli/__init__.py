@@ -5,7 +5,8 @@ Each command is one module of this package, ``sievemcl/cli/<name>.py``, exposing
 arguments and returns the exit code. A new command is a new module plus its entry in
 :data:`COMMANDS`.
 
-Errors of the :class:`sievemcl.SievemclError` family (and ``OSError``) print one line,
+Errors of the :class:`sievemcl.SievemclError` family (and ``OSError``, and ``MemoryError`` for
+an input larger than the machine's memory) print one line,
 ``sievemcl: error: ...``, and exit 2; warnings print one line each, ``sievemcl: warning: ...``.
 ``--debug`` shows the traceback, and warnings in Python's own form, instead.
 """
@@ -65,8 +66,11 @@ def main(argv: Sequence[str] | None = None) -> int:
                 show: Any = _warning_line
                 warnings.showwarning = show
             return int(args.func(args) or 0)
-    except (SievemclError, OSError) as exc:
+    except (SievemclError, OSError, MemoryError) as exc:
         if args.debug:
             raise
-        print(f"sievemcl: error: {exc}", file=sys.stderr)
+        # MemoryError: an input larger than this machine's memory (a whole log is read at
+        # once); numpy says how much it asked for, Python's own says nothing.
+        text = str(exc) if not isinstance(exc, MemoryError) else f"out of memory: {exc}".strip()
+        print(f"sievemcl: error: {text.rstrip(': ')}", file=sys.stderr)
         return 2
