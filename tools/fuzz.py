@@ -12,7 +12,8 @@ Each target runs in its own process for ``--seconds`` (default 60):
   by random bytes, without coverage feedback.
 
 A failure does not stop the run: each distinct one (exception type and the line it came from)
-is counted, its first input saved under ``fuzz-out/findings/<target>/``, and the run goes on.
+is counted, its first input saved under ``fuzz-out/findings/<target>/`` (replay it with
+``fuzz_targets.TARGETS[target].run(bytes)``), and the run goes on.
 Hangs: the random engine uses the suite's ``deadline`` guard; under atheris libFuzzer's own
 ``-timeout`` (30 s) ends the target on a hang (the guard's SIGALRM would clash with it).
 
@@ -136,10 +137,12 @@ def worker(name: str, seconds: float, engine: str, out: Path) -> None:
     fuzz_targets.seeds_of(target)
     rng = random.Random(int.from_bytes(os.urandom(8), "little"))
     while time.perf_counter() - t0 < seconds:
-        data = rng.randbytes(rng.randint(0, 256))
+        # The input itself (a whole file for file targets) is what is saved: replay it with
+        # fuzz_targets.TARGETS[name].run(open(path, "rb").read()), under either engine.
+        data = fuzz_targets.mutated_input(target, rng.randbytes(rng.randint(0, 256)))
         findings.runs += 1
         try:
-            target.run(fuzz_targets.mutated_input(target, data))
+            target.run(data)
         except (Exception, fuzz_targets.Hang) as exc:  # noqa: BLE001 - recorded, none stops
             findings.record(exc, data)
     save()
