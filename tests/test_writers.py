@@ -126,3 +126,19 @@ def test_check_output_refuses_before_any_work(tmp_path: Path) -> None:
     out.file.write("new")
     out.abort()
     assert p.read_text() == "old" and sorted(x.name for x in tmp_path.iterdir()) == ["keep.txt"]
+
+
+def test_a_bag_never_replaces_anything(tmp_path: Path) -> None:
+    """A ROS 2 bag is a folder: rosbags' writer refuses an existing path, a LogError."""
+    require_module("rosbags", "bag")
+    from sievemcl.io.rosbag2 import write_bag
+
+    sim = sievemcl.sim.simulate("paper-static", duration=0.5, seed=1)
+    (tmp_path / "old").mkdir()
+    (tmp_path / "old" / "keep.txt").write_text("keep")
+    link, target = linked(tmp_path, "bag")
+    for p in (tmp_path / "old", link):
+        with pytest.raises(sievemcl.LogError, match="exists"):
+            write_bag(sim, p)
+    assert (tmp_path / "old" / "keep.txt").read_text() == "keep"
+    assert link.is_symlink() and target.read_bytes() == b"old"
