@@ -55,18 +55,26 @@ def test_the_criteria_can_fail() -> None:
         h.add(list(rng.lognormal(np.log(scale), 0.3, 20000)))
         return h
 
-    def rows(rss: list[float]) -> list[dict[str, float]]:
-        return [{"t_s": 10.0 * (i + 1), "rss_mib": v} for i, v in enumerate(rss)]
+    def rows(rss: list[float], probe_late: float = 0.2) -> list[dict[str, float]]:
+        # The probe's median is 0.2 ms, or ``probe_late`` in the last fifth (rows 17-20).
+        return [
+            {"t_s": 10.0 * (i + 1), "rss_mib": v, "probe_cpu_p50_ms": 0.2 if i < 16 else probe_late}
+            for i, v in enumerate(rss)
+        ]
 
     flat = rows([50.0] * 20)
     leak = rows([50.0 + 0.5 * i for i in range(20)])
     same, slower = (hist(1.0), hist(1.0)), (hist(1.0), hist(1.3))
     ok = soak.judge(flat, same, same, 25.0, 40000)
-    assert ok.memory_ok and ok.latency_ok and abs(ok.cpu_p99_drift) < 0.05
+    assert ok.memory_ok and ok.latency_ok and abs(ok.normalised_p99_drift) < 0.05
     v = soak.judge(leak, same, same, 25.0, 40000)
     assert not v.memory_ok and v.rss_growth > 0.05
+    # The run slows down, the probe (a fresh filter) does not: the run's own drift, a failure.
     v = soak.judge(flat, slower, same, 25.0, 40000)
-    assert v.memory_ok and not v.latency_ok and 0.25 < v.cpu_p99_drift < 0.35
+    assert v.memory_ok and not v.latency_ok and 0.25 < v.normalised_p99_drift < 0.35
+    # The machine slows down (the probe by as much): no drift of the localizer's own.
+    v = soak.judge(rows([50.0] * 20, probe_late=0.26), slower, same, 25.0, 40000)
+    assert v.latency_ok and abs(v.normalised_p99_drift) < 0.05 and v.cpu_p99_drift > 0.25
     # The histogram's quantile is within its 0.2 % bins of numpy's.
     values = rng.lognormal(0.0, 1.0, 50000)
     h = soak.Histogram()

@@ -25,14 +25,19 @@ particle count and the translation error. At the end ``soak.png`` draws them and
   warm-up (the largest of the first three samples after ``SOAK_WARMUP``, default a tenth of
   the run, at least one interval): a leak grows without bound, allocator noise does not;
 - **latency**: the p99 of the CPU time per update over the last fifth of the run after
-  warm-up within 20 % of the p99 over its first fifth. The per-update times go into a fixed
+  warm-up, divided by the reference probe's median in that fifth, within 20 % of the same ratio
+  over the first fifth. The **probe**: at every sample a fresh ``Localizer`` on the first map
+  runs the same 100 updates (the log's first scans) and its median CPU time per update is
+  recorded. Its work never changes, so its drift is the machine's (the neighbours' load on the
+  shared caches and memory bus, the cores' clock), and the ratio keeps only what grows with the
+  run's age (a structure growing, a cache filling). CPU time, not wall time: the machine is
+  shared (2 cores, other agents building and testing), and wall time includes the time the
+  process waited for a core, which depends on the neighbours; CPU time counts only the cycles
+  this process ran. Even so a first hour showed the CPU time itself rise by about a quarter
+  with the neighbours' load, the probe's with it: hence the ratio. The raw CPU-time drift and
+  the wall-time p99s are recorded and drawn, not judged. The per-update times go into a fixed
   histogram per fifth (log-spaced bins 0.2 % wide, 1 µs to 100 s), not a list: a list of an
-  hour's updates would itself grow the resident set by hundreds of MiB. CPU time, not wall
-  time: the machine is shared (2 cores, other agents building and testing), and wall time
-  includes the time the process waited for a core, which depends on the neighbours; CPU time
-  counts only the cycles
-  this process ran, so its drift measures the localizer (a structure growing with the run, a
-  cache that fills). Wall-time p99s are recorded and drawn, not judged. One thread
+  hour's updates would itself grow the resident set by hundreds of MiB. One thread
   (``SOAK_THREADS``, default 1) keeps CPU time free of rayon's idle spinning.
 
 Exit status 0 when both hold, 1 otherwise. ``SOAK_SECONDS`` (default 3600) sets the length;
@@ -50,6 +55,7 @@ import sys
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -58,6 +64,8 @@ from sievemcl import se2
 from sievemcl.files import atomic_write, write_text
 
 KIDNAP_EVERY, REINIT_EVERY, MAP_EVERY = 7000, 3000, 11000
+#: Updates of the reference probe run at every sample (see the module docstring).
+PROBE_UPDATES = 100
 RSS_GROWTH_LIMIT = 0.05
 P99_DRIFT_LIMIT = 0.20
 COLUMNS = (
@@ -68,6 +76,7 @@ COLUMNS = (
     "cpu_p99_ms",
     "wall_p50_ms",
     "wall_p99_ms",
+    "probe_cpu_p50_ms",
     "particles_mean",
     "error_median_m",
     "kidnaps",
@@ -119,6 +128,9 @@ class Verdict:
     cpu_p99_first_ms: float
     cpu_p99_last_ms: float
     cpu_p99_drift: float
+    probe_p50_first_ms: float
+    probe_p50_last_ms: float
+    normalised_p99_drift: float
     wall_p99_first_ms: float
     wall_p99_last_ms: float
     updates: int
@@ -146,6 +158,14 @@ def judge(
     growth = (final - base) / base
     first, last = cpu[0].quantile(0.99), cpu[1].quantile(0.99)
     drift = (last - first) / first if first > 0 else math.nan
+    # The probe's median CPU time per update in each fifth (the rows whose window ends there).
+    span = max(rows[-1]["t_s"] - warmup_s, 1e-9)
+    lo, hi = warmup_s + span / 5, rows[-1]["t_s"] - span / 5
+    p_first = [r["probe_cpu_p50_ms"] for r in rows if warmup_s < r["t_s"] <= lo + 1e-9]
+    p_last = [r["probe_cpu_p50_ms"] for r in rows if r["t_s"] >= hi - 1e-9]
+    pf = float(np.median(p_first)) if p_first else math.nan
+    pl = float(np.median(p_last)) if p_last else math.nan
+    norm = (last / pl) / (first / pf) - 1.0 if pf > 0 and pl > 0 and first > 0 else math.nan
     return Verdict(
         rss_baseline_mib=base,
         rss_final_mib=final,
@@ -153,13 +173,29 @@ def judge(
         cpu_p99_first_ms=first,
         cpu_p99_last_ms=last,
         cpu_p99_drift=drift,
+        probe_p50_first_ms=pf,
+        probe_p50_last_ms=pl,
+        normalised_p99_drift=norm,
         wall_p99_first_ms=wall[0].quantile(0.99),
         wall_p99_last_ms=wall[1].quantile(0.99),
         updates=updates,
         seconds=float(rows[-1]["t_s"]) if rows else 0.0,
         memory_ok=bool(growth <= RSS_GROWTH_LIMIT),
-        latency_ok=bool(abs(drift) <= P99_DRIFT_LIMIT),
+        latency_ok=bool(abs(norm) <= P99_DRIFT_LIMIT),
     )
+
+
+def probe(grid: Any, cfg: Any, scans: list[Any], odom: np.ndarray, start: np.ndarray) -> float:
+    """Median CPU time [ms] of :data:`PROBE_UPDATES` updates of a fresh localizer on the first
+    scans of the log: the same work every time, so its drift is the machine's, not the run's."""
+    loc = sievemcl.Localizer(grid, cfg)
+    loc.init_pose(start, np.diag([0.01, 0.01, 0.01]))
+    times = []
+    for i in range(1, PROBE_UPDATES + 1):
+        c0 = time.process_time()
+        loc.update(odom[i], scans[i])
+        times.append((time.process_time() - c0) * 1e3)
+    return float(np.median(times))
 
 
 def plot(rows: list[dict[str, float]], verdict: Verdict, warmup_s: float, path: Path) -> None:
@@ -178,7 +214,8 @@ def plot(rows: list[dict[str, float]], verdict: Verdict, warmup_s: float, path: 
     ax.set_ylabel("resident set [MiB]")
     ax.set_title(
         f"soak: {verdict.seconds / 60:.1f} min, {verdict.updates} updates; RSS "
-        f"{verdict.rss_growth:+.1%}, CPU p99 {verdict.cpu_p99_drift:+.1%} "
+        f"{verdict.rss_growth:+.1%}, CPU p99 {verdict.cpu_p99_drift:+.1%} raw, "
+        f"{verdict.normalised_p99_drift:+.1%} against the probe "
         f"({'pass' if verdict.ok else 'FAIL'})",
         fontsize=10,
     )
@@ -187,6 +224,8 @@ def plot(rows: list[dict[str, float]], verdict: Verdict, warmup_s: float, path: 
     ax.plot(t, col["cpu_p50_ms"], color="tab:orange", ls="--", lw=0.8, label="CPU time p50")
     ax.plot(t, col["wall_p99_ms"], color="tab:gray", lw=0.8, label="wall time p99")
     ax.plot(t, col["wall_p50_ms"], color="tab:gray", ls="--", lw=0.8, label="wall time p50")
+    ax.plot(t, col["probe_cpu_p50_ms"], color="tab:brown", lw=0.8,
+            label="reference probe, CPU p50 (a fresh filter)")  # fmt: skip
     ax.set_ylabel("per update [ms]")
     ax.set_yscale("log")
     ax = axes[2]
@@ -252,6 +291,7 @@ def main() -> int:
         while True:
             now = time.perf_counter()
             if now >= next_sample:
+                probe_ms = probe(maps[0], cfg, scans, odom_log, truth_log[0])
                 for j, (a, b) in enumerate(fifths):
                     # A window belongs to a fifth when it ends inside it (windows are short).
                     if a < now - t0 <= b + interval / 2:
@@ -266,6 +306,7 @@ def main() -> int:
                     "cpu_p99_ms": float(np.percentile(window["cpu"], 99)),
                     "wall_p50_ms": float(np.percentile(window["wall"], 50)),
                     "wall_p99_ms": float(np.percentile(window["wall"], 99)),
+                    "probe_cpu_p50_ms": probe_ms,
                     "particles_mean": float(np.mean(window["n"])),
                     "error_median_m": float(np.median(window["err"])),
                     **counts,
@@ -275,6 +316,8 @@ def main() -> int:
                 f.flush()
                 window = {key: [] for key in window}
                 next_sample += interval
+                if next_sample < time.perf_counter():  # the probe took long: skip, not burst
+                    next_sample = time.perf_counter() + interval
                 if now - t0 >= seconds:
                     break
             # Events, by update count.
@@ -317,7 +360,9 @@ def main() -> int:
         f"{verdict.rss_baseline_mib:.1f} -> {verdict.rss_final_mib:.1f} MiB "
         f"({verdict.rss_growth:+.2%}, limit +{RSS_GROWTH_LIMIT:.0%}); CPU p99 per update "
         f"{verdict.cpu_p99_first_ms:.2f} -> {verdict.cpu_p99_last_ms:.2f} ms "
-        f"({verdict.cpu_p99_drift:+.1%}, limit ±{P99_DRIFT_LIMIT:.0%}); wall p99 "
+        f"({verdict.cpu_p99_drift:+.1%} raw; the probe {verdict.probe_p50_first_ms:.3f} -> "
+        f"{verdict.probe_p50_last_ms:.3f} ms; against it {verdict.normalised_p99_drift:+.1%}, "
+        f"limit ±{P99_DRIFT_LIMIT:.0%}); wall p99 "
         f"{verdict.wall_p99_first_ms:.2f} -> {verdict.wall_p99_last_ms:.2f} ms (not judged); "
         f"{counts['kidnaps']} kidnaps, {counts['reinits']} re-initialisations, "
         f"{counts['map_changes']} map changes"
