@@ -158,11 +158,11 @@ def judge(
     growth = (final - base) / base
     first, last = cpu[0].quantile(0.99), cpu[1].quantile(0.99)
     drift = (last - first) / first if first > 0 else math.nan
-    # The probe's median CPU time per update in each fifth (the rows whose window ends there).
-    span = max(rows[-1]["t_s"] - warmup_s, 1e-9)
-    lo, hi = warmup_s + span / 5, rows[-1]["t_s"] - span / 5
-    p_first = [r["probe_cpu_p50_ms"] for r in rows if warmup_s < r["t_s"] <= lo + 1e-9]
-    p_last = [r["probe_cpu_p50_ms"] for r in rows if r["t_s"] >= hi - 1e-9]
+    # The probe's median CPU time per update in each fifth: the first and the last fifth of the
+    # rows after warm-up (one row per interval, so the same fifths as the histograms').
+    fifth = max(len(after) // 5, 1)
+    p_first = [r["probe_cpu_p50_ms"] for r in after[:fifth]]
+    p_last = [r["probe_cpu_p50_ms"] for r in after[-fifth:]]
     pf = float(np.median(p_first)) if p_first else math.nan
     pl = float(np.median(p_last)) if p_last else math.nan
     norm = (last / pl) / (first / pf) - 1.0 if pf > 0 and pl > 0 and first > 0 else math.nan
