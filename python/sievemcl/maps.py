@@ -28,7 +28,6 @@ from __future__ import annotations
 import math
 import os
 import warnings
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -69,13 +68,17 @@ class OccupancyGrid(_core.OccupancyGrid):
         image_path = Path(meta["image"])
         if not image_path.is_absolute():
             image_path = yaml_path.parent / image_path
-        data = load_image(
-            image_path,
-            negate=meta["negate"],
-            occupied_thresh=meta["occupied_thresh"],
-            free_thresh=meta["free_thresh"],
-            mode=meta["mode"],
-        )
+        try:
+            data = load_image(
+                image_path,
+                negate=meta["negate"],
+                occupied_thresh=meta["occupied_thresh"],
+                free_thresh=meta["free_thresh"],
+                mode=meta["mode"],
+            )
+        except MapError as exc:
+            # The image's errors name the image; the user named the YAML file.
+            raise MapError(f"{yaml_path}: {exc}") from None
         try:
             return cls(data, meta["resolution"], meta["origin"])
         except MapError as exc:
@@ -125,8 +128,8 @@ class OccupancyGrid(_core.OccupancyGrid):
         }
         import yaml
 
-        _atomic_write(image_path, write_image)
-        _atomic_write(
+        atomic_write(image_path, write_image)
+        atomic_write(
             yaml_path, lambda f: f.write(yaml.safe_dump(meta, sort_keys=False).encode("utf-8"))
         )
         return image_path
@@ -151,12 +154,6 @@ class OccupancyGrid(_core.OccupancyGrid):
         return se2.transform_points(self.origin, g)
 
 
-def _atomic_write(path: Path, write: Callable[[Any], None]) -> None:
-    """Writes ``path`` safely (:func:`sievemcl.files.atomic_write`: atomic for regular files,
-    through symlinks, directly to FIFOs and devices)."""
-    atomic_write(path, write)
-
-
 #: The most cells a map image may have (2²⁷ ≈ 134 M: 16 384 × 8 192, a 820 × 410 m building at
 #: 0.05 m). Decoding takes about 9 bytes a pixel; a larger header is refused before decoding.
 MAX_MAP_CELLS = 1 << 27
@@ -168,12 +165,18 @@ def _is_number(v: object) -> bool:
 
 def _number(v: object) -> object:
     """``v``, with a numeric string made a float: PyYAML reads ``5e-2`` (no dot) as a string,
-    map_server's YAML reader as a number."""
+    map_server's YAML reader as a number. An integer too large for a float becomes ±inf (a
+    400-digit ``resolution`` raised OverflowError in ``math.isfinite``)."""
     if isinstance(v, str):
         try:
             return float(v)
         except ValueError:
             return v
+    if isinstance(v, int) and not isinstance(v, bool):
+        try:
+            float(v)
+        except OverflowError:
+            return math.inf if v > 0 else -math.inf
     return v
 
 
@@ -190,6 +193,8 @@ def _read_yaml(path: Path) -> dict[str, Any]:
         doc = yaml.safe_load(text)
     except yaml.YAMLError as exc:
         raise MapError(f"{path}: not valid YAML: {exc}") from None
+    except RecursionError:  # PyYAML recurses once per nesting level
+        raise MapError(f"{path}: YAML nested too deeply to read") from None
     if not isinstance(doc, dict):
         raise MapError(f"{path}: expected a mapping of map_server keys, got {type(doc).__name__}")
 

@@ -25,6 +25,7 @@ import numpy as np
 import yaml
 
 from sievemcl.errors import ConfigError
+from sievemcl.files import check_output
 from sievemcl.io.detect import FORMATS
 
 #: Below this median scan fit the run ends with a warning and exit code 1: fewer than half of
@@ -52,7 +53,7 @@ def _overrides(items: list[str]) -> dict[str, Any]:
             raise ConfigError(f"--set {item!r}: expected KEY=VALUE")
         try:
             out[key.strip()] = yaml.safe_load(value)
-        except yaml.YAMLError as e:
+        except (yaml.YAMLError, RecursionError) as e:
             raise ConfigError(f"--set {item!r}: value is not valid YAML: {e}") from e
     return out
 
@@ -63,6 +64,7 @@ def run(args: argparse.Namespace) -> int:
     from sievemcl.experiments import run_log
     from sievemcl.io import read_log, write_tum
 
+    check_output(args.out)  # a refused --out costs nothing
     log = read_log(args.log, args.format)
     if not args.quiet:
         for note in getattr(log, "notes", ()):
@@ -83,7 +85,9 @@ def run(args: argparse.Namespace) -> int:
     if args.pose is not None:
         x, y, yaw = args.pose
         sxy, syaw = args.pose_std
-        init = ((x, y, yaw), np.diag([sxy**2, sxy**2, syaw**2]))
+        # Products, not **: a float ** that overflows raises OverflowError; this gives inf,
+        # which init_pose reports as an ArgumentError naming `cov`.
+        init = ((x, y, yaw), np.diag([sxy * sxy, sxy * sxy, syaw * syaw]))
     res = run_log(log, cfg, init=init, grid=grid)
     out = Path(args.out)
     write_tum(out, res.times, res.estimates)

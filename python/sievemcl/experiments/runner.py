@@ -19,8 +19,8 @@ import numpy.typing as npt
 
 from sievemcl import metrics
 from sievemcl.config import Config
+from sievemcl.files import write_text
 from sievemcl.localizer import Estimate, Localizer
-from sievemcl.maps import _atomic_write
 
 #: The header line of :meth:`RunResult.write_csv`.
 CSV_HEADER = "time,x,y,yaw,var_x,var_y,var_yaw,converged,particles,fit"
@@ -101,7 +101,7 @@ class RunResult:
             for c, k, m, f in zip(cols, self.converged, self.n_particles, self.fit, strict=True)
         ]
         text = CSV_HEADER + "\n" + "".join(r + "\n" for r in rows)
-        _atomic_write(p, lambda f: f.write(text.encode()))
+        write_text(p, text)
         return p
 
 
