@@ -190,3 +190,73 @@ def test_localizes_a_ros2_bag(tmp_path: Path, capsys: pytest.CaptureFixture[str]
     assert err[-1] < 0.3, err[-1]
     assert main(["localize", str(bag), "--format", "bag", "--first", "3", "--quiet"]) == 2
     assert "no map" in capsys.readouterr().err
+
+
+def test_truth_from_a_tum_file_plot_and_recording(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """--truth FILE.tum (associated by time), --plot, --record: the errors after convergence are
+    printed and agree with the written trajectory; the picture and the MCAP file are there."""
+    require_module("matplotlib", "plot")
+    require_module("mcap", "viz")
+    from mcap.reader import make_reader
+
+    from sievemcl.io import write_tum
+
+    grid = room()
+    grid.to_yaml(tmp_path / "room.yaml")
+    poses = truth_path()
+    log = tmp_path / "run.log"
+    write_carmen(log, grid, poses)
+    # The reference 4 ms off the scans' times: within the default 0.02 s.
+    write_tum(tmp_path / "ref.tum", 0.1 * np.arange(len(poses)) + 0.004, poses)
+    out, png, mcap = tmp_path / "est.tum", tmp_path / "run.png", tmp_path / "run.mcap"
+    args = ["localize", str(log), "--map", str(tmp_path / "room.yaml"), "--out", str(out)]
+    args += ["--pose", "2.0", "3.5", "0.0", "--pose-std", "0.1", "0.05", "--seed", "3"]
+    args += ["--truth", str(tmp_path / "ref.tum"), "--plot", str(png), "--record", str(mcap)]
+    assert main(args) == 0
+    printed = capsys.readouterr().out
+    line = next(x for x in printed.splitlines() if "against the ground truth (61 scans)" in x)
+    _, est = read_tum(out)
+    err = np.hypot(*(est[:, :2] - poses[:, :2]).T)
+    assert f"translation {err.mean():.3f} m mean" in line
+    assert "after convergence (" in printed
+    assert f"plot: {png}" in printed and f"recording: {mcap}" in printed
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    with mcap.open("rb") as f:
+        topics = [ch.topic for _, ch, _ in make_reader(f).iter_messages()]
+    assert topics.count("/scan") == 61 and topics.count("/truth") == 61 and "/map" in topics
+    # Too strict a tolerance: nothing pairs, a clear error naming the option.
+    args2 = args[:6] + ["--truth", str(tmp_path / "ref.tum"), "--truth-max-diff", "0.001"]
+    assert main(args2) == 2
+    assert "no pose within 0.001 s of a scan" in capsys.readouterr().err
+
+
+def test_truth_options_on_the_wrong_log_are_errors(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    grid = room()
+    grid.to_yaml(tmp_path / "room.yaml")
+    log = tmp_path / "run.log"
+    write_carmen(log, grid, truth_path())
+    base = ["localize", str(log), "--map", str(tmp_path / "room.yaml")]
+    base += ["--out", str(tmp_path / "e.tum")]
+    assert main([*base, "--truth-topic", "/ground_truth"]) == 2
+    assert "--truth-topic" in capsys.readouterr().err
+    assert main([*base, "--truth", str(tmp_path / "missing.tum")]) == 2
+    assert "no such file" in capsys.readouterr().err
+
+
+def test_simulated_bag_with_its_truth_topic(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The simulator's bag and /ground_truth, as issue 13 asked: the summary has the errors."""
+    require_module("rosbags", "bags")
+    assert main(["simulate", "paper-static", "--duration", "8", "--out", str(tmp_path / "s")]) == 0
+    args = ["localize", str(tmp_path / "s" / "bag"), "--map", str(tmp_path / "s" / "map.yaml")]
+    args += ["--truth-topic", "/ground_truth", "--out", str(tmp_path / "e.tum"), "--seed", "1"]
+    args += ["--set", "likelihood_field_distance=surface"]
+    capsys.readouterr()
+    main(args)
+    printed = capsys.readouterr().out
+    assert "against the ground truth (81 scans)" in printed, printed

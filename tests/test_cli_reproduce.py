@@ -83,3 +83,27 @@ def test_a_late_plotting_failure_still_writes_the_report(
     report = files["report"].read_text()
     assert "No figures in this report" in report and "drawing them failed" in report
     assert not list(tmp_path.glob("*.png")) and files["summary"].is_file()
+
+
+def test_reproduce_with_the_likelihood_field(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """`--model likelihood_field`: the sieve feeds the likelihood field; no ray casts, so the
+    computation is beam·particle evaluations, normalised to d = 0, and the sieve cuts them."""
+    import csv
+
+    args = [a for a in TINY_ARGS if a != "--no-distance-filter"]
+    out = tmp_path / "lf"
+    assert main([*args, "--model", "likelihood_field", "--no-figures", "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "beam evaluations, proposed:" in printed and "distance_filter" not in printed
+    report = (out / "report.md").read_text()
+    assert "`laser_model_type=likelihood_field`" in report
+    assert "`likelihood_field_distance=cell_centre`" in report  # the SLAM-like map
+    assert "| run | trans. err [m] | rot. err [rad] | beam evaluations |" in report
+    rows = list(csv.DictReader((out / "runs.csv").open()))
+    assert {r["variant"] for r in rows} == {"sieve"}  # no distance filter
+    by_d = {float(r["d"]): r for r in rows}
+    assert all(int(float(r["rays_cast"])) == 0 for r in rows)
+    # The sieve at 0.7 m keeps a fraction of the beams: far fewer evaluations than d = 0.
+    assert 0 < float(by_d[0.7]["beam_evaluations"]) < 0.5 * float(by_d[0.0]["beam_evaluations"])

@@ -9,8 +9,11 @@ trajectory file (``timestamp x y z qx qy qz qw``), which evo and most SLAM tools
 beside it a CSV with every scan's estimate, covariance diagonal, ``converged`` flag, particle
 count and scan fit (:meth:`sievemcl.experiments.RunResult.write_csv`). It prints the log
 reader's notes and a summary (time to convergence, share of scans converged, median fit,
-scans/s); when the scans do not fit the map (median fit below :data:`MIN_MEDIAN_FIT`) it ends
-with a warning and exit code 1.
+scans/s, the ray caster that ``raycast_method: auto`` chose, and with ground truth
+(``--truth-topic``, ``--truth``) the errors over all scans and after convergence); ``--plot``
+draws the run on the map, ``--record`` writes an MCAP file for Foxglove, and a progress bar
+runs on a terminal; when the scans do not fit the map (median fit below
+:data:`MIN_MEDIAN_FIT`) it ends with a warning and exit code 1.
 """
 
 from __future__ import annotations
@@ -58,14 +61,72 @@ def _overrides(items: list[str]) -> dict[str, Any]:
     return out
 
 
+def _with_tum_truth(log: Any, path: str, max_diff: float) -> Any:
+    """``log`` with ``true_poses`` from the TUM file at ``path``: each scan takes the reference
+    pose nearest in time within ``max_diff`` [s] (NaN where none is)."""
+    import dataclasses
+
+    from sievemcl.evaluation import associate
+    from sievemcl.io import read_tum
+
+    if not (math.isfinite(max_diff) and max_diff >= 0):
+        raise ConfigError(f"--truth-max-diff: expected a finite number >= 0 [s], got {max_diff}")
+    ref_t, ref_p = read_tum(path)
+    i, j = associate(np.asarray(log.times), ref_t, max_diff)
+    if i.size == 0:
+        raise ConfigError(
+            f"--truth {path}: no pose within {max_diff} s of a scan (the log's times "
+            f"{float(log.times[0]):.3f}-{float(log.times[-1]):.3f} s, the file's "
+            f"{float(ref_t[0]):.3f}-{float(ref_t[-1]):.3f} s)"
+        )
+    truth = np.full((len(log.times), 3), np.nan)
+    truth[i] = ref_p[j]
+    return dataclasses.replace(log, true_poses=truth)
+
+
+def _reader_options(args: argparse.Namespace) -> tuple[dict[str, Any], str | None]:
+    """The log reader's keywords for the truth options, and a TUM file to associate, if any."""
+    fmt = args.format
+    if args.truth_topic is not None:
+        if args.truth is not None:
+            raise ConfigError("--truth-topic and --truth: give one of them")
+        return {"truth_topic": args.truth_topic}, None
+    if args.truth is None:
+        return {}, None
+    if args.truth == "laser_pose":
+        return {"truth": "laser_pose"}, None
+    if not Path(args.truth).is_file():
+        raise ConfigError(
+            f"--truth {args.truth}: expected `laser_pose` (a corrected CARMEN log) or a TUM "
+            f"trajectory file, and no such file exists (format {fmt})"
+        )
+    return {}, args.truth
+
+
 def run(args: argparse.Namespace) -> int:
     """Localizes over the log and writes the trajectory; returns the exit code."""
     from sievemcl import Config
     from sievemcl.experiments import run_log
     from sievemcl.io import read_log, write_tum
+    from sievemcl.progress import Progress
 
     check_output(args.out)  # a refused --out costs nothing
-    log = read_log(args.log, args.format)
+    for path in (args.plot, args.record):
+        if path is not None:
+            check_output(path)
+    if args.plot is not None:
+        from sievemcl.viz.plots import require_matplotlib
+
+        require_matplotlib()
+    kwargs, tum_truth = _reader_options(args)
+    try:
+        log = read_log(args.log, args.format, **kwargs)
+    except TypeError as e:  # a truth keyword the log's reader does not take
+        what = "--truth-topic" if "truth_topic" in kwargs else "--truth laser_pose"
+        raise ConfigError(
+            f"{what}: {args.log} is not a log that carries it "
+            f"({'ROS bags' if 'truth_topic' in kwargs else 'CARMEN logs'} only): {e}"
+        ) from None
     if not args.quiet:
         for note in getattr(log, "notes", ()):
             print(f"{args.log}: note: {note}")
@@ -73,6 +134,8 @@ def run(args: argparse.Namespace) -> int:
         if args.first < 1:
             raise ConfigError(f"--first must be >= 1, got {args.first}")
         log = log.subset(0, args.first)
+    if tum_truth is not None:
+        log = _with_tum_truth(log, tum_truth, args.truth_max_diff)
     grid = _read_map(args.map) if args.map is not None else None
     if grid is None and getattr(log, "map", None) is None:
         raise ConfigError(f"{args.log}: the log has no map; pass --map")
@@ -88,12 +151,59 @@ def run(args: argparse.Namespace) -> int:
         # Products, not **: a float ** that overflows raises OverflowError; this gives inf,
         # which init_pose reports as an ArgumentError naming `cov`.
         init = ((x, y, yaw), np.diag([sxy * sxy, sxy * sxy, syaw * syaw]))
-    res = run_log(log, cfg, init=init, grid=grid)
+    used_grid = grid if grid is not None else log.map
+    n_scans = len(log.times)
+    truth_all = np.asarray(log.true_poses, dtype=np.float64)
+    has_truth = truth_all.shape == (n_scans, 3)
+    choice: list[Any] = []
+    recorder = None
+    if args.record is not None:
+        from sievemcl.viz.record import RunRecorder
+
+        recorder = RunRecorder(args.record, used_grid)
+    try:
+        with Progress(n_scans, desc="localize", unit="scan", quiet=args.quiet) as bar:
+
+            def on_scan(i: int, scan: Any, est: Any, loc: Any) -> None:
+                if not choice:
+                    choice.append(loc.raycaster_choice)
+                if recorder is not None:
+                    recorder.add(
+                        float(log.times[i]),
+                        est.pose,
+                        est.covariance,
+                        scan=scan,
+                        particles=loc.particles,
+                        truth=truth_all[i] if has_truth else None,
+                        converged=est.converged,
+                    )
+                bar.update()
+
+            res = run_log(log, cfg, init=init, grid=grid, on_scan=on_scan)
+    except BaseException:
+        if recorder is not None:
+            recorder.abort()
+        raise
+    recorded = recorder.close() if recorder is not None else None
     out = Path(args.out)
     write_tum(out, res.times, res.estimates)
     csv = res.write_csv(
         out.with_name(out.stem + (".estimates" if out.suffix == ".csv" else "") + ".csv")
     )
+    plotted = None
+    if args.plot is not None:
+        from sievemcl.viz.plots import plot_run
+
+        colour = {"fit": res.fit, "converged": None}[args.plot_colour]
+        plotted = plot_run(
+            args.plot,
+            used_grid,
+            res.estimates,
+            score=colour,
+            converged=res.converged,
+            truth=res.truth,
+            title=f"sievemcl localize: {'/'.join(Path(args.log).parts[-2:])}",
+        )
     n = len(res.times)
     s = res.summary()
     if not args.quiet:
@@ -103,6 +213,9 @@ def run(args: argparse.Namespace) -> int:
             f"{res.rays_cast} ray casts, "
             f"{res.wall_time:.2f} s"
         )
+        if choice and choice[0] is not None:
+            c = choice[0]
+            print(f"  ray casting: {c['reason']}")
         ttc = "never" if s["time_to_converged"] is None else f"{s['time_to_converged']:.1f} s"
         print(
             f"  converged after {ttc}, on {100.0 * s['converged_share']:.0f} % of the scans; "
@@ -113,15 +226,11 @@ def run(args: argparse.Namespace) -> int:
             f"  final estimate: x {last[0]:.3f} m, y {last[1]:.3f} m, yaw {last[2]:.3f} rad"
             f" ({math.degrees(last[2]):.1f} deg)"
         )
-        truth = ~np.isnan(res.truth).any(axis=1)
-        if truth.any():
-            te = res.translation_errors[truth]
-            re = res.rotation_errors[truth]
-            print(
-                f"  against the log's ground truth ({int(truth.sum())} scans): translation "
-                f"{float(te.mean()):.3f} m mean, rotation {float(re.mean()):.3f} rad mean"
-            )
-    print(f"trajectory: {out}, per-scan estimates: {csv}")
+        _print_truth(res, s)
+    extra = "".join(
+        f", {what}: {p}" for what, p in (("plot", plotted), ("recording", recorded)) if p
+    )
+    print(f"trajectory: {out}, per-scan estimates: {csv}{extra}")
     if not s["median_fit"] >= MIN_MEDIAN_FIT:
         print(
             f"sievemcl: warning: the scans do not fit the map: median fit {s['median_fit']:.2f} "
@@ -134,6 +243,32 @@ def run(args: argparse.Namespace) -> int:
     if s["time_to_converged"] is None:
         print("sievemcl: warning: the filter never converged on this log", file=sys.stderr)
     return 0
+
+
+def _print_truth(res: Any, s: dict[str, Any]) -> None:
+    """The errors against the log's ground truth: all scans with truth, and those from the
+    first converged scan on."""
+    truth = ~np.isnan(res.truth).any(axis=1)
+    if not truth.any():
+        return
+    te, re = res.translation_errors, res.rotation_errors
+
+    def line(mask: Any) -> str:
+        t, r = te[mask], re[mask]
+        return (
+            f"translation {float(t.mean()):.3f} m mean, {float(np.median(t)):.3f} m median, "
+            f"{float(t.max()):.3f} m max; rotation {float(r.mean()):.3f} rad mean"
+        )
+
+    print(f"  against the ground truth ({int(truth.sum())} scans): {line(truth)}")
+    conv = np.flatnonzero(np.asarray(res.converged, dtype=bool))
+    if conv.size:
+        after = truth.copy()
+        after[: conv[0]] = False
+        if after.any():
+            print(f"  after convergence ({int(after.sum())} scans): {line(after)}")
+    else:
+        print("  after convergence: never converged")
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -169,5 +304,44 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     )
     p.add_argument("--first", type=int, default=None, help="use only the first N scans")
     p.add_argument("--out", default="trajectory.tum", help="output file (default: %(default)s)")
-    p.add_argument("--quiet", action="store_true", help="print only the output path")
+    p.add_argument(
+        "--truth-topic",
+        metavar="TOPIC",
+        help="a bag's ground-truth topic (Odometry, PoseStamped or PoseWithCovarianceStamped "
+        "in the map frame; the simulator's bags: /ground_truth)",
+    )
+    p.add_argument(
+        "--truth",
+        metavar="laser_pose|FILE.tum",
+        help="ground truth: `laser_pose` (a corrected CARMEN log's laser poses) or a TUM "
+        "trajectory file in the map frame, each scan taking the pose nearest in time within "
+        "--truth-max-diff",
+    )
+    p.add_argument(
+        "--truth-max-diff",
+        type=float,
+        default=0.02,
+        metavar="S",
+        help="the most seconds between a scan and its --truth FILE.tum pose (default: 0.02)",
+    )
+    p.add_argument(
+        "--plot",
+        metavar="PNG",
+        help="draw the estimate on the map (and the truth, if any) into this PNG",
+    )
+    p.add_argument(
+        "--plot-colour",
+        choices=("fit", "converged"),
+        default="fit",
+        help="colour the --plot trajectory by the scan fit or by the converged flag (default: fit)",
+    )
+    p.add_argument(
+        "--record",
+        metavar="MCAP",
+        help="write an MCAP recording for Foxglove (map, scans, particles, estimate, "
+        "trajectory, truth); needs the [viz] extra",
+    )
+    p.add_argument(
+        "--quiet", action="store_true", help="print only the output path; no progress bar"
+    )
     p.set_defaults(func=run)

@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import importlib.util
+import math
 from pathlib import Path
 from typing import Any
 
@@ -40,8 +41,22 @@ def run(args: argparse.Namespace) -> int:
         over["distance_filter"] = False
     if args.map is not None:
         over["map"] = args.map
+    config = dict(spec.config)
     if args.combine is not None:
-        over["config"] = {**spec.config, "combine": args.combine}
+        config["combine"] = args.combine
+    if args.model != "beam":
+        # The sieve feeding the likelihood field: no ray casts, so no distance filter (it casts
+        # every beam from every particle) and no caster. The field is amcl's `cell_centre`,
+        # the default, right for the SLAM-like map; `--map exact` takes `surface`
+        # (docs/config.md, deviation 8).
+        config["laser_model_type"] = args.model
+        config["likelihood_field_distance"] = (
+            "surface" if (args.map or spec.map) == "exact" else "cell_centre"
+        )
+        config.pop("raycast_method", None)
+        over["distance_filter"] = False
+    if config != spec.config:
+        over["config"] = config
     spec = dataclasses.replace(spec, **over)
     try:
         spec.validate()
@@ -83,9 +98,11 @@ def run(args: argparse.Namespace) -> int:
         )
     print(f"report: {files['report']}" + (" (no figures: --no-figures)" if args.no_figures else ""))
     t1 = Path(files["table1"]).read_text().strip().splitlines()[1:]
+    what = "ray casts" if args.model == "beam" else "beam evaluations"
     for line in t1:
         method, ours, theirs = line.split(",")
-        print(f"  ray casts, {method}: {float(ours):.3f} (paper {theirs})")
+        if math.isfinite(float(ours)):
+            print(f"  {what}, {method}: {float(ours):.3f} (paper {theirs})")
     return 0
 
 
@@ -137,6 +154,14 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         default=None,
         help="how the beam model combines beams: amcl's 1 + sum p^3 (default, what the paper's "
         "experiments ran in ROS amcl) or the product of the paper's equations",
+    )
+    p.add_argument(
+        "--model",
+        choices=("beam", "likelihood_field"),
+        default="beam",
+        help="the observation model the sieve feeds: the beam model (default, the paper's) or "
+        "the likelihood field (no ray casts: no distance filter; amcl's cell-centre field on "
+        "the SLAM-like map, the surface field on --map exact)",
     )
     p.add_argument(
         "--no-figures",

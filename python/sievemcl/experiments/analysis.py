@@ -27,18 +27,19 @@ def summarize(spec: PaperSpec, results: Sequence[dict[str, Any]]) -> list[dict[s
         for path in spec.paths:
             rows = [r for r in results if r["group"] == group and r["path"] == path]
             base = [r for r in rows if r["variant"] == "sieve" and r["d"] == 0.0]
+            # Computation: ray casts; for a model that casts none (the likelihood field), its
+            # beam·particle evaluations.
+            comp = "rays_cast" if _mean(base, "rays_cast") > 0 else "beam_evaluations"
             b_te, b_re, b_rc, b_tt = (
                 _mean(base, k)
-                for k in ("trans_err_mean", "rot_err_mean", "rays_cast", "trans_err_tracked")
+                for k in ("trans_err_mean", "rot_err_mean", comp, "trans_err_tracked")
             )
             labels = [f"d={d:g}" for d in spec.d_values]
             if spec.distance_filter:
                 labels.append("distance_filter")
             for label in labels:
                 sel = [r for r in rows if r["label"] == label]
-                te, re, rc = (
-                    _mean(sel, k) for k in ("trans_err_mean", "rot_err_mean", "rays_cast")
-                )
+                te, re, rc = (_mean(sel, k) for k in ("trans_err_mean", "rot_err_mean", comp))
                 out.append(
                     {
                         "group": group,
@@ -49,7 +50,9 @@ def summarize(spec: PaperSpec, results: Sequence[dict[str, Any]]) -> list[dict[s
                         "seeds": len(sel),
                         "trans_err_mean": te,
                         "rot_err_mean": re,
-                        "rays_cast": rc,
+                        "rays_cast": _mean(sel, "rays_cast"),
+                        "beam_evaluations": _mean(sel, "beam_evaluations"),
+                        "computation": comp,
                         "norm_trans_err": te / b_te,
                         "norm_rot_err": re / b_re,
                         "norm_computation": rc / b_rc,

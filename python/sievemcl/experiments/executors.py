@@ -76,6 +76,7 @@ def run_task(spec: PaperSpec, task: Task) -> dict[str, Any]:
         "trans_err_final": float(te[-1]),
         "trans_err_all_mean": float(te.mean()),
         "rays_cast": res.rays_cast,
+        "beam_evaluations": res.beam_evaluations,
         "updates": int(res.updated.sum()),
         "converged_frac": float(res.converged[keep].mean()),
         "lost_frac": float((te[keep] > LOST_THRESHOLD).mean()),

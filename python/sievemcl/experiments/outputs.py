@@ -33,6 +33,7 @@ _RUN_COLUMNS = (
     "trans_err_final",
     "trans_err_all_mean",
     "rays_cast",
+    "beam_evaluations",
     "updates",
     "converged_frac",
     "lost_frac",

@@ -111,6 +111,17 @@ def write_report(
             "global localization, the first updates collapse the weights onto whichever mode "
             "holds the luckiest particle, right or wrong: expect many *lost* runs."
         )
+    model = spec.config.get("laser_model_type", "beam")
+    if model != "beam":
+        field_kind = spec.config.get("likelihood_field_distance", "cell_centre")
+        add(
+            f"- The sieve feeds the likelihood field (`laser_model_type={model}`, "
+            f"`likelihood_field_distance={field_kind}`; `sievemcl reproduce --model "
+            f"{model}`), not the paper's beam model. It casts no rays, so the computation "
+            "columns count the model's beam·particle evaluations (end-point lookups) instead "
+            "of ray casts, and the distance filter, which casts every beam from every particle, "
+            "is not run. Whether the sieve helps this model too is the first two claims below."
+        )
     add("")
     add("## Normalised error and computation versus d (paper figures 5-10)")
     add("")
@@ -119,15 +130,17 @@ def write_report(
             rows = [s for s in summary if s["group"] == group and s["path"] == p]
             add(f"### {group} obstacles, {p} path")
             add("")
+            comp_name = "ray casts" if model == "beam" else "beam evaluations"
             add(
-                "| run | trans. err [m] | rot. err [rad] | ray casts | norm. trans | norm. rot "
+                f"| run | trans. err [m] | rot. err [rad] | {comp_name} | norm. trans | norm. rot "
                 "| norm. comp. | converged | lost | trans. err, localized [m] | norm. |"
             )
             add("|---|---|---|---|---|---|---|---|---|---|---|")
             for s in rows:
                 add(
                     f"| {s['label']} | {_fmt(s['trans_err_mean'])} | {_fmt(s['rot_err_mean'])} | "
-                    f"{s['rays_cast']:.0f} | {_fmt(s['norm_trans_err'], 2)} | "
+                    f"{s[s.get('computation', 'rays_cast')]:.0f} | "
+                    f"{_fmt(s['norm_trans_err'], 2)} | "
                     f"{_fmt(s['norm_rot_err'], 2)} | {_fmt(s['norm_computation'], 3)} | "
                     f"{100 * s['converged_frac']:.0f}% | {100 * s['lost_frac']:.0f}% | "
                     f"{_fmt(s['trans_err_tracked'])} | {_fmt(s['norm_trans_err_tracked'], 2)} |"
@@ -139,7 +152,10 @@ def write_report(
             add("")
     add("## Computation (paper table 1)")
     add("")
-    add("| method | ray casts, normalised to standard MCL | paper |")
+    add(
+        f"| method | {'ray casts' if model == 'beam' else 'beam evaluations'}, normalised to "
+        "standard MCL | paper |"
+    )
     add("|---|---|---|")
     for k, v in table1.items():
         add(f"| {k.replace('_', ' ')} | {_fmt(v, 4)} | {PAPER_TABLE1[k]} |")

@@ -54,6 +54,10 @@ class RunResult:
     #: Scan fit at the estimate (share of valid end points near the map's surfaces, NaN for a
     #: scan without valid readings), (T,).
     fit: npt.NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))
+    #: Beam·particle evaluations of the observation model over the run: beams used × particles
+    #: at each update (a ray cast each for the beam model, a field lookup each for the
+    #: likelihood field): the computation metric of a model that casts no rays.
+    beam_evaluations: int = 0
 
     @property
     def translation_errors(self) -> npt.NDArray[np.float64]:
@@ -142,6 +146,7 @@ def run_log(
     fit = np.empty(n)
     odom = np.asarray(log.odom_poses, dtype=np.float64)
     hooks = 0.0
+    evaluations = 0
     start = time.perf_counter()
     for i in range(n):
         scan = log.scan(i)
@@ -152,6 +157,8 @@ def run_log(
         cov[i] = np.diagonal(est.covariance)
         n_particles[i] = est.n_particles
         fit[i] = est.fit
+        if est.updated:
+            evaluations += est.beams_used * est.n_particles
         if on_scan is not None:
             hook_start = time.perf_counter()
             on_scan(i, scan, est, loc)
@@ -170,6 +177,7 @@ def run_log(
         covariance_diag=cov,
         n_particles=n_particles,
         fit=fit,
+        beam_evaluations=evaluations,
     )
 
 
