@@ -151,9 +151,13 @@ def make_scenario(
         ok = 0 <= r < data.shape[0] and 0 <= c < data.shape[1]
         return bool(ok and clearance[r, c] >= need)
 
-    rows, cols = np.nonzero(clearance >= 0.8)
-    if rows.size == 0:
-        raise ConfigError(f"map {name}: no free cell 0.8 m from an obstacle to start from")
+    # Start 0.8 m clear of obstacles and walk 0.4 m clear, or half the map's largest clearance
+    # where it is tighter (turtlebot3_world: its pillars stand about 1 m apart).
+    start_clear = min(0.8, 0.5 * float(clearance.max()))
+    walk_clear = 0.5 * start_clear
+    rows, cols = np.nonzero(clearance >= start_clear)
+    if start_clear <= grid.resolution or rows.size == 0:
+        raise ConfigError(f"map {name}: no free cell clear of obstacles to start from")
     k = int(rng.integers(rows.size))
     x = ox + (cols[k] + 0.5) * grid.resolution
     y = oy + (rows[k] + 0.5) * grid.resolution
@@ -162,7 +166,7 @@ def make_scenario(
     while len(poses) < updates + 1:
         for _ in range(50):
             nx, ny = x + step * math.cos(yaw), y + step * math.sin(yaw)
-            if clear(nx, ny, 0.4):
+            if clear(nx, ny, walk_clear):
                 x, y = nx, ny
                 yaw = math.remainder(yaw + float(rng.normal(0.0, 0.1)), math.tau)
                 break
