@@ -260,3 +260,16 @@ def test_simulated_bag_with_its_truth_topic(
     main(args)
     printed = capsys.readouterr().out
     assert "against the ground truth (81 scans)" in printed, printed
+
+
+def test_prepare_builds_the_caster_before_the_first_scan() -> None:
+    """The beam model's table is built by `localize` before the first scan (under a progress
+    bar on a terminal when it takes over a second); a failing build raises on the caller."""
+    from sievemcl.cli.localize import _prepare
+
+    loc = sievemcl.Localizer(room(), sievemcl.Config(laser_model_type="beam"))
+    assert loc.raycaster is None
+    _prepare(loc, 8.0, quiet=True)
+    assert loc.raycaster is not None and loc.raycaster_choice is not None
+    with pytest.raises(sievemcl.SievemclError, match="range"):
+        _prepare(sievemcl.Localizer(room(), sievemcl.Config(laser_model_type="beam")), -1.0, True)

@@ -179,7 +179,14 @@ def run(args: argparse.Namespace) -> int:
                     )
                 bar.update()
 
-            res = run_log(log, cfg, init=init, grid=grid, on_scan=on_scan)
+            res = run_log(
+                log,
+                cfg,
+                init=init,
+                grid=grid,
+                on_scan=on_scan,
+                on_start=lambda loc: _prepare(loc, float(log.range_max), args.quiet),
+            )
     except BaseException:
         if recorder is not None:
             recorder.abort()
@@ -243,6 +250,36 @@ def run(args: argparse.Namespace) -> int:
     if s["time_to_converged"] is None:
         print("sievemcl: warning: the filter never converged on this log", file=sys.stderr)
     return 0
+
+
+def _prepare(loc: Any, range_max: float, quiet: bool) -> None:
+    """Builds the localizer's ray caster (the beam model's, the distance filter's) before the
+    first scan, with a progress bar on a terminal when the build takes more than a second (the
+    core reports table rows or orientations done)."""
+    import threading
+
+    from sievemcl.progress import Progress
+
+    failure: list[BaseException] = []
+
+    def build() -> None:
+        try:
+            loc.prepare(range_max)
+        except BaseException as e:  # re-raised on the main thread
+            failure.append(e)
+
+    worker = threading.Thread(target=build, name="sievemcl-prepare")
+    worker.start()
+    worker.join(1.0)  # a bar only for a build that takes more than a second
+    if worker.is_alive():
+        with Progress(None, desc="ray-casting table", unit="row", quiet=quiet) as bar:
+            while worker.is_alive():
+                done, total = loc.build_progress
+                if total:
+                    bar.set(done, total)
+                worker.join(0.1)
+    if failure:
+        raise failure[0]
 
 
 def _print_truth(res: Any, s: dict[str, Any]) -> None:

@@ -116,6 +116,7 @@ def run_log(
     init: str | tuple[tuple[float, float, float], npt.ArrayLike] = "global",
     grid: Any = None,
     on_scan: Callable[[int, Any, Estimate, Localizer], None] | None = None,
+    on_start: Callable[[Localizer], None] | None = None,
 ) -> RunResult:
     """Runs a fresh localizer over every scan of ``log``.
 
@@ -127,6 +128,9 @@ def run_log(
     ``on_scan(i, scan, estimate, localizer)``: called after the update of scan ``i`` (a
     progress bar's step, a recorder's frame: :class:`sievemcl.progress.Progress`,
     :class:`sievemcl.viz.record.RunRecorder`); its time is not counted in ``wall_time``.
+    ``on_start(localizer)``: called once after the initialisation, before the first scan (to
+    build the ray caster with :meth:`Localizer.prepare` under a progress bar, say); its time is
+    not counted either.
     """
     cfg = config if isinstance(config, Config) else Config(**dict(config))
     loc = Localizer(log.map if grid is None else grid, cfg)
@@ -137,6 +141,8 @@ def run_log(
         loc.init_pose(tuple(float(v) for v in pose), np.asarray(cov, dtype=np.float64))
     else:
         raise ValueError(f"init: expected 'global' or (pose, covariance), got {init!r}")
+    if on_start is not None:
+        on_start(loc)
     n = len(log.times)
     estimates = np.empty((n, 3))
     updated = np.zeros(n, dtype=bool)

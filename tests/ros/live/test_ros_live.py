@@ -12,7 +12,8 @@ and stamps ``map → odom`` as nav2 does. It is one seeded run of the paper room
 claim. The margin is from offline runs of this configuration (no ROS): on seeds 1-8 the
 largest tracking error was 0.16 m; global localisation at 2500 particles, called at 20, 22, 24
 or 26 s on seeds 1-20, was within 0.25 m from 8 s after the call on in 80 of 80 runs (at 2000
-particles, 79 of 80: the room's near-symmetry, hence the run-time change to 2500 first).
+particles, 79 of 80: the room's near-symmetry); the global set here is 3000, the
+``global_max_particles`` the parameters set (a map-sized set would be 14 000).
 """
 
 from __future__ import annotations
@@ -136,6 +137,10 @@ def test_node_tracks_resets_relocalizes_and_follows_its_lifecycle(
         base_frame_id="base_link",
         laser_model_type="beam",
         beam_selection="sieve",
+        # A global set is sized to the map (200 per m² of free space, 14 000 here), capped by
+        # our `global_max_particles`: 3000 keeps the clouds small and their size known.
+        max_particles=3000,
+        global_max_particles=3000,
         set_initial_pose="true",
         initial_pose=f"{{x: {x0!r}, y: {y0!r}, yaw: {yaw0!r}}}",
         transform_tolerance=0.3,
@@ -307,7 +312,10 @@ def test_node_tracks_resets_relocalizes_and_follows_its_lifecycle(
         for t, c in clouds.items
         if t_particles + 0.5 < t < t_global_wall
     ]
-    assert sizes and max(sizes) <= 2500
+    # The new cap holds while tracking (KLD-sampling between min_particles, 2000, and 2500); a
+    # fit-gated global reset (the default recovery, when the garbage scans or the map change
+    # drop the fit) spreads a larger set, which KLD-sampling then shrinks back.
+    assert sizes and min(sizes) <= 2500 and 2500 in sizes, sorted(set(sizes))
 
     # The new map: re-initialised around the last pose, still tracking (checked above).
     assert "new map: filter re-initialised around the last pose" in log
@@ -330,14 +338,15 @@ def test_node_tracks_resets_relocalizes_and_follows_its_lifecycle(
 
     # reinitialize_global_localization: the particles spread over the room, then the pose
     # is found again.
-    # The cloud published at the reset: max_particles (2500 since the change) over the free
-    # space of the 12 m x 9 m room. (Clouds of updates in flight may arrive first.)
+    # The cloud published at the reset: the global set, at least max_particles (2500) and at
+    # most global_max_particles, over the free space of the 12 m x 9 m room. (Clouds of
+    # updates in flight may arrive first.)
     spreads = []
     for t, c in clouds.items:
         if t >= t_global_wall:
             xy = particle_cloud_from_cdr(c)[3][:, :2]
             spreads.append((len(xy), *xy.std(axis=0)))
-    assert any(n == 2500 and sx > 2.0 and sy > 1.5 for n, sx, sy in spreads), spreads[:5]
+    assert any(n >= 2500 and sx > 2.0 and sy > 1.5 for n, sx, sy in spreads), spreads[:5]
     found = poses_in(t_global + 8.0, 37.0)
     assert len(found) >= 10
     assert max_error(found) <= TOLERANCE, worst(found)
@@ -421,7 +430,7 @@ def test_bad_parameter_file_fails_configure_naming_the_key(ros: RosSession, ros_
     assert node.alive()
 
     # Fixed at run time (checked even while unconfigured), then configure succeeds.
-    (ok,) = set_params(ros, max_particles=800)
+    (ok,) = set_params(ros, max_particles=2800)  # >= min_particles, 2000
     assert ok.successful, ok.reason
     (bad,) = set_params(ros, min_particles=0)
     assert not bad.successful and "min_particles" in bad.reason
