@@ -6,6 +6,13 @@
 //! 360°, 8 m. Particles: a Gaussian cloud (σ 0.3 m, 0.2 rad) around the true pose, so the
 //! likelihoods are spread as in tracking. `Throughput::Elements(N)`: criterion reports
 //! particles per second. Every measurement runs in a one-thread rayon pool (`threads = 1`).
+//!
+//! `update_lf_5000x60` (issue 9's target: ≤ 1 ms on one core, ≥ 1.7× faster on 2 threads): the
+//! default configuration but for the likelihood field, `max_beams` 60, a fixed 5000 particles,
+//! recovery off and no update gate (as `sievemcl bench` runs it), tracking a robot along the
+//! figure-8 in `paper-static` (360 beams over 360°, 10 Hz, 0.1 m between scans) with exact
+//! odometry, so every call is a full update (motion, model, resampling when due, estimate, fit).
+//! The walk goes back and forth along the log, so the odometry never jumps. 1 and 2 threads.
 
 use std::hint::black_box;
 use std::sync::Arc;
@@ -76,6 +83,58 @@ fn full_update(c: &mut Criterion) {
     g.finish();
 }
 
+fn tracking_config(threads: i64) -> Config {
+    let pairs: Vec<(&str, ConfigValue)> = vec![
+        ("min_particles", ConfigValue::Int(5000)),
+        ("max_particles", ConfigValue::Int(5000)),
+        ("max_beams", ConfigValue::Int(60)),
+        ("laser_model_type", "likelihood_field".into()),
+        ("update_min_d", ConfigValue::Float(0.0)),
+        ("update_min_a", ConfigValue::Float(0.0)),
+        ("recovery_alpha_slow", ConfigValue::Float(0.0)),
+        ("recovery_alpha_fast", ConfigValue::Float(0.0)),
+        ("threads", ConfigValue::Int(threads)),
+        ("seed", ConfigValue::Int(1)),
+    ];
+    Config::from_pairs(pairs).expect("valid config").0
+}
+
+fn update_lf_tracking(c: &mut Criterion) {
+    let world = World::builtin("paper-static").expect("built-in world");
+    let path = Path::builtin("figure8", &world).expect("built-in path");
+    let laser =
+        LaserConfig { fov: 2.0 * std::f64::consts::PI, beams: 360, ..LaserConfig::default() };
+    let cfg = SimConfig { laser, ..SimConfig::default() };
+    let log = simulate(&world, &path, &cfg, 20.0, 1).expect("simulation");
+    let map = Arc::new(log.map.clone());
+    let scans: Vec<_> = (0..log.len()).map(|i| log.scan(i).expect("scan")).collect();
+    let n = scans.len();
+    let mut g = c.benchmark_group("update_lf_5000x60");
+    g.sample_size(20);
+    g.measurement_time(std::time::Duration::from_secs(5));
+    g.throughput(Throughput::Elements(5000));
+    for threads in [1i64, 2] {
+        let mut mcl = Mcl::new(map.clone(), tracking_config(threads)).expect("filter");
+        let cov = [[0.01, 0.0, 0.0], [0.0, 0.01, 0.0], [0.0, 0.0, 0.01]];
+        mcl.init_pose(log.true_poses[0], cov).expect("init");
+        mcl.update(log.true_poses[0], &scans[0]).expect("update");
+        let mut k = 0usize;
+        g.bench_with_input(BenchmarkId::new("threads", threads), &threads, |b, _| {
+            b.iter(|| {
+                // Back and forth along the log: 1, 2, …, n−1, n−2, …, 0, 1, …
+                k += 1;
+                let period = 2 * (n - 1);
+                let j = k % period;
+                let i = if j < n { j } else { period - j };
+                let e = mcl.update(log.true_poses[i], &scans[i]).expect("update");
+                assert!(e.updated);
+                black_box(e.pose)
+            })
+        });
+    }
+    g.finish();
+}
+
 fn spread_set(n: usize, seed: u64) -> ParticleSet {
     use rand::Rng;
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
@@ -130,5 +189,5 @@ fn resampling(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, full_update, resampling);
+criterion_group!(benches, full_update, update_lf_tracking, resampling);
 criterion_main!(benches);
