@@ -1,7 +1,9 @@
 //! The pose estimate: amcl-style clusters of histogram bins, the best cluster's mean and
 //! covariance (circular statistics for yaw), and the plain weighted mean.
 
-use super::kld::{bin_coords, pack_bin, BinTable, YAW_BINS};
+use rayon::prelude::*;
+
+use super::kld::{bin_key, pack_bin, BinTable, YAW_BINS};
 use super::particles::ParticleSet;
 use crate::geometry::{angle_diff, Pose2};
 
@@ -87,7 +89,13 @@ pub struct Estimator {
     /// Per cluster: Σw, count, Σw·x, Σw·y, Σw·cos(yaw), Σw·sin(yaw).
     acc: Vec<[f64; 6]>,
     member: Vec<u32>,
+    key: Vec<u64>,
+    sin: Vec<f64>,
+    cos: Vec<f64>,
 }
+
+/// Particles per parallel task of the per-particle pass (any size gives the same result).
+const PAR_CHUNK: usize = 256;
 
 fn find(parent: &mut [u32], mut i: u32) -> u32 {
     while parent[i as usize] != i {
@@ -114,11 +122,35 @@ impl Estimator {
             return None;
         }
         let (x, y, yaw, w) = (set.x(), set.y(), set.yaw(), set.weights());
+        // Per particle, in parallel (a pure function of the pose, so the same at any thread
+        // count): its histogram bin and the sine and cosine of its yaw, used twice below.
+        self.key.resize(n, 0);
+        self.sin.resize(n, 0.0);
+        self.cos.resize(n, 0.0);
+        self.key
+            .par_chunks_mut(PAR_CHUNK)
+            .zip(self.sin.par_chunks_mut(PAR_CHUNK))
+            .zip(self.cos.par_chunks_mut(PAR_CHUNK))
+            .enumerate()
+            .for_each(|(c, ((k, s), co))| {
+                let first = c * PAR_CHUNK;
+                for (j, ((k, s), co)) in k.iter_mut().zip(s).zip(co).enumerate() {
+                    let i = first + j;
+                    *k = bin_key(x[i], y[i], yaw[i]);
+                    (*s, *co) = yaw[i].sin_cos();
+                }
+            });
         self.bins.reset(n);
         self.particle_bin.clear();
-        for i in 0..n {
-            let (ix, iy, it) = bin_coords(x[i], y[i], yaw[i]);
-            self.particle_bin.push(self.bins.insert(pack_bin(ix, iy, it)).0);
+        // Resampled particles come in runs of copies: look a run's bin up once.
+        let mut last: Option<(u64, u32)> = None;
+        for &k in &self.key {
+            let id = match last {
+                Some((lk, id)) if lk == k => id,
+                _ => self.bins.insert(k).0,
+            };
+            last = Some((k, id));
+            self.particle_bin.push(id);
         }
         let nb = self.bins.len();
         self.parent.clear();
@@ -132,7 +164,10 @@ impl Estimator {
             for dx in -1..=1i64 {
                 for dy in -1..=1i64 {
                     for dt in -1..=1i64 {
-                        if dx == 0 && dy == 0 && dt == 0 {
+                        // Joining is symmetric: each pair of neighbouring bins is joined from
+                        // the bin that sees the other at a positive offset (the partition and
+                        // each cluster's root, its smallest bin, do not depend on the order).
+                        if (dx, dy, dt) <= (0, 0, 0) {
                             continue;
                         }
                         let k = pack_bin(ix + dx, iy + dy, (it + dt).rem_euclid(YAW_BINS));
@@ -167,9 +202,10 @@ impl Estimator {
             self.cluster_of_bin.push(self.cluster_of_root[r]);
         }
         let cluster_of_bin = &self.cluster_of_bin;
+        let (sin, cos) = (&self.sin, &self.cos);
         for (i, (&b, &wi)) in self.particle_bin.iter().zip(w).enumerate() {
             let a = &mut self.acc[cluster_of_bin[b as usize] as usize];
-            let (s, c) = yaw[i].sin_cos();
+            let (s, c) = (sin[i], cos[i]);
             a[0] += wi;
             a[1] += 1.0;
             a[2] += wi * x[i];
@@ -186,7 +222,7 @@ impl Estimator {
                 self.member.push(i as u32);
             }
         }
-        let best = stats(set, self.member.iter().map(|&i| i as usize));
+        let best = stats_with(set, self.member.iter().map(|&i| i as usize), |i| (sin[i], cos[i]));
         // The whole set is needed for its mean only (the published `mean`): the clusters' sums
         // add up to it; with one cluster it is the best cluster.
         let all = if self.member.len() == n { best } else { mean_of(&self.acc, n) };
@@ -237,8 +273,18 @@ fn mean_of(acc: &[[f64; 6]], n: usize) -> PoseStats {
 
 /// Weighted statistics of the particles `idx` (two passes: mean, then centred moments). With a
 /// zero total weight the particles count equally.
-#[allow(clippy::needless_range_loop)] // 3×3 moment matrix: indices read as the maths does.
 pub fn stats<I: Iterator<Item = usize> + Clone>(set: &ParticleSet, idx: I) -> PoseStats {
+    let yaw = set.yaw();
+    stats_with(set, idx, |i| yaw[i].sin_cos())
+}
+
+/// [`stats`] with `sin_cos(i)` the sine and cosine of particle `i`'s yaw.
+#[allow(clippy::needless_range_loop)] // 3×3 moment matrix: indices read as the maths does.
+fn stats_with<I, F>(set: &ParticleSet, idx: I, sin_cos: F) -> PoseStats
+where
+    I: Iterator<Item = usize> + Clone,
+    F: Fn(usize) -> (f64, f64),
+{
     let (x, y, yaw, w) = (set.x(), set.y(), set.yaw(), set.weights());
     let total: f64 = idx.clone().map(|i| w[i]).sum();
     let count = idx.clone().count();
@@ -248,7 +294,7 @@ pub fn stats<I: Iterator<Item = usize> + Clone>(set: &ParticleSet, idx: I) -> Po
     let (mut mx, mut my, mut mc, mut ms) = (0.0, 0.0, 0.0, 0.0);
     for i in idx.clone() {
         let v = wt(i);
-        let (s, c) = yaw[i].sin_cos();
+        let (s, c) = sin_cos(i);
         mx += v * x[i];
         my += v * y[i];
         mc += v * c;

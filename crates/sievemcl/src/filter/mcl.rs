@@ -105,7 +105,7 @@ pub struct Mcl {
     selector: Selector,
     caster: Option<Arc<Caster>>,
     progress: Arc<BuildProgress>,
-    pool: Option<rayon::ThreadPool>,
+    pool: Option<Arc<rayon::ThreadPool>>,
     particles: ParticleSet,
     resampler: Resampler,
     estimator: Estimator,
@@ -200,13 +200,12 @@ impl Mcl {
         let entry = config.model()?;
         let combine = config.combine()?;
         let selector = config.selector()?;
-        let pool =
-            match params.threads {
-                0 => None,
-                n => Some(rayon::ThreadPoolBuilder::new().num_threads(n).build().map_err(|e| {
-                    Error::config("threads", format!("cannot start {n} threads: {e}"))
-                })?),
-            };
+        let pool = match params.threads {
+            0 => None,
+            n => Some(Arc::new(rayon::ThreadPoolBuilder::new().num_threads(n).build().map_err(
+                |e| Error::config("threads", format!("cannot start {n} threads: {e}")),
+            )?)),
+        };
         let free = FreeSpaceSampler::new(grid.clone())?;
         let fit = FitScorer::new(&grid);
         let lost = LostDetector::new(params.recovery_fit_threshold);
@@ -328,6 +327,15 @@ impl Mcl {
         }
     }
 
+    /// Step 5: the clusters of the weighted set and the estimate (in the filter's pool).
+    fn cluster(&mut self) -> Option<ClusterEstimate> {
+        let (estimator, particles) = (&mut self.estimator, &self.particles);
+        match &self.pool {
+            Some(p) => p.install(|| estimator.estimate(particles)),
+            None => estimator.estimate(particles),
+        }
+    }
+
     fn reset_after_init(&mut self) {
         self.odom_at_update = None;
         self.force = true;
@@ -336,7 +344,7 @@ impl Mcl {
         self.recovery_updates = 0;
         self.lost.restart();
         self.resample_count = 0;
-        if let Some(e) = self.estimator.estimate(&self.particles) {
+        if let Some(e) = self.cluster() {
             self.set_estimate_from(&e);
         }
         self.last.n_particles = self.particles.len();
@@ -478,6 +486,17 @@ impl Mcl {
     /// Errors: a non-finite odometry pose; laser range overrides that leave the scan without a
     /// valid range interval; a ray caster that cannot be built for the scan's range.
     pub fn update(&mut self, odom_from_base: Pose2, scan: &LaserScan) -> Result<Estimate> {
+        // The whole update runs on one of the pool's threads: its parallel stages then start
+        // from inside the pool instead of each waking it from the caller's thread.
+        // (`install` from one of its own threads runs the job in place.)
+        match self.pool.clone() {
+            Some(pool) => pool.install(|| self.update_in_pool(odom_from_base, scan)),
+            None => self.update_in_pool(odom_from_base, scan),
+        }
+    }
+
+    /// [`update`](Self::update), run on one of the filter's pool's threads.
+    fn update_in_pool(&mut self, odom_from_base: Pose2, scan: &LaserScan) -> Result<Estimate> {
         if !odom_from_base.is_finite() {
             return Err(Error::arg("odom_pose", format!("must be finite, got {odom_from_base:?}")));
         }
@@ -517,7 +536,7 @@ impl Mcl {
         let (rw, model_rays) = self.weigh(scan, &beams);
         let ess = self.particles.ess();
         self.update_recovery(&rw, beams.len());
-        if let Some(e) = self.estimator.estimate(&self.particles) {
+        if let Some(e) = self.cluster() {
             self.set_estimate_from(&e);
         }
         let outcome = self.resample(ess);

@@ -1,7 +1,12 @@
 //! The particle set: poses and weights, structure-of-arrays.
 
+use rayon::prelude::*;
+
 use crate::geometry::Pose2;
 use crate::sensor::PoseSlice;
+
+/// Particles per parallel task in [`ParticleSet::reweight`] (any size gives the same result).
+const PAR_CHUNK: usize = 512;
 
 /// Particles as structure-of-arrays: poses `map_from_base` and normalised weights, kept both as
 /// logarithms (for updates that multiply likelihoods without underflow) and as plain numbers.
@@ -155,12 +160,28 @@ impl ParticleSet {
     /// result says so. `log_likelihoods.len()` must equal `len()`.
     pub fn reweight(&mut self, log_likelihoods: &[f64]) -> Reweight {
         debug_assert_eq!(log_likelihoods.len(), self.len());
+        // In parallel over fixed chunks, with the serial loop's result at any thread count: the
+        // maximum is the first one in order (chunk maxima joined in order), Σ is summed in order.
+        let maxima: Vec<f64> = self
+            .log_w
+            .par_chunks_mut(PAR_CHUNK)
+            .zip(log_likelihoods.par_chunks(PAR_CHUNK))
+            .map(|(lw, ll)| {
+                let mut max = f64::NEG_INFINITY;
+                for (lw, &ll) in lw.iter_mut().zip(ll) {
+                    let ll = if ll.is_nan() { f64::NEG_INFINITY } else { ll };
+                    *lw += ll;
+                    if *lw > max {
+                        max = *lw;
+                    }
+                }
+                max
+            })
+            .collect();
         let mut max = f64::NEG_INFINITY;
-        for (lw, &ll) in self.log_w.iter_mut().zip(log_likelihoods) {
-            let ll = if ll.is_nan() { f64::NEG_INFINITY } else { ll };
-            *lw += ll;
-            if *lw > max {
-                max = *lw;
+        for m in maxima {
+            if m > max {
+                max = m;
             }
         }
         // +∞ (a model bug) or −∞ everywhere: nothing to normalise against.
@@ -169,17 +190,27 @@ impl ParticleSet {
             return Reweight { log_mean_likelihood: max, uniform_fallback: true };
         }
         // One exp per particle: w_i = e^(v_i − max) / Σ, log w_i = v_i − lse.
+        self.w.par_chunks_mut(PAR_CHUNK).zip(self.log_w.par_chunks(PAR_CHUNK)).for_each(
+            |(w, lw)| {
+                for (w, &lw) in w.iter_mut().zip(lw) {
+                    *w = (lw - max).exp();
+                }
+            },
+        );
         let mut sum = 0.0;
-        for (&lw, w) in self.log_w.iter().zip(self.w.iter_mut()) {
-            *w = (lw - max).exp();
-            sum += *w;
+        for &w in &self.w {
+            sum += w;
         }
         let lse = max + sum.ln();
         let inv = 1.0 / sum;
-        for (lw, w) in self.log_w.iter_mut().zip(self.w.iter_mut()) {
-            *lw -= lse;
-            *w *= inv;
-        }
+        self.log_w.par_chunks_mut(PAR_CHUNK).zip(self.w.par_chunks_mut(PAR_CHUNK)).for_each(
+            |(lw, w)| {
+                for (lw, w) in lw.iter_mut().zip(w) {
+                    *lw -= lse;
+                    *w *= inv;
+                }
+            },
+        );
         // Before the update Σ w = 1, so lse = ln Σ w_i p_i.
         Reweight { log_mean_likelihood: lse, uniform_fallback: false }
     }
