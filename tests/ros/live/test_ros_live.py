@@ -314,7 +314,9 @@ def test_node_tracks_resets_relocalizes_and_follows_its_lifecycle(
     ]
     # The new cap holds while tracking (KLD-sampling between min_particles, 2000, and 2500); a
     # fit-gated global reset (the default recovery, when the garbage scans or the map change
-    # drop the fit) spreads a larger set, which KLD-sampling then shrinks back.
+    # drop the fit) adds a global set of up to global_max_particles to the current particles
+    # (2000 + 3000 = 5000 was seen; docs/config.md, deviation 5), which KLD-sampling then
+    # shrinks back.
     assert sizes and min(sizes) <= 2500 and 2500 in sizes, sorted(set(sizes))
 
     # The new map: re-initialised around the last pose, still tracking (checked above).
