@@ -792,7 +792,12 @@ class AmclNode(LifecycleNode):
             )
             return False
         odom_pose = odom_from_base.pose2()
-        est = self._loc.update(odom_pose, laser_scan)
+        loc = self._loc
+        built = loc.raycaster is not None
+        est = loc.update(odom_pose, laser_scan)
+        if not built and loc.raycaster is not None:
+            # The first update built the ray caster (`raycast_method: auto`): which, and why.
+            self.get_logger().info(f"ray caster: {loc.raycaster}")
         publish = est.updated or self._publish_next
         if publish:
             pose = est.pose

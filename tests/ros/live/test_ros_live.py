@@ -307,6 +307,8 @@ def test_node_tracks_resets_relocalizes_and_follows_its_lifecycle(
 
     # The run-time change of max_particles re-initialised the filter, which kept tracking.
     assert "parameters ['max_particles'] changed: filter re-initialised" in log
+    # The beam model's caster, picked by `raycast_method: auto`, is named in the log.
+    assert "ray caster: " in log and "auto" in log
     sizes = [
         len(particle_cloud_from_cdr(c)[3])
         for t, c in clouds.items
