@@ -118,10 +118,16 @@ def run(args: argparse.Namespace) -> int:
         from sievemcl.viz.plots import require_matplotlib
 
         require_matplotlib()
+    if args.record is not None:
+        from sievemcl.viz.record import _modules
+
+        _modules()  # the [viz] extra, checked before the run
     kwargs, tum_truth = _reader_options(args)
     try:
         log = read_log(args.log, args.format, **kwargs)
     except TypeError as e:  # a truth keyword the log's reader does not take
+        if not kwargs:
+            raise
         what = "--truth-topic" if "truth_topic" in kwargs else "--truth laser_pose"
         raise ConfigError(
             f"{what}: {args.log} is not a log that carries it "
