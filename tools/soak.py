@@ -24,9 +24,10 @@ particle count and the translation error. At the end ``soak.png`` draws them and
 - **memory**: RSS at the end (the largest of the last three samples) within 5 % of RSS after
   warm-up (the largest of the first three samples after ``SOAK_WARMUP``, default a tenth of
   the run, at least one interval): a leak grows without bound, allocator noise does not;
-- **latency**: the p99 of the CPU time per update over the last fifth of the run after
-  warm-up, divided by the reference probe's median in that fifth, within 20 % of the same ratio
-  over the first fifth. The **probe**: at every sample a fresh ``Localizer`` on the first map
+- **latency**: it fails when the p99 of the CPU time per update over the last fifth of the run
+  after warm-up is more than 20 % above the first fifth's both raw and divided by the reference
+  probe's median in each fifth (a slowdown that the machine's drift, as the probe measures it,
+  does not explain). The **probe**: at every sample a fresh ``Localizer`` on the first map
   runs the same 100 updates (the log's first scans) and its median CPU time per update is
   recorded. Its work never changes, so its drift is the machine's (the neighbours' load on the
   shared caches and memory bus, the cores' clock), and the ratio keeps only what grows with the
@@ -181,7 +182,10 @@ def judge(
         updates=updates,
         seconds=float(rows[-1]["t_s"]) if rows else 0.0,
         memory_ok=bool(growth <= RSS_GROWTH_LIMIT),
-        latency_ok=bool(abs(norm) <= P99_DRIFT_LIMIT),
+        # A slowdown with age fails only when it shows both raw and against the probe: the
+        # machine's own drift moves the probe (run 2's doubled while the filter's p99 stayed
+        # flat), and a real slowdown cannot hide behind a probe that stayed put.
+        latency_ok=bool(min(drift, norm) <= P99_DRIFT_LIMIT),
     )
 
 
@@ -362,7 +366,7 @@ def main() -> int:
         f"{verdict.cpu_p99_first_ms:.2f} -> {verdict.cpu_p99_last_ms:.2f} ms "
         f"({verdict.cpu_p99_drift:+.1%} raw; the probe {verdict.probe_p50_first_ms:.3f} -> "
         f"{verdict.probe_p50_last_ms:.3f} ms; against it {verdict.normalised_p99_drift:+.1%}, "
-        f"limit ±{P99_DRIFT_LIMIT:.0%}); wall p99 "
+        f"fails when both exceed +{P99_DRIFT_LIMIT:.0%}); wall p99 "
         f"{verdict.wall_p99_first_ms:.2f} -> {verdict.wall_p99_last_ms:.2f} ms (not judged); "
         f"{counts['kidnaps']} kidnaps, {counts['reinits']} re-initialisations, "
         f"{counts['map_changes']} map changes"
