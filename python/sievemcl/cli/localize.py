@@ -171,8 +171,6 @@ def run(args: argparse.Namespace) -> int:
         with Progress(n_scans, desc="localize", unit="scan", quiet=args.quiet) as bar:
 
             def on_scan(i: int, scan: Any, est: Any, loc: Any) -> None:
-                if not choice:
-                    choice.append(loc.raycaster_choice)
                 if recorder is not None:
                     recorder.add(
                         float(log.times[i]),
@@ -191,7 +189,7 @@ def run(args: argparse.Namespace) -> int:
                 init=init,
                 grid=grid,
                 on_scan=on_scan,
-                on_start=lambda loc: _prepare(loc, float(log.range_max), args.quiet),
+                on_start=lambda loc: choice.append(_prepare(loc, float(log.range_max), args.quiet)),
             )
     except BaseException:
         if recorder is not None:
@@ -258,10 +256,10 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _prepare(loc: Any, range_max: float, quiet: bool) -> None:
+def _prepare(loc: Any, range_max: float, quiet: bool) -> Any:
     """Builds the localizer's ray caster (the beam model's, the distance filter's) before the
     first scan, with a progress bar on a terminal when the build takes more than a second (the
-    core reports table rows or orientations done)."""
+    core reports table rows or orientations done); returns its choice (None: no caster)."""
     import threading
 
     from sievemcl.progress import Progress
@@ -286,6 +284,7 @@ def _prepare(loc: Any, range_max: float, quiet: bool) -> None:
                 worker.join(0.1)
     if failure:
         raise failure[0]
+    return loc.raycaster_choice
 
 
 def _print_truth(res: Any, s: dict[str, Any]) -> None:
