@@ -160,10 +160,12 @@ def test_wean_hall_real_log(shared_file: Callable[[str], Path], tmp_path: Path) 
     )
     out = tmp_path / "wean.tum"
     args = ["localize", str(log), "--map", str(grid)]
-    args += ["--first", "100", "--set", "max_particles=5000", "--seed", "1", "--out", str(out)]
+    # Global localization takes this log's first 20-30 s (about 100 scans): over 200 scans the
+    # median fit is that of a localized robot, and no warning makes the exit status 1.
+    args += ["--first", "200", "--set", "max_particles=5000", "--seed", "1", "--out", str(out)]
     assert main([*args, "--quiet"]) == 0
     times, est = read_tum(out)
-    assert len(times) == 100 and np.isfinite(est).all()
+    assert len(times) == 200 and np.isfinite(est).all()
 
 
 def test_localizes_a_ros2_bag(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

@@ -86,7 +86,7 @@ def test_log_likelihood_is_the_product_field_over_the_integrated_beams() -> None
     )
     np.testing.assert_array_equal(
         prob.log_likelihood(grid, poses, scan, converged=False),
-        plain.log_likelihood(grid, poses, scan),
+        plain.log_likelihood(grid, poses, scan, converged=False),
     )
     # Per-beam values are the likelihood field's.
     np.testing.assert_array_equal(

@@ -1,8 +1,8 @@
-"""The likelihood field measured to the obstacle surface (``likelihood_field_distance:
-surface``) against amcl's cell-centre field (the default) and the beam model, in the simulator's
-paper rooms: tracking error and bias, and global localization. The default stays amcl's field
-because the surface field fails on the Wean Hall map, built from range data
-(``docs/config.md``, deviation 8); these tests hold the surface field to issue 10's targets.
+"""The default likelihood field, measured to the obstacle surface (``likelihood_field_distance:
+surface``, ``likelihood_field_surface_band: auto``), against amcl's cell-centre field and the
+beam model, in the simulator's paper rooms: tracking error and bias, and global localization
+(issue 10's targets). The same default on the real Wean Hall map, built from range data, is held
+to issue 11's targets by ``tests/test_global_localization.py`` (``docs/config.md``, deviation 8).
 
 Runs: figure-8 and C-shaped paths at 1 m/s (the paper's), ``DURATION`` s each, 5 simulator seeds
 per world and path, the localizer started at the true pose with a small covariance. 40 s covers
@@ -34,9 +34,10 @@ SEEDS = tuple(range(1, 6))
 WORLDS = ("paper-moving", "paper-static", "paper-empty")
 PATHS = ("figure8", "c-shape")
 MODELS = {
-    # The default Config() but for the field; the default field is amcl's `cell_centre`.
-    "surface": {"likelihood_field_distance": "surface"},
-    "cell_centre": {},
+    # The default Config() (the surface field, its band measured) and the same but for the
+    # field or the model.
+    "surface": {},
+    "cell_centre": {"likelihood_field_distance": "cell_centre"},
     "beam": {"laser_model_type": "beam", "raycast_method": "lut"},
 }
 # Initial covariance: 0.1 m, 0.05 rad standard deviations around the true pose.
@@ -77,9 +78,9 @@ def cases(xfail: dict[tuple[str, str], str]) -> list[object]:
     ]
 
 
-# Measured misses of the surface field: none. Means of the 5 runs (2026-12-15): 0.012-0.020 m,
-# −0.001…+0.005 m along the heading; the beam model 0.014-0.026 m, amcl's field 0.18-0.24 m
-# (+0.08…+0.12 m). The table is in docs/benchmarks/2026-12-14-surface-field.md.
+# Measured misses of the default field: none. Means of the 5 runs (2026-12-15, band `auto`):
+# 0.013-0.025 m, +0.002…+0.006 m along the heading; the beam model 0.014-0.026 m, amcl's field
+# 0.18-0.24 m (+0.08…+0.12 m). The table is in docs/benchmarks/2026-12-14-surface-field.md.
 ERROR_MISSES: dict[tuple[str, str], str] = {}
 BIAS_MISSES: dict[tuple[str, str], str] = {}
 BEAM_MISSES: dict[tuple[str, str], str] = {}
@@ -139,12 +140,15 @@ def test_scan_likelihood_peaks_at_the_true_pose_not_ahead_of_it(tolerance: float
     # The field alone, without a filter: summed over 40 scans of the empty room (figure-8),
     # the product-rule log-likelihood of the pose shifted along the heading peaks within
     # 1 cm of the truth with the exact face distance (the field's sampling error is at most
-    # 1.8 cm and has no sign), and within a quarter cell (the default band's offset: one cell
+    # 1.8 cm and has no sign), and within a quarter cell (a fixed band's offset: one cell
     # behind the face, half a cell in front) plus the 5 mm step of the shifts with the band.
     log = simulated("paper-empty", "figure8", 1)
     limit = tolerance * log.map.resolution / 4 + 0.005 if tolerance else 0.01
     model = LikelihoodFieldModel(
-        combine="product", likelihood_field_distance="surface", surface_tolerance=tolerance
+        combine="product",
+        likelihood_field_distance="surface",
+        likelihood_field_surface_band="fixed",
+        surface_tolerance=tolerance,
     )
     shifts = np.arange(-0.1, 0.1001, 0.005)
     total = np.zeros_like(shifts)

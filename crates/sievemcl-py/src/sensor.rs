@@ -299,7 +299,10 @@ impl PyObservationModel {
     /// `"distance_filter"` (Fox et al. 1999 over `weights` (N,) — uniform if None — with
     /// threshold `gamma` and σ = the model's `sigma_hit`), or a sequence of beam indices.
     /// Max-range readings are evaluated where the model does (the beam model) and the selector
-    /// keeps them. `converged` gates beam skipping as in amcl.
+    /// keeps them. `converged` is the filter's state the model weighs for: it gates beam
+    /// skipping as in amcl, and the likelihood field's surface band
+    /// (`likelihood_field_surface_band: auto`: end points inside obstacles cost nothing until
+    /// the filter converges).
     #[pyo3(signature = (grid, poses, scan, select = None, d = 0.7, max_beams = None, weights = None, gamma = 0.99, raycaster = None, converged = true))]
     #[allow(clippy::too_many_arguments)]
     fn log_likelihood<'py>(

@@ -9,7 +9,7 @@ use sievemcl::sensor::{
     hit_normaliser, short_normaliser, BeamModel, BeamModelParams, BeamSelection, BeamSkipParams,
     Combine, DistanceFilter, DistanceFilterParams, FieldDistance, LaserScan, LikelihoodField,
     LikelihoodFieldParams, LikelihoodFieldProb, LikelihoodFieldProbParams, Normaliser,
-    NormaliserTable, ObservationModel, PoseSlice,
+    NormaliserTable, ObservationModel, PoseSlice, SurfaceBand,
 };
 use sievemcl::{Error, OccupancyGrid, Pose2};
 
@@ -245,6 +245,8 @@ fn likelihood_field_surface_closed_form() {
         sigma_hit: 0.5,
         max_dist: 2.0,
         distance: FieldDistance::Surface,
+        // The plain surface field, whatever the filter's state (`auto` is tested in the crate).
+        surface_band: SurfaceBand::Fixed,
         surface_tolerance: 0.0,
         ..Default::default()
     };
@@ -268,8 +270,8 @@ fn likelihood_field_surface_closed_form() {
     }
     assert!(close(lf.distance_at(3.75, 2.25), 0.25, 1e-12));
     assert!(close(lf.distance_at(4.75, 2.25), 0.25, 1e-12));
-    // The default band of one cell behind the face and half a cell in front: both end points
-    // lie in it (distance 0); one 0.75 in front is 0.25 from the band's edge. Quantised codes.
+    // A fixed band of one cell behind the face and half a cell in front: both end points lie
+    // in it (distance 0); one 0.75 in front is 0.25 from the band's edge.
     let banded = LikelihoodField::new(
         &grid,
         LikelihoodFieldParams { surface_tolerance: 1.0, ..params },

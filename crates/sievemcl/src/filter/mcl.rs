@@ -576,6 +576,12 @@ impl Mcl {
                 && self.fit.fit(scan, a.mean).is_some_and(|f| f > e.fit)
         });
         e.converged = e.converged && fits && !rival;
+        if e.converged {
+            let pose = e.pose;
+            if let Some(model) = &self.model {
+                model.observe_estimate(scan, pose);
+            }
+        }
         if self.lost.lost() {
             let m = self.global_particle_count();
             self.add_global_set(m);

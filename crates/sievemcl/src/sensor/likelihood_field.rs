@@ -3,26 +3,47 @@
 //!
 //! The distance of an end point to the map's obstacles is measured one of two ways
 //! ([`FieldDistance`], config key `likelihood_field_distance`): to the obstacle *surface*,
-//! signed, sub-cell ([`SurfaceDistanceField`](crate::map::SurfaceDistanceField), ours), or
-//! amcl's and beluga's *cell-centre* distance ([`DistanceField`]), 0 inside obstacles (the
-//! default). Neither suits every map: on the simulator's rasterised rooms amcl's field tracks
-//! 0.18–0.24 m off, 0.08–0.12 m ahead of the truth, and the surface field 0.012–0.020 m, within
-//! 0.005 m of it along the heading; on the Wean Hall
-//! map, built from range data, the surface field settles 24 m off on `robotdata3` in every
-//! seed (band of one cell) where amcl's field agrees across seeds (`docs/config.md`,
-//! deviation 8).
+//! signed, sub-cell ([`SurfaceDistanceField`](crate::map::SurfaceDistanceField), ours, the
+//! default), or amcl's and beluga's *cell-centre* distance ([`DistanceField`]), 0 inside
+//! obstacles, for parity.
 //!
-//! The surface distance can carry a band (`likelihood_field_surface_tolerance`, `t` cells of
-//! size `h`, default 0): with `s` the signed distance to the face (negative inside an obstacle),
-//! `d = max(0, −s − t·h)` behind the face and `d = max(0, s − t·h/2)` in front of it. A grid
-//! places a surface only to within a cell: a map built from range data marks the cell a beam
-//! ended in, so the surface lies anywhere up to a cell behind the face; a rasterised plan marks
-//! the cells whose centres are inside, so it lies within half a cell of the face. On the Wean
-//! Hall map (built from range data; 83 % of the end points at the reference poses of
-//! `robotdata1` lie in occupied cells, median depth 1.3 cells) a band of one cell takes global
-//! localization on `robotdata1` with the sieve from 0 to 0.96–1.00 of the scans right, but
-//! `robotdata3` still goes wrong; on the simulator's rooms it shifts the estimate about a quarter cell
-//! ahead.
+//! **The surface band.** With `s` the signed distance of an end point to the nearest face
+//! between obstacle and free cells (negative inside an obstacle), the field's distance is
+//!
+//! - `d = max(0, s − front)` in front of the face and `d = max(0, −s − behind)` behind it,
+//!   truncated at `max_dist`; unknown cells follow `unknown_is_obstacle` (an obstacle's edge
+//!   against unknown space is no face when they are not obstacles, see `map/surface.rs`).
+//!
+//! A grid places a surface only to within its cells, and how depends on how the map was made:
+//! a plan rasterised from geometry marks the cells whose centres are inside, so the surface
+//! lies within half a cell of the face (`behind = front = 0` is unbiased); a map built from
+//! range data marks the cells beams ended in, blurred by the mapper's pose and range noise, so
+//! the surface lies inside the occupied band (Wean Hall: 83 % of the end points at the
+//! reference poses of `robotdata1` lie in occupied cells, median depth 1.3 cells of 0.1 m),
+//! and a field that charges that depth pulls the pose away from the walls. No statistic of
+//! the map alone told the two apart; the scans do. `likelihood_field_surface_band`
+//! ([`SurfaceBand`]):
+//!
+//! - `auto` (default): while the filter has not converged (global localization, after a
+//!   reset), `behind = ∞`: an end point inside an obstacle costs nothing, as in amcl's field,
+//!   whose wide basins global localization in a real building needs (with the depth charged,
+//!   `robotdata1` settled in a twin corridor 24 m away in every seed). After each update whose
+//!   estimate has converged, the model takes the median `s` of the scan's valid end points
+//!   within 2 `sigma_hit` of a surface at the estimate (the rest hit what the map lacks),
+//!   `b = clamp(−median, 0, 2 sigma_hit)`, into an exponential average (gain 0.1, the first
+//!   value as it is); the converged filter weighs with `behind = b`, `front = 0` (`b` as it
+//!   was when it last moved by more than an eighth of a cell: each new band builds a term
+//!   table).
+//!   The rasterised rooms of the simulator give `b` ≈ 0, Wean Hall 0.10–0.13 m. The average
+//!   is a property of the map as the scans see it, kept across re-initialisations.
+//! - `fixed`: `behind = t·h`, `front = t·h/2` with `t = likelihood_field_surface_tolerance`
+//!   cells of size `h`, whatever the filter's state (`t = 0`: the plain surface distance).
+//!
+//! Measured (`docs/config.md`, deviation 8): on the simulator's rooms the default tracks
+//! 0.013–0.025 m off, within 0.006 m of the truth along the heading, where amcl's field is
+//! 0.18–0.24 m off and 0.08–0.12 m ahead; on Wean Hall it is right on all of `robotdata1`'s
+//! scored scans in 8 of 10 seeds (0.994 and 0.974 in the others), median error 0.06–0.07 m
+//! (amcl's field: 0.09–0.13 m), 95th percentile 0.25–0.28 m (amcl's field: 0.16–0.23 m).
 
 use std::sync::{Arc, Mutex};
 
@@ -46,19 +67,16 @@ use crate::map::{
 /// obstacles (config key `likelihood_field_distance`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
 pub enum FieldDistance {
-    /// `surface`: `d = |s|` less the surface band, the distance to the obstacle surface in
-    /// front of it and the depth behind it, sampled at half the cell size
-    /// ([`SurfaceDistanceField`](crate::map::SurfaceDistanceField): worst-case error
-    /// 0.354 × resolution). End points past a wall cost what end points short of it cost. For
-    /// maps rasterised from geometry (plans, the simulator's worlds), where amcl's field pulls
-    /// the pose towards the walls the scanner faces.
-    Surface,
-    /// `cell_centre` (default): amcl's and beluga's field, from the end point's cell centre to
-    /// the nearest obstacle cell centre ([`DistanceField`]); 0 anywhere inside an obstacle, so
-    /// end points past a wall surface cost nothing. Maps built from range data hold most end
-    /// points inside their occupied cells, where this costs nothing and `surface` costs the
-    /// depth.
+    /// `surface` (default): `d = |s|` less the surface band ([`SurfaceBand`]), the distance
+    /// to the obstacle surface in front of it and the depth behind it, sampled at half the
+    /// cell size ([`SurfaceDistanceField`](crate::map::SurfaceDistanceField): worst-case error
+    /// 0.354 × resolution). End points past a wall cost what end points short of it cost.
     #[default]
+    Surface,
+    /// `cell_centre`: amcl's and beluga's field, from the end point's cell centre to the
+    /// nearest obstacle cell centre ([`DistanceField`]); 0 anywhere inside an obstacle, so end
+    /// points past a wall surface cost nothing, and a forward-facing scanner pulls the pose
+    /// towards the walls it sees. For parity with amcl.
     CellCentre,
 }
 
@@ -67,6 +85,25 @@ impl crate::config::NamedEnum for FieldDistance {
         &[(FieldDistance::Surface, &["surface"]), (FieldDistance::CellCentre, &["cell_centre"])];
 }
 crate::impl_config_enum!(FieldDistance);
+
+/// How the surface field's band is set (config key `likelihood_field_surface_band`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum SurfaceBand {
+    /// `auto` (default): inside obstacles free until the filter converges, then the band
+    /// behind the face measured from the scans at the converged estimate
+    /// ([`ObservationModel::observe_estimate`]).
+    #[default]
+    Auto,
+    /// `fixed`: `likelihood_field_surface_tolerance` cells behind the face and half as many
+    /// in front, whatever the filter's state.
+    Fixed,
+}
+
+impl crate::config::NamedEnum for SurfaceBand {
+    const VARIANTS: &'static [(Self, &'static [&'static str])] =
+        &[(SurfaceBand::Auto, &["auto"]), (SurfaceBand::Fixed, &["fixed"])];
+}
+crate::impl_config_enum!(SurfaceBand);
 
 fn check_field(p: &LikelihoodFieldParams) -> Result<()> {
     if p.z_hit + p.z_rand <= 0.0 {
@@ -99,25 +136,32 @@ crate::params! {
         /// The hit Gaussian carries its normaliser 1/(σ√(2π)) (Thrun table 6.3: true; amcl:
         /// false, see its "should have a normalization" note); ours.
         normalize_gaussian: bool = false => crate::config::Key::new("normalize_gaussian"),
-        /// How an end point's distance to the obstacles is measured: `cell_centre` (default)
-        /// amcl's cell-centre to obstacle-centre distance, 0 inside obstacles, right for maps
-        /// built from range data but biased towards the walls the scanner faces on rasterised
-        /// ones; `surface` (ours) to the obstacle surface, sub-cell, the depth behind it
-        /// penalised as the gap in front, for maps rasterised from geometry (plans, the
-        /// simulator's worlds).
-        distance: FieldDistance = FieldDistance::CellCentre
+        /// How an end point's distance to the obstacles is measured: `surface` (default, ours)
+        /// to the obstacle surface, sub-cell, the depth behind it penalised as the gap in front,
+        /// less a band (`likelihood_field_surface_band`); `cell_centre` amcl's cell-centre to
+        /// obstacle-centre distance, 0 inside obstacles, for parity with amcl (biased towards
+        /// the walls a forward-facing scanner sees).
+        distance: FieldDistance = FieldDistance::Surface
             => crate::config::Key::new("likelihood_field_distance").aliases(&["distance"])
                 .choices(<FieldDistance as crate::config::NamedEnum>::choices),
-        /// The surface band [cells] (ours; `surface` only): end points up to this many cells
-        /// behind an obstacle face, or half as many in front of it, count as on the surface
-        /// (distance 0), the rest are measured from the band's edges. A map places a surface
-        /// only to within its cells: a map built from range data marks the cell a beam ended
-        /// in (the surface anywhere in it, behind the face), a rasterised plan marks the cells
-        /// whose centres are inside (the surface within half a cell of the face). 0 (default)
-        /// is the exact distance to the face, unbiased on rasterised maps; 1 shifts the
-        /// estimate there by about a quarter cell.
+        /// The fixed surface band [cells] (ours; `surface` with `likelihood_field_surface_band:
+        /// fixed` only): end points up to this many cells behind an obstacle face, or half as
+        /// many in front of it, count as on the surface (distance 0), the rest are measured
+        /// from the band's edges. 0 is the exact distance to the face, unbiased on rasterised
+        /// maps; 1 shifts the estimate there by about a quarter cell.
         surface_tolerance: f64 = 0.0 => crate::config::Key::new("likelihood_field_surface_tolerance")
             .aliases(&["surface_tolerance"]).unit("cells").closed(0.0, 16.0),
+        /// How the surface band is set (ours; `surface` only): `auto` (default) measures it
+        /// from the scans, `fixed` takes `likelihood_field_surface_tolerance`. With `auto`,
+        /// while the filter has not converged, end points inside obstacles cost nothing (as in
+        /// amcl's field: the wide basin global localization needs); once it has, the band
+        /// behind the face is the median depth of the end points at the converged estimate
+        /// (those within 2 `sigma_hit` of a surface), smoothed over the scans: about 0 on a
+        /// rasterised map, about a cell on a map built from range data. See the module doc.
+        surface_band: SurfaceBand = SurfaceBand::Auto
+            => crate::config::Key::new("likelihood_field_surface_band")
+                .aliases(&["surface_band"])
+                .choices(<SurfaceBand as crate::config::NamedEnum>::choices),
     }
 }
 
@@ -141,18 +185,43 @@ impl LikelihoodFieldParams {
     }
 }
 
-/// The code of a surface sample at or beyond `max_dist`.
-const FAR_CODE: u16 = u16::MAX;
+/// The magnitude of a surface sample at or beyond the field's cap (the low 15 bits).
+const FAR_CODE: u16 = 0x7FFF;
+/// The bit of a surface code that marks a sample inside an obstacle (`s < 0`).
+const INSIDE_BIT: u16 = 0x8000;
 
-/// How a surface sample's u16 code encodes its distance.
+/// How the low 15 bits of a surface sample's u16 code encode `|s|` (the high bit is the
+/// sign, [`INSIDE_BIT`]).
 #[derive(Debug, Clone, Copy)]
 enum SurfaceCode {
-    /// `d = √code · lattice_step` exactly (the transform's integer squared distance), used
-    /// when every squared distance below `max_dist` fits below [`FAR_CODE`]: `max_dist` under
-    /// 64 cells (3.2 m at 0.05 m).
+    /// `|s| = √code · lattice_step` exactly (the transform's integer squared distance), used
+    /// when every squared distance below the cap fits below [`FAR_CODE`]: a cap under 90
+    /// cells (4.5 m at 0.05 m).
     Exact { lattice_step: f64 },
-    /// `d = code · max_dist / 65535`, rounded: error ≤ `max_dist / 131070` (15 µm at 2 m).
+    /// `|s| = code · cap / 32767`, rounded: error ≤ `cap / 65534` (37 µm at 2.4 m).
     Quantised,
+}
+
+/// The band applied to a surface sample's signed distance `s` (module doc): `d = max(0, −s −
+/// behind)` inside an obstacle (0 when `inside_free`), `d = max(0, s − front)` in front.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Band {
+    behind: f64,
+    front: f64,
+    inside_free: bool,
+}
+
+impl Band {
+    const NONE: Band = Band { behind: 0.0, front: 0.0, inside_free: false };
+
+    #[inline]
+    fn apply(&self, mag: f64, inside: bool) -> f64 {
+        match (inside, self.inside_free) {
+            (true, true) => 0.0,
+            (true, false) => (mag - self.behind).max(0.0),
+            (false, _) => (mag - self.front).max(0.0),
+        }
+    }
 }
 
 /// The truncated distances of a [`Field`], one per sample.
@@ -160,8 +229,9 @@ enum SurfaceCode {
 enum Distances {
     /// `min(EDT, max_dist)` per cell [m] (amcl's field), 4 bytes per cell.
     CellCentre(Vec<f32>),
-    /// `min(|s|, max_dist)` per sub-cell sample as a u16 code ([`FAR_CODE`]: `max_dist`),
-    /// 2 bytes per sample.
+    /// The signed distance `s` per sub-cell sample as a u16 code: `min(|s|, cap)` in the low
+    /// 15 bits ([`FAR_CODE`]: the cap), [`INSIDE_BIT`] for `s < 0`; 2 bytes per sample. The
+    /// band is applied when the codes become terms, so one field serves every band.
     Surface { codes: Vec<u16>, code: SurfaceCode },
 }
 
@@ -174,9 +244,14 @@ struct Field {
     height: usize,
     /// Sample spacing [m].
     resolution: f64,
+    /// The map's cell size [m].
+    cell: f64,
     origin: Pose2,
     dist: Distances,
     max_dist: f64,
+    /// The largest `|s|` coded [m] (`surface`): `max_dist` plus the widest band, so that a
+    /// band never brings a sample beyond the cap below `max_dist`.
+    cap: f64,
 }
 
 impl Field {
@@ -185,9 +260,9 @@ impl Field {
         max_dist: f64,
         unknown_is_obstacle: bool,
         distance: FieldDistance,
-        surface_tolerance: f64,
+        max_band: f64,
     ) -> Result<Self> {
-        let (width, height, resolution, dist) = match distance {
+        let (width, height, resolution, dist, cap) = match distance {
             FieldDistance::CellCentre => {
                 if grid.width() * grid.height() >= u32::MAX as usize {
                     return Err(Error::map(
@@ -203,35 +278,32 @@ impl Field {
                 let df = DistanceField::new(grid, unknown_is_obstacle);
                 let cap = max_dist as f32;
                 let dist = df.distances().iter().map(|&d| d.min(cap)).collect();
-                (grid.width(), grid.height(), grid.resolution(), Distances::CellCentre(dist))
+                let dist = Distances::CellCentre(dist);
+                (grid.width(), grid.height(), grid.resolution(), dist, max_dist)
             }
             FieldDistance::Surface => {
                 let n = surface_sample_count(grid)?;
                 let k = SAMPLES_PER_CELL;
                 let lattice_step = surface_lattice_step(grid.resolution());
                 let far = FAR_CODE as f64;
-                // The band around the obstacle face in which the map cannot place the surface
-                // (module doc): `t` cells behind the face, `t/2` in front of it.
-                let behind = surface_tolerance * grid.resolution();
-                let front = 0.5 * behind;
+                let cap = max_dist + max_band;
                 // Squared lattice distances below the cap are integers below (cap / step)²; a
                 // margin of one keeps them off FAR_CODE whatever the rounding of that bound.
-                let code = if behind == 0.0 && (max_dist / lattice_step).powi(2) < far - 1.0 {
+                let code = if (cap / lattice_step).powi(2) < far - 1.0 {
                     SurfaceCode::Exact { lattice_step }
                 } else {
                     SurfaceCode::Quantised
                 };
                 let mut codes = vec![0u16; n];
-                let cap = max_dist + behind;
                 fill_surface_samples(grid, unknown_is_obstacle, cap, &mut codes, |d2, inside| {
-                    match (d2, code) {
+                    let sign = if inside { INSIDE_BIT } else { 0 };
+                    sign | match (d2, code) {
                         (SURFACE_BEYOND_CAP, _) => FAR_CODE,
-                        // d2 < (max_dist / lattice_step)² < 65534: fits, below FAR_CODE.
+                        // d2 < (cap / lattice_step)² < 32766: fits, below FAR_CODE.
                         (_, SurfaceCode::Exact { .. }) => d2 as u16,
                         (_, SurfaceCode::Quantised) => {
-                            let band = if inside { behind } else { front };
-                            let d = ((d2 as f64).sqrt() * lattice_step - band).max(0.0);
-                            (d / max_dist * far).round().min(far) as u16
+                            let d = (d2 as f64).sqrt() * lattice_step;
+                            (d / cap * far).round().min(far) as u16
                         }
                     }
                 });
@@ -240,54 +312,82 @@ impl Field {
                     grid.height() * k,
                     grid.resolution() / k as f64,
                     Distances::Surface { codes, code },
+                    cap,
                 )
             }
         };
-        Ok(Field { width, height, resolution, origin: grid.origin(), dist, max_dist })
+        Ok(Field {
+            width,
+            height,
+            resolution,
+            cell: grid.resolution(),
+            origin: grid.origin(),
+            dist,
+            max_dist,
+            cap,
+        })
     }
 
-    /// The distance [m] a surface code stands for.
+    /// `|s|` [m] of a surface code, at most the cap.
     #[inline]
-    fn decode(&self, c: u16, code: SurfaceCode) -> f64 {
+    fn magnitude(&self, c: u16, code: SurfaceCode) -> f64 {
+        let m = c & FAR_CODE;
         match code {
-            _ if c == FAR_CODE => self.max_dist,
-            SurfaceCode::Exact { lattice_step } => {
-                ((c as f64).sqrt() * lattice_step).min(self.max_dist)
-            }
-            SurfaceCode::Quantised => c as f64 * (self.max_dist / FAR_CODE as f64),
+            _ if m == FAR_CODE => self.cap,
+            SurfaceCode::Exact { lattice_step } => (m as f64).sqrt() * lattice_step,
+            SurfaceCode::Quantised => m as f64 * (self.cap / FAR_CODE as f64),
         }
     }
 
-    /// The truncated distance [m] of sample `i`.
+    /// The distance `d` [m] a surface code stands for under `band`, truncated at `max_dist`.
     #[inline]
-    fn dist(&self, i: usize) -> f64 {
+    fn decode(&self, c: u16, code: SurfaceCode, band: Band) -> f64 {
+        band.apply(self.magnitude(c, code), c & INSIDE_BIT != 0).min(self.max_dist)
+    }
+
+    /// The signed distance `s` [m] of surface sample `i` to the face (negative inside, its
+    /// magnitude at most the cap); `None` for `cell_centre`.
+    #[inline]
+    fn signed(&self, i: usize) -> Option<f64> {
+        match &self.dist {
+            Distances::CellCentre(_) => None,
+            Distances::Surface { codes, code } => {
+                let mag = self.magnitude(codes[i], *code);
+                Some(if codes[i] & INSIDE_BIT != 0 { -mag } else { mag })
+            }
+        }
+    }
+
+    #[inline]
+    fn dist(&self, i: usize, band: Band) -> f64 {
         match &self.dist {
             Distances::CellCentre(d) => d[i] as f64,
-            Distances::Surface { codes, code } => self.decode(codes[i], *code),
+            Distances::Surface { codes, code } => self.decode(codes[i], *code, band),
         }
     }
 
-    /// Whether sample `i` is closer than `limit` [m] to an obstacle (compared in f32 for
-    /// `cell_centre`, as before the surface field existed).
+    /// Whether sample `i` is closer than `limit` [m] to an obstacle under `band` (compared in
+    /// f32 for `cell_centre`, as before the surface field existed).
     #[inline]
-    fn closer_than(&self, i: usize, limit: f64) -> bool {
+    fn closer_than(&self, i: usize, limit: f64, band: Band) -> bool {
         match &self.dist {
             Distances::CellCentre(d) => d[i] < limit as f32,
-            Distances::Surface { codes, code } => self.decode(codes[i], *code) < limit,
+            Distances::Surface { codes, code } => self.decode(codes[i], *code, band) < limit,
         }
     }
 
-    /// One f32 term per sample, `term(distance)`, then `term(max_dist)` for off-grid end
-    /// points (the sentinel index `width · height`).
-    fn terms(&self, term: impl Fn(f64) -> f32 + Sync) -> Vec<f32> {
+    /// One f32 term per sample, `term(distance)` under `band`, then `term(max_dist)` for
+    /// off-grid end points (the sentinel index `width · height`).
+    fn terms(&self, term: impl Fn(f64) -> f32 + Sync, band: Band) -> Vec<f32> {
         // Sized up front: pushing the sentinel onto a full Vec would double a table that can
         // take most of a gigabyte.
         let mut out = Vec::with_capacity(self.width * self.height + 1);
         match &self.dist {
             Distances::CellCentre(d) => out.par_extend(d.par_iter().map(|&d| term(d as f64))),
             Distances::Surface { codes, code } => {
-                // 65536 distinct distances: tabulate the term once, then look it up.
-                let lut: Vec<f32> = (0..=FAR_CODE).map(|c| term(self.decode(c, *code))).collect();
+                // 65536 distinct codes: tabulate the term once, then look it up.
+                let lut: Vec<f32> =
+                    (0..=u16::MAX).map(|c| term(self.decode(c, *code, band))).collect();
                 out.par_extend(codes.par_iter().map(|&c| lut[c as usize]));
             }
         }
@@ -318,8 +418,8 @@ impl Field {
         None
     }
 
-    fn dist_at(&self, x: f64, y: f64) -> f64 {
-        self.cell_of(x, y).map_or(self.max_dist, |i| self.dist(i))
+    fn dist_at(&self, x: f64, y: f64, band: Band) -> f64 {
+        self.cell_of(x, y).map_or(self.max_dist, |i| self.dist(i, band))
     }
 }
 
@@ -528,30 +628,60 @@ unsafe fn sum_terms_avx2(terms: &[f32], idx: &[u32]) -> f64 {
     reduce8(acc)
 }
 
-/// Per-cell combination terms for one `z_max`, cached between scans of the same sensor.
+/// Per-sample combination terms for one `z_max` and one band, cached between scans.
 struct TermTable {
     z_max: f64,
+    band: Band,
     terms: Arc<Vec<f32>>,
     off_map: f32,
 }
+
+/// `surface_band: auto`: end points within this many `sigma_hit` of a surface count towards the
+/// measured band (the rest hit something the map lacks); the band is at most this wide.
+pub const AUTO_BAND_WINDOW_SIGMAS: f64 = 2.0;
+/// `surface_band: auto`: the weight of one converged scan's median depth in the smoothed band
+/// (an exponential average over about ten scans).
+pub const AUTO_BAND_GAIN: f64 = 0.1;
+/// `surface_band: auto`: a scan with fewer end points near a surface says nothing of the band.
+pub const AUTO_BAND_MIN_POINTS: usize = 10;
+/// `surface_band: auto`: the band in use moves to the measured one only when they differ by
+/// more than this many cells. Each new band builds a term table (2.6 M entries for Wean Hall, a
+/// few milliseconds); with bands rounded to 1/16 cell instead, the smoothed band's wander
+/// rebuilt it on one update in six there. A quarter cell was too coarse: one `robotdata3` seed
+/// in 20 then lost the corridor for a third of the log (none with an eighth or a sixteenth).
+pub const AUTO_BAND_HYSTERESIS_CELLS: f64 = 0.125;
 
 /// The likelihood field p(z | x, m) (Probabilistic Robotics table 6.3, ROS amcl
 /// `likelihood_field`): a valid beam's end point, projected from the laser pose, scores
 /// `z_hit · exp(−d²/(2σ²)) + z_rand / z_max` with `d` its distance to the map's obstacles as
 /// [`FieldDistance`] says (default: `|s|`, to the obstacle surface in front, the depth behind
-/// it; `cell_centre`: amcl's), truncated at `max_dist` (off the map: `max_dist`). Max-range and
-/// invalid readings are skipped, as in amcl and table 6.3. No ray casting.
+/// it, less the band of [`SurfaceBand`]; `cell_centre`: amcl's), truncated at `max_dist` (off
+/// the map: `max_dist`). Max-range and invalid readings are skipped, as in amcl and table 6.3.
+/// No ray casting.
 ///
 /// The per-sample term (`ln p`, or `p³` for [`Combine::AmclCubicSum`]) is precomputed as f32
-/// for the scans' `range_max` (rebuilt when it changes), so the per-(beam, particle) work is
-/// one affine transform, one bounds check and one load, for both distances. Memory per grid
-/// cell: `cell_centre` 8 bytes (f32 distance, f32 term); `surface` 24 bytes (4 sub-cell samples
-/// of a u16 distance and an f32 term).
+/// for the scans' `range_max` and the band (rebuilt when either changes), so the per-(beam,
+/// particle) work is one affine transform, one bounds check and one load, for both distances.
+/// Memory per grid cell: `cell_centre` 8 bytes (f32 distance, f32 term); `surface` 24 bytes
+/// (4 sub-cell samples of a u16 signed distance and an f32 term), 40 with `surface_band: auto`
+/// (a second term table: the one for a filter that has not converged, and the one for a
+/// filter that has).
 pub struct LikelihoodField {
     params: LikelihoodFieldParams,
     combine: Combine,
     field: Field,
-    table: Mutex<Option<TermTable>>,
+    /// At most one table per `band.inside_free`, all for one `z_max`.
+    tables: Mutex<Vec<TermTable>>,
+    /// `surface_band: auto`: the measured band behind the face [m] and the band in use,
+    /// `None` before the first converged scan.
+    measured_band: Mutex<Option<MeasuredBand>>,
+}
+
+/// `surface_band: auto`'s state: the smoothed measurement and the band the tables use [m].
+#[derive(Debug, Clone, Copy)]
+struct MeasuredBand {
+    smoothed: f64,
+    in_use: f64,
 }
 
 impl std::fmt::Debug for LikelihoodField {
@@ -560,6 +690,15 @@ impl std::fmt::Debug for LikelihoodField {
             .field("params", &self.params)
             .field("combine", &self.combine)
             .finish_non_exhaustive()
+    }
+}
+
+/// Locks `m`; a panic elsewhere while holding the lock leaves a value that is complete (the
+/// tables and the band are replaced whole), so it is safe to reuse.
+fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
+    match m.lock() {
+        Ok(g) => g,
+        Err(poisoned) => poisoned.into_inner(),
     }
 }
 
@@ -574,14 +713,24 @@ impl LikelihoodField {
     ) -> Result<Self> {
         params.validate()?;
         combine.validate()?;
+        let max_band = match params.surface_band {
+            SurfaceBand::Fixed => params.surface_tolerance * grid.resolution(),
+            SurfaceBand::Auto => AUTO_BAND_WINDOW_SIGMAS * params.sigma_hit,
+        };
         let field = Field::new(
             grid,
             params.max_dist,
             params.unknown_is_obstacle,
             params.distance,
-            params.surface_tolerance,
+            max_band,
         )?;
-        Ok(LikelihoodField { params, combine, field, table: Mutex::new(None) })
+        Ok(LikelihoodField {
+            params,
+            combine,
+            field,
+            tables: Mutex::new(Vec::new()),
+            measured_band: Mutex::new(None),
+        })
     }
 
     /// [`new`](Self::new) with `params.distance` set to `distance`.
@@ -608,39 +757,109 @@ impl LikelihoodField {
         self.combine
     }
 
-    /// The distance `d` [m] the model uses for an end point at the map-frame point `(x, y)`,
-    /// truncated at `max_dist` (`max_dist` off the grid): `|s|` at the nearest sub-cell sample
-    /// (`surface`), or from the point's cell centre to the nearest obstacle cell centre
-    /// (`cell_centre`).
-    pub fn distance_at(&self, x: f64, y: f64) -> f64 {
-        self.field.dist_at(x, y)
+    /// `surface_band: auto`: the band behind the face measured so far [m] (smoothed, before
+    /// rounding), `None` before the first converged scan or for another field.
+    pub fn measured_band(&self) -> Option<f64> {
+        lock(&self.measured_band).map(|b| b.smoothed)
     }
 
-    /// `p(z_k | x, m)` for every beam of `scan` (NaN for max-range and invalid beams, which
-    /// this model skips).
-    pub fn beam_likelihoods(&self, scan: &LaserScan, map_from_base: Pose2) -> Vec<f64> {
-        beam_likelihoods(&self.field, &self.params, scan, map_from_base)
+    /// `surface_band: auto`: the band behind the face [m] a converged filter weighs with (the
+    /// measured one, within [`AUTO_BAND_HYSTERESIS_CELLS`]); `None` before the first converged
+    /// scan (the band is then 0) or for another field.
+    pub fn band_in_use(&self) -> Option<f64> {
+        lock(&self.measured_band).map(|b| b.in_use)
     }
 
-    fn terms(&self, z_max: f64) -> (Arc<Vec<f32>>, f32) {
-        let mut guard = match self.table.lock() {
-            Ok(g) => g,
-            // A panic elsewhere while holding the lock leaves a table that is either complete
-            // or absent: both are safe to reuse.
-            Err(poisoned) => poisoned.into_inner(),
-        };
-        if let Some(t) = guard.as_ref() {
-            if t.z_max == z_max {
-                return (Arc::clone(&t.terms), t.off_map);
+    /// The band for a filter that has (`converged`) or has not converged.
+    fn band(&self, converged: bool) -> Band {
+        let h = self.field.cell;
+        match (self.params.distance, self.params.surface_band) {
+            (FieldDistance::CellCentre, _) => Band::NONE,
+            (FieldDistance::Surface, SurfaceBand::Fixed) => {
+                let behind = self.params.surface_tolerance * h;
+                Band { behind, front: 0.5 * behind, inside_free: false }
+            }
+            (FieldDistance::Surface, SurfaceBand::Auto) if !converged => {
+                Band { behind: 0.0, front: 0.0, inside_free: true }
+            }
+            (FieldDistance::Surface, SurfaceBand::Auto) => {
+                Band { behind: self.band_in_use().unwrap_or(0.0), front: 0.0, inside_free: false }
             }
         }
-        // A table for another range_max goes first: two tables of a big map may not fit.
-        *guard = None;
+    }
+
+    /// The distance `d` [m] the model uses for an end point at the map-frame point `(x, y)`
+    /// once the filter has converged, truncated at `max_dist` (`max_dist` off the grid): `|s|`
+    /// at the nearest sub-cell sample less the band (`surface`), or from the point's cell
+    /// centre to the nearest obstacle cell centre (`cell_centre`).
+    pub fn distance_at(&self, x: f64, y: f64) -> f64 {
+        self.field.dist_at(x, y, self.band(true))
+    }
+
+    /// The signed distance `s` [m] of the map-frame point `(x, y)` to the obstacle surface at
+    /// the nearest sub-cell sample (negative inside an obstacle, no band, `|s|` truncated at
+    /// `max_dist` plus the widest band); `None` off the grid or for `cell_centre`.
+    pub fn signed_distance_at(&self, x: f64, y: f64) -> Option<f64> {
+        self.field.cell_of(x, y).and_then(|i| self.field.signed(i))
+    }
+
+    /// `p(z_k | x, m)` for every beam of `scan` as a converged filter weighs it (NaN for
+    /// max-range and invalid beams, which this model skips).
+    pub fn beam_likelihoods(&self, scan: &LaserScan, map_from_base: Pose2) -> Vec<f64> {
+        beam_likelihoods(&self.field, &self.params, self.band(true), scan, map_from_base)
+    }
+
+    /// `surface_band: auto`: takes the converged estimate's scan into the measured band (the
+    /// median of `s` over the valid end points within [`AUTO_BAND_WINDOW_SIGMAS`] `sigma_hit`
+    /// of a surface, negated and clamped to `[0, window]`, smoothed with [`AUTO_BAND_GAIN`]).
+    fn observe(&self, scan: &LaserScan, map_from_base: Pose2) {
+        if (self.params.distance, self.params.surface_band)
+            != (FieldDistance::Surface, SurfaceBand::Auto)
+        {
+            return;
+        }
+        let window = AUTO_BAND_WINDOW_SIGMAS * self.params.sigma_hit;
+        let laser = map_from_base * scan.base_from_laser();
+        let mut s: Vec<f64> = (0..scan.len())
+            .filter(|&k| scan.status()[k] == BeamStatus::Valid)
+            .filter_map(|k| {
+                let (ex, ey) = scan.endpoint_in_laser(k);
+                let (x, y) = laser.transform_point(ex, ey);
+                self.signed_distance_at(x, y)
+            })
+            .filter(|v| v.abs() <= window)
+            .collect();
+        if s.len() < AUTO_BAND_MIN_POINTS {
+            return;
+        }
+        let mid = s.len() / 2;
+        let (_, median, _) = s.select_nth_unstable_by(mid, f64::total_cmp);
+        let depth = (-*median).clamp(0.0, window);
+        let hysteresis = AUTO_BAND_HYSTERESIS_CELLS * self.field.cell;
+        let mut band = lock(&self.measured_band);
+        *band = Some(match *band {
+            None => MeasuredBand { smoothed: depth, in_use: depth },
+            Some(b) => {
+                let smoothed = b.smoothed + AUTO_BAND_GAIN * (depth - b.smoothed);
+                let moved = (smoothed - b.in_use).abs() > hysteresis;
+                MeasuredBand { smoothed, in_use: if moved { smoothed } else { b.in_use } }
+            }
+        });
+    }
+
+    fn terms(&self, z_max: f64, band: Band) -> (Arc<Vec<f32>>, f32) {
+        let mut tables = lock(&self.tables);
+        if let Some(t) = tables.iter().find(|t| t.z_max == z_max && t.band == band) {
+            return (Arc::clone(&t.terms), t.off_map);
+        }
+        // Tables for another range_max, or the other table of this kind of band, go first:
+        // two tables of a big map may not fit.
+        tables.retain(|t| t.z_max == z_max && t.band.inside_free != band.inside_free);
         let term = |d: f64| self.combine.term(self.params.likelihood(d, z_max)) as f32;
         let off_map = term(self.params.max_dist);
         // One term per sample, then the off-map term as a sentinel read by off-grid end points.
-        let terms: Arc<Vec<f32>> = Arc::new(self.field.terms(term));
-        *guard = Some(TermTable { z_max, terms: Arc::clone(&terms), off_map });
+        let terms: Arc<Vec<f32>> = Arc::new(self.field.terms(term, band));
+        tables.push(TermTable { z_max, band, terms: Arc::clone(&terms), off_map });
         (terms, off_map)
     }
 }
@@ -648,6 +867,7 @@ impl LikelihoodField {
 fn beam_likelihoods(
     field: &Field,
     params: &LikelihoodFieldParams,
+    band: Band,
     scan: &LaserScan,
     map_from_base: Pose2,
 ) -> Vec<f64> {
@@ -659,7 +879,7 @@ fn beam_likelihoods(
             }
             let (ex, ey) = scan.endpoint_in_laser(k);
             let (x, y) = laser.transform_point(ex, ey);
-            params.likelihood(field.dist_at(x, y), scan.range_max())
+            params.likelihood(field.dist_at(x, y, band), scan.range_max())
         })
         .collect()
 }
@@ -700,9 +920,15 @@ impl ConditionedModel for FieldConditioned<'_> {
 }
 
 impl LikelihoodField {
-    /// Conditions on the valid beams among `beams` (no belief dependence).
-    fn condition_beams<'a>(&'a self, scan: &LaserScan, beams: &[usize]) -> FieldConditioned<'a> {
-        let (terms, _) = self.terms(scan.range_max());
+    /// Conditions on the valid beams among `beams`, for a filter that has (`converged`) or
+    /// has not converged (the band of `surface_band: auto`).
+    fn condition_beams<'a>(
+        &'a self,
+        scan: &LaserScan,
+        beams: &[usize],
+        converged: bool,
+    ) -> FieldConditioned<'a> {
+        let (terms, _) = self.terms(scan.range_max(), self.band(converged));
         let status = scan.status();
         let used: Vec<usize> = beams
             .iter()
@@ -725,13 +951,17 @@ impl ObservationModel for LikelihoodField {
         &'a self,
         scan: &'a LaserScan,
         beams: &[usize],
-        _ctx: &UpdateContext<'_>,
+        ctx: &UpdateContext<'_>,
     ) -> Box<dyn ConditionedModel + 'a> {
-        Box::new(self.condition_beams(scan, beams))
+        Box::new(self.condition_beams(scan, beams, ctx.converged))
     }
 
     fn beam_likelihoods(&self, scan: &LaserScan, map_from_base: Pose2) -> (Vec<f64>, u64) {
         (LikelihoodField::beam_likelihoods(self, scan, map_from_base), 0)
+    }
+
+    fn observe_estimate(&self, scan: &LaserScan, map_from_base: Pose2) {
+        self.observe(scan, map_from_base);
     }
 }
 
@@ -849,6 +1079,8 @@ impl LikelihoodFieldProb {
             return valid;
         }
         let field = &self.lf.field;
+        // Beam skipping runs only in a converged filter: its band.
+        let band = self.lf.band(true);
         let e = endpoints(scan, &valid, field.resolution);
         let skip = self.params.skip.beam_skip_distance;
         let to_grid = BaseToGrid::new(field, scan.base_from_laser());
@@ -863,7 +1095,7 @@ impl LikelihoodFieldProb {
                         let x = gx + co * ex - si * ey;
                         let y = gy + si * ex + co * ey;
                         if let Some(idx) = field.cell_of_grid(x, y) {
-                            if field.closer_than(idx, skip) {
+                            if field.closer_than(idx, skip, band) {
                                 cnt[j] += 1;
                             }
                         }
@@ -920,11 +1152,15 @@ impl ObservationModel for LikelihoodFieldProb {
         ctx: &UpdateContext<'_>,
     ) -> Box<dyn ConditionedModel + 'a> {
         let used = self.integrated_beams(scan, beams, ctx.poses, ctx.converged);
-        Box::new(self.lf.condition_beams(scan, &used))
+        Box::new(self.lf.condition_beams(scan, &used, ctx.converged))
     }
 
     fn beam_likelihoods(&self, scan: &LaserScan, map_from_base: Pose2) -> (Vec<f64>, u64) {
         (self.lf.beam_likelihoods(scan, map_from_base), 0)
+    }
+
+    fn observe_estimate(&self, scan: &LaserScan, map_from_base: Pose2) {
+        self.lf.observe(scan, map_from_base);
     }
 }
 
@@ -990,15 +1226,21 @@ mod tests {
                 _ => 0,
             })
             .collect();
-        // 0.05 m: max_dist 2 m is 160 lattice steps, 160² < 65534: exact codes without a
-        // surface band. 0.004 m, or a band: quantised codes, within max_dist / 131070.
-        let quantised = 2.0 / 131070.0 + 1e-6;
-        for (res, band, tol) in [(0.05, 0.0, 1e-6), (0.004, 0.0, quantised), (0.05, 1.0, quantised)]
-        {
+        // The cap is max_dist plus the widest band. 0.05 m, fixed band: 2 m or 2.05 m is 160
+        // or 164 lattice steps, 164² < 32766: exact codes. 0.004 m, or the auto band's 2.4 m:
+        // quantised codes, within cap / 65534.
+        let q = |cap: f64| cap / 65534.0 + 1e-6;
+        for (res, mode, band, tol) in [
+            (0.05, SurfaceBand::Fixed, 0.0, 1e-6),
+            (0.004, SurfaceBand::Fixed, 0.0, q(2.0)),
+            (0.05, SurfaceBand::Fixed, 1.0, 1e-6),
+            (0.05, SurfaceBand::Auto, 0.0, q(2.4)),
+        ] {
             let grid =
                 OccupancyGrid::new(w, h, res, Pose2::new(-1.0, 0.5, 0.3), data.clone()).unwrap();
             let params = LikelihoodFieldParams {
                 distance: FieldDistance::Surface,
+                surface_band: mode,
                 surface_tolerance: band,
                 ..LikelihoodFieldParams::default()
             };
@@ -1016,10 +1258,122 @@ mod tests {
                     (s.abs() as f64 - edge).max(0.0).min(params.max_dist)
                 });
                 assert!((got - want).abs() <= tol, "res {res} ({x}, {y}): {got} vs {want}");
+                // The signed distance, no band, up to max_dist.
+                match (lf.signed_distance_at(x, y), sdf.at(x, y)) {
+                    (Some(got), Some(want)) if (want.abs() as f64) < params.max_dist => {
+                        assert!((got - want as f64).abs() <= tol, "s at ({x}, {y}): {got} {want}")
+                    }
+                    (got, want) => assert_eq!(got.is_some(), want.is_some(), "({x}, {y})"),
+                }
                 near += usize::from(want < 0.5);
             }
             assert!(near > 100, "too few points near obstacles: {near}");
         }
+    }
+
+    /// A 4 × 3 m room with walls 0.5 m thick, 0.05 m cells, and a 360° scan from its middle
+    /// whose end points lie `depth` [m] behind the wall faces.
+    fn room_and_scan(depth: f64) -> (OccupancyGrid, LaserScan, Pose2) {
+        let res = 0.05;
+        let (w, h) = (100, 80); // 5 × 4 m: the room is [0.5, 4.5] × [0.5, 3.5]
+        let data: Vec<i8> = (0..w * h)
+            .map(|i| {
+                let (x, y) = ((i % w) as f64 * res + 0.025, (i / w) as f64 * res + 0.025);
+                if (0.5..4.5).contains(&x) && (0.5..3.5).contains(&y) {
+                    0
+                } else {
+                    100
+                }
+            })
+            .collect();
+        let grid = OccupancyGrid::new(w, h, res, Pose2::new(0.0, 0.0, 0.0), data).unwrap();
+        let pose = Pose2::new(2.5, 2.0, 0.0);
+        let n = 360;
+        let ranges: Vec<f32> = (0..n)
+            .map(|k| {
+                let a = -std::f64::consts::PI + k as f64 * std::f64::consts::TAU / n as f64;
+                let (c, s) = (a.cos(), a.sin());
+                // Distance to the room's box from its middle along (c, s).
+                let tx = if c.abs() < 1e-12 { f64::INFINITY } else { 2.0 / c.abs() };
+                let ty = if s.abs() < 1e-12 { f64::INFINITY } else { 1.5 / s.abs() };
+                (tx.min(ty) + depth) as f32
+            })
+            .collect();
+        let step = std::f64::consts::TAU / n as f64;
+        let scan = LaserScan::new(ranges, -std::f64::consts::PI, step, 0.1, 30.0, Pose2::default())
+            .unwrap();
+        (grid, scan, pose)
+    }
+
+    fn ll(lf: &LikelihoodField, scan: &LaserScan, pose: Pose2, converged: bool) -> f64 {
+        let beams: Vec<usize> = (0..scan.len()).collect();
+        let (x, y, yaw) = (vec![pose.x], vec![pose.y], vec![pose.yaw]);
+        let poses = PoseSlice { x: &x, y: &y, yaw: &yaw };
+        let c = lf.condition(scan, &beams, &UpdateContext { poses, converged });
+        let mut out = [0.0];
+        weigh(c.as_ref(), poses, &mut out);
+        out[0]
+    }
+
+    #[test]
+    fn auto_band_is_free_inside_until_converged_then_the_measured_depth() {
+        let params = LikelihoodFieldParams::default();
+        assert_eq!(params.distance, FieldDistance::Surface);
+        assert_eq!(params.surface_band, SurfaceBand::Auto);
+        let (grid, deep, pose) = room_and_scan(0.1);
+        let (_, exact, _) = room_and_scan(0.0);
+        let lf = LikelihoodField::new(&grid, params, Combine::PRODUCT).unwrap();
+        // Every end point at distance 0: 360 ln(z_hit + z_rand / z_max).
+        let best = 360.0 * (0.5f64 + 0.5 / 30.0).ln();
+        // Not converged: 0.1 m inside the walls is as good as on the face.
+        assert!(
+            (ll(&lf, &deep, pose, false) - best).abs() < 1e-4,
+            "{}",
+            ll(&lf, &deep, pose, false)
+        );
+        assert!(ll(&lf, &exact, pose, false) > best - 0.5);
+        // Converged, nothing measured yet: the depth costs, as in the plain surface field.
+        assert_eq!(lf.measured_band(), None);
+        let charged = ll(&lf, &deep, pose, true);
+        assert!(charged < best - 1.0, "{charged} vs {best}");
+        // A converged estimate's scan: the band becomes the median depth (to the lattice).
+        lf.observe(&deep, pose);
+        let b = lf.measured_band().unwrap();
+        assert!((b - 0.1).abs() <= 0.0125, "band {b}");
+        assert!((ll(&lf, &deep, pose, true) - best).abs() < 0.05 * (best - charged).abs());
+        // Smoothed, with a hysteresis: a scan 0.04 m deeper moves the measurement by the gain
+        // (0.004 m, under an eighth of a 0.05 m cell) and leaves the band in use; one on the
+        // face moves it by about 0.009 m: over a few of them the band in use follows.
+        let (_, deeper, _) = room_and_scan(0.14);
+        lf.observe(&deeper, pose);
+        let b2 = lf.measured_band().unwrap();
+        assert!(b2 > b && b2 - b < AUTO_BAND_HYSTERESIS_CELLS * 0.05, "band {b2} after {b}");
+        assert_eq!(lf.band_in_use(), Some(b));
+        lf.observe(&exact, pose);
+        let b3 = lf.measured_band().unwrap();
+        assert!((b3 - b2 * (1.0 - AUTO_BAND_GAIN)).abs() < 0.005, "band {b3} after {b2}");
+        for _ in 0..3 {
+            lf.observe(&exact, pose);
+        }
+        let (b4, used) = (lf.measured_band().unwrap(), lf.band_in_use().unwrap());
+        assert!(used < b && (used - b4).abs() <= AUTO_BAND_HYSTERESIS_CELLS * 0.05, "{used} {b4}");
+        // A fixed band of 0 always charges the depth; cell_centre never does.
+        let fixed = LikelihoodFieldParams { surface_band: SurfaceBand::Fixed, ..params };
+        let lf = LikelihoodField::new(&grid, fixed, Combine::PRODUCT).unwrap();
+        assert!(ll(&lf, &deep, pose, false) < best - 1.0);
+        lf.observe(&deep, pose);
+        assert_eq!(lf.measured_band(), None);
+    }
+
+    #[test]
+    fn auto_band_ignores_end_points_far_from_any_surface() {
+        // A scan with too few end points near a surface (all 1 m short of the walls: an
+        // unmapped crowd) leaves the band as it was.
+        let (grid, short, pose) = room_and_scan(-1.0);
+        let lf = LikelihoodField::new(&grid, LikelihoodFieldParams::default(), Combine::PRODUCT)
+            .unwrap();
+        lf.observe(&short, pose);
+        assert_eq!(lf.measured_band(), None);
     }
 
     #[test]

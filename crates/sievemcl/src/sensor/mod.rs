@@ -58,7 +58,8 @@ pub use em::{learn_beam_model, EmOptions, EmResult};
 pub use entry::{ModelContext, ModelEntry};
 pub use likelihood_field::{
     BeamSkipParams, FieldDistance, LikelihoodField, LikelihoodFieldParams, LikelihoodFieldProb,
-    LikelihoodFieldProbParams,
+    LikelihoodFieldProbParams, SurfaceBand, AUTO_BAND_GAIN, AUTO_BAND_HYSTERESIS_CELLS,
+    AUTO_BAND_MIN_POINTS, AUTO_BAND_WINDOW_SIGMAS,
 };
 pub use model::{weigh, ConditionedModel, ObservationModel, UpdateContext};
 pub use normaliser::{hit_normaliser, short_normaliser, Normaliser, NormaliserTable};

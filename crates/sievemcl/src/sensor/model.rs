@@ -47,6 +47,13 @@ pub trait ObservationModel: Send + Sync {
         false
     }
 
+    /// Called by the filter after an update whose estimate `map_from_base` has converged,
+    /// with the scan of that update, before the next update conditions on a scan: a model
+    /// that adapts to the map as the scans see it (the likelihood field's measured surface
+    /// band) learns here. Called in update order on one thread, so a model's state, and the
+    /// run, are the same at any thread count. The default does nothing.
+    fn observe_estimate(&self, _scan: &LaserScan, _map_from_base: Pose2) {}
+
     /// Conditions on one scan and its selected beams (ascending indices; invalid beams and, for
     /// models that do not evaluate them, max-range beams are ignored).
     fn condition<'a>(
@@ -91,6 +98,9 @@ impl<M: ObservationModel + ?Sized> ObservationModel for std::sync::Arc<M> {
     }
     fn beam_likelihoods(&self, scan: &LaserScan, map_from_base: Pose2) -> (Vec<f64>, u64) {
         (**self).beam_likelihoods(scan, map_from_base)
+    }
+    fn observe_estimate(&self, scan: &LaserScan, map_from_base: Pose2) {
+        (**self).observe_estimate(scan, map_from_base)
     }
 }
 
