@@ -639,6 +639,11 @@ struct TermTable {
 /// `surface_band: auto`: end points within this many `sigma_hit` of a surface count towards the
 /// measured band (the rest hit something the map lacks); the band is at most this wide.
 pub const AUTO_BAND_WINDOW_SIGMAS: f64 = 2.0;
+/// `surface_band: auto` keeps the term tables of a converged and of a not yet converged filter
+/// both only while together they take at most this many bytes (a map of up to 16 M cells, e.g.
+/// 200 × 80 m at 0.05 m); above, the one not in use is dropped and built again when needed
+/// (0.1–0.5 s for such a map), so memory stays at one table.
+pub const TWO_TABLES_MAX_BYTES: usize = 512 << 20;
 /// `surface_band: auto`: the weight of one converged scan's median depth in the smoothed band
 /// (an exponential average over about ten scans).
 pub const AUTO_BAND_GAIN: f64 = 0.1;
@@ -664,8 +669,8 @@ pub const AUTO_BAND_HYSTERESIS_CELLS: f64 = 0.125;
 /// particle) work is one affine transform, one bounds check and one load, for both distances.
 /// Memory per grid cell: `cell_centre` 8 bytes (f32 distance, f32 term); `surface` 24 bytes
 /// (4 sub-cell samples of a u16 signed distance and an f32 term), 40 with `surface_band: auto`
-/// (a second term table: the one for a filter that has not converged, and the one for a
-/// filter that has).
+/// on maps of up to 16 M cells (a second term table: the one for a filter that has not
+/// converged, and the one for a filter that has; [`TWO_TABLES_MAX_BYTES`]).
 pub struct LikelihoodField {
     params: LikelihoodFieldParams,
     combine: Combine,
@@ -675,6 +680,8 @@ pub struct LikelihoodField {
     /// `surface_band: auto`: the measured band behind the face [m] and the band in use,
     /// `None` before the first converged scan.
     measured_band: Mutex<Option<MeasuredBand>>,
+    /// [`TWO_TABLES_MAX_BYTES`] (a field so that the tests can lower it).
+    two_tables_max_bytes: usize,
 }
 
 /// `surface_band: auto`'s state: the smoothed measurement and the band the tables use [m].
@@ -730,6 +737,7 @@ impl LikelihoodField {
             field,
             tables: Mutex::new(Vec::new()),
             measured_band: Mutex::new(None),
+            two_tables_max_bytes: TWO_TABLES_MAX_BYTES,
         })
     }
 
@@ -847,14 +855,22 @@ impl LikelihoodField {
         });
     }
 
+    /// The term tables held now (at most two).
+    pub fn term_tables(&self) -> usize {
+        lock(&self.tables).len()
+    }
+
     fn terms(&self, z_max: f64, band: Band) -> (Arc<Vec<f32>>, f32) {
         let mut tables = lock(&self.tables);
         if let Some(t) = tables.iter().find(|t| t.z_max == z_max && t.band == band) {
             return (Arc::clone(&t.terms), t.off_map);
         }
         // Tables for another range_max, or the other table of this kind of band, go first:
-        // two tables of a big map may not fit.
-        tables.retain(|t| t.z_max == z_max && t.band.inside_free != band.inside_free);
+        // two tables of a big map may not fit. The other kind's table stays only while both
+        // fit in TWO_TABLES_MAX_BYTES.
+        let bytes = (self.field.width * self.field.height + 1) * std::mem::size_of::<f32>();
+        let keep_other = 2 * bytes <= self.two_tables_max_bytes;
+        tables.retain(|t| t.z_max == z_max && t.band.inside_free != band.inside_free && keep_other);
         let term = |d: f64| self.combine.term(self.params.likelihood(d, z_max)) as f32;
         let off_map = term(self.params.max_dist);
         // One term per sample, then the off-map term as a sentinel read by off-grid end points.
@@ -1363,6 +1379,37 @@ mod tests {
         assert!(ll(&lf, &deep, pose, false) < best - 1.0);
         lf.observe(&deep, pose);
         assert_eq!(lf.measured_band(), None);
+    }
+
+    #[test]
+    fn auto_band_keeps_two_tables_only_while_they_fit() {
+        let (grid, scan, pose) = room_and_scan(0.0);
+        let params = LikelihoodFieldParams::default();
+        let lf = LikelihoodField::new(&grid, params, Combine::PRODUCT).unwrap();
+        let (a, b) = (ll(&lf, &scan, pose, false), ll(&lf, &scan, pose, true));
+        assert_eq!(lf.term_tables(), 2);
+        assert_ne!(a, b);
+        // Over the limit: one table at a time, the same weights.
+        let mut one = LikelihoodField::new(&grid, params, Combine::PRODUCT).unwrap();
+        one.two_tables_max_bytes = 0;
+        for _ in 0..2 {
+            assert_eq!(ll(&one, &scan, pose, false), a);
+            assert_eq!(one.term_tables(), 1);
+            assert_eq!(ll(&one, &scan, pose, true), b);
+            assert_eq!(one.term_tables(), 1);
+        }
+        // Another range_max replaces every table.
+        let other = LaserScan::new(
+            scan.ranges().to_vec(),
+            scan.angle_min(),
+            scan.angle_increment(),
+            scan.range_min(),
+            20.0,
+            scan.base_from_laser(),
+        )
+        .unwrap();
+        ll(&lf, &other, pose, true);
+        assert_eq!(lf.term_tables(), 1);
     }
 
     #[test]
