@@ -79,7 +79,8 @@
 //! cap limits each sweep to the rows within reach, so bands of rows are independent and run in
 //! parallel (rayon). Results are integers until the final square root: identical bits at any
 //! thread count. Bench `field` (48 M cells, 2 m cap): 0.93 s on 2 cores (1.6 s of CPU), against
-//! 2.8 s for the cell-centre transform of [`DistanceField`](super::DistanceField) on one.
+//! 2.8 s for the cell-centre transform of [`DistanceField`](super::DistanceField) on one; the
+//! likelihood field's default band (2.4 m cap) takes 3.2 s of CPU.
 //!
 //! Grids up to 2²⁴ cells a side and 2³² − 1 samples (1 G cells) are accepted; larger ones are an
 //! [`Error::Map`] naming `data`.
