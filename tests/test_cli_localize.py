@@ -5,6 +5,7 @@ and a short run on the real Wean Hall data (shared data)."""
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Callable
 from pathlib import Path
 
@@ -184,7 +185,14 @@ def test_localizes_a_ros2_bag(tmp_path: Path, capsys: pytest.CaptureFixture[str]
     args += ["--pose", x, y, yaw, "--pose-std", "0.1", "0.05", "--seed", "1"]
     args += ["--set", "update_min_d=0.05", "--set", "update_min_a=0.05"]
     assert main(args) == 0
-    assert f"{len(sim.times)} scans" in capsys.readouterr().out
+    printed = capsys.readouterr().out
+    assert f"{len(sim.times)} scans" in printed
+    # The default likelihood field says how deep it measured the map's surfaces: on the
+    # simulator's raster (a cell is occupied when its centre is inside), within half a cell
+    # of the faces.
+    band = re.search(r"likelihood field: the map's surfaces lie ([0-9.]+) m behind", printed)
+    assert band is not None, printed
+    assert float(band.group(1)) <= 0.5 * sim.map.resolution
     times, est = read_tum(out)
     # The bag's absolute stamps (the writer's start time + sim time).
     np.testing.assert_allclose(times, DEFAULT_START_TIME + sim.times, rtol=0, atol=1e-5)

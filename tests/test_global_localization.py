@@ -66,8 +66,16 @@ def test_wean_tracking_from_the_reference_start(wean: dict) -> None:
     ref = wean["ref"]
     # `sievemcl localize --pose X Y YAW` with the CLI's default --pose-std 0.5 m, 0.3 rad.
     init = (tuple(ref[0, 1:4]), np.diag([0.5**2, 0.5**2, 0.3**2]))
-    res = run_log(wean["robotdata1"], Config(seed=1), init=init, grid=wean["map"])
+    locs: list[Localizer] = []
+    res = run_log(
+        wean["robotdata1"], Config(seed=1), init=init, grid=wean["map"], on_start=locs.append
+    )
     s = score(res, ref)
+    # The default likelihood field measured this map's surfaces inside its occupied bands,
+    # built from range data (median depth of the end points at the reference poses: 1.3 cells).
+    band = locs[0].learnt["likelihood_field_surface_band_m"]
+    h = wean["map"].resolution
+    assert 0.5 * h <= band <= 2.0 * h, band
     assert s["within"] >= 0.95, s["within"]
     assert s["largest_step"] <= 1.0, s["largest_step"]
     assert res.converged[len(ref) // 3 :].mean() >= 0.9

@@ -452,6 +452,20 @@ impl PyLocalizer {
         Ok(Some(d))
     }
 
+    /// What the observation model has learnt from the scans, `{name: value}`: with the default
+    /// likelihood field (`likelihood_field_surface_band: auto`), once the filter has
+    /// converged, `likelihood_field_surface_band_m`, the depth [m] behind an obstacle's face
+    /// that the map's surfaces were measured at. Empty before that and for other models.
+    #[getter]
+    fn learnt<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let learnt = py.detach(|| self.lock().model_learnt());
+        let d = PyDict::new(py);
+        for (k, v) in learnt {
+            d.set_item(k, v)?;
+        }
+        Ok(d)
+    }
+
     /// Makes the next update run whatever the motion.
     fn force_update(&self, py: Python<'_>) {
         py.detach(|| self.lock().force_update());

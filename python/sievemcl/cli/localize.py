@@ -162,6 +162,7 @@ def run(args: argparse.Namespace) -> int:
     truth_all = np.asarray(log.true_poses, dtype=np.float64)
     has_truth = truth_all.shape == (n_scans, 3)
     choice: list[Any] = []
+    localizers: list[Any] = []
     recorder = None
     if args.record is not None:
         from sievemcl.viz.record import RunRecorder
@@ -169,6 +170,10 @@ def run(args: argparse.Namespace) -> int:
         recorder = RunRecorder(args.record, used_grid)
     try:
         with Progress(n_scans, desc="localize", unit="scan", quiet=args.quiet) as bar:
+
+            def on_start(loc: Any) -> None:
+                localizers.append(loc)
+                choice.append(_prepare(loc, float(log.range_max), args.quiet))
 
             def on_scan(i: int, scan: Any, est: Any, loc: Any) -> None:
                 if recorder is not None:
@@ -189,7 +194,7 @@ def run(args: argparse.Namespace) -> int:
                 init=init,
                 grid=grid,
                 on_scan=on_scan,
-                on_start=lambda loc: choice.append(_prepare(loc, float(log.range_max), args.quiet)),
+                on_start=on_start,
             )
     except BaseException:
         if recorder is not None:
@@ -227,6 +232,12 @@ def run(args: argparse.Namespace) -> int:
         if choice and choice[0] is not None:
             c = choice[0]
             print(f"  ray casting: {c['reason']}")
+        band = localizers[0].learnt.get("likelihood_field_surface_band_m") if localizers else None
+        if band is not None:
+            print(
+                f"  likelihood field: the map's surfaces lie {band:.3f} m behind the obstacle "
+                f"faces, as the converged scans measured them"
+            )
         ttc = "never" if s["time_to_converged"] is None else f"{s['time_to_converged']:.1f} s"
         print(
             f"  converged after {ttc}, on {100.0 * s['converged_share']:.0f} % of the scans; "

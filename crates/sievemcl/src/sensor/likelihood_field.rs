@@ -778,6 +778,11 @@ impl LikelihoodField {
         lock(&self.measured_band).map(|b| b.in_use)
     }
 
+    /// [`ObservationModel::learnt`]: the band in use, once measured.
+    fn learnt_band(&self) -> Vec<(&'static str, f64)> {
+        self.band_in_use().map(|b| ("likelihood_field_surface_band_m", b)).into_iter().collect()
+    }
+
     /// The band for a filter that has (`converged`) or has not converged.
     fn band(&self, converged: bool) -> Band {
         let h = self.field.cell;
@@ -979,6 +984,10 @@ impl ObservationModel for LikelihoodField {
     fn observe_estimate(&self, scan: &LaserScan, map_from_base: Pose2) {
         self.observe(scan, map_from_base);
     }
+
+    fn learnt(&self) -> Vec<(&'static str, f64)> {
+        self.learnt_band()
+    }
 }
 
 crate::params! {
@@ -1177,6 +1186,10 @@ impl ObservationModel for LikelihoodFieldProb {
 
     fn observe_estimate(&self, scan: &LaserScan, map_from_base: Pose2) {
         self.lf.observe(scan, map_from_base);
+    }
+
+    fn learnt(&self) -> Vec<(&'static str, f64)> {
+        self.lf.learnt_band()
     }
 }
 

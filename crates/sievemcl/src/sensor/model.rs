@@ -54,6 +54,13 @@ pub trait ObservationModel: Send + Sync {
     /// run, are the same at any thread count. The default does nothing.
     fn observe_estimate(&self, _scan: &LaserScan, _map_from_base: Pose2) {}
 
+    /// What the model has learnt from the scans so far, as `(name, value)` pairs named after
+    /// the config key they stand in for, with the unit (the likelihood field's
+    /// `likelihood_field_surface_band_m`); empty for models that learn nothing.
+    fn learnt(&self) -> Vec<(&'static str, f64)> {
+        Vec::new()
+    }
+
     /// Conditions on one scan and its selected beams (ascending indices; invalid beams and, for
     /// models that do not evaluate them, max-range beams are ignored).
     fn condition<'a>(
@@ -101,6 +108,9 @@ impl<M: ObservationModel + ?Sized> ObservationModel for std::sync::Arc<M> {
     }
     fn observe_estimate(&self, scan: &LaserScan, map_from_base: Pose2) {
         (**self).observe_estimate(scan, map_from_base)
+    }
+    fn learnt(&self) -> Vec<(&'static str, f64)> {
+        (**self).learnt()
     }
 }
 
