@@ -34,7 +34,8 @@
 //!   value as it is); the converged filter weighs with `behind = b`, `front = 0` (`b` as it
 //!   was when it last moved by more than an eighth of a cell: each new band builds a term
 //!   table).
-//!   The rasterised rooms of the simulator give `b` ≈ 0, Wean Hall 0.10–0.13 m. The average
+//!   The rasterised rooms of the simulator give `b` ≈ 0.005 m (a tenth of a cell), Wean Hall
+//!   0.05–0.22 m as the robot moves (0.07–0.10 m at the logs' ends, 5 seeds each). The average
 //!   is a property of the map as the scans see it, kept across re-initialisations.
 //! - `fixed`: `behind = t·h`, `front = t·h/2` with `t = likelihood_field_surface_tolerance`
 //!   cells of size `h`, whatever the filter's state (`t = 0`: the plain surface distance).
