@@ -160,3 +160,31 @@ def test_scan_likelihood_peaks_at_the_true_pose_not_ahead_of_it(tolerance: float
         total += model.log_likelihood(log.map, poses, log.scan(i))
     profile = dict(zip(shifts.round(3), total.round(1), strict=True))
     assert abs(shifts[np.argmax(total)]) <= limit + 1e-9, profile
+
+
+@pytest.mark.parametrize("world", ["paper-static", "paper-moving"])
+def test_default_field_on_a_map_built_from_range_data(world: str) -> None:
+    # The simulator's SLAM-like map of the same world (`sim.slam_map`: occupied where the
+    # mapping run's beams ended, blurred by its pose noise), as a map built from range data
+    # is: the default field measures its surfaces behind the faces (about half a cell here,
+    # 0.05-0.22 m on Wean Hall's 0.1 m cells) and tracks at least as well as amcl's field, with
+    # less bias along the heading (2026-12-15: 0.027-0.029 m, -0.013 m; amcl's 0.034-0.038 m,
+    # +0.023 m; the beam model 0.042-0.045 m).
+    log = simulated(world, "figure8", 1)
+    grid = sim.slam_map(log)
+    runs = {}
+    for name, model in (("surface", MODELS["surface"]), ("cell_centre", MODELS["cell_centre"])):
+        loc = Localizer(grid, Config(**model))
+        loc.init_pose(tuple(log.true_poses[0]), INIT_COV)
+        est = np.array(
+            [loc.update(tuple(log.odom_poses[i]), log.scan(i)).pose for i in range(len(log))]
+        )
+        truth = np.asarray(log.true_poses)
+        d = est[:, :2] - truth[:, :2]
+        forward = (np.cos(truth[:, 2]) * d[:, 0] + np.sin(truth[:, 2]) * d[:, 1]).mean()
+        runs[name] = (np.hypot(d[:, 0], d[:, 1]).mean(), forward, loc.learnt)
+    (err, fwd, learnt), (centre_err, centre_fwd, _) = runs["surface"], runs["cell_centre"]
+    band = learnt["likelihood_field_surface_band_m"]
+    assert 0.1 * grid.resolution <= band <= 2.0 * grid.resolution, band
+    assert err <= centre_err and err <= 0.05, runs
+    assert abs(fwd) <= abs(centre_fwd), runs
