@@ -99,7 +99,8 @@ def test_reproduce_with_the_likelihood_field(
     assert "beam evaluations, proposed:" in printed and "distance_filter" not in printed
     report = (out / "report.md").read_text()
     assert "`laser_model_type=likelihood_field`" in report
-    assert "`likelihood_field_distance=cell_centre`" in report  # the SLAM-like map
+    # The default field on the SLAM-like map too.
+    assert "`likelihood_field_distance=surface`, `likelihood_field_surface_band=auto`" in report
     assert "| run | trans. err [m] | rot. err [rad] | beam evaluations |" in report
     rows = list(csv.DictReader((out / "runs.csv").open()))
     assert {r["variant"] for r in rows} == {"sieve"}  # no distance filter

@@ -46,13 +46,10 @@ def run(args: argparse.Namespace) -> int:
         config["combine"] = args.combine
     if args.model != "beam":
         # The sieve feeding the likelihood field: no ray casts, so no distance filter (it casts
-        # every beam from every particle) and no caster. The field is amcl's `cell_centre`,
-        # the default, right for the SLAM-like map; `--map exact` takes `surface`
-        # (docs/config.md, deviation 8).
+        # every beam from every particle) and no caster. The field is the default one, the
+        # surface field with its band measured from the scans, right on the SLAM-like map and
+        # on `--map exact` alike (docs/config.md, deviation 8).
         config["laser_model_type"] = args.model
-        config["likelihood_field_distance"] = (
-            "surface" if (args.map or spec.map) == "exact" else "cell_centre"
-        )
         config.pop("raycast_method", None)
         over["distance_filter"] = False
     if config != spec.config:
@@ -160,8 +157,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         choices=("beam", "likelihood_field"),
         default="beam",
         help="the observation model the sieve feeds: the beam model (default, the paper's) or "
-        "the likelihood field (no ray casts: no distance filter; amcl's cell-centre field on "
-        "the SLAM-like map, the surface field on --map exact)",
+        "the likelihood field (no ray casts: no distance filter; the default surface field, its "
+        "band measured from the scans)",
     )
     p.add_argument(
         "--no-figures",

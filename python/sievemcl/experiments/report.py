@@ -113,10 +113,12 @@ def write_report(
         )
     model = spec.config.get("laser_model_type", "beam")
     if model != "beam":
-        field_kind = spec.config.get("likelihood_field_distance", "cell_centre")
+        field_kind = spec.config.get("likelihood_field_distance", "surface")
+        band = spec.config.get("likelihood_field_surface_band", "auto")
         add(
             f"- The sieve feeds the likelihood field (`laser_model_type={model}`, "
-            f"`likelihood_field_distance={field_kind}`; `sievemcl reproduce --model "
+            f"`likelihood_field_distance={field_kind}`, "
+            f"`likelihood_field_surface_band={band}`; `sievemcl reproduce --model "
             f"{model}`), not the paper's beam model. It casts no rays, so the computation "
             "columns count the model's beam·particle evaluations (end-point lookups) instead "
             "of ray casts, and the distance filter, which casts every beam from every particle, "
