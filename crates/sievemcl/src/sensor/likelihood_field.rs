@@ -196,8 +196,8 @@ const INSIDE_BIT: u16 = 0x8000;
 #[derive(Debug, Clone, Copy)]
 enum SurfaceCode {
     /// `|s| = √code · lattice_step` exactly (the transform's integer squared distance), used
-    /// when every squared distance below the cap fits below [`FAR_CODE`]: a cap under 90
-    /// cells (4.5 m at 0.05 m).
+    /// when every squared distance below the cap fits below [`FAR_CODE`]: a cap under 45
+    /// cells (2.26 m at 0.05 m; the default band's 2.4 m takes the quantised code there).
     Exact { lattice_step: f64 },
     /// `|s| = code · cap / 32767`, rounded: error ≤ `cap / 65534` (37 µm at 2.4 m).
     Quantised,
