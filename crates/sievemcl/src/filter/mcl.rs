@@ -132,6 +132,21 @@ impl std::fmt::Debug for Mcl {
     }
 }
 
+/// Fills one chunk of poses uniformly over the free cells, yaw uniform (global localization,
+/// and the global set a fit-gated reset adds).
+fn fill_uniform(
+    free: &FreeSpaceSampler,
+    rng: &mut Xoshiro256PlusPlus,
+    x: &mut [f64],
+    y: &mut [f64],
+    yaw: &mut [f64],
+) {
+    for ((x, y), yaw) in x.iter_mut().zip(y.iter_mut()).zip(yaw.iter_mut()) {
+        let p = free.sample(rng);
+        (*x, *y, *yaw) = (p.x, p.y, p.yaw);
+    }
+}
+
 /// `ln(e^a + e^b)` without overflow.
 fn log_add_exp(a: f64, b: f64) -> f64 {
     let m = a.max(b);
@@ -428,12 +443,7 @@ impl Mcl {
     /// `max_particles` and the current count, so the set never grows back beyond its size.
     pub fn init_global(&mut self) -> Result<()> {
         let n = self.global_particle_count();
-        self.reinitialise(n, |free, rng, x, y, yaw| {
-            for ((x, y), yaw) in x.iter_mut().zip(y.iter_mut()).zip(yaw.iter_mut()) {
-                let p = free.sample(rng);
-                (*x, *y, *yaw) = (p.x, p.y, p.yaw);
-            }
-        });
+        self.reinitialise(n, fill_uniform);
         Ok(())
     }
 
@@ -446,11 +456,24 @@ impl Mcl {
             + Send
             + Sync,
     {
+        self.particles.resize_uniform(n);
+        self.draw_from(0, fill);
+        self.reset_after_init();
+    }
+
+    /// Draws the poses of the particles from index `first` on, chunk by chunk with `fill`, each
+    /// chunk from its own stream of a new epoch (so the draw is the same at any thread count).
+    fn draw_from<F>(&mut self, first: usize, fill: F)
+    where
+        F: Fn(&FreeSpaceSampler, &mut Xoshiro256PlusPlus, &mut [f64], &mut [f64], &mut [f64])
+            + Send
+            + Sync,
+    {
         self.epoch += 1;
         let (seed, epoch) = (self.params.seed, self.epoch);
-        self.particles.resize_uniform(n);
         let free = &self.free;
         let (x, y, yaw) = self.particles.poses_mut();
+        let (x, y, yaw) = (&mut x[first..], &mut y[first..], &mut yaw[first..]);
         let fill = &fill;
         let mut job = move || {
             x.par_chunks_mut(CHUNK)
@@ -466,7 +489,6 @@ impl Mcl {
             Some(p) => p.install(job),
             None => job(),
         }
-        self.reset_after_init();
     }
 
     /// Makes the next [`update`](Self::update) run whatever the motion (amcl's
@@ -596,29 +618,8 @@ impl Mcl {
     /// probability mass (drawn chunk by chunk from streams of a new epoch, as an
     /// initialisation).
     fn add_global_set(&mut self, m: usize) {
-        self.epoch += 1;
-        let (seed, epoch) = (self.params.seed, self.epoch);
         let first = self.particles.append_with_mass(m, LOST_GLOBAL_MASS);
-        let free = &self.free;
-        let (x, y, yaw) = self.particles.poses_mut();
-        let (x, y, yaw) = (&mut x[first..], &mut y[first..], &mut yaw[first..]);
-        let mut job = move || {
-            x.par_chunks_mut(CHUNK)
-                .zip(y.par_chunks_mut(CHUNK))
-                .zip(yaw.par_chunks_mut(CHUNK))
-                .enumerate()
-                .for_each(|(c, ((x, y), yaw))| {
-                    let mut rng = stream(seed, epoch, Stage::Init, c as u64);
-                    for ((x, y), yaw) in x.iter_mut().zip(y.iter_mut()).zip(yaw.iter_mut()) {
-                        let p = free.sample(&mut rng);
-                        (*x, *y, *yaw) = (p.x, p.y, p.yaw);
-                    }
-                })
-        };
-        match &self.pool {
-            Some(p) => p.install(job),
-            None => job(),
-        }
+        self.draw_from(first, fill_uniform);
     }
 
     /// The fit of `scan` (with the configured range limits) at `pose`, NaN without valid beams.
