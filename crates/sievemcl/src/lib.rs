@@ -38,6 +38,8 @@ pub mod error;
 pub mod filter;
 pub mod geometry;
 pub mod map;
+mod math;
+mod mem;
 pub mod motion;
 pub mod raycast;
 pub mod sensor;

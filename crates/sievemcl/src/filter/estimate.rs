@@ -134,11 +134,11 @@ impl Estimator {
             .enumerate()
             .for_each(|(c, ((k, s), co))| {
                 let first = c * PAR_CHUNK;
-                for (j, ((k, s), co)) in k.iter_mut().zip(s).zip(co).enumerate() {
+                for (j, k) in k.iter_mut().enumerate() {
                     let i = first + j;
                     *k = bin_key(x[i], y[i], yaw[i]);
-                    (*s, *co) = yaw[i].sin_cos();
                 }
+                crate::math::sin_cos_slice(&yaw[first..first + s.len()], s, co);
             });
         self.bins.reset(n);
         self.particle_bin.clear();
@@ -275,7 +275,7 @@ fn mean_of(acc: &[[f64; 6]], n: usize) -> PoseStats {
 /// zero total weight the particles count equally.
 pub fn stats<I: Iterator<Item = usize> + Clone>(set: &ParticleSet, idx: I) -> PoseStats {
     let yaw = set.yaw();
-    stats_with(set, idx, |i| yaw[i].sin_cos())
+    stats_with(set, idx, |i| crate::math::sin_cos(yaw[i]))
 }
 
 /// [`stats`] with `sin_cos(i)` the sine and cosine of particle `i`'s yaw.

@@ -56,11 +56,9 @@ pub(crate) fn kld_bound_unchecked(bins: usize, err: f64, z: f64) -> usize {
 /// Integer histogram coordinates of a pose: `(⌊x/0.5⌋, ⌊y/0.5⌋, ⌊yaw/10°⌋ mod 36)`.
 #[inline]
 pub(crate) fn bin_coords(x: f64, y: f64, yaw: f64) -> (i64, i64, i64) {
-    (
-        (x / BIN_XY).floor() as i64,
-        (y / BIN_XY).floor() as i64,
-        ((yaw / BIN_YAW).floor() as i64).rem_euclid(YAW_BINS),
-    )
+    // `floor_i64`: `f64::floor` is a libm call on baseline x86-64 (2 % of an update).
+    use crate::math::floor_i64;
+    (floor_i64(x / BIN_XY), floor_i64(y / BIN_XY), floor_i64(yaw / BIN_YAW).rem_euclid(YAW_BINS))
 }
 
 /// Packs bin coordinates into one key: 28 bits per position coordinate (±67 000 km at 0.5 m),

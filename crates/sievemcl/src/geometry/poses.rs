@@ -47,7 +47,14 @@ impl<'a> PoseSlice<'a> {
     /// sine and cosine are used downstream).
     #[inline(always)]
     pub fn laser_pose(&self, i: usize, base_from_laser: Pose2) -> Pose2 {
-        let (s, c) = self.yaw[i].sin_cos();
+        let (s, c) = crate::math::sin_cos(self.yaw[i]);
+        self.laser_pose_with(i, s, c, base_from_laser)
+    }
+
+    /// As [`Self::laser_pose`], given the sine `s` and cosine `c` of pose `i`'s yaw (computed a
+    /// block at a time by the models).
+    #[inline(always)]
+    pub fn laser_pose_with(&self, i: usize, s: f64, c: f64, base_from_laser: Pose2) -> Pose2 {
         let (x, y) = (self.x[i], self.y[i]);
         Pose2 {
             x: x + c * base_from_laser.x - s * base_from_laser.y,

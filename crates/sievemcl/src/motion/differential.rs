@@ -96,7 +96,7 @@ impl MotionStep for DifferentialStep {
         let rot1 = self.rot1 - self.sd_rot1 * gaussian(rng);
         let trans = self.trans - self.sd_trans * gaussian(rng);
         let rot2 = self.rot2 - self.sd_rot2 * gaussian(rng);
-        let (s, c) = (pose.yaw + rot1).sin_cos();
+        let (s, c) = crate::math::sin_cos(pose.yaw + rot1);
         Pose2 {
             x: pose.x + trans * c,
             y: pose.y + trans * s,

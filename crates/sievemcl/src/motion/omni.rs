@@ -97,7 +97,7 @@ impl MotionStep for OmniStep {
         let rot = self.rot + self.sd_rot * gaussian(rng);
         let strafe = self.sd_strafe * gaussian(rng);
         // Strafe is positive to the right of the bearing, as amcl's.
-        let (s, c) = (pose.yaw + self.bearing).sin_cos();
+        let (s, c) = crate::math::sin_cos(pose.yaw + self.bearing);
         Pose2 {
             x: pose.x + trans * c + strafe * s,
             y: pose.y + trans * s - strafe * c,

@@ -1,6 +1,6 @@
 //! The beam model: Probabilistic Robotics section 6.3 and table 6.1; paper eqs. 5-11; NOTES §2.
 
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 
 use super::beam_kernel::{Beams, Kernel};
 use super::combine::sum_of_logs;
@@ -127,6 +127,9 @@ pub struct BeamModel<C: RayCaster + ?Sized = dyn RayCaster> {
     combine: Combine,
     caster: Arc<C>,
     normaliser: Normaliser,
+    /// The last scan's normaliser table and its `z_max` [m]: scans of one laser share it
+    /// (building it costs about a twentieth of a 1000 × 360 update).
+    table: Mutex<Option<(f64, Arc<NormaliserTable>)>>,
 }
 
 impl<C: RayCaster + ?Sized> Clone for BeamModel<C> {
@@ -136,6 +139,7 @@ impl<C: RayCaster + ?Sized> Clone for BeamModel<C> {
             combine: self.combine,
             caster: Arc::clone(&self.caster),
             normaliser: self.normaliser,
+            table: Mutex::new(self.table.lock().unwrap_or_else(|e| e.into_inner()).clone()),
         }
     }
 }
@@ -159,7 +163,13 @@ impl<C: RayCaster + ?Sized> BeamModel<C> {
         combine.validate()?;
         let normaliser =
             if params.exact_normaliser { Normaliser::Exact } else { Normaliser::Tabulated };
-        Ok(BeamModel { params: params.normalised(), combine, caster, normaliser })
+        Ok(BeamModel {
+            params: params.normalised(),
+            combine,
+            caster,
+            normaliser,
+            table: Mutex::new(None),
+        })
     }
 
     /// The same model with another evaluation of η_hit.
@@ -211,6 +221,20 @@ impl<C: RayCaster + ?Sized> BeamModel<C> {
 }
 
 impl<C: RayCaster + ?Sized> BeamModel<C> {
+    /// The normaliser table for scans of range `z_max` [m], built once per `z_max`.
+    fn table_for(&self, z_max: f64) -> Arc<NormaliserTable> {
+        let mut cache = self.table.lock().unwrap_or_else(|e| e.into_inner());
+        match &*cache {
+            Some((z, t)) if z.to_bits() == z_max.to_bits() => Arc::clone(t),
+            _ => {
+                let p = &self.params;
+                let t = Arc::new(NormaliserTable::new(z_max, p.sigma_hit, p.lambda_short));
+                *cache = Some((z_max, Arc::clone(&t)));
+                t
+            }
+        }
+    }
+
     /// The per-beam constants of the valid and max-range beams among `beams`, and those beams.
     fn beam_constants(&self, scan: &LaserScan, beams: &[usize]) -> (Beams, Vec<usize>) {
         let status = scan.status();
@@ -235,6 +259,26 @@ impl<C: RayCaster + ?Sized> BeamModel<C> {
     }
 }
 
+/// Particles per block of the batched `sin_cos` and `ln`.
+const POSE_BLOCK: usize = 64;
+
+/// `Σ p³` in four lanes (`k mod 4`) reduced in a fixed order: no add-latency chain through
+/// the beams, and the same bits in every build.
+#[inline]
+fn sum_of_cubes(ps: &[f64]) -> f64 {
+    let mut acc = [0.0f64; 4];
+    let mut blocks = ps.chunks_exact(4);
+    for b in &mut blocks {
+        for (a, &p) in acc.iter_mut().zip(b) {
+            *a += p * p * p;
+        }
+    }
+    for (a, &p) in acc.iter_mut().zip(blocks.remainder()) {
+        *a += p * p * p;
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3])
+}
+
 /// The beam model conditioned on one scan.
 struct BeamConditioned<'a, C: RayCaster + ?Sized> {
     model: &'a BeamModel<C>,
@@ -242,7 +286,7 @@ struct BeamConditioned<'a, C: RayCaster + ?Sized> {
     z_max: f64,
     beams: Beams,
     used: Vec<usize>,
-    table: Option<NormaliserTable>,
+    table: Option<Arc<NormaliserTable>>,
 }
 
 impl<C: RayCaster + ?Sized> ConditionedModel for BeamConditioned<'_, C> {
@@ -260,29 +304,38 @@ impl<C: RayCaster + ?Sized> ConditionedModel for BeamConditioned<'_, C> {
         });
         let combine = self.model.combine;
         let product = matches!(combine, Combine::Product { .. });
-        // One buffer per call (a chunk of particles), none per particle.
+        // One buffer per call (a chunk of particles), none per particle; the yaws' sines and
+        // cosines, and the combine rule's `ln`, a block of particles at a time.
         let mut expected = vec![0f32; b.z.len()];
         let mut pz_buf = vec![0f64; b.z.len()];
-        for (i, o) in out.iter_mut().enumerate().take(poses.len()) {
-            let laser = poses.laser_pose(i, self.base_from_laser);
-            // `cast_pose` lets table-driven casters share the cell lookup between beams.
-            self.model.caster.cast_pose(laser.x, laser.y, laser.yaw, &b.angle, &mut expected);
-            match &kernel {
-                Some(kernel) => kernel.eval(b, &expected, &mut pz_buf),
-                None => {
-                    for k in 0..pz_buf.len() {
-                        let zs = (expected[k] as f64).min(z_max).max(0.0);
-                        pz_buf[k] = p.likelihood(b.z[k], b.is_max[k], zs, z_max);
+        let (mut sin, mut cos) = ([0.0; POSE_BLOCK], [0.0; POSE_BLOCK]);
+        let n = poses.len().min(out.len());
+        for b0 in (0..n).step_by(POSE_BLOCK) {
+            let b1 = (b0 + POSE_BLOCK).min(n);
+            let m = b1 - b0;
+            crate::math::sin_cos_slice(&poses.yaw[b0..b1], &mut sin[..m], &mut cos[..m]);
+            for i in b0..b1 {
+                let laser =
+                    poses.laser_pose_with(i, sin[i - b0], cos[i - b0], self.base_from_laser);
+                // `cast_pose` lets table-driven casters share the cell lookup between beams.
+                self.model.caster.cast_pose(laser.x, laser.y, laser.yaw, &b.angle, &mut expected);
+                match &kernel {
+                    Some(kernel) => kernel.eval(b, &expected, &mut pz_buf),
+                    None => {
+                        for k in 0..pz_buf.len() {
+                            let zs = (expected[k] as f64).min(z_max).max(0.0);
+                            pz_buf[k] = p.likelihood(b.z[k], b.is_max[k], zs, z_max);
+                        }
                     }
                 }
+                // Product: no `ln` per beam (see `sum_of_logs`); amcl: 1 + Σ p³.
+                out[i] = if product {
+                    sum_of_logs(&pz_buf)
+                } else {
+                    combine.start() + sum_of_cubes(&pz_buf)
+                };
             }
-            // Product: no `ln` per beam (see `sum_of_logs`); amcl: 1 + Σ p³.
-            let total = if product {
-                sum_of_logs(&pz_buf)
-            } else {
-                pz_buf.iter().fold(combine.start(), |a, &pz| a + pz * pz * pz)
-            };
-            *o = combine.finish(total);
+            combine.finish_slice(&mut out[b0..b1]);
         }
     }
     fn beams(&self) -> &[usize] {
@@ -309,7 +362,7 @@ impl<C: RayCaster + ?Sized> ObservationModel for BeamModel<C> {
         let (b, used) = self.beam_constants(scan, beams);
         let tabulated = self.normaliser == Normaliser::Tabulated
             && NormaliserTable::fits(z_max, p.sigma_hit, p.lambda_short);
-        let table = tabulated.then(|| NormaliserTable::new(z_max, p.sigma_hit, p.lambda_short));
+        let table = tabulated.then(|| self.table_for(z_max));
         Box::new(BeamConditioned {
             model: self,
             base_from_laser: scan.base_from_laser(),

@@ -163,7 +163,21 @@ impl Combine {
                     temper * acc
                 }
             }
-            Combine::AmclCubicSum => acc.ln(),
+            Combine::AmclCubicSum => crate::math::ln(acc),
+        }
+    }
+
+    /// [`Self::finish`] of every element, in place (the `ln` of amcl's rule four at a time;
+    /// the same bits as `finish` element by element).
+    #[inline]
+    pub fn finish_slice(&self, acc: &mut [f64]) {
+        match *self {
+            Combine::Product { temper } => {
+                if temper != 1.0 {
+                    acc.iter_mut().for_each(|a| *a *= temper);
+                }
+            }
+            Combine::AmclCubicSum => crate::math::ln_slice(acc),
         }
     }
 

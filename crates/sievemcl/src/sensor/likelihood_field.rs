@@ -383,6 +383,7 @@ impl Field {
         // Sized up front: pushing the sentinel onto a full Vec would double a table that can
         // take most of a gigabyte.
         let mut out = Vec::with_capacity(self.width * self.height + 1);
+        crate::mem::advise_huge_pages(&mut out);
         match &self.dist {
             Distances::CellCentre(d) => out.par_extend(d.par_iter().map(|&d| term(d as f64))),
             Distances::Surface { codes, code } => {
@@ -486,7 +487,13 @@ impl BaseToGrid {
     /// to the grid axes.
     #[inline(always)]
     fn at(&self, poses: PoseSlice<'_>, i: usize) -> (f64, f64, f64, f64) {
-        let (s, c) = poses.yaw[i].sin_cos();
+        let (s, c) = crate::math::sin_cos(poses.yaw[i]);
+        self.at_with(poses, i, s, c)
+    }
+
+    /// As [`Self::at`], given the sine `s` and cosine `c` of pose `i`'s yaw.
+    #[inline(always)]
+    fn at_with(&self, poses: PoseSlice<'_>, i: usize, s: f64, c: f64) -> (f64, f64, f64, f64) {
         let lx = poses.x[i] + c * self.bx - s * self.by;
         let ly = poses.y[i] + s * self.bx + c * self.by;
         let (dx, dy) = (lx - self.ox, ly - self.oy);
@@ -495,6 +502,9 @@ impl BaseToGrid {
         (gx, gy, c * self.cd - s * self.sd, s * self.cd + c * self.sd)
     }
 }
+
+/// Particles per block of the kernel's batched `sin_cos` and `ln`.
+const POSE_BLOCK: usize = 64;
 
 /// Added to grid coordinates [cells] before truncating to an index: `as i64` truncates toward
 /// zero, which is a floor for the shifted (positive) values of any end point less than 2²⁰
@@ -512,36 +522,9 @@ struct GridPose {
 }
 
 /// Writes the linear cell index of every end point of `e` seen from `g` into `idx`, or
-/// `sentinel` for end points off the grid. Branch-free so that it vectorises; on x86_64 an AVX2
-/// build of the same code is picked at run time (bench `likelihood_field`: the kernel is
-/// compute-bound, clustered and spread particles run at the same speed). No FMA contraction:
-/// both builds give the same indices.
-#[inline]
-fn cell_indices(e: &Endpoints, g: GridPose, w: u32, h: u32, sentinel: u32, idx: &mut [u32]) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU supports AVX2 (checked just above).
-            unsafe { cell_indices_avx2(e, g, w, h, sentinel, idx) };
-            return;
-        }
-    }
-    cell_indices_generic(e, g, w, h, sentinel, idx);
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn cell_indices_avx2(
-    e: &Endpoints,
-    g: GridPose,
-    w: u32,
-    h: u32,
-    sentinel: u32,
-    idx: &mut [u32],
-) {
-    cell_indices_generic(e, g, w, h, sentinel, idx)
-}
-
+/// `sentinel` for end points off the grid: the portable definition of the kernel's indexing
+/// (branch-free, so that it vectorises; no FMA contraction, so that [`field_sum_avx2`] gives the
+/// same indices).
 #[inline(always)]
 #[allow(clippy::manual_clamp)] // `clamp` would keep NaN; `max(0.0)` maps it to 0 (off the grid).
 fn cell_indices_generic(
@@ -552,41 +535,37 @@ fn cell_indices_generic(
     sentinel: u32,
     idx: &mut [u32],
 ) {
+    for ((o, &x), &y) in idx.iter_mut().zip(&e.ex).zip(&e.ey) {
+        *o = cell_index(x, y, g, w, h, sentinel);
+    }
+}
+
+/// The cell index of one end point `(x, y)` [cells, laser frame] seen from `g`, or `sentinel`.
+#[inline(always)]
+#[allow(clippy::manual_clamp)] // `clamp` would keep NaN; `max(0.0)` maps it to 0 (off the grid).
+fn cell_index(x: f64, y: f64, g: GridPose, w: u32, h: u32, sentinel: u32) -> u32 {
     const OFF: i32 = 1 << 20;
     const HIGH: f64 = (1u32 << 30) as f64;
-    for ((o, &x), &y) in idx.iter_mut().zip(&e.ex).zip(&e.ey) {
-        // Clamped to [0, 2³⁰] (NaN → 0), both far off the grid after the shift back, so the
-        // truncating conversion below is in range; the plain saturating `as` does not vectorise.
-        let cx = (g.gx + g.co * x - g.si * y).max(0.0).min(HIGH);
-        let cy = (g.gy + g.si * x + g.co * y).max(0.0).min(HIGH);
-        // SAFETY: cx, cy are finite and in [0, 2³⁰], inside i32's range.
-        let (cx, cy): (i32, i32) = unsafe { (cx.to_int_unchecked(), cy.to_int_unchecked()) };
-        // The unsigned compare also rejects negative cells.
-        let col = cx.wrapping_sub(OFF) as u32;
-        let row = cy.wrapping_sub(OFF) as u32;
-        *o = if col < w && row < h { row * w + col } else { sentinel };
+    // Clamped to [0, 2³⁰] (NaN → 0), both far off the grid after the shift back, so the
+    // truncating conversion below is in range; the plain saturating `as` does not vectorise.
+    let cx = (g.gx + g.co * x - g.si * y).max(0.0).min(HIGH);
+    let cy = (g.gy + g.si * x + g.co * y).max(0.0).min(HIGH);
+    // SAFETY: cx, cy are finite and in [0, 2³⁰], inside i32's range.
+    let (cx, cy): (i32, i32) = unsafe { (cx.to_int_unchecked(), cy.to_int_unchecked()) };
+    // The unsigned compare also rejects negative cells.
+    let col = cx.wrapping_sub(OFF) as u32;
+    let row = cy.wrapping_sub(OFF) as u32;
+    if col < w && row < h {
+        row * w + col
+    } else {
+        sentinel
     }
 }
 
-/// `Σ_j terms[idx[j]]` in f64, accumulated in eight lanes (`j mod 8`) reduced in a fixed order,
-/// so the AVX2 gather path and the portable path give identical bits. Eight partial sums also
-/// break the add latency chain (bench `likelihood_field`). Every index must be in bounds.
-#[inline]
-fn sum_terms(terms: &[f32], idx: &[u32]) -> f64 {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx2") {
-            if let Some(&max) = idx.iter().max() {
-                assert!((max as usize) < terms.len(), "cell index out of bounds");
-            }
-            // SAFETY: AVX2 is available and every index is in bounds (asserted above; the
-            // indices come from `cell_indices`, which only writes on-grid cells or the sentinel).
-            return unsafe { sum_terms_avx2(terms, idx) };
-        }
-    }
-    sum_terms_generic(terms, idx)
-}
-
+/// `Σ_j terms[idx[j]]` in f64, accumulated in eight lanes (`j mod 8`) reduced in a fixed order:
+/// the portable definition of the kernel's sum ([`field_sum_avx2`] gives the same bits). Eight
+/// partial sums also break the add latency chain (bench `likelihood_field`). Every index must be
+/// in bounds.
 #[inline(always)]
 fn reduce8(s: [f64; 8]) -> f64 {
     ((s[0] + s[1]) + (s[2] + s[3])) + ((s[4] + s[5]) + (s[6] + s[7]))
@@ -606,25 +585,86 @@ fn sum_terms_generic(terms: &[f32], idx: &[u32]) -> f64 {
     reduce8(acc)
 }
 
+/// `Σ_j terms[cell(e_j)]` of every end point of `e` seen from `g` (the sentinel's term for end
+/// points off the grid): [`cell_indices`] then [`sum_terms`] in one pass, the same bits. On
+/// x86_64 with AVX2, eight end points at a time with no index buffer and no bounds pass: an
+/// index is either a cell of the `w × h` grid or `sentinel`, and `terms` has `w·h + 1` entries
+/// (asserted). `idx` is scratch for the portable build, of `e`'s length.
+#[inline]
+fn field_sum(e: &Endpoints, g: GridPose, w: u32, h: u32, terms: &[f32], idx: &mut [u32]) -> f64 {
+    let sentinel = w * h;
+    assert!(terms.len() == sentinel as usize + 1, "term table of {} entries", terms.len());
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: AVX2 is available; `terms` has w·h + 1 entries (asserted above).
+            return unsafe { field_sum_avx2(e, g, w, h, terms) };
+        }
+    }
+    cell_indices_generic(e, g, w, h, sentinel, idx);
+    sum_terms_generic(terms, idx)
+}
+
+/// # Safety
+/// The CPU must support AVX2; `terms.len() == w·h + 1`; `e.ex` and `e.ey` of one length.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn sum_terms_avx2(terms: &[f32], idx: &[u32]) -> f64 {
+unsafe fn field_sum_avx2(e: &Endpoints, g: GridPose, w: u32, h: u32, terms: &[f32]) -> f64 {
     use std::arch::x86_64::*;
+    const OFF: i32 = 1 << 20;
+    const HIGH: f64 = (1u32 << 30) as f64;
+    let n = e.ex.len().min(e.ey.len());
+    let sentinel = w * h;
+    let (gx, gy) = (_mm256_set1_pd(g.gx), _mm256_set1_pd(g.gy));
+    let (co, si) = (_mm256_set1_pd(g.co), _mm256_set1_pd(g.si));
+    let zero = _mm256_setzero_pd();
+    let high = _mm256_set1_pd(HIGH);
+    // `OFF <= c < OFF + w` (c in [0, 2³⁰]) is `wrapping_sub(c, OFF) as u32 < w`.
+    let lo_bound = _mm256_set1_epi32(OFF - 1);
+    let (col_hi, row_hi) = (_mm256_set1_epi32(OFF + w as i32), _mm256_set1_epi32(OFF + h as i32));
+    let off = _mm256_set1_epi32(OFF);
+    let wv = _mm256_set1_epi32(w as i32);
+    let sent = _mm256_set1_epi32(sentinel as i32);
+    // As `cell_indices_generic`: clamp to [0, 2³⁰] (NaN → 0), truncate.
+    let cells = |x: __m256d, y: __m256d| {
+        let cx = _mm256_add_pd(gx, _mm256_sub_pd(_mm256_mul_pd(co, x), _mm256_mul_pd(si, y)));
+        let cy = _mm256_add_pd(gy, _mm256_add_pd(_mm256_mul_pd(si, x), _mm256_mul_pd(co, y)));
+        let cx = _mm256_min_pd(_mm256_max_pd(cx, zero), high);
+        let cy = _mm256_min_pd(_mm256_max_pd(cy, zero), high);
+        (_mm256_cvttpd_epi32(cx), _mm256_cvttpd_epi32(cy))
+    };
     let mut lo = _mm256_setzero_pd();
     let mut hi = _mm256_setzero_pd();
-    let mut blocks = idx.chunks_exact(8);
-    for b in &mut blocks {
-        let vi = _mm256_loadu_si256(b.as_ptr() as *const __m256i);
-        // Gathers eight f32 terms; the caller guarantees every index is in bounds.
-        let v = _mm256_i32gather_ps::<4>(terms.as_ptr(), vi);
+    let blocks = n / 8;
+    let (px, py) = (e.ex.as_ptr(), e.ey.as_ptr());
+    for j in 0..blocks {
+        let k = 8 * j;
+        // SAFETY: k + 8 <= n, the length of both slices.
+        let (ax, ay) = cells(_mm256_loadu_pd(px.add(k)), _mm256_loadu_pd(py.add(k)));
+        let (bx, by) = cells(_mm256_loadu_pd(px.add(k + 4)), _mm256_loadu_pd(py.add(k + 4)));
+        let cx = _mm256_set_m128i(bx, ax);
+        let cy = _mm256_set_m128i(by, ay);
+        let inside = _mm256_and_si256(
+            _mm256_and_si256(_mm256_cmpgt_epi32(cx, lo_bound), _mm256_cmpgt_epi32(col_hi, cx)),
+            _mm256_and_si256(_mm256_cmpgt_epi32(cy, lo_bound), _mm256_cmpgt_epi32(row_hi, cy)),
+        );
+        let index = _mm256_add_epi32(
+            _mm256_mullo_epi32(_mm256_sub_epi32(cy, off), wv),
+            _mm256_sub_epi32(cx, off),
+        );
+        let index = _mm256_blendv_epi8(sent, index, inside);
+        // SAFETY: every index is a cell of the grid (< w·h) or the sentinel w·h, and `terms`
+        // has w·h + 1 entries.
+        let v = _mm256_i32gather_ps::<4>(terms.as_ptr(), index);
         lo = _mm256_add_pd(lo, _mm256_cvtps_pd(_mm256_castps256_ps128(v)));
         hi = _mm256_add_pd(hi, _mm256_cvtps_pd(_mm256_extractf128_ps::<1>(v)));
     }
     let mut acc = [0.0f64; 8];
     _mm256_storeu_pd(acc.as_mut_ptr(), lo);
     _mm256_storeu_pd(acc.as_mut_ptr().add(4), hi);
-    for (a, &k) in acc.iter_mut().zip(blocks.remainder()) {
-        *a += terms[k as usize] as f64;
+    // The last n mod 8 end points into lanes 0.., as `sum_terms_generic` does.
+    for (j, a) in (8 * blocks..n).zip(acc.iter_mut()) {
+        *a += terms[cell_index(e.ex[j], e.ey[j], g, w, h, sentinel) as usize] as f64;
     }
     reduce8(acc)
 }
@@ -921,16 +961,22 @@ impl ConditionedModel for FieldConditioned<'_> {
         let (field, combine) = (self.field, self.combine);
         let terms: &[f32] = &self.terms;
         let (w, h) = (field.width as u32, field.height as u32);
-        let sentinel = (terms.len() - 1) as u32;
-        // One index buffer per call (a chunk of particles), none per particle.
+        // One index buffer per call (a chunk of particles), none per particle; the yaws'
+        // sines and cosines, and the combine rule's `ln`, a block of particles at a time.
         let mut idx = vec![0u32; self.endpoints.ex.len()];
         let to_grid = BaseToGrid::new(field, self.base_from_laser);
-        for (i, o) in out.iter_mut().enumerate().take(poses.len()) {
-            let (gx, gy, co, si) = to_grid.at(poses, i);
-            let g = GridPose { gx: gx + GRID_OFFSET, gy: gy + GRID_OFFSET, co, si };
-            cell_indices(&self.endpoints, g, w, h, sentinel, &mut idx);
-            let sum = sum_terms(terms, &idx);
-            *o = combine.finish(combine.start() + sum);
+        let (mut sin, mut cos) = ([0.0; POSE_BLOCK], [0.0; POSE_BLOCK]);
+        let n = poses.len().min(out.len());
+        for b0 in (0..n).step_by(POSE_BLOCK) {
+            let b1 = (b0 + POSE_BLOCK).min(n);
+            let m = b1 - b0;
+            crate::math::sin_cos_slice(&poses.yaw[b0..b1], &mut sin[..m], &mut cos[..m]);
+            for i in b0..b1 {
+                let (gx, gy, co, si) = to_grid.at_with(poses, i, sin[i - b0], cos[i - b0]);
+                let g = GridPose { gx: gx + GRID_OFFSET, gy: gy + GRID_OFFSET, co, si };
+                out[i] = combine.start() + field_sum(&self.endpoints, g, w, h, terms, &mut idx);
+            }
+            combine.finish_slice(&mut out[b0..b1]);
         }
     }
     fn beams(&self) -> &[usize] {
@@ -1460,10 +1506,8 @@ mod tests {
                     co: 1.0,
                     si: 0.0,
                 };
-                let (mut a, mut b) = (vec![0u32; len], vec![0u32; len]);
-                cell_indices(&e, g, w, h, sentinel, &mut a);
-                cell_indices_generic(&e, g, w, h, sentinel, &mut b);
-                assert_eq!(a, b);
+                let mut a = vec![0u32; len];
+                cell_indices_generic(&e, g, w, h, sentinel, &mut a);
                 // Against floor-based indexing.
                 for (j, &k) in a.iter().enumerate() {
                     let x = (g.gx - GRID_OFFSET) + e.ex[j];
@@ -1476,8 +1520,9 @@ mod tests {
                     };
                     assert_eq!(k, want, "x {x} y {y}");
                 }
+                let mut scratch = vec![0u32; len];
                 assert_eq!(
-                    sum_terms(&terms, &a).to_bits(),
+                    field_sum(&e, g, w, h, &terms, &mut scratch).to_bits(),
                     sum_terms_generic(&terms, &a).to_bits()
                 );
             }
