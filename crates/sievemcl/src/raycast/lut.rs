@@ -312,6 +312,62 @@ impl LutCaster {
         }
     }
 
+    /// As [`Self::cast_row_avx2`], eight beams at a time: the same operations lane for lane.
+    ///
+    /// # Safety
+    /// The CPU must support AVX-512F; `first + theta_bins < table.len()`;
+    /// `out.len() == angles.len()`.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f")]
+    unsafe fn cast_row_avx512(&self, first: usize, yaw: f64, angles: &[f64], out: &mut [f32]) {
+        use std::arch::x86_64::*;
+        let n = self.theta_bins;
+        let bins = &self.table[first..first + n];
+        // SAFETY: as in `cast_row_avx2` (one spare entry after the last row).
+        let words = self.table.as_ptr().add(first) as *const i32;
+        let yaw_v = _mm512_set1_pd(yaw);
+        let yaw0 = _mm512_set1_pd(self.rays.origin_yaw);
+        let per_rad = _mm512_set1_pd(self.bins_per_rad);
+        let lo = _mm512_set1_pd(-(n as f64));
+        let hi = _mm512_set1_pd(2.0 * n as f64);
+        let nv = _mm256_set1_epi32(n as i32);
+        let zero = _mm256_setzero_si256();
+        let low16 = _mm256_set1_epi32(0xffff);
+        let no_hit = _mm256_set1_epi32(NO_HIT as i32);
+        let per_code = _mm256_set1_ps(self.metres_per_code);
+        let max_range = _mm256_set1_ps(self.rays.max_range as f32);
+        let blocks = angles.len() / 8;
+        for j in 0..blocks {
+            let k0 = 8 * j;
+            // SAFETY (loads and stores): k0 + 8 <= angles.len() == out.len().
+            let a = _mm512_loadu_pd(angles.as_ptr().add(k0));
+            let t = _mm512_mul_pd(_mm512_sub_pd(_mm512_add_pd(yaw_v, a), yaw0), per_rad);
+            // Round toward −∞ (floor), exceptions suppressed: `_mm256_floor_pd`'s rounding.
+            let t = _mm512_roundscale_pd::<{ _MM_FROUND_TO_NEG_INF | _MM_FROUND_NO_EXC }>(t);
+            let inside =
+                _mm512_cmp_pd_mask::<_CMP_GE_OQ>(t, lo) & _mm512_cmp_pd_mask::<_CMP_LT_OQ>(t, hi);
+            if inside != 0xff {
+                for k in k0..k0 + 8 {
+                    let b = self.bin(self.rays.grid_angle(yaw + angles[k]));
+                    out[k] = if angles[k].is_finite() { self.decode(bins[b]) } else { f32::NAN };
+                }
+                continue;
+            }
+            let k = _mm512_cvttpd_epi32(t);
+            let k = _mm256_add_epi32(k, _mm256_and_si256(_mm256_cmpgt_epi32(zero, k), nv));
+            let k = _mm256_sub_epi32(k, _mm256_andnot_si256(_mm256_cmpgt_epi32(nv, k), nv));
+            let v = _mm256_and_si256(_mm256_i32gather_epi32::<2>(words, k), low16);
+            let r = _mm256_min_ps(_mm256_mul_ps(_mm256_cvtepi32_ps(v), per_code), max_range);
+            let miss = _mm256_castsi256_ps(_mm256_cmpeq_epi32(v, no_hit));
+            let r = _mm256_blendv_ps(r, max_range, miss);
+            _mm256_storeu_ps(out.as_mut_ptr().add(k0), r);
+        }
+        for k in 8 * blocks..angles.len() {
+            let b = self.bin(self.rays.grid_angle(yaw + angles[k]));
+            out[k] = if angles[k].is_finite() { self.decode(bins[b]) } else { f32::NAN };
+        }
+    }
+
     /// The bin of the grid-frame heading `a` [rad], any finite value.
     #[inline(always)]
     fn bin(&self, a: f64) -> usize {
@@ -399,6 +455,14 @@ impl RayCaster for LutCaster {
             NOT_STORED
         };
         if i == NOT_STORED {
+            if stored && self.rays.mask[self.rays.padded_index(gx as usize, gy as usize)] != FREE {
+                // On the grid in a cell that is not free: `cast` answers 0 to every finite
+                // heading (`cast_unstored`), NaN otherwise; no per-beam look-up.
+                for (o, a) in out.iter_mut().zip(angles) {
+                    *o = if (yaw + a).is_finite() { 0.0 } else { f32::NAN };
+                }
+                return;
+            }
             for (o, a) in out.iter_mut().zip(angles) {
                 *o = self.cast(x, y, yaw + a);
             }
@@ -407,6 +471,11 @@ impl RayCaster for LutCaster {
         let first = i as usize * self.theta_bins;
         #[cfg(target_arch = "x86_64")]
         {
+            if std::arch::is_x86_feature_detected!("avx512f") && out.len() == angles.len() {
+                // SAFETY: AVX-512F is available, the row is in the table, the lengths agree.
+                unsafe { self.cast_row_avx512(first, yaw, angles, out) };
+                return;
+            }
             if std::arch::is_x86_feature_detected!("avx2") && out.len() == angles.len() {
                 // SAFETY: AVX2 is available, the row is in the table, the lengths agree.
                 unsafe { self.cast_row_avx2(first, yaw, angles, out) };
@@ -716,5 +785,68 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn every_simd_build_of_a_row_equals_cast() {
+        // `cast_pose` dispatches to the widest build the CPU has; the narrower ones are checked
+        // here directly, beam by beam against `cast`, where the CPU has them.
+        let (w, h) = (60, 45);
+        let mut g = OccupancyGrid::filled(w, h, 0.05, Pose2::new(-1.0, 0.5, -0.4), 0).unwrap();
+        for i in 0..w {
+            g.set(i, 0, 100).unwrap();
+            g.set(i, h - 1, 100).unwrap();
+            g.set(i, (i * 7) % h, 100).unwrap();
+        }
+        let lut = LutCaster::new(&g, 5.0, ObstaclePolicy::default(), 360, u64::MAX).unwrap();
+        let mut s = 3u64;
+        let mut next = move || {
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut checked = 0;
+        for m in [1usize, 7, 8, 9, 361] {
+            let mut angles: Vec<f64> = (0..m).map(|_| (next() - 0.5) * 12.0).collect();
+            if m == 361 {
+                angles[3] = f64::NAN;
+                angles[17] = 1e9;
+            }
+            for _ in 0..40 {
+                let (col, row) = (
+                    1 + (next() * (w - 2) as f64) as usize,
+                    1 + (next() * (h - 2) as f64) as usize,
+                );
+                let i = lut.index[row * w + col];
+                if i == NOT_STORED {
+                    continue;
+                }
+                let yaw = (next() - 0.5) * 50.0;
+                let first = i as usize * lut.theta_bins;
+                let (x, y) = g.cell_center(col as i64, row as i64);
+                let want: Vec<f32> = angles.iter().map(|a| lut.cast(x, y, yaw + a)).collect();
+                let same = |got: &[f32]| {
+                    got.iter()
+                        .zip(&want)
+                        .all(|(a, b)| a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan()))
+                };
+                #[cfg(target_arch = "x86_64")]
+                {
+                    let mut out = vec![0f32; m];
+                    if std::arch::is_x86_feature_detected!("avx2") {
+                        // SAFETY: AVX2 is available; the row is stored; lengths agree.
+                        unsafe { lut.cast_row_avx2(first, yaw, &angles, &mut out) };
+                        assert!(same(&out), "AVX2, {m} beams, yaw {yaw}");
+                    }
+                    if std::arch::is_x86_feature_detected!("avx512f") {
+                        // SAFETY: AVX-512F is available; the row is stored; lengths agree.
+                        unsafe { lut.cast_row_avx512(first, yaw, &angles, &mut out) };
+                        assert!(same(&out), "AVX-512, {m} beams, yaw {yaw}");
+                    }
+                }
+                let _ = (first, &same);
+                checked += 1;
+            }
+        }
+        assert!(checked > 100, "only {checked} stored cells drawn");
     }
 }

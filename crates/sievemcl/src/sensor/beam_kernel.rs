@@ -1,12 +1,13 @@
 //! The beam model's per-(beam, particle) loop with tabulated normalisers: `p(z_k | z*_k)` for
 //! every beam of one particle, given the expected ranges.
 //!
-//! Two builds of one computation: a portable one, lane by lane, and on x86-64 an AVX2 one, four
-//! beams at a time, picked at run time. Both do the same IEEE operations in the same order (no
-//! FMA contraction, the same rounding trick, the same table reads), so they give **identical
-//! bits** and a run does not depend on the CPU it runs on (`tests` below checks it on every
-//! beam of many random blocks). Everything is branch-free except the rare exact η_short
-//! (`z <= z* < 64 h`), which sends its block of four to the portable code.
+//! Three builds of one computation: a portable one, lane by lane, and on x86-64 an AVX2 one, four
+//! beams at a time, and an AVX-512 one, eight at a time, picked at run time. All do the same
+//! IEEE operations in the same order (no FMA contraction, the same rounding trick, the same
+//! table reads), so they give **identical bits** and a run does not depend on the CPU it runs
+//! on (`tests` below checks every build the CPU has on every beam of many random blocks).
+//! Everything is branch-free except the rare exact η_short
+//! (`z <= z* < 64 h`), which sends its block of four (eight) to the portable code.
 
 use super::expneg::ExpNeg;
 use super::normaliser::{short_normaliser, NormaliserTable};
@@ -50,6 +51,11 @@ impl Kernel<'_> {
         assert!(expected.len() == m && pz.len() == m && b.base.len() == m && b.short.len() == m);
         #[cfg(target_arch = "x86_64")]
         {
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                // SAFETY: the CPU supports AVX-512F (checked just above); lengths asserted above.
+                unsafe { self.eval_avx512(b, expected, pz) };
+                return;
+            }
             if std::arch::is_x86_feature_detected!("avx2") {
                 // SAFETY: the CPU supports AVX2 (checked just above); lengths asserted above.
                 unsafe { self.eval_avx2(b, expected, pz) };
@@ -178,6 +184,92 @@ impl Kernel<'_> {
     }
 }
 
+impl Kernel<'_> {
+    /// The AVX-512 build: eight beams per step, the remainder lane by lane; the same
+    /// operations as [`Self::eval_avx2`] lane for lane (masks where that uses blends).
+    ///
+    /// # Safety
+    /// The CPU must support AVX-512F, and `expected`, `pz`, `b.z`, `b.base`, `b.short` must
+    /// have one length.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f")]
+    unsafe fn eval_avx512(&self, b: &Beams, expected: &[f32], pz: &mut [f64]) {
+        use std::arch::x86_64::*;
+        const INV_LN2_64: f64 = 64.0 / std::f64::consts::LN_2;
+        const LN2_64: f64 = std::f64::consts::LN_2 / 64.0;
+        const SHIFT: f64 = 6_755_399_441_055_744.0;
+        let m = b.z.len();
+        let blocks = m / 8;
+        let (rows, last_row, inv_step) = self.table.raw();
+        let rows = rows.as_ptr() as *const f64;
+        let exp2 = self.exp_neg.table().as_ptr();
+        let z_max = _mm512_set1_pd(self.z_max);
+        let zero = _mm512_setzero_pd();
+        let inv_step = _mm512_set1_pd(inv_step);
+        let last_row = _mm256_set1_epi32(last_row as i32);
+        let exact_below = _mm512_set1_pd(self.table.exact_below());
+        let hit_coef = _mm512_set1_pd(self.hit_coef);
+        let inv_2s2 = _mm512_set1_pd(self.inv_2s2);
+        let underflow = _mm512_set1_pd(ExpNeg::UNDERFLOW);
+        let inv_ln2_64 = _mm512_set1_pd(INV_LN2_64);
+        let ln2_64 = _mm512_set1_pd(LN2_64);
+        let shift = _mm512_set1_pd(SHIFT);
+        let one = _mm512_set1_pd(1.0);
+        let c2 = _mm512_set1_pd(0.5);
+        let c3 = _mm512_set1_pd(1.0 / 6.0);
+        let c4 = _mm512_set1_pd(1.0 / 24.0);
+        for j in 0..blocks {
+            let k0 = 8 * j;
+            // SAFETY (loads and stores): k0 + 8 <= m, the common length of the slices.
+            let e = _mm512_cvtps_pd(_mm256_loadu_ps(expected.as_ptr().add(k0)));
+            let z = _mm512_loadu_pd(b.z.as_ptr().add(k0));
+            let base = _mm512_loadu_pd(b.base.as_ptr().add(k0));
+            let short = _mm512_loadu_pd(b.short.as_ptr().add(k0));
+            // `min` returns its second operand when the first is NaN: NaN → z_max.
+            let zs = _mm512_max_pd(_mm512_min_pd(e, z_max), zero);
+            let short_on = _mm512_cmp_pd_mask::<_CMP_LE_OQ>(z, zs)
+                & _mm512_cmp_pd_mask::<_CMP_GT_OQ>(zs, zero);
+            let exact = short_on & _mm512_cmp_pd_mask::<_CMP_LT_OQ>(zs, exact_below);
+            if exact != 0 {
+                self.eval_lanes(b, expected, pz, k0..k0 + 8);
+                continue;
+            }
+            let t = _mm512_mul_pd(zs, inv_step);
+            let i = _mm256_min_epi32(_mm512_cvttpd_epi32(t), last_row);
+            let f = _mm512_sub_pd(t, _mm512_cvtepi32_pd(i));
+            let i4 = _mm256_slli_epi32::<2>(i);
+            // SAFETY: 0 <= i <= last, so the four doubles of row i are in the table.
+            let h = _mm512_i32gather_pd::<8>(i4, rows);
+            let dh = _mm512_i32gather_pd::<8>(i4, rows.add(1));
+            let s = _mm512_i32gather_pd::<8>(i4, rows.add(2));
+            let ds = _mm512_i32gather_pd::<8>(i4, rows.add(3));
+            let eta_hit = _mm512_add_pd(h, _mm512_mul_pd(f, dh));
+            let eta_short = _mm512_add_pd(s, _mm512_mul_pd(f, ds));
+            let d = _mm512_sub_pd(z, zs);
+            let x = _mm512_mul_pd(_mm512_mul_pd(d, d), inv_2s2);
+            let y = _mm512_sub_pd(zero, _mm512_min_pd(x, underflow));
+            let kf = _mm512_sub_pd(_mm512_add_pd(_mm512_mul_pd(y, inv_ln2_64), shift), shift);
+            let r = _mm512_sub_pd(y, _mm512_mul_pd(kf, ln2_64));
+            let p = _mm512_add_pd(c3, _mm512_mul_pd(r, c4));
+            let p = _mm512_add_pd(c2, _mm512_mul_pd(r, p));
+            let p = _mm512_add_pd(one, _mm512_mul_pd(r, p));
+            let p = _mm512_add_pd(one, _mm512_mul_pd(r, p));
+            let k = _mm512_cvttpd_epi32(kf);
+            // SAFETY: k & 63 indexes the 64-entry table.
+            let frac = _mm512_i32gather_pd::<8>(_mm256_and_si256(k, _mm256_set1_epi32(63)), exp2);
+            let q = _mm256_add_epi32(_mm256_srai_epi32::<6>(k), _mm256_set1_epi32(1023));
+            let scale = _mm512_castsi512_pd(_mm512_slli_epi64::<52>(_mm512_cvtepi32_epi64(q)));
+            let ex = _mm512_mul_pd(_mm512_mul_pd(frac, p), scale);
+            let ex = _mm512_maskz_mov_pd(_mm512_cmp_pd_mask::<_CMP_LT_OQ>(x, underflow), ex);
+            let hit = _mm512_mul_pd(_mm512_mul_pd(hit_coef, eta_hit), ex);
+            let short = _mm512_maskz_mov_pd(short_on, _mm512_mul_pd(short, eta_short));
+            let out = _mm512_add_pd(_mm512_add_pd(base, hit), short);
+            _mm512_storeu_pd(pz.as_mut_ptr().add(k0), out);
+        }
+        self.eval_lanes(b, expected, pz, 8 * blocks..m);
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -234,6 +326,15 @@ mod tests {
                 kernel.eval(&b, &expected, &mut fast);
                 let mut portable = vec![0.0; m];
                 kernel.eval_lanes(&b, &expected, &mut portable, 0..m);
+                // Each SIMD build the CPU has, not only the one `eval` picks.
+                #[cfg(target_arch = "x86_64")]
+                if std::arch::is_x86_feature_detected!("avx2") {
+                    let mut avx2 = vec![0.0; m];
+                    // SAFETY: AVX2 is available; all slices have length m.
+                    unsafe { kernel.eval_avx2(&b, &expected, &mut avx2) };
+                    let same = avx2.iter().zip(&portable).all(|(a, p)| a.to_bits() == p.to_bits());
+                    assert!(same, "σ {sigma} seed {seed}: the AVX2 build differs");
+                }
                 for k in 0..m {
                     assert_eq!(
                         fast[k].to_bits(),

@@ -625,10 +625,11 @@ unsafe fn field_sum_avx2(e: &Endpoints, g: GridPose, w: u32, h: u32, terms: &[f3
     let off = _mm256_set1_epi32(OFF);
     let wv = _mm256_set1_epi32(w as i32);
     let sent = _mm256_set1_epi32(sentinel as i32);
-    // As `cell_indices_generic`: clamp to [0, 2³⁰] (NaN → 0), truncate.
+    // As `cell_index`, operation for operation: `(gx + co·x) − si·y`, `(gy + si·x) + co·y`,
+    // clamped to [0, 2³⁰] (NaN → 0), truncated.
     let cells = |x: __m256d, y: __m256d| {
-        let cx = _mm256_add_pd(gx, _mm256_sub_pd(_mm256_mul_pd(co, x), _mm256_mul_pd(si, y)));
-        let cy = _mm256_add_pd(gy, _mm256_add_pd(_mm256_mul_pd(si, x), _mm256_mul_pd(co, y)));
+        let cx = _mm256_sub_pd(_mm256_add_pd(gx, _mm256_mul_pd(co, x)), _mm256_mul_pd(si, y));
+        let cy = _mm256_add_pd(_mm256_add_pd(gy, _mm256_mul_pd(si, x)), _mm256_mul_pd(co, y));
         let cx = _mm256_min_pd(_mm256_max_pd(cx, zero), high);
         let cy = _mm256_min_pd(_mm256_max_pd(cy, zero), high);
         (_mm256_cvttpd_epi32(cx), _mm256_cvttpd_epi32(cy))
@@ -1499,15 +1500,25 @@ mod tests {
                 ex[3] = 1e300;
             }
             let e = Endpoints { ex, ey };
-            for _ in 0..20 {
-                let g = GridPose {
-                    gx: r() * 40.0 + GRID_OFFSET,
-                    gy: r() * 25.0 + GRID_OFFSET,
-                    co: 1.0,
-                    si: 0.0,
-                };
+            for trial in 0..40 {
+                // Axis-aligned poses (against floor-based indexing below), then rotated ones.
+                let (si, co) = if trial < 20 { (0.0, 1.0) } else { (r() * 7.0).sin_cos() };
+                let g =
+                    GridPose { gx: r() * 40.0 + GRID_OFFSET, gy: r() * 25.0 + GRID_OFFSET, co, si };
                 let mut a = vec![0u32; len];
                 cell_indices_generic(&e, g, w, h, sentinel, &mut a);
+                let mut scratch = vec![0u32; len];
+                let want = sum_terms_generic(&terms, &a).to_bits();
+                assert_eq!(field_sum(&e, g, w, h, &terms, &mut scratch).to_bits(), want);
+                #[cfg(target_arch = "x86_64")]
+                if std::arch::is_x86_feature_detected!("avx2") {
+                    // SAFETY: AVX2 is available; `terms` has w·h + 1 entries.
+                    let got = unsafe { field_sum_avx2(&e, g, w, h, &terms) };
+                    assert_eq!(got.to_bits(), want, "AVX2, {len} end points, trial {trial}");
+                }
+                if trial >= 20 {
+                    continue;
+                }
                 // Against floor-based indexing.
                 for (j, &k) in a.iter().enumerate() {
                     let x = (g.gx - GRID_OFFSET) + e.ex[j];
@@ -1520,11 +1531,6 @@ mod tests {
                     };
                     assert_eq!(k, want, "x {x} y {y}");
                 }
-                let mut scratch = vec![0u32; len];
-                assert_eq!(
-                    field_sum(&e, g, w, h, &terms, &mut scratch).to_bits(),
-                    sum_terms_generic(&terms, &a).to_bits()
-                );
             }
         }
     }
