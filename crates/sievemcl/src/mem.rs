@@ -15,12 +15,6 @@ pub(crate) fn advise_huge_pages<T>(v: &mut Vec<T>) {
     advise(spare.as_mut_ptr() as usize, std::mem::size_of_val(spare));
 }
 
-/// As [`advise_huge_pages`], for a freshly zeroed table (`vec![0; n]`: a large one is mapped
-/// zero pages, not yet touched).
-pub(crate) fn advise_huge_pages_zeroed<T>(v: &mut [T]) {
-    advise(v.as_mut_ptr() as usize, std::mem::size_of_val(v));
-}
-
 /// Only the whole 2 MiB extents inside `[start, start + bytes)` are advised. A no-op off Linux
 /// and under 4 MiB.
 fn advise(start: usize, bytes: usize) {

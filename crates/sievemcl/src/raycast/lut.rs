@@ -191,7 +191,6 @@ impl LutCaster {
         row_first.push(free as usize);
         let free = free as usize;
         let mut table = vec![0u16; free * theta_bins + 1];
-        crate::mem::advise_huge_pages_zeroed(&mut table);
         let masks = BuildMasks::new(&rays);
         let patterns = patterns(&rays, &masks, theta_bins, cells_per_code);
 
