@@ -763,7 +763,7 @@ impl Mcl {
         self.resample_count += 1;
         let n = self.particles.len();
         let p = &self.params;
-        let due = self.resample_count % p.resample_interval as u64 == 0;
+        let due = self.resample_count.is_multiple_of(p.resample_interval as u64);
         if !due || (p.selective_resampling && ess >= p.selective_resampling_threshold * n as f64) {
             return None;
         }

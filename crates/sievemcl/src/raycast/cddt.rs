@@ -156,7 +156,7 @@ pub(crate) type Finish<'a> = &'a (dyn Fn(&GridRays, &mut Orientation) + Sync);
 impl Lanes {
     /// Orientations of `theta_bins` bins.
     pub fn orientations(theta_bins: usize) -> usize {
-        if theta_bins % 2 == 0 {
+        if theta_bins.is_multiple_of(2) {
             theta_bins / 2
         } else {
             theta_bins
@@ -211,7 +211,7 @@ impl Lanes {
                 or
             })
             .collect::<Vec<_>>();
-        let half = if theta_bins % 2 == 0 { theta_bins / 2 } else { theta_bins };
+        let half = if theta_bins.is_multiple_of(2) { theta_bins / 2 } else { theta_bins };
         Ok(Lanes {
             rays,
             theta_bins,

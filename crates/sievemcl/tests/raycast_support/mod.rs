@@ -109,7 +109,8 @@ pub fn lane_rays(
     let yaw0 = g.origin().yaw;
     let k = ((theta - yaw0) * (bins as f64 / TAU)).floor() as i64;
     let k = k.rem_euclid(bins as i64) as usize;
-    let (o, back) = if bins % 2 == 0 && k >= bins / 2 { (k - bins / 2, true) } else { (k, false) };
+    let (o, back) =
+        if bins.is_multiple_of(2) && k >= bins / 2 { (k - bins / 2, true) } else { (k, false) };
     let phi = (o as f64 + 0.5) * (TAU / bins as f64);
     let (sn, cs) = phi.sin_cos();
     let (w, h) = (g.width() as f64, g.height() as f64);
