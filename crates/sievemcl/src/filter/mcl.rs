@@ -85,7 +85,7 @@ pub struct Estimate {
 /// The observation and motion models are built from the configuration through their
 /// registries (`sensor::registry`, `motion::registry`).
 ///
-/// Random numbers come from streams keyed by `(seed, epoch, stage, chunk of 1024 particles)`:
+/// Random numbers come from streams keyed by `(seed, epoch, stage, chunk of 256 particles)`:
 /// the particles after any sequence of calls depend on the seed only, not on `threads`.
 pub struct Mcl {
     config: Config,

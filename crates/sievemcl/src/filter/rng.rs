@@ -6,7 +6,9 @@ use rand_xoshiro::Xoshiro256PlusPlus;
 
 /// Particles per random stream. Work is split into chunks of this many particles, each with its
 /// own stream, whatever the thread count: the chunking, not the scheduling, fixes the numbers.
-pub const CHUNK: usize = 1024;
+/// 256: with 1024, 5000 particles made five chunks that split 3 : 2 over two threads, and 1000
+/// particles one chunk (a serial motion step); a stream costs a few ns to seed.
+pub const CHUNK: usize = 256;
 
 /// What a stream is used for; part of the stream's identity so that stages never share numbers.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
