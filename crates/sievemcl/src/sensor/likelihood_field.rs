@@ -562,15 +562,16 @@ fn cell_index(x: f64, y: f64, g: GridPose, w: u32, h: u32, sentinel: u32) -> u32
     }
 }
 
-/// `Σ_j terms[idx[j]]` in f64, accumulated in eight lanes (`j mod 8`) reduced in a fixed order:
-/// the portable definition of the kernel's sum ([`field_sum_avx2`] gives the same bits). Eight
-/// partial sums also break the add latency chain (bench `likelihood_field`). Every index must be
-/// in bounds.
+/// The eight lanes' sum, in a fixed order.
 #[inline(always)]
 fn reduce8(s: [f64; 8]) -> f64 {
     ((s[0] + s[1]) + (s[2] + s[3])) + ((s[4] + s[5]) + (s[6] + s[7]))
 }
 
+/// `Σ_j terms[idx[j]]` in f64, accumulated in eight lanes (`j mod 8`) reduced in a fixed order:
+/// the portable definition of the kernel's sum ([`field_sum_avx2`] gives the same bits). Eight
+/// partial sums also break the add latency chain (bench `likelihood_field`). Every index must be
+/// in bounds.
 fn sum_terms_generic(terms: &[f32], idx: &[u32]) -> f64 {
     let mut acc = [0.0f64; 8];
     let mut blocks = idx.chunks_exact(8);
@@ -586,10 +587,10 @@ fn sum_terms_generic(terms: &[f32], idx: &[u32]) -> f64 {
 }
 
 /// `Σ_j terms[cell(e_j)]` of every end point of `e` seen from `g` (the sentinel's term for end
-/// points off the grid): [`cell_indices`] then [`sum_terms`] in one pass, the same bits. On
-/// x86_64 with AVX2, eight end points at a time with no index buffer and no bounds pass: an
-/// index is either a cell of the `w × h` grid or `sentinel`, and `terms` has `w·h + 1` entries
-/// (asserted). `idx` is scratch for the portable build, of `e`'s length.
+/// points off the grid): [`cell_indices_generic`] then [`sum_terms_generic`] in one pass, the
+/// same bits. On x86_64 with AVX2, eight end points at a time with no index buffer and no
+/// bounds pass: an index is either a cell of the `w × h` grid or `sentinel`, and `terms` has
+/// `w·h + 1` entries (asserted). `idx` is scratch for the portable build, of `e`'s length.
 #[inline]
 fn field_sum(e: &Endpoints, g: GridPose, w: u32, h: u32, terms: &[f32], idx: &mut [u32]) -> f64 {
     let sentinel = w * h;
