@@ -18,6 +18,7 @@ from __future__ import annotations
 import faulthandler
 import math
 import os
+import signal
 import sys
 import threading
 import time
@@ -43,6 +44,7 @@ from rclpy.qos import (
     qos_profile_sensor_data,
     qos_profile_system_default,
 )
+from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import LaserScan as LaserScanMsg
 from std_srvs.srv import Empty
 from tf2_msgs.msg import TFMessage
@@ -895,12 +897,27 @@ def main(argv: Sequence[str] | None = None) -> int:
     """``sievemcl-ros [--ros-args ...]``: runs the node until SIGINT or SIGTERM."""
     args = list(sys.argv if argv is None else argv)
     faulthandler.enable()  # a fatal signal prints every thread's stack to stderr
-    rclpy.init(args=args)
+    # rclpy's own SIGINT/SIGTERM handlers shut the context down from inside the handler while
+    # the executor waits on it, and rclpy on Jazzy then aborts now and then (a SIGTERM in one of
+    # three runs of the live tests, 2026-12-15; ros2/rclpy#1453). Instead a signal sets a flag
+    # that the spin loop checks between waits of at most 0.1 s; callbacks still run as soon as
+    # they are ready.
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop = threading.Event()
+
+    def on_signal(signum: int, _frame: object) -> None:
+        stop.set()
+
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
     node = AmclNode()
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     try:
-        executor.spin()
+        while not stop.is_set() and rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
+        if stop.is_set():
+            node.get_logger().info("Shutting down (signal)")
     except (KeyboardInterrupt, ExternalShutdownException):
         node.get_logger().info("Shutting down (signal)")
     finally:
