@@ -160,7 +160,8 @@ impl LaserScan {
     /// End point of beam `k` in the laser frame [m] (meaningful for valid beams).
     #[inline]
     pub fn endpoint_in_laser(&self, k: usize) -> (f64, f64) {
-        let (s, c) = self.beam_angle(k).sin_cos();
+        // `math::sin_cos`, not libm's: the fit and the band read every beam of every scan.
+        let (s, c) = crate::math::sin_cos(self.beam_angle(k));
         let r = self.ranges[k] as f64;
         (r * c, r * s)
     }
