@@ -41,10 +41,11 @@
 //!   cells of size `h`, whatever the filter's state (`t = 0`: the plain surface distance).
 //!
 //! Measured (`docs/config.md`, deviation 8): on the simulator's rooms the default tracks
-//! 0.013–0.025 m off, within 0.006 m of the truth along the heading, where amcl's field is
+//! 0.013–0.025 m off, within 0.007 m of the truth along the heading, where amcl's field is
 //! 0.18–0.24 m off and 0.08–0.12 m ahead; on Wean Hall it is right on all of `robotdata1`'s
-//! scored scans in 8 of 10 seeds (0.994 and 0.974 in the others), median error 0.06–0.07 m
-//! (amcl's field: 0.09–0.13 m), 95th percentile 0.25–0.28 m (amcl's field: 0.16–0.23 m).
+//! scored scans in 10 of 10 seeds (in 8 of 10, with 0.994 and 0.974 in the others, before the
+//! random streams changed), median error 0.065–0.074 m (amcl's field: 0.09–0.13 m), 95th
+//! percentile 0.24–0.28 m (amcl's field: 0.16–0.23 m).
 
 use std::sync::{Arc, Mutex};
 
