@@ -3,8 +3,8 @@
 use std::sync::{Arc, Mutex};
 
 use super::beam_kernel::{Beams, Kernel};
-use super::combine::sum_of_logs;
 use super::combine::CombineRule;
+use super::combine::{sum_of_logs, weigh_in_blocks};
 use super::entry::ModelEntry;
 use super::expneg::ExpNeg;
 use super::model::{ConditionedModel, ObservationModel, UpdateContext};
@@ -259,9 +259,6 @@ impl<C: RayCaster + ?Sized> BeamModel<C> {
     }
 }
 
-/// Particles per block of the batched `sin_cos` and `ln`.
-const POSE_BLOCK: usize = 64;
-
 /// `Σ p³` in four lanes (`k mod 4`) reduced in a fixed order: no add-latency chain through
 /// the beams, and the same bits in every build.
 #[inline]
@@ -304,39 +301,29 @@ impl<C: RayCaster + ?Sized> ConditionedModel for BeamConditioned<'_, C> {
         });
         let combine = self.model.combine;
         let product = matches!(combine, Combine::Product { .. });
-        // One buffer per call (a chunk of particles), none per particle; the yaws' sines and
-        // cosines, and the combine rule's `ln`, a block of particles at a time.
+        // One buffer per call (a chunk of particles), none per particle.
         let mut expected = vec![0f32; b.z.len()];
         let mut pz_buf = vec![0f64; b.z.len()];
-        let (mut sin, mut cos) = ([0.0; POSE_BLOCK], [0.0; POSE_BLOCK]);
-        let n = poses.len().min(out.len());
-        for b0 in (0..n).step_by(POSE_BLOCK) {
-            let b1 = (b0 + POSE_BLOCK).min(n);
-            let m = b1 - b0;
-            crate::math::sin_cos_slice(&poses.yaw[b0..b1], &mut sin[..m], &mut cos[..m]);
-            for i in b0..b1 {
-                let laser =
-                    poses.laser_pose_with(i, sin[i - b0], cos[i - b0], self.base_from_laser);
-                // `cast_pose` lets table-driven casters share the cell lookup between beams.
-                self.model.caster.cast_pose(laser.x, laser.y, laser.yaw, &b.angle, &mut expected);
-                match &kernel {
-                    Some(kernel) => kernel.eval(b, &expected, &mut pz_buf),
-                    None => {
-                        for k in 0..pz_buf.len() {
-                            let zs = (expected[k] as f64).min(z_max).max(0.0);
-                            pz_buf[k] = p.likelihood(b.z[k], b.is_max[k], zs, z_max);
-                        }
+        weigh_in_blocks(poses.yaw, out, combine, |i, sin, cos| {
+            let laser = poses.laser_pose_with(i, sin, cos, self.base_from_laser);
+            // `cast_pose` lets table-driven casters share the cell lookup between beams.
+            self.model.caster.cast_pose(laser.x, laser.y, laser.yaw, &b.angle, &mut expected);
+            match &kernel {
+                Some(kernel) => kernel.eval(b, &expected, &mut pz_buf),
+                None => {
+                    for k in 0..pz_buf.len() {
+                        let zs = (expected[k] as f64).min(z_max).max(0.0);
+                        pz_buf[k] = p.likelihood(b.z[k], b.is_max[k], zs, z_max);
                     }
                 }
-                // Product: no `ln` per beam (see `sum_of_logs`); amcl: 1 + Σ p³.
-                out[i] = if product {
-                    sum_of_logs(&pz_buf)
-                } else {
-                    combine.start() + sum_of_cubes(&pz_buf)
-                };
             }
-            combine.finish_slice(&mut out[b0..b1]);
-        }
+            // Product: no `ln` per beam (see `sum_of_logs`); amcl: 1 + Σ p³.
+            if product {
+                sum_of_logs(&pz_buf)
+            } else {
+                combine.start() + sum_of_cubes(&pz_buf)
+            }
+        });
     }
     fn beams(&self) -> &[usize] {
         &self.used

@@ -187,6 +187,32 @@ impl Combine {
     }
 }
 
+/// Poses per block of [`weigh_in_blocks`].
+const POSE_BLOCK: usize = 64;
+
+/// `out[i] = combine.finish(acc(i, sin, cos))` for every pose `i` of `yaw` (up to `out`'s
+/// length), where `acc` returns `start() + Σ term` of pose `i` given the sine and cosine of its
+/// yaw: the sines and cosines, and `finish` (amcl's `ln`), a block of 64 poses at a time,
+/// vectorised ([`crate::math`]). The observation models' per-particle loop.
+pub(crate) fn weigh_in_blocks(
+    yaw: &[f64],
+    out: &mut [f64],
+    combine: Combine,
+    mut acc: impl FnMut(usize, f64, f64) -> f64,
+) {
+    let (mut sin, mut cos) = ([0.0; POSE_BLOCK], [0.0; POSE_BLOCK]);
+    let n = yaw.len().min(out.len());
+    for b0 in (0..n).step_by(POSE_BLOCK) {
+        let b1 = (b0 + POSE_BLOCK).min(n);
+        let m = b1 - b0;
+        crate::math::sin_cos_slice(&yaw[b0..b1], &mut sin[..m], &mut cos[..m]);
+        for i in b0..b1 {
+            out[i] = acc(i, sin[i - b0], cos[i - b0]);
+        }
+        combine.finish_slice(&mut out[b0..b1]);
+    }
+}
+
 /// Accumulates `Σ ln p_k` as a product `m · 2^e · exp(slow)` with one multiply and a few
 /// integer operations per beam instead of a `ln` (the `ln` dominated the beam model's profile;
 /// bench `beam_model`). `m` is renormalised into [1, 2) after every multiply, so the product

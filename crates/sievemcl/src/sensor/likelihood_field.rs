@@ -51,7 +51,7 @@ use std::sync::{Arc, Mutex};
 
 use rayon::prelude::*;
 
-use super::combine::CombineRule;
+use super::combine::{weigh_in_blocks, CombineRule};
 use super::entry::ModelEntry;
 use super::model::{weigh, ConditionedModel, ObservationModel, UpdateContext};
 use super::select::SelectorKind;
@@ -503,9 +503,6 @@ impl BaseToGrid {
         (gx, gy, c * self.cd - s * self.sd, s * self.cd + c * self.sd)
     }
 }
-
-/// Particles per block of the kernel's batched `sin_cos` and `ln`.
-const POSE_BLOCK: usize = 64;
 
 /// Added to grid coordinates [cells] before truncating to an index: `as i64` truncates toward
 /// zero, which is a floor for the shifted (positive) values of any end point less than 2²⁰
@@ -964,23 +961,14 @@ impl ConditionedModel for FieldConditioned<'_> {
         let (field, combine) = (self.field, self.combine);
         let terms: &[f32] = &self.terms;
         let (w, h) = (field.width as u32, field.height as u32);
-        // One index buffer per call (a chunk of particles), none per particle; the yaws'
-        // sines and cosines, and the combine rule's `ln`, a block of particles at a time.
+        // One index buffer per call (a chunk of particles), none per particle.
         let mut idx = vec![0u32; self.endpoints.ex.len()];
         let to_grid = BaseToGrid::new(field, self.base_from_laser);
-        let (mut sin, mut cos) = ([0.0; POSE_BLOCK], [0.0; POSE_BLOCK]);
-        let n = poses.len().min(out.len());
-        for b0 in (0..n).step_by(POSE_BLOCK) {
-            let b1 = (b0 + POSE_BLOCK).min(n);
-            let m = b1 - b0;
-            crate::math::sin_cos_slice(&poses.yaw[b0..b1], &mut sin[..m], &mut cos[..m]);
-            for i in b0..b1 {
-                let (gx, gy, co, si) = to_grid.at_with(poses, i, sin[i - b0], cos[i - b0]);
-                let g = GridPose { gx: gx + GRID_OFFSET, gy: gy + GRID_OFFSET, co, si };
-                out[i] = combine.start() + field_sum(&self.endpoints, g, w, h, terms, &mut idx);
-            }
-            combine.finish_slice(&mut out[b0..b1]);
-        }
+        weigh_in_blocks(poses.yaw, out, combine, |i, sin, cos| {
+            let (gx, gy, co, si) = to_grid.at_with(poses, i, sin, cos);
+            let g = GridPose { gx: gx + GRID_OFFSET, gy: gy + GRID_OFFSET, co, si };
+            combine.start() + field_sum(&self.endpoints, g, w, h, terms, &mut idx)
+        });
     }
     fn beams(&self) -> &[usize] {
         &self.used
