@@ -14,8 +14,8 @@
 //! both builds. A run does not depend on the CPU it runs on; the tests below check every lane
 //! of many random and awkward inputs.
 //!
-//! **Accuracy.** Not correctly rounded, but within a few ulps of libm (the tests measure the
-//! bound over 10⁶ arguments each):
+//! **Accuracy.** Not correctly rounded: within 2 ulps of libm for `sin`/`cos` and 1 ulp for
+//! `ln` over the tests' 10⁶ arguments each (the tests allow 3 and 2):
 //!
 //! - [`sin_cos`]: `x = k·π/2 + r`, `k = round(x · 2/π)`, with π/2 split into three parts
 //!   (`P1`, `P2` of 33 significant bits, so `k·P1` and `k·P2` are exact for `|k| < 2²⁰`, and
