@@ -234,10 +234,8 @@ impl Lanes {
     /// The orientation and direction of the map-frame heading `theta` [rad, finite].
     #[inline(always)]
     pub fn bin(&self, theta: f64) -> (usize, bool) {
-        // As the LUT's `bin` (floor by truncation and a correction).
-        let t = self.rays.grid_angle(theta) * self.bins_per_rad;
-        let k = t as i64;
-        let k = if (k as f64) > t { k - 1 } else { k };
+        // As the LUT's `bin`.
+        let k = crate::math::floor_i64(self.rays.grid_angle(theta) * self.bins_per_rad);
         let n = self.theta_bins as i64;
         let k = if k < 0 { k + n } else { k };
         let k = (if (k as u64) < n as u64 { k } else { k.rem_euclid(n) }) as usize;

@@ -289,8 +289,7 @@ impl LutCaster {
             if _mm256_movemask_pd(inside) != 0b1111 {
                 // More than a turn away, or not finite: the general path.
                 for k in k0..k0 + 4 {
-                    let b = self.bin(self.rays.grid_angle(yaw + angles[k]));
-                    out[k] = if angles[k].is_finite() { self.decode(bins[b]) } else { f32::NAN };
+                    out[k] = self.row_lane(bins, yaw, angles[k]);
                 }
                 continue;
             }
@@ -306,8 +305,7 @@ impl LutCaster {
             _mm_storeu_ps(out.as_mut_ptr().add(k0), r);
         }
         for k in 4 * blocks..angles.len() {
-            let b = self.bin(self.rays.grid_angle(yaw + angles[k]));
-            out[k] = if angles[k].is_finite() { self.decode(bins[b]) } else { f32::NAN };
+            out[k] = self.row_lane(bins, yaw, angles[k]);
         }
     }
 
@@ -347,8 +345,7 @@ impl LutCaster {
                 _mm512_cmp_pd_mask::<_CMP_GE_OQ>(t, lo) & _mm512_cmp_pd_mask::<_CMP_LT_OQ>(t, hi);
             if inside != 0xff {
                 for k in k0..k0 + 8 {
-                    let b = self.bin(self.rays.grid_angle(yaw + angles[k]));
-                    out[k] = if angles[k].is_finite() { self.decode(bins[b]) } else { f32::NAN };
+                    out[k] = self.row_lane(bins, yaw, angles[k]);
                 }
                 continue;
             }
@@ -362,21 +359,37 @@ impl LutCaster {
             _mm256_storeu_ps(out.as_mut_ptr().add(k0), r);
         }
         for k in 8 * blocks..angles.len() {
-            let b = self.bin(self.rays.grid_angle(yaw + angles[k]));
-            out[k] = if angles[k].is_finite() { self.decode(bins[b]) } else { f32::NAN };
+            out[k] = self.row_lane(bins, yaw, angles[k]);
         }
+    }
+
+    /// Beam `a` [rad, laser frame] of a stored cell's table row `bins`, laser yaw `yaw` [rad]:
+    /// the same expression as `cast`, so both give bit-identical results (the SIMD row reads'
+    /// lanes outside their fast path, and the portable row read).
+    #[inline(always)]
+    fn row_lane(&self, bins: &[u16], yaw: f64, a: f64) -> f32 {
+        let k = self.bin(self.rays.grid_angle(yaw + a));
+        if a.is_finite() {
+            self.decode(bins[k])
+        } else {
+            f32::NAN
+        }
+    }
+
+    /// Whether the on-grid cell `(col, row)` is not free: every cast from it answers 0 (for a
+    /// finite heading), and it has no table row.
+    #[inline]
+    fn blocked(&self, col: usize, row: usize) -> bool {
+        self.rays.mask[self.rays.padded_index(col, row)] != FREE
     }
 
     /// The bin of the grid-frame heading `a` [rad], any finite value.
     #[inline(always)]
     fn bin(&self, a: f64) -> usize {
-        // `floor` by truncation and a correction: `f64::floor` is a libm call on baseline x86-64
-        // (no SSE4.1 `roundsd`); inlining it took the beam model with this caster from 17.7 to
-        // 16.6 ns per beam·particle (benches/sensor.rs `beam_model/lut`). Casts saturate, so the
-        // result equals `floor` for every finite `t`.
-        let t = a * self.bins_per_rad;
-        let k = t as i64;
-        let k = if (k as f64) > t { k - 1 } else { k };
+        // `floor_i64`, not `f64::floor`: a libm call on baseline x86-64 (no SSE4.1 `roundsd`);
+        // inlining it took the beam model with this caster from 17.7 to 16.6 ns per
+        // beam·particle (benches/sensor.rs `beam_model/lut`).
+        let k = crate::math::floor_i64(a * self.bins_per_rad);
         let n = self.theta_bins as i64;
         // Headings within one turn of the bins need no division.
         let k = if k < 0 { k + n } else { k };
@@ -400,7 +413,7 @@ impl LutCaster {
     /// quantised as a table entry).
     #[cold]
     fn cast_unstored(&self, col: usize, row: usize, k: usize) -> f32 {
-        if self.rays.mask[self.rays.padded_index(col, row)] != FREE {
+        if self.blocked(col, row) {
             return 0.0;
         }
         let bin_width = std::f64::consts::TAU / self.theta_bins as f64;
@@ -454,9 +467,8 @@ impl RayCaster for LutCaster {
             NOT_STORED
         };
         if i == NOT_STORED {
-            if stored && self.rays.mask[self.rays.padded_index(gx as usize, gy as usize)] != FREE {
-                // On the grid in a cell that is not free: `cast` answers 0 to every finite
-                // heading (`cast_unstored`), NaN otherwise; no per-beam look-up.
+            if stored && self.blocked(gx as usize, gy as usize) {
+                // As `cast` (through `cast_unstored`) answers, with no per-beam look-up.
                 for (o, a) in out.iter_mut().zip(angles) {
                     *o = if (yaw + a).is_finite() { 0.0 } else { f32::NAN };
                 }
@@ -482,10 +494,8 @@ impl RayCaster for LutCaster {
             }
         }
         let bins = &self.table[first..first + self.theta_bins];
-        for (o, a) in out.iter_mut().zip(angles) {
-            // The same expression as `cast`, so both give bit-identical results.
-            let k = self.bin(self.rays.grid_angle(yaw + a));
-            *o = if a.is_finite() { self.decode(bins[k]) } else { f32::NAN };
+        for (o, &a) in out.iter_mut().zip(angles) {
+            *o = self.row_lane(bins, yaw, a);
         }
     }
 }

@@ -4,7 +4,7 @@ use std::sync::{Arc, Mutex};
 
 use super::beam_kernel::{Beams, Kernel};
 use super::combine::CombineRule;
-use super::combine::{sum_of_logs, weigh_in_blocks};
+use super::combine::{sum_of_cubes, sum_of_logs, weigh_in_blocks};
 use super::entry::ModelEntry;
 use super::expneg::ExpNeg;
 use super::model::{ConditionedModel, ObservationModel, UpdateContext};
@@ -257,23 +257,6 @@ impl<C: RayCaster + ?Sized> BeamModel<C> {
         }
         (out, used)
     }
-}
-
-/// `Σ p³` in four lanes (`k mod 4`) reduced in a fixed order: no add-latency chain through
-/// the beams, and the same bits in every build.
-#[inline]
-fn sum_of_cubes(ps: &[f64]) -> f64 {
-    let mut acc = [0.0f64; 4];
-    let mut blocks = ps.chunks_exact(4);
-    for b in &mut blocks {
-        for (a, &p) in acc.iter_mut().zip(b) {
-            *a += p * p * p;
-        }
-    }
-    for (a, &p) in acc.iter_mut().zip(blocks.remainder()) {
-        *a += p * p * p;
-    }
-    (acc[0] + acc[1]) + (acc[2] + acc[3])
 }
 
 /// The beam model conditioned on one scan.

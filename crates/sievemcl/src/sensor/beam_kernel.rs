@@ -6,8 +6,8 @@
 //! IEEE operations in the same order (no FMA contraction, the same rounding trick, the same
 //! table reads), so they give **identical bits** and a run does not depend on the CPU it runs
 //! on (`tests` below checks every build the CPU has on every beam of many random blocks).
-//! Everything is branch-free except the rare exact η_short
-//! (`z <= z* < 64 h`), which sends its block of four (eight) to the portable code.
+//! Everything is branch-free except the rare exact η_short (`z <= z* < 64 h`), which sends its
+//! block of four (eight) to the portable code.
 
 use super::expneg::ExpNeg;
 use super::normaliser::{short_normaliser, NormaliserTable};

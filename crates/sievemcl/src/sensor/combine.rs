@@ -254,6 +254,23 @@ impl LogProduct {
     }
 }
 
+/// amcl's `Σ p³` in four lanes (`k mod 4`) reduced in a fixed order: no add-latency chain through
+/// the beams, and the same bits in every build.
+#[inline]
+pub(crate) fn sum_of_cubes(ps: &[f64]) -> f64 {
+    let mut acc = [0.0f64; 4];
+    let mut blocks = ps.chunks_exact(4);
+    for b in &mut blocks {
+        for (a, &p) in acc.iter_mut().zip(b) {
+            *a += p * p * p;
+        }
+    }
+    for (a, &p) in acc.iter_mut().zip(blocks.remainder()) {
+        *a += p * p * p;
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3])
+}
+
 /// `Σ ln p_k` over `ps` without a `ln` per element: blocks of eight factors all within
 /// [2⁻¹⁰⁰, 2¹⁰⁰] are multiplied as a balanced tree (the block product stays within 2^±800, no
 /// under- or overflow) and pushed into a [`LogProduct`] once; other blocks are pushed factor by
