@@ -4,7 +4,7 @@
 use rayon::prelude::*;
 
 use super::kld::{bin_key, pack_bin, unpack_bin, BinTable, YAW_BINS};
-use super::particles::ParticleSet;
+use super::particles::{ParticleSet, Reweight, ReweightScales, REWEIGHT_CHUNK};
 use crate::geometry::{angle_diff, Pose2};
 use crate::par;
 
@@ -131,6 +131,37 @@ impl FirstSums {
         }
         t
     }
+}
+
+/// The first pass over the chunk of particles from `first` (`w`: its weights; `k`, `s`, `co`:
+/// its bins and the sines and cosines of its yaws, written here): a pure function of the
+/// poses per particle, so the same at any thread count; the chunk's sums of the mean and the
+/// box of its bins.
+fn first_sums(
+    first: usize,
+    (x, y, yaw): (&[f64], &[f64], &[f64]),
+    w: &[f64],
+    k: &mut [u64],
+    s: &mut [f64],
+    co: &mut [f64],
+) -> FirstSums {
+    let end = first + k.len();
+    crate::math::sin_cos_slice(&yaw[first..end], s, co);
+    let mut f = FirstSums::EMPTY;
+    for (j, k) in k.iter_mut().enumerate() {
+        let i = first + j;
+        *k = bin_key(x[i], y[i], yaw[i]);
+        let (ix, iy, _) = unpack_bin(*k);
+        f.lo = (f.lo.0.min(ix), f.lo.1.min(iy));
+        f.hi = (f.hi.0.max(ix), f.hi.1.max(iy));
+        let wi = w[j];
+        f.m[0] += wi;
+        f.m[1] += wi * x[i];
+        f.m[2] += wi * y[i];
+        f.m[3] += wi * co[j];
+        f.m[4] += wi * s[j];
+    }
+    f
 }
 
 /// At most this many x-y bins in the set's box for the dense test for one cluster (36 yaw bins
@@ -288,6 +319,38 @@ impl Estimator {
         self.estimate_with(set, true)
     }
 
+    /// [`estimate`](Self::estimate) of a set whose reweight is not finished: each chunk's
+    /// second reweight pass ([`ReweightScales::scale_chunk`]) runs in this first pass, just
+    /// before its sums read the weights (one loop fewer). The same bits as
+    /// [`ParticleSet::finish_reweight`], then [`estimate`](Self::estimate); returns the
+    /// reweight's result too.
+    pub(crate) fn estimate_reweighting(
+        &mut self,
+        set: &mut ParticleSet,
+        scales: &ReweightScales,
+    ) -> (Reweight, Option<ClusterEstimate>) {
+        const { assert!(PAR_CHUNK == REWEIGHT_CHUNK) };
+        let n = set.len();
+        self.resize(n);
+        let (x, y, yaw, log_w, w) = set.parts_mut();
+        let (x, y, yaw) = (&*x, &*y, &*yaw);
+        let chunks = (self.key.par_chunks_mut(PAR_CHUNK).zip(self.sin.par_chunks_mut(PAR_CHUNK)))
+            .zip(self.cos.par_chunks_mut(PAR_CHUNK))
+            .zip(log_w.par_chunks_mut(PAR_CHUNK).zip(w.par_chunks_mut(PAR_CHUNK)));
+        let parts: Vec<(FirstSums, f64)> =
+            par::collect(chunks.enumerate().map(|(c, (((k, s), co), (lw, w)))| {
+                let sq = scales.scale_chunk(c, lw, w);
+                (first_sums(c * PAR_CHUNK, (x, y, yaw), w, k, s, co), sq)
+            }));
+        let squares: Vec<f64> = parts.iter().map(|p| p.1).collect();
+        let sums: Vec<FirstSums> = parts.iter().map(|p| p.0).collect();
+        let rw = scales.reweight(&squares);
+        if n == 0 {
+            return (rw, None);
+        }
+        (rw, self.finish_estimate(set, &FirstSums::join(&sums), true))
+    }
+
     /// [`estimate`](Self::estimate); `dense: false` skips the dense test for one cluster (the
     /// tests compare both ways).
     fn estimate_with(&mut self, set: &ParticleSet, dense: bool) -> Option<ClusterEstimate> {
@@ -296,12 +359,7 @@ impl Estimator {
             return None;
         }
         let (x, y, yaw, w) = (set.x(), set.y(), set.yaw(), set.weights());
-        // Per particle, in parallel (a pure function of the pose, so the same at any thread
-        // count): its histogram bin and the sine and cosine of its yaw, used below; per chunk
-        // the weighted sums of the mean and the box of its bins.
-        self.key.resize(n, 0);
-        self.sin.resize(n, 0.0);
-        self.cos.resize(n, 0.0);
+        self.resize(n);
         let chunks = self
             .key
             .par_chunks_mut(PAR_CHUNK)
@@ -309,41 +367,42 @@ impl Estimator {
             .zip(self.cos.par_chunks_mut(PAR_CHUNK));
         let parts: Vec<FirstSums> = par::collect(chunks.enumerate().map(|(c, ((k, s), co))| {
             let first = c * PAR_CHUNK;
-            let end = first + k.len();
-            crate::math::sin_cos_slice(&yaw[first..end], s, co);
-            let mut f = FirstSums::EMPTY;
-            for (j, k) in k.iter_mut().enumerate() {
-                let i = first + j;
-                *k = bin_key(x[i], y[i], yaw[i]);
-                let (ix, iy, _) = unpack_bin(*k);
-                f.lo = (f.lo.0.min(ix), f.lo.1.min(iy));
-                f.hi = (f.hi.0.max(ix), f.hi.1.max(iy));
-                let wi = w[i];
-                f.m[0] += wi;
-                f.m[1] += wi * x[i];
-                f.m[2] += wi * y[i];
-                f.m[3] += wi * co[j];
-                f.m[4] += wi * s[j];
-            }
-            f
+            first_sums(first, (x, y, yaw), &w[first..first + k.len()], k, s, co)
         }));
-        let first = FirstSums::join(&parts);
+        self.finish_estimate(set, &FirstSums::join(&parts), dense)
+    }
+
+    /// The per-particle scratch for `n` particles.
+    fn resize(&mut self, n: usize) {
+        self.key.resize(n, 0);
+        self.sin.resize(n, 0.0);
+        self.cos.resize(n, 0.0);
+    }
+
+    /// The estimate after the first pass (its sums `first`, and the bins and yaws' sines and
+    /// cosines in the scratch) of a set of at least one particle.
+    fn finish_estimate(
+        &mut self,
+        set: &ParticleSet,
+        first: &FirstSums,
+        dense: bool,
+    ) -> Option<ClusterEstimate> {
         if dense {
             if let Some(b) = DenseBox::new(first.lo, first.hi) {
-                let (occupied, whole) = self.second_pass(set, &first, Some(&b));
+                let (occupied, whole) = self.second_pass(set, first, Some(&b));
                 let mut labels = std::mem::take(&mut self.labels);
                 let count = b.components(&occupied, &mut labels, &mut self.stack);
                 let e = if count == 1 {
                     one_cluster(whole)
                 } else {
                     let (key, trig) = (&self.key, (&self.sin[..], &self.cos[..]));
-                    finish(set, &first, trig, count, |i| labels[b.cell_of_key(key[i])])
+                    finish(set, first, trig, count, |i| labels[b.cell_of_key(key[i])])
                 };
                 self.labels = labels;
                 return Some(e);
             }
         }
-        self.clusters(set, &first)
+        self.clusters(set, first)
     }
 
     /// The second pass over the set, about the mean of the first: per chunk the weighted
@@ -776,6 +835,34 @@ mod tests {
         }
         // Both kinds of set were seen.
         assert!(one >= 10 && several >= 10, "{one} one-cluster sets, {several} others");
+    }
+
+    /// The reweight's second pass inside the estimate's first gives the bits of the reweight,
+    /// then the estimate (weights, log weights, the reweight's result and the estimate).
+    #[test]
+    fn reweighting_in_the_first_pass_gives_the_bits_of_two_steps() {
+        use crate::filter::particles::reweight_chunk;
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(12);
+        for s in assorted_sets() {
+            let ll: Vec<f64> = (0..s.len()).map(|_| -40.0 * rng.random::<f64>()).collect();
+            let mut two = s.clone();
+            let rw = two.reweight(&ll);
+            let want = Estimator::new().estimate(&two);
+            let mut one = s.clone();
+            let (_, _, _, log_w, w) = one.parts_mut();
+            let parts: Vec<_> =
+                (log_w.chunks_mut(REWEIGHT_CHUNK).zip(w.chunks_mut(REWEIGHT_CHUNK)))
+                    .zip(ll.chunks(REWEIGHT_CHUNK))
+                    .map(|((lw, w), ll)| reweight_chunk(lw, w, ll))
+                    .collect();
+            let scales = one.reweight_scales(&parts).unwrap();
+            let (got_rw, got) = Estimator::new().estimate_reweighting(&mut one, &scales);
+            assert_eq!((got_rw, got), (rw, want));
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(one.weights()), bits(two.weights()));
+            assert_eq!(bits(one.log_weights()), bits(two.log_weights()));
+        }
     }
 
     #[test]

@@ -12,17 +12,17 @@ use super::fit::FitScorer;
 use super::global::{global_particle_count, LostDetector, LOST_GLOBAL_MASS};
 use super::init::{covariance_factor, sample_gaussian, FreeSpaceSampler};
 use super::params::FilterParams;
-use super::particles::{ParticleSet, Reweight};
+use super::particles::{reweight_chunk, ChunkWeights, ParticleSet, Reweight};
 use super::resample::{ResampleParams, Resampler};
 use super::rng::{stream, Stage, CHUNK};
 use crate::error::{Error, Result};
-use crate::geometry::Pose2;
+use crate::geometry::{Pose2, PoseSlice};
 use crate::map::OccupancyGrid;
-use crate::motion::DynMotionModel;
+use crate::motion::{DynMotionModel, DynMotionStep};
 use crate::par::{self, Runner};
 use crate::raycast::{BuildOptions, Caster, CasterChoice, RayCastParams, RayCaster};
 use crate::sensor::{
-    weigh, Combine, LaserScan, ModelContext, ModelEntry, ObservationModel, Selector, UpdateContext,
+    Combine, LaserScan, ModelContext, ModelEntry, ObservationModel, Selector, UpdateContext,
 };
 
 /// The result of one call to [`Mcl::update`]: the pose estimate and what the update did.
@@ -111,7 +111,6 @@ pub struct Mcl {
     particles: ParticleSet,
     resampler: Resampler,
     estimator: Estimator,
-    ll: Vec<f64>,
     odom_at_update: Option<Pose2>,
     force: bool,
     epoch: u64,
@@ -283,7 +282,6 @@ impl Mcl {
             particles: ParticleSet::new(),
             resampler: Resampler::new(),
             estimator: Estimator::new(),
-            ll: Vec::new(),
             odom_at_update: None,
             force: true,
             epoch: 0,
@@ -580,16 +578,38 @@ impl Mcl {
         self.ensure_model(scan.range_max())?;
         self.force = false;
         self.epoch += 1;
-        self.propagate(odom);
-        let (beams, select_rays) = self.select(scan)?;
-        let (rw, model_rays) = self.weigh(scan, &beams);
+        // Steps 1-3. Unless the beam choice or the model's conditioning looks at the moved
+        // particles, each chunk is moved and weighed in one pass (the same bits either way).
+        let reads_poses = self.selector.reads_belief()
+            || self.model.as_ref().is_none_or(|m| m.condition_reads_poses());
+        let (beams, select_rays, parts, model_rays) = if reads_poses {
+            self.propagate(odom);
+            let (beams, select_rays) = self.select(scan)?;
+            let (parts, model_rays) = self.weigh(scan, &beams, None);
+            (beams, select_rays, parts, model_rays)
+        } else {
+            let (beams, select_rays) = self.select(scan)?;
+            let step = self.motion_step(odom);
+            let (parts, model_rays) = self.weigh(scan, &beams, step.as_deref());
+            self.odom_at_update = Some(odom);
+            (beams, select_rays, parts, model_rays)
+        };
+        // The reweight's second pass runs in the estimate's first (steps 3 and 5 share a loop).
+        let (rw, estimate) = match self.particles.reweight_scales(&parts) {
+            Ok(scales) => {
+                let (estimator, particles) = (&mut self.estimator, &mut self.particles);
+                self.runner.install(|| estimator.estimate_reweighting(particles, &scales))
+            }
+            Err(uniform) => (uniform, self.cluster()),
+        };
         let ess = rw.ess;
         self.update_recovery(&rw, beams.len());
-        if let Some(e) = self.cluster() {
+        if let Some(e) = estimate {
             self.set_estimate_from(&e);
         }
-        // Steps 6 and 7 side by side (on two threads when there are): resampling reads the
-        // weighted set and writes the next one; judging reads the estimate and the scan.
+        // Steps 6 and 7 side by side (on two threads when there are) when resampling is due:
+        // resampling reads the weighted set and writes the next one; judging reads the
+        // estimate and the scan.
         let tracking = self.particles.len() <= self.params.max_particles;
         let plan = self.resample_plan(ess);
         let (particles, resampler, free) = (&mut self.particles, &mut self.resampler, &self.free);
@@ -600,14 +620,22 @@ impl Mcl {
             lost: &mut self.lost,
             last: &mut self.last,
         };
-        let (outcome, ()) = par::join(
-            move || {
-                plan.map(|(params, inject, mut rng)| {
-                    resampler.resample(particles, &params, inject, |r| free.sample(r), &mut rng)
-                })
-            },
-            move || judge.judge(scan, tracking),
-        );
+        let outcome = match plan {
+            Some((params, inject, mut rng)) => {
+                let (outcome, ()) = par::join(
+                    move || {
+                        resampler.resample(particles, &params, inject, |r| free.sample(r), &mut rng)
+                    },
+                    move || judge.judge(scan, tracking),
+                );
+                Some(outcome)
+            }
+            // Nothing to resample: the judge's own loops have the team.
+            None => {
+                judge.judge(scan, tracking);
+                None
+            }
+        };
         let rays = select_rays + model_rays;
         self.rays_cast += rays;
         let e = &mut self.last;
@@ -680,8 +708,7 @@ impl Mcl {
     /// `odom` (nothing on the first update after an initialisation, which re-anchors it).
     fn propagate(&mut self, odom: Pose2) {
         let (seed, epoch) = (self.params.seed, self.epoch);
-        if let Some(prev) = self.odom_at_update {
-            let step = self.motion.condition_dyn(&prev, &odom);
+        if let Some(step) = self.motion_step(odom) {
             let step = step.as_ref();
             let (x, y, yaw) = self.particles.poses_mut();
             let job = move || {
@@ -699,6 +726,12 @@ impl Mcl {
         self.odom_at_update = Some(odom);
     }
 
+    /// The motion step from the odometry at the last update to `odom` (`None` on the first
+    /// update after an initialisation, which moves nothing).
+    fn motion_step(&self, odom: Pose2) -> Option<Box<dyn DynMotionStep>> {
+        self.odom_at_update.map(|prev| self.motion.condition_dyn(&prev, &odom))
+    }
+
     /// Step 2: the beams to evaluate, once per scan (the distance filter also looks at the
     /// belief), and the ray casts made to choose them.
     fn select(&self, scan: &LaserScan) -> Result<(Vec<usize>, u64)> {
@@ -710,28 +743,53 @@ impl Mcl {
         self.install(|| self.selector.select(scan, keep_max, poses, weights, caster.as_ref()))
     }
 
-    /// Step 3: the weights (log likelihoods, then log-sum-exp normalisation) and the ray casts
-    /// made.
-    fn weigh(&mut self, scan: &LaserScan, beams: &[usize]) -> (Reweight, u64) {
-        let n = self.particles.len();
-        let mut ll = std::mem::take(&mut self.ll);
-        ll.clear();
-        ll.resize(n, 0.0);
-        let rays = match &self.model {
-            Some(model) => {
-                let poses = self.particles.poses();
-                let ctx = UpdateContext { poses, converged: self.last.converged };
-                self.install(|| {
-                    let c = model.condition(scan, beams, &ctx);
-                    weigh(c.as_ref(), poses, &mut ll)
-                })
-            }
-            // Unreachable: ensure_model ran before.
-            None => 0,
+    /// Step 3: the log likelihoods, taken into the reweight's first pass (its per-chunk
+    /// results, for [`ParticleSet::reweight_scales`]), and the ray casts made; with `step`,
+    /// step 1 as well (the model's conditioning must not read the poses: it sees them before
+    /// the motion). One loop over the chunks moves each chunk (the chunk's stream, as
+    /// [`propagate`](Self::propagate)), weighs it and takes it into the reweight while its
+    /// numbers are in cache: the same bits as moving, then weighing, then
+    /// [`ParticleSet::reweight`] of all the log likelihoods.
+    fn weigh(
+        &mut self,
+        scan: &LaserScan,
+        beams: &[usize],
+        step: Option<&dyn DynMotionStep>,
+    ) -> (Vec<ChunkWeights>, u64) {
+        let (seed, epoch) = (self.params.seed, self.epoch);
+        let converged = self.last.converged;
+        let Some(model) = self.model.as_deref() else {
+            // Unreachable (ensure_model ran before): every likelihood 1.
+            let (_, _, _, log_w, w) = self.particles.parts_mut();
+            let ones = [0.0; CHUNK];
+            let chunks = log_w.chunks_mut(CHUNK).zip(w.chunks_mut(CHUNK));
+            return (chunks.map(|(lw, w)| reweight_chunk(lw, w, &ones[..w.len()])).collect(), 0);
         };
-        let rw = self.particles.reweight(&ll);
-        self.ll = ll;
-        (rw, rays)
+        let (x, y, yaw, log_w, w) = self.particles.parts_mut();
+        let n = x.len();
+        let (parts, rays) = self.runner.install(|| {
+            let c = {
+                let poses = PoseSlice { x: &*x, y: &*y, yaw: &*yaw };
+                model.condition(scan, beams, &UpdateContext { poses, converged })
+            };
+            let chunks = (x.par_chunks_mut(CHUNK).zip(y.par_chunks_mut(CHUNK)))
+                .zip(yaw.par_chunks_mut(CHUNK))
+                .zip(log_w.par_chunks_mut(CHUNK).zip(w.par_chunks_mut(CHUNK)))
+                .enumerate();
+            let parts: Vec<ChunkWeights> =
+                par::collect(chunks.map(|(k, (((x, y), yaw), (log_w, w)))| {
+                    if let Some(step) = step {
+                        let mut rng = stream(seed, epoch, Stage::Motion, k as u64);
+                        step.sample_slice(x, y, yaw, &mut rng);
+                    }
+                    let mut ll = [0.0; CHUNK];
+                    let ll = &mut ll[..w.len()];
+                    c.log_likelihoods(PoseSlice { x: &*x, y: &*y, yaw: &*yaw }, ll);
+                    reweight_chunk(log_w, w, ll)
+                }));
+            (parts, c.rays_per_pose() * n as u64)
+        });
+        (parts, rays)
     }
 
     /// Step 4: the recovery averages (Thrun table 8.3 lines 7-10, in log space). With the
@@ -896,6 +954,96 @@ impl Estimate {
             cluster_weight: 0.0,
             kld_bins: 0,
             fit: f64::NAN,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::ConfigValue;
+    use crate::sim::{simulate, Path, SimConfig, World};
+
+    /// A model that says its conditioning reads the particles (and does not): the filter then
+    /// moves, selects and weighs in three passes instead of one.
+    struct ReadsPoses(Arc<dyn ObservationModel>);
+
+    impl ObservationModel for ReadsPoses {
+        fn evaluates_max_range(&self) -> bool {
+            self.0.evaluates_max_range()
+        }
+        fn condition<'a>(
+            &'a self,
+            scan: &'a LaserScan,
+            beams: &[usize],
+            ctx: &UpdateContext<'_>,
+        ) -> Box<dyn crate::sensor::ConditionedModel + 'a> {
+            self.0.condition(scan, beams, ctx)
+        }
+        fn beam_likelihoods(&self, scan: &LaserScan, map_from_base: Pose2) -> (Vec<f64>, u64) {
+            self.0.beam_likelihoods(scan, map_from_base)
+        }
+        fn observe_estimate(&self, scan: &LaserScan, map_from_base: Pose2) {
+            self.0.observe_estimate(scan, map_from_base)
+        }
+    }
+
+    fn bits(v: &[f64]) -> Vec<u64> {
+        v.iter().map(|x| x.to_bits()).collect()
+    }
+
+    /// Moving and weighing each chunk in one pass gives the bits of the three passes (move
+    /// all, select, weigh all), for both models, at 1 and 2 threads.
+    #[test]
+    fn moving_and_weighing_in_one_pass_gives_the_bits_of_three() {
+        let world = World::builtin("paper-static").unwrap();
+        let path = Path::builtin("figure8", &world).unwrap();
+        let log = simulate(&world, &path, &SimConfig::default(), 4.0, 3).unwrap();
+        let map = Arc::new(log.map.clone());
+        for (model, threads) in [("likelihood_field", 1), ("likelihood_field", 2), ("beam", 2)] {
+            let config = || {
+                let pairs: Vec<(&str, ConfigValue)> = vec![
+                    ("laser_model_type", model.into()),
+                    ("raycast_method", "bresenham".into()),
+                    ("min_particles", ConfigValue::Int(700)),
+                    ("max_particles", ConfigValue::Int(1500)),
+                    ("threads", ConfigValue::Int(threads)),
+                    ("seed", ConfigValue::Int(5)),
+                ];
+                Config::from_pairs(pairs).unwrap().0
+            };
+            let cov = [[0.04, 0.0, 0.0], [0.0, 0.04, 0.0], [0.0, 0.0, 0.02]];
+            let (mut one, mut three) = (
+                Mcl::new(Arc::clone(&map), config()).unwrap(),
+                Mcl::new(Arc::clone(&map), config()).unwrap(),
+            );
+            for m in [&mut one, &mut three] {
+                m.init_pose(log.true_poses[0], cov).unwrap();
+                m.update(log.odom_poses[0], &log.scan(0).unwrap()).unwrap();
+            }
+            let inner = three.model.take().unwrap();
+            assert!(!inner.condition_reads_poses(), "{model}");
+            three.model = Some(Arc::new(ReadsPoses(inner)));
+            let mut updated = 0;
+            for i in 1..log.len() {
+                let scan = log.scan(i).unwrap();
+                let (a, b) = (
+                    one.update(log.odom_poses[i], &scan).unwrap(),
+                    three.update(log.odom_poses[i], &scan).unwrap(),
+                );
+                assert_eq!(a, b, "{model} at {threads} threads, scan {i}");
+                updated += usize::from(a.updated);
+            }
+            assert!(updated > 10, "{model}: {updated} updates");
+            let (p, q) = (one.particles(), three.particles());
+            for (u, v) in [
+                (p.x(), q.x()),
+                (p.y(), q.y()),
+                (p.yaw(), q.yaw()),
+                (p.log_weights(), q.log_weights()),
+            ] {
+                assert_eq!(bits(u), bits(v), "{model} at {threads} threads");
+            }
         }
     }
 }

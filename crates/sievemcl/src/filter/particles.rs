@@ -6,8 +6,82 @@ use crate::geometry::Pose2;
 use crate::par;
 use crate::sensor::PoseSlice;
 
-/// Particles per parallel task in [`ParticleSet::reweight`] (any size gives the same result).
-const PAR_CHUNK: usize = 512;
+/// Particles per chunk of [`ParticleSet::reweight`]'s sums (and of [`ParticleSet::ess`]'s, so
+/// that both give the same bits): the filter's chunk, so that the filter takes each chunk into
+/// the reweight as soon as its model has weighed it ([`reweight_chunk`]).
+pub(crate) const REWEIGHT_CHUNK: usize = crate::filter::rng::CHUNK;
+
+/// The first pass of a reweight over one chunk: its largest log weight and the sum of its
+/// weights relative to that.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct ChunkWeights {
+    max: f64,
+    sum: f64,
+}
+
+/// The second pass of a reweight ([`ParticleSet::reweight_scales`]): per chunk of
+/// [`REWEIGHT_CHUNK`] particles the factor of its weights, and the log normaliser.
+#[derive(Debug, Clone)]
+pub(crate) struct ReweightScales {
+    factors: Vec<f64>,
+    lse: f64,
+}
+
+impl ReweightScales {
+    /// Finishes chunk `k` (`lw`, `w`: its log weights and the weights its first pass wrote):
+    /// the normalised log weights and weights; returns their Σ w².
+    #[inline]
+    pub(crate) fn scale_chunk(&self, k: usize, lw: &mut [f64], w: &mut [f64]) -> f64 {
+        let (f, lse) = (self.factors[k], self.lse);
+        let mut sq = 0.0;
+        for (lw, w) in lw.iter_mut().zip(w) {
+            *lw -= lse;
+            *w *= f;
+            sq += *w * *w;
+        }
+        sq
+    }
+
+    /// The reweight's result, given every chunk's [`scale_chunk`](Self::scale_chunk), in order.
+    pub(crate) fn reweight(&self, squares: &[f64]) -> Reweight {
+        // Before the update Σ w = 1, so lse = ln Σ w_i p_i.
+        Reweight {
+            log_mean_likelihood: self.lse,
+            uniform_fallback: false,
+            ess: ess_of(squares.iter().sum()),
+        }
+    }
+}
+
+/// The first pass of [`ParticleSet::reweight`] over one chunk of [`REWEIGHT_CHUNK`] particles
+/// (`lw`, `w`: its log weights and weights; `ll`: their log likelihoods, NaN counting as 0):
+/// adds the log likelihoods to the log weights, and writes the weights relative to the
+/// chunk's largest log weight (one exp per particle, `math::exp_slice`). Finished by
+/// [`ParticleSet::finish_reweight`].
+pub(crate) fn reweight_chunk(lw: &mut [f64], w: &mut [f64], ll: &[f64]) -> ChunkWeights {
+    let mut max = f64::NEG_INFINITY;
+    for (lw, &ll) in lw.iter_mut().zip(ll) {
+        let ll = if ll.is_nan() { f64::NEG_INFINITY } else { ll };
+        *lw += ll;
+        if *lw > max {
+            max = *lw;
+        }
+    }
+    if !max.is_finite() {
+        // −∞: every weight of the chunk is 0; +∞: the whole set falls back (`finish_reweight`).
+        w.iter_mut().for_each(|w| *w = 0.0);
+        return ChunkWeights { max, sum: 0.0 };
+    }
+    for (w, &lw) in w.iter_mut().zip(lw.iter()) {
+        *w = lw - max;
+    }
+    crate::math::exp_slice(w);
+    let mut sum = 0.0;
+    for &w in w.iter() {
+        sum += w;
+    }
+    ChunkWeights { max, sum }
+}
 
 /// Particles as structure-of-arrays: poses `map_from_base` and normalised weights, kept both as
 /// logarithms (for updates that multiply likelihoods without underflow) and as plain numbers.
@@ -171,75 +245,73 @@ impl ParticleSet {
     /// result says so. `log_likelihoods.len()` must equal `len()`.
     pub fn reweight(&mut self, log_likelihoods: &[f64]) -> Reweight {
         debug_assert_eq!(log_likelihoods.len(), self.len());
-        // Two passes over fixed chunks, the same bits at any thread count. The first adds the
-        // log likelihoods and, per chunk, takes its maximum m_c and its weights relative to it
-        // (one exp per particle, `math::exp_slice`, four at a time) and their sum; the
-        // second scales each chunk by e^(m_c − max) / Σ and shifts the log weights by
-        // lse = ln Σ e^(v_i). Every sum runs over a chunk, then over the chunks in order (a
-        // serial sum of 5000 terms is a chain of dependent additions).
-        let chunks = (self.log_w.par_chunks_mut(PAR_CHUNK))
-            .zip(self.w.par_chunks_mut(PAR_CHUNK))
-            .zip(log_likelihoods.par_chunks(PAR_CHUNK));
-        let parts: Vec<(f64, f64)> = par::collect(chunks.map(|((lw, w), ll)| {
-            let mut max = f64::NEG_INFINITY;
-            for (lw, &ll) in lw.iter_mut().zip(ll) {
-                let ll = if ll.is_nan() { f64::NEG_INFINITY } else { ll };
-                *lw += ll;
-                if *lw > max {
-                    max = *lw;
-                }
-            }
-            if !max.is_finite() {
-                // −∞: every weight of the chunk is 0; +∞: the whole set falls back below.
-                w.iter_mut().for_each(|w| *w = 0.0);
-                return (max, 0.0);
-            }
-            for (w, &lw) in w.iter_mut().zip(lw.iter()) {
-                *w = lw - max;
-            }
-            crate::math::exp_slice(w);
-            let mut sum = 0.0;
-            for &w in w.iter() {
-                sum += w;
-            }
-            (max, sum)
-        }));
-        let max = parts.iter().fold(f64::NEG_INFINITY, |m, &(c, _)| if c > m { c } else { m });
-        // +∞ (a model bug) or −∞ everywhere: nothing to normalise against.
+        let chunks = (self.log_w.par_chunks_mut(REWEIGHT_CHUNK))
+            .zip(self.w.par_chunks_mut(REWEIGHT_CHUNK))
+            .zip(log_likelihoods.par_chunks(REWEIGHT_CHUNK));
+        let parts: Vec<ChunkWeights> =
+            par::collect(chunks.map(|((lw, w), ll)| reweight_chunk(lw, w, ll)));
+        self.finish_reweight(&parts)
+    }
+
+    /// The poses, log weights and weights (x, y, yaw, log w, w), borrowed apart: for a loop
+    /// that moves and weighs a chunk of [`REWEIGHT_CHUNK`] particles and takes it into the
+    /// reweight at once ([`reweight_chunk`], then [`finish_reweight`](Self::finish_reweight)).
+    #[allow(clippy::type_complexity)] // Five arrays of one set.
+    pub(crate) fn parts_mut(
+        &mut self,
+    ) -> (&mut [f64], &mut [f64], &mut [f64], &mut [f64], &mut [f64]) {
+        (&mut self.x, &mut self.y, &mut self.yaw, &mut self.log_w, &mut self.w)
+    }
+
+    /// The second pass of [`reweight`](Self::reweight), given the first pass's
+    /// [`reweight_chunk`] of every chunk of [`REWEIGHT_CHUNK`] particles, in order.
+    pub(crate) fn finish_reweight(&mut self, parts: &[ChunkWeights]) -> Reweight {
+        let scales = match self.reweight_scales(parts) {
+            Ok(s) => s,
+            Err(fallback) => return fallback,
+        };
+        let chunks = (self.log_w.par_chunks_mut(REWEIGHT_CHUNK))
+            .zip(self.w.par_chunks_mut(REWEIGHT_CHUNK))
+            .enumerate();
+        let squares: Vec<f64> =
+            par::collect(chunks.map(|(k, (lw, w))| scales.scale_chunk(k, lw, w)));
+        scales.reweight(&squares)
+    }
+
+    /// The scalar part of the second pass of a reweight: each chunk's factor and the log
+    /// normaliser, for [`ReweightScales::scale_chunk`]; or, when there is nothing to normalise
+    /// against (every likelihood 0, or one +∞: a model bug), the weights made uniform and the
+    /// reweight's result.
+    pub(crate) fn reweight_scales(
+        &mut self,
+        parts: &[ChunkWeights],
+    ) -> Result<ReweightScales, Reweight> {
+        // Two passes over fixed chunks, the same bits at any thread count. The first added the
+        // log likelihoods and, per chunk, took its maximum m_c and its weights relative to it
+        // and their sum; the second scales each chunk by e^(m_c − max) / Σ and shifts the log
+        // weights by lse = ln Σ e^(v_i). Every sum runs over a chunk, then over the chunks in
+        // order (a serial sum of 5000 terms is a chain of dependent additions).
+        debug_assert_eq!(parts.len(), self.len().div_ceil(REWEIGHT_CHUNK));
+        let max = parts.iter().fold(f64::NEG_INFINITY, |m, c| if c.max > m { c.max } else { m });
         if !max.is_finite() {
             self.set_uniform();
-            return Reweight { log_mean_likelihood: max, uniform_fallback: true, ess: self.ess() };
+            return Err(Reweight {
+                log_mean_likelihood: max,
+                uniform_fallback: true,
+                ess: self.ess(),
+            });
         }
         // e^(m_c − max) per chunk (0 for a chunk of zeros), then Σ = Σ_c e^(m_c − max) Σ_c.
-        let scale: Vec<f64> = parts.iter().map(|&(c, _)| (c - max).exp()).collect();
-        let sum: f64 = parts.iter().zip(&scale).map(|(&(_, s), &f)| s * f).sum();
-        let lse = max + sum.ln();
+        let scale: Vec<f64> = parts.iter().map(|c| (c.max - max).exp()).collect();
+        let sum: f64 = parts.iter().zip(&scale).map(|(c, &f)| c.sum * f).sum();
         let inv = 1.0 / sum;
-        let chunks = (self.log_w.par_chunks_mut(PAR_CHUNK))
-            .zip(self.w.par_chunks_mut(PAR_CHUNK))
-            .zip(scale.par_iter());
-        let squares: Vec<f64> = par::collect(chunks.map(|((lw, w), &f)| {
-            let f = f * inv;
-            let mut sq = 0.0;
-            for (lw, w) in lw.iter_mut().zip(w) {
-                *lw -= lse;
-                *w *= f;
-                sq += *w * *w;
-            }
-            sq
-        }));
-        // Before the update Σ w = 1, so lse = ln Σ w_i p_i.
-        Reweight {
-            log_mean_likelihood: lse,
-            uniform_fallback: false,
-            ess: ess_of(squares.iter().sum()),
-        }
+        Ok(ReweightScales { factors: scale.iter().map(|f| f * inv).collect(), lse: max + sum.ln() })
     }
 
     /// Effective sample size `1 / Σ w_i²`, in [1, N] (0 for an empty set). Σ runs over chunks
     /// of the set, then over the chunks' sums in order: the bits of [`Reweight::ess`].
     pub fn ess(&self) -> f64 {
-        ess_of(self.w.chunks(PAR_CHUNK).map(|c| c.iter().map(|w| w * w).sum::<f64>()).sum())
+        ess_of(self.w.chunks(REWEIGHT_CHUNK).map(|c| c.iter().map(|w| w * w).sum::<f64>()).sum())
     }
 }
 
@@ -265,9 +337,9 @@ mod tests {
 
     #[test]
     fn a_chunk_of_zero_likelihoods_gets_no_weight() {
-        let n = 3 * PAR_CHUNK;
+        let n = 3 * REWEIGHT_CHUNK;
         let ll: Vec<f64> = (0..n)
-            .map(|i| match i / PAR_CHUNK {
+            .map(|i| match i / REWEIGHT_CHUNK {
                 1 => f64::NEG_INFINITY,
                 0 => -((i % 17) as f64),
                 _ => -900.0 - (i % 5) as f64, // e^(-900) of the others: far below the first
@@ -277,21 +349,21 @@ mod tests {
         let r = s.reweight(&ll);
         assert!(!r.uniform_fallback);
         let w = s.weights();
-        assert!(w[PAR_CHUNK..].iter().all(|&v| v == 0.0));
+        assert!(w[REWEIGHT_CHUNK..].iter().all(|&v| v == 0.0));
         assert!((w.iter().sum::<f64>() - 1.0).abs() < 1e-12);
         let lw = s.log_weights();
-        for i in 0..PAR_CHUNK {
+        for i in 0..REWEIGHT_CHUNK {
             assert!((lw[i] - w[i].ln()).abs() < 1e-12, "{i}");
         }
         // The log weights of the far chunk are finite, their weights 0 (underflow).
-        assert!(lw[2 * PAR_CHUNK..].iter().all(|v| v.is_finite() && *v < -800.0));
-        assert!(lw[PAR_CHUNK..2 * PAR_CHUNK].iter().all(|v| *v == f64::NEG_INFINITY));
+        assert!(lw[2 * REWEIGHT_CHUNK..].iter().all(|v| v.is_finite() && *v < -800.0));
+        assert!(lw[REWEIGHT_CHUNK..2 * REWEIGHT_CHUNK].iter().all(|v| *v == f64::NEG_INFINITY));
     }
 
     #[test]
     fn chunked_sums_are_the_same_at_any_thread_count() {
         // 3 chunks and a bit: the weights and the ESS do not depend on how the chunks ran.
-        let n = 3 * PAR_CHUNK + 7;
+        let n = 3 * REWEIGHT_CHUNK + 7;
         let ll: Vec<f64> = (0..n).map(|i| -((i * 7919 % 1000) as f64) / 37.0).collect();
         let run = |threads: usize| {
             let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();

@@ -321,6 +321,10 @@ impl<C: RayCaster + ?Sized> ObservationModel for BeamModel<C> {
         true
     }
 
+    fn condition_reads_poses(&self) -> bool {
+        false
+    }
+
     fn condition<'a>(
         &'a self,
         scan: &'a LaserScan,

@@ -812,6 +812,9 @@ struct TermTable {
 /// `surface_band: auto`: end points within this many `sigma_hit` of a surface count towards the
 /// measured band (the rest hit something the map lacks); the band is at most this wide.
 pub const AUTO_BAND_WINDOW_SIGMAS: f64 = 2.0;
+
+/// Beams per parallel task of the band's look-ups (a few tasks for a scan of hundreds).
+const OBSERVE_CHUNK: usize = 64;
 /// `surface_band: auto` keeps the term tables of a converged and of a not yet converged filter
 /// both only while together they take at most this many bytes (a map of up to 16 M cells, e.g.
 /// 200 × 80 m at 0.05 m); above, the one not in use is dropped and built again when needed
@@ -1008,15 +1011,23 @@ impl LikelihoodField {
         let laser = map_from_base * scan.base_from_laser();
         // Every look-up first, then the choice: a branch on each value looked up would wait
         // for its load, one cache miss after the other.
+        // The laser's sine and cosine once, not per beam (the bits of `transform_point`).
+        let (sin, cos) = laser.yaw.sin_cos();
         let status = scan.status();
-        let mut s: Vec<f64> = (0..scan.len())
-            .filter(|&k| status[k] == BeamStatus::Valid)
-            .map(|k| {
-                let (ex, ey) = scan.endpoint_in_laser(k);
-                let (x, y) = laser.transform_point(ex, ey);
-                self.signed_distance_at(x, y).unwrap_or(f64::NAN)
-            })
-            .collect();
+        let valid: Vec<usize> =
+            (0..scan.len()).filter(|&k| status[k] == BeamStatus::Valid).collect();
+        // In parallel by runs of beams (a filter judges its estimate on its own when it does
+        // not resample; the median below does not depend on the order).
+        let parts: Vec<Vec<f64>> = par::collect(valid.par_chunks(OBSERVE_CHUNK).map(|ks| {
+            ks.iter()
+                .map(|&k| {
+                    let (ex, ey) = scan.endpoint_in_laser(k);
+                    let (x, y) = (laser.x + cos * ex - sin * ey, laser.y + sin * ex + cos * ey);
+                    self.signed_distance_at(x, y).unwrap_or(f64::NAN)
+                })
+                .collect()
+        }));
+        let mut s: Vec<f64> = parts.concat();
         // NaN (off the grid) fails the test.
         s.retain(|v| v.abs() <= window);
         if s.len() < AUTO_BAND_MIN_POINTS {
@@ -1154,6 +1165,10 @@ impl LikelihoodField {
 }
 
 impl ObservationModel for LikelihoodField {
+    fn condition_reads_poses(&self) -> bool {
+        false
+    }
+
     fn condition<'a>(
         &'a self,
         scan: &'a LaserScan,
@@ -1351,6 +1366,11 @@ impl LikelihoodFieldProb {
 }
 
 impl ObservationModel for LikelihoodFieldProb {
+    /// Beam skipping reads the particles.
+    fn condition_reads_poses(&self) -> bool {
+        self.params.skip.do_beamskip
+    }
+
     /// Beam skipping (when `do_beamskip` and `ctx.converged`) decides the beams over
     /// `ctx.poses`, the same beams for every particle.
     fn condition<'a>(

@@ -62,6 +62,15 @@ pub trait ObservationModel: Send + Sync {
         Vec::new()
     }
 
+    /// Whether [`condition`](Self::condition) reads `ctx.poses` (amcl's beam skipping looks at
+    /// the particles to choose its beams). When it does not, the filter conditions before the
+    /// motion step and then moves and weighs each chunk of particles in one pass, and
+    /// `ctx.poses` holds the poses before this update's motion. The default, `true`, is the
+    /// safe answer for a model that does not say.
+    fn condition_reads_poses(&self) -> bool {
+        true
+    }
+
     /// Conditions on one scan and its selected beams (ascending indices; invalid beams and, for
     /// models that do not evaluate them, max-range beams are ignored).
     fn condition<'a>(
@@ -95,6 +104,9 @@ pub trait ObservationModel: Send + Sync {
 impl<M: ObservationModel + ?Sized> ObservationModel for std::sync::Arc<M> {
     fn evaluates_max_range(&self) -> bool {
         (**self).evaluates_max_range()
+    }
+    fn condition_reads_poses(&self) -> bool {
+        (**self).condition_reads_poses()
     }
     fn condition<'a>(
         &'a self,

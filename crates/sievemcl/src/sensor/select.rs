@@ -566,6 +566,12 @@ impl Selector {
         matches!(self, Selector::DistanceFilter(_))
     }
 
+    /// Whether the choice depends on the belief (the distance filter's `poses` and
+    /// `weights`); the others look at the scan only.
+    pub fn reads_belief(&self) -> bool {
+        matches!(self, Selector::DistanceFilter(_))
+    }
+
     /// The beams of `scan` to evaluate, and the ray casts made to choose them. `keep_max_range`:
     /// the model evaluates max-range readings (the beam model), so they pass where the selector
     /// lets them. `poses`/`weights` (the belief, weights normalised or not; empty = uniform) and
