@@ -215,6 +215,10 @@ impl DenseBox {
         let bit = |c: usize| occ[c >> 6] >> (c & 63) & 1 == 1;
         labels.clear();
         labels.resize(self.cells(), u32::MAX);
+        // The stack holds cells with their coordinates (x, y < 256: the box has at most 256
+        // x-y bins), so that a cell's neighbours cost no division.
+        let pack = |cx: i64, cy: i64, t: i64| ((cx << 16) | (cy << 8) | t) as u32;
+        let (yaw_bins, row) = (YAW_BINS, self.ny * YAW_BINS);
         let mut count = 0u32;
         for (wi, &word) in occ.iter().enumerate() {
             let mut word = word;
@@ -226,26 +230,24 @@ impl DenseBox {
                 }
                 labels[start] = count;
                 stack.clear();
-                stack.push(start as u32);
-                while let Some(c) = stack.pop() {
-                    let c = c as i64;
-                    let (cx, cy, t) =
-                        (c / (self.ny * YAW_BINS), c / YAW_BINS % self.ny, c % YAW_BINS);
-                    for dx in -1..=1 {
-                        let nx = cx + dx;
-                        if nx < 0 || nx >= self.nx {
-                            continue;
-                        }
-                        for dy in -1..=1 {
-                            let ny = cy + dy;
-                            if ny < 0 || ny >= self.ny {
-                                continue;
-                            }
-                            for dt in -1..=1 {
-                                let o = self.cell(nx, ny, (t + dt).rem_euclid(YAW_BINS));
+                let s = start as i64;
+                stack.push(pack(s / row, s / yaw_bins % self.ny, s % yaw_bins));
+                while let Some(p) = stack.pop() {
+                    let (cx, cy, t) = ((p >> 16) as i64, (p >> 8 & 0xFF) as i64, (p & 0xFF) as i64);
+                    // The yaw neighbours, wrapping around.
+                    let ts = [
+                        if t == 0 { yaw_bins - 1 } else { t - 1 },
+                        t,
+                        if t + 1 == yaw_bins { 0 } else { t + 1 },
+                    ];
+                    for nx in (cx - 1).max(0)..=(cx + 1).min(self.nx - 1) {
+                        for ny in (cy - 1).max(0)..=(cy + 1).min(self.ny - 1) {
+                            let base = nx * row + ny * yaw_bins;
+                            for &nt in &ts {
+                                let o = (base + nt) as usize;
                                 if bit(o) && labels[o] == u32::MAX {
                                     labels[o] = count;
-                                    stack.push(o as u32);
+                                    stack.push(pack(nx, ny, nt));
                                 }
                             }
                         }

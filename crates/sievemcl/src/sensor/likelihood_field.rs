@@ -813,8 +813,6 @@ struct TermTable {
 /// measured band (the rest hit something the map lacks); the band is at most this wide.
 pub const AUTO_BAND_WINDOW_SIGMAS: f64 = 2.0;
 
-/// Beams per parallel task of the band's look-ups (a few tasks for a scan of hundreds).
-const OBSERVE_CHUNK: usize = 64;
 /// `surface_band: auto` keeps the term tables of a converged and of a not yet converged filter
 /// both only while together they take at most this many bytes (a map of up to 16 M cells, e.g.
 /// 200 × 80 m at 0.05 m); above, the one not in use is dropped and built again when needed
@@ -1011,23 +1009,17 @@ impl LikelihoodField {
         let laser = map_from_base * scan.base_from_laser();
         // Every look-up first, then the choice: a branch on each value looked up would wait
         // for its load, one cache miss after the other.
-        // The laser's sine and cosine once, not per beam (the bits of `transform_point`).
+        // The laser's sine and cosine once, not per beam (the bits of `transform_point`), and
+        // the end points as arrays.
         let (sin, cos) = laser.yaw.sin_cos();
-        let status = scan.status();
-        let valid: Vec<usize> =
-            (0..scan.len()).filter(|&k| status[k] == BeamStatus::Valid).collect();
-        // In parallel by runs of beams (a filter judges its estimate on its own when it does
-        // not resample; the median below does not depend on the order).
-        let parts: Vec<Vec<f64>> = par::collect(valid.par_chunks(OBSERVE_CHUNK).map(|ks| {
-            ks.iter()
-                .map(|&k| {
-                    let (ex, ey) = scan.endpoint_in_laser(k);
-                    let (x, y) = (laser.x + cos * ex - sin * ey, laser.y + sin * ex + cos * ey);
-                    self.signed_distance_at(x, y).unwrap_or(f64::NAN)
-                })
-                .collect()
-        }));
-        let mut s: Vec<f64> = parts.concat();
+        let (ex, ey) = scan.endpoints_in_laser();
+        let mut s: Vec<f64> = Vec::with_capacity(scan.len());
+        for ((&st, &ex), &ey) in scan.status().iter().zip(ex).zip(ey) {
+            if st == BeamStatus::Valid {
+                let (x, y) = (laser.x + cos * ex - sin * ey, laser.y + sin * ex + cos * ey);
+                s.push(self.signed_distance_at(x, y).unwrap_or(f64::NAN));
+            }
+        }
         // NaN (off the grid) fails the test.
         s.retain(|v| v.abs() <= window);
         if s.len() < AUTO_BAND_MIN_POINTS {

@@ -183,6 +183,13 @@ impl LaserScan {
     /// End point of beam `k` in the laser frame [m] (meaningful for valid beams).
     #[inline]
     pub fn endpoint_in_laser(&self, k: usize) -> (f64, f64) {
+        let (x, y) = self.endpoints_in_laser();
+        (x[k], y[k])
+    }
+
+    /// Every beam's [`endpoint_in_laser`](Self::endpoint_in_laser): x and y [m], computed once
+    /// per scan.
+    pub fn endpoints_in_laser(&self) -> (&[f64], &[f64]) {
         let (x, y) = self.endpoints.0.get_or_init(|| {
             // `math::sin_cos_slice`: the bits of `math::sin_cos` on each angle.
             let angles: Vec<f64> = (0..self.len()).map(|k| self.beam_angle(k)).collect();
@@ -193,7 +200,7 @@ impl LaserScan {
             let y = s.iter().enumerate().map(|(k, s)| r(k) * s).collect();
             (x, y)
         });
-        (x[k], y[k])
+        (x, y)
     }
 }
 
