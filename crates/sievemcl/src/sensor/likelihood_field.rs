@@ -812,7 +812,6 @@ struct TermTable {
 /// `surface_band: auto`: end points within this many `sigma_hit` of a surface count towards the
 /// measured band (the rest hit something the map lacks); the band is at most this wide.
 pub const AUTO_BAND_WINDOW_SIGMAS: f64 = 2.0;
-
 /// `surface_band: auto` keeps the term tables of a converged and of a not yet converged filter
 /// both only while together they take at most this many bytes (a map of up to 16 M cells, e.g.
 /// 200 × 80 m at 0.05 m); above, the one not in use is dropped and built again when needed
