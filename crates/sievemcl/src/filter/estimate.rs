@@ -123,9 +123,7 @@ impl FirstSums {
     fn join(parts: &[FirstSums]) -> FirstSums {
         let mut t = FirstSums::EMPTY;
         for p in parts {
-            for (t, v) in t.m.iter_mut().zip(&p.m) {
-                *t += v;
-            }
+            add_sums(&mut t.m, &p.m);
             t.lo = (t.lo.0.min(p.lo.0), t.lo.1.min(p.lo.1));
             t.hi = (t.hi.0.max(p.hi.0), t.hi.1.max(p.hi.1));
         }
@@ -279,6 +277,30 @@ fn add_moments(m: &mut [f64; 6], w: f64, d: [f64; 3]) {
     m[5] += w * d[2] * d[2];
 }
 
+/// The sum of [`add_moments`] over the particles of `range` that `member` takes, about the mean
+/// `(x, y, yaw)`, in order.
+fn centred_moments(
+    set: &ParticleSet,
+    range: std::ops::Range<usize>,
+    (mx, my, myaw): (f64, f64, f64),
+    member: impl Fn(usize) -> bool,
+) -> [f64; 6] {
+    let (x, y, yaw, w) = (set.x(), set.y(), set.yaw(), set.weights());
+    let mut m = [0.0; 6];
+    for i in range.filter(|&i| member(i)) {
+        add_moments(&mut m, w[i], [x[i] - mx, y[i] - my, angle_diff(yaw[i], myaw)]);
+    }
+    m
+}
+
+/// Adds a chunk's sums to the running total `t`, term by term.
+#[inline]
+fn add_sums<const K: usize>(t: &mut [f64; K], v: &[f64; K]) {
+    for (t, v) in t.iter_mut().zip(v) {
+        *t += v;
+    }
+}
+
 /// Statistics from the weighted mean, its yaws' mean resultant length `r`, the summed moments
 /// `m` ([`add_moments`]) and the total weight (> 0).
 fn pose_stats(mean: Pose2, r: f64, m: [f64; 6], total: f64, count: usize) -> PoseStats {
@@ -416,7 +438,6 @@ impl Estimator {
         first: &FirstSums,
         dense: Option<&DenseBox>,
     ) -> (Vec<u64>, PoseStats) {
-        let (x, y, yaw, w) = (set.x(), set.y(), set.yaw(), set.weights());
         let n = set.len();
         let total = first.m[0];
         // NaN-safe: a NaN or zero total counts the particles equally (as `stats`).
@@ -449,11 +470,7 @@ impl Estimator {
                     }
                 }
             }
-            let mut m = [0.0; 6];
-            for i in first..first + k.len() {
-                let wi = w[i];
-                add_moments(&mut m, wi, [x[i] - mx, y[i] - my, angle_diff(yaw[i], mean_yaw)]);
-            }
+            let m = centred_moments(set, first..first + k.len(), (mx, my, mean_yaw), |_| true);
             (occ, m)
         }));
         let mut occupied = dense.map_or_else(Vec::new, |b| vec![0u64; b.words()]);
@@ -462,9 +479,7 @@ impl Estimator {
             for (o, v) in occupied.iter_mut().zip(occ) {
                 *o |= v;
             }
-            for (t, v) in m.iter_mut().zip(pm) {
-                *t += v;
-            }
+            add_sums(&mut m, pm);
         }
         let whole = pose_stats(Pose2::new(mx, my, mean_yaw), r, m, total, n);
         (occupied, whole)
@@ -555,7 +570,7 @@ fn finish(
 ) -> ClusterEstimate {
     let n = set.len();
     let nc = n_clusters as usize;
-    let (x, y, yaw, w) = (set.x(), set.y(), set.yaw(), set.weights());
+    let (x, y, w) = (set.x(), set.y(), set.weights());
     // Per chunk: per cluster Σw, count, Σw·x, Σw·y, Σw·cos, Σw·sin, and its first particle.
     let starts: Vec<usize> = (0..n).step_by(PAR_CHUNK).collect();
     let parts: Vec<(Vec<[f64; 6]>, Vec<usize>)> = par::collect(starts.par_iter().map(|&s0| {
@@ -580,9 +595,7 @@ fn finish(
     let mut firsts = vec![usize::MAX; nc];
     for (pa, pf) in &parts {
         for c in 0..nc {
-            for (t, v) in acc[c].iter_mut().zip(&pa[c]) {
-                *t += v;
-            }
+            add_sums(&mut acc[c], &pa[c]);
             firsts[c] = firsts[c].min(pf[c]);
         }
     }
@@ -600,21 +613,12 @@ fn finish(
         let mean_yaw = ms.atan2(mc);
         let r = mc.hypot(ms);
         let parts: Vec<[f64; 6]> = par::collect(starts.par_iter().map(|&s0| {
-            let mut m = [0.0; 6];
-            for i in s0..(s0 + PAR_CHUNK).min(n) {
-                if cluster_of(i) != best_c {
-                    continue;
-                }
-                let wi = w[i];
-                add_moments(&mut m, wi, [x[i] - mx, y[i] - my, angle_diff(yaw[i], mean_yaw)]);
-            }
-            m
+            let chunk = s0..(s0 + PAR_CHUNK).min(n);
+            centred_moments(set, chunk, (mx, my, mean_yaw), |i| cluster_of(i) == best_c)
         }));
         let mut m = [0.0; 6];
         for pm in &parts {
-            for (t, v) in m.iter_mut().zip(pm) {
-                *t += v;
-            }
+            add_sums(&mut m, pm);
         }
         pose_stats(Pose2::new(mx, my, mean_yaw), r, m, total, a[1] as usize)
     } else {

@@ -68,12 +68,12 @@ impl FitScorer {
         let gy = (-so * dx + co * dy) * inv;
         let (s, c) = (laser.yaw - self.origin.yaw).sin_cos();
         let (mut valid, mut hits) = (0usize, 0usize);
-        for (k, st) in scan.status().iter().enumerate() {
+        let (ex, ey) = scan.endpoints_in_laser();
+        for ((st, &lx), &ly) in scan.status().iter().zip(ex).zip(ey) {
             if *st != BeamStatus::Valid {
                 continue;
             }
             valid += 1;
-            let (lx, ly) = scan.endpoint_in_laser(k);
             let px = gx + (c * lx - s * ly) * inv;
             let py = gy + (s * lx + c * ly) * inv;
             if px >= 0.0 && py >= 0.0 {

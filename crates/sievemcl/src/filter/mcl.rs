@@ -201,6 +201,20 @@ fn injection_probability(log_w_slow: Option<f64>, log_w_fast: Option<f64>) -> f6
     }
 }
 
+/// Step 1 on chunk `c` of the particles (`x`, `y`, `yaw`), with the chunk's own random stream
+/// of this update (`seed`, `epoch`): the same bits wherever and with whatever else it runs.
+fn move_chunk(
+    step: &dyn DynMotionStep,
+    (seed, epoch): (u64, u64),
+    c: usize,
+    x: &mut [f64],
+    y: &mut [f64],
+    yaw: &mut [f64],
+) {
+    let mut rng = stream(seed, epoch, Stage::Motion, c as u64);
+    step.sample_slice(x, y, yaw, &mut rng);
+}
+
 /// Step 7, judging the estimate: what it reads and writes of the filter, apart from the
 /// particles (so that it runs beside the resampling).
 struct Judge<'a> {
@@ -582,18 +596,15 @@ impl Mcl {
         // particles, each chunk is moved and weighed in one pass (the same bits either way).
         let reads_poses = self.selector.reads_belief()
             || self.model.as_ref().is_none_or(|m| m.condition_reads_poses());
-        let (beams, select_rays, parts, model_rays) = if reads_poses {
-            self.propagate(odom);
-            let (beams, select_rays) = self.select(scan)?;
-            let (parts, model_rays) = self.weigh(scan, &beams, None);
-            (beams, select_rays, parts, model_rays)
-        } else {
-            let (beams, select_rays) = self.select(scan)?;
-            let step = self.motion_step(odom);
-            let (parts, model_rays) = self.weigh(scan, &beams, step.as_deref());
-            self.odom_at_update = Some(odom);
-            (beams, select_rays, parts, model_rays)
-        };
+        let mut step = self.motion_step(odom);
+        if reads_poses {
+            if let Some(s) = step.take() {
+                self.propagate(s.as_ref());
+            }
+        }
+        let (beams, select_rays) = self.select(scan)?;
+        let (parts, model_rays) = self.weigh(scan, &beams, step.as_deref());
+        self.odom_at_update = Some(odom);
         // The reweight's second pass runs in the estimate's first (steps 3 and 5 share a loop).
         let (rw, estimate) = match self.particles.reweight_scales(&parts) {
             Ok(scales) => {
@@ -704,30 +715,22 @@ impl Mcl {
         Some(e)
     }
 
-    /// Step 1: every particle through the motion model, from the odometry at the last update to
-    /// `odom` (nothing on the first update after an initialisation, which re-anchors it).
-    fn propagate(&mut self, odom: Pose2) {
+    /// Step 1 on its own: every particle through the motion step `step`.
+    fn propagate(&mut self, step: &dyn DynMotionStep) {
         let (seed, epoch) = (self.params.seed, self.epoch);
-        if let Some(step) = self.motion_step(odom) {
-            let step = step.as_ref();
-            let (x, y, yaw) = self.particles.poses_mut();
-            let job = move || {
-                let chunks = x
-                    .par_chunks_mut(CHUNK)
-                    .zip(y.par_chunks_mut(CHUNK))
-                    .zip(yaw.par_chunks_mut(CHUNK));
-                par::for_each(chunks.enumerate(), |(c, ((x, y), yaw))| {
-                    let mut rng = stream(seed, epoch, Stage::Motion, c as u64);
-                    step.sample_slice(x, y, yaw, &mut rng);
-                })
-            };
-            self.runner.install(job)
-        }
-        self.odom_at_update = Some(odom);
+        let (x, y, yaw) = self.particles.poses_mut();
+        let job = move || {
+            let chunks =
+                x.par_chunks_mut(CHUNK).zip(y.par_chunks_mut(CHUNK)).zip(yaw.par_chunks_mut(CHUNK));
+            par::for_each(chunks.enumerate(), |(c, ((x, y), yaw))| {
+                move_chunk(step, (seed, epoch), c, x, y, yaw)
+            })
+        };
+        self.runner.install(job)
     }
 
     /// The motion step from the odometry at the last update to `odom` (`None` on the first
-    /// update after an initialisation, which moves nothing).
+    /// update after an initialisation, which moves nothing and re-anchors the odometry).
     fn motion_step(&self, odom: Pose2) -> Option<Box<dyn DynMotionStep>> {
         self.odom_at_update.map(|prev| self.motion.condition_dyn(&prev, &odom))
     }
@@ -746,7 +749,7 @@ impl Mcl {
     /// Step 3: the log likelihoods, taken into the reweight's first pass (its per-chunk
     /// results, for [`ParticleSet::reweight_scales`]), and the ray casts made; with `step`,
     /// step 1 as well (the model's conditioning must not read the poses: it sees them before
-    /// the motion). One loop over the chunks moves each chunk (the chunk's stream, as
+    /// the motion). One loop over the chunks moves each chunk ([`move_chunk`], as
     /// [`propagate`](Self::propagate)), weighs it and takes it into the reweight while its
     /// numbers are in cache: the same bits as moving, then weighing, then
     /// [`ParticleSet::reweight`] of all the log likelihoods.
@@ -779,8 +782,7 @@ impl Mcl {
             let parts: Vec<ChunkWeights> =
                 par::collect(chunks.map(|(k, (((x, y), yaw), (log_w, w)))| {
                     if let Some(step) = step {
-                        let mut rng = stream(seed, epoch, Stage::Motion, k as u64);
-                        step.sample_slice(x, y, yaw, &mut rng);
+                        move_chunk(step, (seed, epoch), k, x, y, yaw);
                     }
                     let mut ll = [0.0; CHUNK];
                     let ll = &mut ll[..w.len()];
