@@ -502,6 +502,47 @@ where
     }
 }
 
+/// Read-only data with a private copy for each helper of a team: [`get`](Self::get) on helper
+/// `k` (1 ≤ k < [`AUTO_THREADS_MAX`]) returns its own copy, cloned by that helper the first
+/// time it asks (so its first writes, and the copy, are in that core's cache); everywhere else
+/// the shared original. Every copy is equal to the original, so no result depends on which
+/// one a thread reads.
+///
+/// For small tables that every thread of a team reads all through a loop. On this project's
+/// 2-core VM, two threads reading one 173 KiB table (the likelihood field's on the paper's
+/// world) took 91–98 ns per particle in the model, each reading its own copy 77–79 ns, as
+/// one thread alone (74–78 ns): the cause is not known (the table is never written; the VM
+/// reports 2 MiB of L2 a core).
+pub(crate) struct Replicated<T> {
+    shared: T,
+    copies: Option<Box<[std::sync::OnceLock<T>]>>,
+}
+
+impl<T: Clone + Sync> Replicated<T> {
+    /// `value`, copied for each helper that reads it when `replicate`, shared by all otherwise.
+    pub(crate) fn new(value: T, replicate: bool) -> Self {
+        let copies = replicate.then(|| (1..AUTO_THREADS_MAX).map(|_| Default::default()).collect());
+        Replicated { shared: value, copies }
+    }
+
+    /// This thread's copy (see [`Replicated`]).
+    #[inline]
+    pub(crate) fn get(&self) -> &T {
+        let k = MEMBER.with(|m| m.get());
+        match self.copies.as_deref() {
+            Some(copies) if k > 0 && k <= copies.len() => {
+                copies[k - 1].get_or_init(|| self.shared.clone())
+            }
+            _ => &self.shared,
+        }
+    }
+
+    /// The original.
+    pub(crate) fn shared(&self) -> &T {
+        &self.shared
+    }
+}
+
 /// `threads: 0` takes at most this many threads. An update's loops have 20–400 chunks of 256
 /// particles; spread over more threads, each thread's share no longer pays for waking it.
 pub const AUTO_THREADS_MAX: usize = 8;
@@ -636,6 +677,44 @@ mod tests {
         team.install(|| {
             for_each((0..8usize).into_par_iter(), |_| assert!(is_serial()));
         });
+    }
+
+    #[test]
+    fn each_helper_reads_its_own_equal_copy_of_a_replicated_table() {
+        let table: Vec<u32> = (0..5000).map(|i| i * 7 + 1).collect();
+        let team = Runner::new(3).unwrap();
+        for replicate in [true, false] {
+            let r = Replicated::new(table.clone(), replicate);
+            let shared = r.shared().as_ptr() as usize;
+            // (member, address of the table it read, its sum) for every piece.
+            let seen = Mutex::new(Vec::new());
+            for _ in 0..3 {
+                team.install(|| {
+                    for_each((0..60usize).into_par_iter(), |_| {
+                        let t = r.get();
+                        std::thread::sleep(Duration::from_micros(200));
+                        let sum: u64 = t.iter().map(|&v| v as u64).sum();
+                        lock(&seen).push((MEMBER.with(|m| m.get()), t.as_ptr() as usize, sum));
+                    })
+                });
+            }
+            let seen = seen.into_inner().unwrap();
+            let want: u64 = table.iter().map(|&v| v as u64).sum();
+            assert!(seen.iter().all(|&(_, _, sum)| sum == want));
+            assert!(seen.iter().any(|&(m, _, _)| m > 0), "no helper took a piece");
+            for &(m, addr, _) in &seen {
+                // The caller reads the original; each helper one copy of its own, always the
+                // same one, when replicated.
+                let own = seen.iter().filter(|s| s.0 == m).all(|s| s.1 == addr);
+                assert!(own, "member {m} read two tables");
+                let other = seen.iter().any(|s| s.0 != m && s.1 == addr);
+                assert_eq!(addr == shared, m == 0 || !replicate, "member {m}");
+                assert!(!(replicate && other), "member {m} shares its copy");
+            }
+        }
+        // Outside a team (and on the caller) the original.
+        let r = Replicated::new(table.clone(), true);
+        assert_eq!(r.get().as_ptr(), r.shared().as_ptr());
     }
 
     #[test]

@@ -64,7 +64,7 @@ use crate::map::{
     fill_surface_samples, surface_lattice_step, surface_sample_count, DistanceField, OccupancyGrid,
     SAMPLES_PER_CELL, SURFACE_BEYOND_CAP,
 };
-use crate::par;
+use crate::par::{self, Replicated};
 
 /// How the likelihood field measures the distance `d` of a beam end point to the map's
 /// obstacles (config key `likelihood_field_distance`).
@@ -801,11 +801,20 @@ unsafe fn add_terms(lane: *mut f64, v: std::arch::x86_64::__m256) {
 /// table stays in L2, and the prefetches cost instructions).
 pub const PREFETCH_OVER_L2: usize = 4;
 
+/// A term table of at most 1/`REPLICATE_MAX_L2` of a core's L2 cache is copied for each helper
+/// thread of a filter, made and read by that thread only ([`Replicated`]): a table that small
+/// stays in each core's cache, and no core reads lines another one brought in. Measured on
+/// this project's 2-core VM (`update_lf_5000x60`, the paper's world, a 173 KiB table): the
+/// model's loop on 2 threads took 77–79 ns a particle with copies, 84–98 ns reading one
+/// table, at times when the host made sharing cost (at others both 77–80 ns); one thread
+/// 74–78 ns. A 4.3 MB table (the same world at 0.01 m) gained nothing from copies.
+pub const REPLICATE_MAX_L2: usize = 1;
+
 /// Per-sample combination terms for one `z_max` and one band, cached between scans.
 struct TermTable {
     z_max: f64,
     band: Band,
-    terms: Arc<Vec<f32>>,
+    terms: Arc<Replicated<Vec<f32>>>,
     off_map: f32,
 }
 
@@ -1044,7 +1053,7 @@ impl LikelihoodField {
         lock(&self.tables).len()
     }
 
-    fn terms(&self, z_max: f64, band: Band) -> (Arc<Vec<f32>>, f32) {
+    fn terms(&self, z_max: f64, band: Band) -> (Arc<Replicated<Vec<f32>>>, f32) {
         let mut tables = lock(&self.tables);
         if let Some(t) = tables.iter().find(|t| t.z_max == z_max && t.band == band) {
             return (Arc::clone(&t.terms), t.off_map);
@@ -1058,7 +1067,8 @@ impl LikelihoodField {
         let term = |d: f64| self.combine.term(self.params.likelihood(d, z_max)) as f32;
         let off_map = term(self.params.max_dist);
         // One term per sample, then the off-map term as a sentinel read by off-grid end points.
-        let terms: Arc<Vec<f32>> = Arc::new(self.field.terms(term, band));
+        let replicate = bytes <= crate::mem::l2_cache_bytes() / REPLICATE_MAX_L2;
+        let terms = Arc::new(Replicated::new(self.field.terms(term, band), replicate));
         tables.push(TermTable { z_max, band, terms: Arc::clone(&terms), off_map });
         (terms, off_map)
     }
@@ -1087,7 +1097,8 @@ fn beam_likelihoods(
 /// The likelihood field conditioned on one scan.
 struct FieldConditioned<'a> {
     field: &'a Field,
-    terms: Arc<Vec<f32>>,
+    /// The term table; each helper thread reads its own copy of a small one.
+    terms: Arc<Replicated<Vec<f32>>>,
     /// Whether the kernel prefetches: a table of more than [`PREFETCH_OVER_L2`] L2 caches.
     prefetch: bool,
     endpoints: Endpoints,
@@ -1099,7 +1110,7 @@ struct FieldConditioned<'a> {
 impl ConditionedModel for FieldConditioned<'_> {
     fn log_likelihoods(&self, poses: PoseSlice<'_>, out: &mut [f64]) {
         let (field, combine) = (self.field, self.combine);
-        let terms: &[f32] = &self.terms;
+        let terms: &[f32] = self.terms.get();
         let (w, h) = (field.width as u32, field.height as u32);
         // One index buffer per call (a chunk of particles), none per particle.
         let mut idx = vec![0u32; self.endpoints.ex.len()];
@@ -1142,7 +1153,7 @@ impl LikelihoodField {
             .copied()
             .filter(|&k| k < scan.len() && status[k] == BeamStatus::Valid)
             .collect();
-        let table_bytes = std::mem::size_of_val(terms.as_slice());
+        let table_bytes = std::mem::size_of_val(terms.shared().as_slice());
         FieldConditioned {
             field: &self.field,
             prefetch: table_bytes > PREFETCH_OVER_L2 * crate::mem::l2_cache_bytes(),
