@@ -15,9 +15,13 @@ and is reported as the build time). Peak memory is the process's resident-set hi
 over building the localizer and running it (reset before each side, Linux only).
 
 The two-thread speed-up comes from a one-thread and a two-thread localizer built alike and fed the
-same scans update by update, taking turns to go first (:func:`time_threads`), so that a change in
-the machine's speed (a shared host) falls on both alike: timed one after the other, the two runs of
-20 updates could each catch a different load.
+same scans in turns, :data:`TURN_UPDATES` updates at a time (:func:`time_threads`), so that a
+change in the machine's speed (a shared host) falls on both alike: timed one after the other, the
+two runs of 20 updates could each catch a different load. Within its turn each localizer's updates
+follow each other at once, as when a log is replayed, and its helper threads stay awake between
+them; turns of one update made every two-thread update start with its helper asleep (it sleeps
+after 0.2 ms without work, and the other localizer's update took longer) and pay for waking it.
+``docs/benchmarks/idle_gaps.py`` times updates with pauses between them, as on a robot.
 """
 
 from __future__ import annotations
@@ -227,12 +231,16 @@ def _config(model: str, particles: int, max_beams: int, threads: int, **extra: A
     )
 
 
+#: :func:`time_threads`: each localizer's turn, in updates.
+TURN_UPDATES = 5
+
+
 def time_threads(
     sc: Scenario, model: str, particles: int, max_beams: int, threads: int = 2, **extra: Any
 ) -> tuple[list[float], list[float]]:
     """The ms of each update of a one-thread and a ``threads``-thread localizer, built alike
-    and fed the same scans update by update, taking turns to go first (the first update of
-    each, which builds the tables, is not timed)."""
+    and fed the same scans in turns of :data:`TURN_UPDATES` updates, taking turns to go first
+    (the first update of each, which builds the tables, is not timed)."""
     locs = [
         Localizer(sc.grid, _config(model, particles, max_beams, t, **extra)) for t in (1, threads)
     ]
@@ -240,12 +248,14 @@ def time_threads(
         loc.init_pose(tuple(sc.poses[0]), np.diag([0.05**2, 0.05**2, 0.03**2]))
         loc.update(tuple(sc.poses[0]), sc.scan(0))
     ms: tuple[list[float], list[float]] = ([], [])
-    for k in range(1, len(sc.poses)):
-        scan = sc.scan(k)
-        for j in (0, 1) if k % 2 else (1, 0):
-            t = time.perf_counter()
-            locs[j].update(tuple(sc.poses[k]), scan)
-            ms[j].append((time.perf_counter() - t) * 1e3)
+    for turn, start in enumerate(range(1, len(sc.poses), TURN_UPDATES)):
+        ks = range(start, min(start + TURN_UPDATES, len(sc.poses)))
+        scans = [sc.scan(k) for k in ks]
+        for j in (0, 1) if turn % 2 == 0 else (1, 0):
+            for k, scan in zip(ks, scans, strict=True):
+                t = time.perf_counter()
+                locs[j].update(tuple(sc.poses[k]), scan)
+                ms[j].append((time.perf_counter() - t) * 1e3)
     return ms
 
 
@@ -434,6 +444,7 @@ def format_table(rows: Sequence[Row]) -> str:
 __all__ = [
     "DEFAULT_MAPS",
     "LF_REFERENCE",
+    "TURN_UPDATES",
     "Row",
     "Scenario",
     "Side",
