@@ -90,8 +90,8 @@ pub struct Estimator {
     key: Vec<u64>,
     sin: Vec<f64>,
     cos: Vec<f64>,
-    /// The dense clustering: cells to visit, each cell's component.
-    stack: Vec<u32>,
+    /// The dense clustering: the runs of occupied cells, each cell's component.
+    runs: Runs,
     labels: Vec<u32>,
 }
 
@@ -209,49 +209,68 @@ impl DenseBox {
     /// neighbours, yaw wrapping around, as [`Estimator::clusters`] joins bins) in `labels`
     /// (one a cell, `u32::MAX` where empty), numbered as found scanning the cells in order;
     /// returns how many there are.
-    fn components(&self, occ: &[u64], labels: &mut Vec<u32>, stack: &mut Vec<u32>) -> u32 {
-        let bit = |c: usize| occ[c >> 6] >> (c & 63) & 1 == 1;
-        labels.clear();
-        labels.resize(self.cells(), u32::MAX);
-        // The stack holds cells with their coordinates (x, y < 256: the box has at most 256
-        // x-y bins), so that a cell's neighbours cost no division.
-        let pack = |cx: i64, cy: i64, t: i64| ((cx << 16) | (cy << 8) | t) as u32;
-        let (yaw_bins, row) = (YAW_BINS, self.ny * YAW_BINS);
-        let mut count = 0u32;
-        for (wi, &word) in occ.iter().enumerate() {
-            let mut word = word;
-            while word != 0 {
-                let start = wi * 64 + word.trailing_zeros() as usize;
-                word &= word - 1;
-                if labels[start] != u32::MAX {
-                    continue;
+    ///
+    /// Run by run, not cell by cell: each x-y bin's 36 yaw bins are one mask, split into runs
+    /// of occupied yaw bins (the run through bin 35 and bin 0 is one). Two runs of
+    /// neighbouring x-y bins touch when one, widened by a yaw bin each way, meets the other;
+    /// a union-find joins them. On `sievemcl bench`'s walk the cloud splits into 7-17
+    /// components of ~700 cells in ~240 runs: 11-27 µs an update on one thread, where the flood
+    /// fill of the cells took 39-76 µs (warehouse, willow).
+    fn components(&self, occ: &[u64], labels: &mut Vec<u32>, runs: &mut Runs) -> u32 {
+        let columns = (self.nx * self.ny) as usize;
+        runs.split(occ, columns);
+        let (ny, bins) = (self.ny as usize, YAW_BINS as usize);
+        // Join each run with the touching runs of the x-y bins after its own: (x, y + 1),
+        // (x + 1, y − 1), (x + 1, y), (x + 1, y + 1). Every touching pair meets once.
+        for col in 0..columns {
+            let (cx, cy) = (col / ny, col % ny);
+            for r in runs.of(col) {
+                let wide = widen(runs.mask[r]);
+                // The runs of column `other` that the widened run meets, one look-up each.
+                let mut join = |other: usize| {
+                    let mut meet = wide & runs.column[other];
+                    while meet != 0 {
+                        let t = meet.trailing_zeros() as usize;
+                        let q = runs.first[other] as usize + runs.run_at[other * bins + t] as usize;
+                        union(&mut runs.parent, r as u32, q as u32);
+                        meet &= !runs.mask[q];
+                    }
+                };
+                if cy + 1 < ny {
+                    join(col + 1);
                 }
-                labels[start] = count;
-                stack.clear();
-                let s = start as i64;
-                stack.push(pack(s / row, s / yaw_bins % self.ny, s % yaw_bins));
-                while let Some(p) = stack.pop() {
-                    let (cx, cy, t) = ((p >> 16) as i64, (p >> 8 & 0xFF) as i64, (p & 0xFF) as i64);
-                    // The yaw neighbours, wrapping around.
-                    let ts = [
-                        if t == 0 { yaw_bins - 1 } else { t - 1 },
-                        t,
-                        if t + 1 == yaw_bins { 0 } else { t + 1 },
-                    ];
-                    for nx in (cx - 1).max(0)..=(cx + 1).min(self.nx - 1) {
-                        for ny in (cy - 1).max(0)..=(cy + 1).min(self.ny - 1) {
-                            let base = nx * row + ny * yaw_bins;
-                            for &nt in &ts {
-                                let o = (base + nt) as usize;
-                                if bit(o) && labels[o] == u32::MAX {
-                                    labels[o] = count;
-                                    stack.push(pack(nx, ny, nt));
-                                }
-                            }
-                        }
+                if cx + 1 < self.nx as usize {
+                    let next = col + ny;
+                    if cy > 0 {
+                        join(next - 1);
+                    }
+                    join(next);
+                    if cy + 1 < ny {
+                        join(next + 1);
                     }
                 }
+            }
+        }
+        // Runs are in scan order of their first cells, so a component's number is the rank of
+        // its first run.
+        labels.clear();
+        labels.resize(self.cells(), u32::MAX);
+        let n = runs.mask.len();
+        runs.number.clear();
+        runs.number.resize(n, u32::MAX);
+        let mut count = 0u32;
+        for r in 0..n {
+            let root = find(&mut runs.parent, r as u32) as usize;
+            if runs.number[root] == u32::MAX {
+                runs.number[root] = count;
                 count += 1;
+            }
+            let label = runs.number[root];
+            let base = runs.col[r] as usize * YAW_BINS as usize;
+            let mut m = runs.mask[r];
+            while m != 0 {
+                labels[base + m.trailing_zeros() as usize] = label;
+                m &= m - 1;
             }
         }
         count
@@ -262,6 +281,101 @@ impl DenseBox {
     fn cell_of_key(&self, key: u64) -> usize {
         let (ix, iy, it) = unpack_bin(key);
         self.cell(ix - self.lo.0, iy - self.lo.1, it)
+    }
+}
+
+/// A mask of all [`YAW_BINS`] yaw bins.
+const YAW_MASK: u64 = (1 << YAW_BINS) - 1;
+
+/// The yaw bins of `m` and their neighbours, wrapping around.
+#[inline]
+fn widen(m: u64) -> u64 {
+    let up = (m << 1 | m >> (YAW_BINS - 1)) & YAW_MASK;
+    let down = (m >> 1 | m << (YAW_BINS - 1)) & YAW_MASK;
+    m | up | down
+}
+
+/// Joins the sets of `a` and `b` (the root of the later one goes under the other's).
+fn union(parent: &mut [u32], a: u32, b: u32) {
+    let (ra, rb) = (find(parent, a), find(parent, b));
+    if ra != rb {
+        let (lo, hi) = (ra.min(rb), ra.max(rb));
+        parent[hi as usize] = lo;
+    }
+}
+
+/// Scratch of [`DenseBox::components`]: the runs of occupied yaw bins of a box's x-y bins.
+#[derive(Debug, Clone, Default)]
+struct Runs {
+    /// Per run: its x-y bin (a column of the box, in scan order) and its yaw bins.
+    col: Vec<u32>,
+    mask: Vec<u64>,
+    /// Column `c`'s runs are `first[c]..first[c + 1]`, in the order of their lowest yaw bin.
+    first: Vec<u32>,
+    /// Each column's occupied yaw bins.
+    column: Vec<u64>,
+    /// Per cell (36 a column), the run of its column it is in (counted from the column's
+    /// first), where occupied.
+    run_at: Vec<u8>,
+    parent: Vec<u32>,
+    number: Vec<u32>,
+}
+
+impl Runs {
+    /// The runs of the `columns` columns of `occ` (36 bits a column, in order).
+    fn split(&mut self, occ: &[u64], columns: usize) {
+        self.col.clear();
+        self.mask.clear();
+        self.first.clear();
+        self.column.clear();
+        let bins = YAW_BINS as usize;
+        self.run_at.resize(columns * bins, 0);
+        for col in 0..columns {
+            self.first.push(self.mask.len() as u32);
+            let (w, o) = ((col * bins) >> 6, (col * bins) & 63);
+            let high = if o + bins > 64 { occ[w + 1] << (64 - o) } else { 0 };
+            let m = (occ[w] >> o | high) & YAW_MASK;
+            self.column.push(m);
+            let start = self.mask.len();
+            let mut rest = m;
+            while rest != 0 {
+                // The lowest run: adding its lowest bit carries through it.
+                let low = rest & rest.wrapping_neg();
+                let run = rest & !(rest + low);
+                rest &= !run;
+                self.mark(col, run, (self.mask.len() - start) as u8);
+                self.mask.push(run);
+                self.col.push(col as u32);
+            }
+            // Yaw bins 35 and 0 touch: the last run joins the first (which has the lowest bin).
+            let end = self.mask.len();
+            if end - start > 1 && m & 1 == 1 && m >> (bins - 1) & 1 == 1 {
+                let last = self.mask[end - 1];
+                self.mark(col, last, 0);
+                self.mask[start] |= last;
+                self.mask.pop();
+                self.col.pop();
+            }
+        }
+        self.first.push(self.mask.len() as u32);
+        self.parent.clear();
+        self.parent.extend(0..self.mask.len() as u32);
+    }
+
+    /// Records the yaw bins of `run` as column `col`'s run `k`.
+    #[inline]
+    fn mark(&mut self, col: usize, run: u64, k: u8) {
+        let base = col * YAW_BINS as usize;
+        let mut m = run;
+        while m != 0 {
+            self.run_at[base + m.trailing_zeros() as usize] = k;
+            m &= m - 1;
+        }
+    }
+
+    /// The runs of column `col`.
+    fn of(&self, col: usize) -> std::ops::Range<usize> {
+        self.first[col] as usize..self.first[col + 1] as usize
     }
 }
 
@@ -415,7 +529,7 @@ impl Estimator {
             if let Some(b) = DenseBox::new(first.lo, first.hi) {
                 let (occupied, whole) = self.second_pass(set, first, Some(&b));
                 let mut labels = std::mem::take(&mut self.labels);
-                let count = b.components(&occupied, &mut labels, &mut self.stack);
+                let count = b.components(&occupied, &mut labels, &mut self.runs);
                 let e = if count == 1 {
                     one_cluster(whole)
                 } else {
@@ -871,16 +985,103 @@ mod tests {
         }
     }
 
+    /// The cell-by-cell flood fill that [`DenseBox::components`] replaced: its reference.
+    fn flood_fill(b: &DenseBox, occ: &[u64], labels: &mut Vec<u32>) -> u32 {
+        let mut stack = Vec::new();
+        let stack = &mut stack;
+        let bit = |c: usize| occ[c >> 6] >> (c & 63) & 1 == 1;
+        labels.clear();
+        labels.resize(b.cells(), u32::MAX);
+        // The stack holds cells with their coordinates (x, y < 256: the box has at most 256
+        // x-y bins), so that a cell's neighbours cost no division.
+        let pack = |cx: i64, cy: i64, t: i64| ((cx << 16) | (cy << 8) | t) as u32;
+        let (yaw_bins, row) = (YAW_BINS, b.ny * YAW_BINS);
+        let mut count = 0u32;
+        for (wi, &word) in occ.iter().enumerate() {
+            let mut word = word;
+            while word != 0 {
+                let start = wi * 64 + word.trailing_zeros() as usize;
+                word &= word - 1;
+                if labels[start] != u32::MAX {
+                    continue;
+                }
+                labels[start] = count;
+                stack.clear();
+                let s = start as i64;
+                stack.push(pack(s / row, s / yaw_bins % b.ny, s % yaw_bins));
+                while let Some(p) = stack.pop() {
+                    let (cx, cy, t) = ((p >> 16) as i64, (p >> 8 & 0xFF) as i64, (p & 0xFF) as i64);
+                    // The yaw neighbours, wrapping around.
+                    let ts = [
+                        if t == 0 { yaw_bins - 1 } else { t - 1 },
+                        t,
+                        if t + 1 == yaw_bins { 0 } else { t + 1 },
+                    ];
+                    for nx in (cx - 1).max(0)..=(cx + 1).min(b.nx - 1) {
+                        for ny in (cy - 1).max(0)..=(cy + 1).min(b.ny - 1) {
+                            let base = nx * row + ny * yaw_bins;
+                            for &nt in &ts {
+                                let o = (base + nt) as usize;
+                                if bit(o) && labels[o] == u32::MAX {
+                                    labels[o] = count;
+                                    stack.push(pack(nx, ny, nt));
+                                }
+                            }
+                        }
+                    }
+                }
+                count += 1;
+            }
+        }
+        count
+    }
+
+    #[test]
+    fn the_run_components_are_the_flood_fills() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(5);
+        let (mut runs, mut labels, mut want) = (Runs::default(), Vec::new(), Vec::new());
+        let mut cases = 0;
+        for (nx, ny) in [(1, 1), (1, 7), (7, 1), (2, 3), (5, 5), (16, 16), (3, 85), (256, 1)] {
+            let b = DenseBox::new((-3, 2), (-3 + nx - 1, 2 + ny - 1)).unwrap();
+            for density in [0.0, 0.02, 0.1, 0.3, 0.5, 0.8, 0.97, 1.0] {
+                for _ in 0..6 {
+                    let mut occ = vec![0u64; b.words()];
+                    for c in 0..b.cells() {
+                        if rng.random::<f64>() < density {
+                            occ[c >> 6] |= 1 << (c & 63);
+                        }
+                    }
+                    // Some whole columns, and runs through yaw bins 35 and 0.
+                    for _ in 0..rng.random_range(0..3) {
+                        let col = rng.random_range(0..(nx * ny) as usize) * 36;
+                        let (a, z) = (rng.random_range(0..36), rng.random_range(0..36));
+                        for t in 0..36 {
+                            if t <= a || t >= z {
+                                occ[(col + t) >> 6] |= 1 << ((col + t) & 63);
+                            }
+                        }
+                    }
+                    let n = b.components(&occ, &mut labels, &mut runs);
+                    assert_eq!(n, flood_fill(&b, &occ, &mut want), "{nx}×{ny}, {density}");
+                    assert_eq!(labels, want, "{nx}×{ny}, {density}");
+                    cases += 1;
+                }
+            }
+        }
+        assert_eq!(cases, 8 * 8 * 6);
+    }
+
     #[test]
     fn dense_components_by_hand() {
         let b = DenseBox::new((-1, 4), (1, 5)).unwrap();
         assert_eq!((b.nx, b.ny, b.cells()), (3, 2, 216));
         let key = |ix, iy, it| pack_bin(ix, iy, it);
-        let (mut stack, mut labels) = (Vec::new(), Vec::new());
+        let (mut runs, mut labels) = (Runs::default(), Vec::new());
         let mut count = |keys: &[u64]| {
             let mut occ = vec![0u64; b.words()];
             keys.iter().for_each(|&k| b.mark(&mut occ, k));
-            let n = b.components(&occ, &mut labels, &mut stack);
+            let n = b.components(&occ, &mut labels, &mut runs);
             // Every occupied cell is labelled, every empty one not.
             for c in 0..b.cells() {
                 assert_eq!(occ[c >> 6] >> (c & 63) & 1 == 1, labels[c] != u32::MAX, "cell {c}");
