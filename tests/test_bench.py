@@ -45,13 +45,19 @@ def test_bench_runs_end_to_end(capsys: pytest.CaptureFixture[str]) -> None:
 def test_the_thread_speed_up_comes_from_localizers_updated_in_turns(
     capsys: pytest.CaptureFixture[str],
 ) -> None:
-    from sievemcl.bench import time_threads
+    from sievemcl.bench import PASSES, time_threads, walk
 
     g = synthetic_room()
     sc = make_scenario("room", g, beams=90, updates=6, seed=2)
-    one, two = time_threads(sc, "likelihood_field", 200, 30, 2)
+    one, two = time_threads(sc, "likelihood_field", 200, 30, 2, passes=1)
     # Every update after the first, timed on both sides.
     assert len(one) == len(two) == 6 and min(one + two) > 0
+    one, two = time_threads(sc, "likelihood_field", 200, 30, 2)
+    assert len(one) == len(two) == 6 * PASSES
+    # Back and forth between neighbouring scans, ending where the walk ends.
+    assert walk(4, 3) == [1, 2, 3, 2, 1, 0, 1, 2, 3]
+    w = walk(7)
+    assert w[-1] == 6 and all(abs(a - b) == 1 for a, b in zip(w, w[1:], strict=False))
     # End to end (no peer needed): the table's speed-up column is a number.
     args = ["bench", "--quick", "--no-peer", "--particles", "150", "--beams", "60"]
     assert main([*args, "--lf-particles", "300", "--quiet"]) == 0

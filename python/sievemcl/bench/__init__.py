@@ -11,7 +11,10 @@ the likelihood field, sievemcl's CPU time per beam·particle is printed against 
 figures of the README.
 
 Timings are wall-clock medians over the updates after the first (the first one builds the tables
-and is reported as the build time). Peak memory is the process's resident-set high-water mark
+and is reported as the build time). nav2_amcl goes along the walk once (20 updates of 44-190 ms);
+sievemcl's sides, whose updates take about a millisecond, go along it :data:`PASSES` times, back
+and forth (:func:`walk`), so that their medians span more than the few tens of ms in which a
+shared host can slow down. Peak memory is the process's resident-set high-water mark
 over building the localizer and running it (reset before each side, Linux only).
 
 The two-thread speed-up comes from a one-thread and a two-thread localizer built alike and fed the
@@ -85,6 +88,7 @@ class Side:
     build_s: float = math.nan
     peak_mib: float = math.nan
     cpu_ns_per_beam_particle: float = math.nan
+    #: Position error at the end of the walk's first pass (the peer's only one) [m].
     final_error_m: float = math.nan
     caster: str = ""
     #: CPU time of the observation model alone per beam·particle [ns] (the kernel figure).
@@ -234,13 +238,32 @@ def _config(model: str, particles: int, max_beams: int, threads: int, **extra: A
 #: :func:`time_threads`: each localizer's turn, in updates.
 TURN_UPDATES = 5
 
+#: sievemcl's sides go along the walk this many times, back and forth (odd: they end where the
+#: peer's walk ends).
+PASSES = 5
+
+
+def walk(k: int, passes: int = PASSES) -> list[int]:
+    """The scan indices of ``passes`` passes along a walk of ``k`` scans after scan 0: 1 … k−1,
+    then k−2 … 0, then 1 … k−1, and so on (each step between neighbouring scans)."""
+    there = list(range(1, k))
+    back = list(range(k - 2, -1, -1))
+    return [i for p in range(passes) for i in (there if p % 2 == 0 else back)]
+
 
 def time_threads(
-    sc: Scenario, model: str, particles: int, max_beams: int, threads: int = 2, **extra: Any
+    sc: Scenario,
+    model: str,
+    particles: int,
+    max_beams: int,
+    threads: int = 2,
+    passes: int = PASSES,
+    **extra: Any,
 ) -> tuple[list[float], list[float]]:
     """The ms of each update of a one-thread and a ``threads``-thread localizer, built alike
-    and fed the same scans in turns of :data:`TURN_UPDATES` updates, taking turns to go first
-    (the first update of each, which builds the tables, is not timed)."""
+    and fed the same scans (:func:`walk`, ``passes`` times) in turns of :data:`TURN_UPDATES`
+    updates, taking turns to go first (the first update of each, which builds the tables, is not
+    timed)."""
     locs = [
         Localizer(sc.grid, _config(model, particles, max_beams, t, **extra)) for t in (1, threads)
     ]
@@ -248,8 +271,9 @@ def time_threads(
         loc.init_pose(tuple(sc.poses[0]), np.diag([0.05**2, 0.05**2, 0.03**2]))
         loc.update(tuple(sc.poses[0]), sc.scan(0))
     ms: tuple[list[float], list[float]] = ([], [])
-    for turn, start in enumerate(range(1, len(sc.poses), TURN_UPDATES)):
-        ks = range(start, min(start + TURN_UPDATES, len(sc.poses)))
+    order = walk(len(sc.poses), passes)
+    for turn, start in enumerate(range(0, len(order), TURN_UPDATES)):
+        ks = order[start : start + TURN_UPDATES]
         scans = [sc.scan(k) for k in ks]
         for j in (0, 1) if turn % 2 == 0 else (1, 0):
             for k, scan in zip(ks, scans, strict=True):
@@ -260,10 +284,17 @@ def time_threads(
 
 
 def run_sievemcl(
-    sc: Scenario, model: str, particles: int, max_beams: int, threads: int, **extra: Any
+    sc: Scenario,
+    model: str,
+    particles: int,
+    max_beams: int,
+    threads: int,
+    passes: int = PASSES,
+    **extra: Any,
 ) -> Side:
     """sievemcl's side: default configuration but for the model, the beam count, a fixed
-    particle count, recovery off and updates on every scan."""
+    particle count, recovery off and updates on every scan, along the walk ``passes`` times
+    (:func:`walk`)."""
     cfg = _config(model, particles, max_beams, threads, **extra)
     side = Side(f"sievemcl ({threads} thread{'s' if threads > 1 else ''})")
     measured = _reset_peak()
@@ -274,15 +305,17 @@ def run_sievemcl(
     side.build_s = time.perf_counter() - t0
     cpu = 0.0
     beams = 0
-    for k in range(1, len(sc.poses)):
+    for j, k in enumerate(walk(len(sc.poses), passes)):
         scan = sc.scan(k)
         c0, t = time.process_time(), time.perf_counter()
         est = loc.update(tuple(sc.poses[k]), scan)
         side.ms.append((time.perf_counter() - t) * 1e3)
         cpu += time.process_time() - c0
         beams += est.beams_used
+        if j == len(sc.poses) - 2:
+            # The end of the first pass: the peer's final pose, after as many updates.
+            side.final_error_m = _error(est.pose, sc.poses[k])
     side.cpu_ns_per_beam_particle = cpu * 1e9 / max(1, beams * particles)
-    side.final_error_m = _error(loc.estimate.pose, sc.poses[-1])
     side.peak_mib = _peak_mib() if measured else math.nan
     choice = loc.raycaster_choice
     # The observation model alone, on the final particles and the same beams.
@@ -444,6 +477,7 @@ def format_table(rows: Sequence[Row]) -> str:
 __all__ = [
     "DEFAULT_MAPS",
     "LF_REFERENCE",
+    "PASSES",
     "TURN_UPDATES",
     "Row",
     "Scenario",
@@ -456,4 +490,5 @@ __all__ = [
     "run_sievemcl",
     "synthetic_room",
     "time_threads",
+    "walk",
 ]

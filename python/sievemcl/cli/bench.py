@@ -81,7 +81,13 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p.add_argument("--beams", type=int, default=360, help="beam model max_beams (default 360)")
     p.add_argument("--lf-particles", type=int, default=5000, help="likelihood field (5000)")
     p.add_argument("--lf-beams", type=int, default=60, help="likelihood field max_beams (60)")
-    p.add_argument("--updates", type=int, default=20, help="timed updates per side (20)")
+    p.add_argument(
+        "--updates",
+        type=int,
+        default=20,
+        help="the walk's length: nav2_amcl's timed updates; sievemcl's sides go along it "
+        "5 times, back and forth (20)",
+    )
     p.add_argument("--quick", action="store_true", help="the room only, 5 updates")
     p.add_argument("--no-peer", action="store_true", help="without nav2_amcl")
     p.add_argument("--no-threads", action="store_true", help="without the 2-thread run")
