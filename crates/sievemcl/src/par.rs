@@ -510,7 +510,7 @@ where
 ///
 /// For small tables that every thread of a team reads all through a loop. On this project's
 /// 2-core VM, two threads reading one 173 KiB table (the likelihood field's on the paper's
-/// world) took 91–98 ns per particle in the model, each reading its own copy 77–79 ns, as
+/// world) took 84–98 ns per particle in the model at times, each reading its own copy 77–79 ns, as
 /// one thread alone (74–78 ns): the cause is not known (the table is never written; the VM
 /// reports 2 MiB of L2 a core).
 pub(crate) struct Replicated<T> {
