@@ -852,7 +852,9 @@ pub const AUTO_BAND_HYSTERESIS_CELLS: f64 = 0.125;
 /// Memory per grid cell: `cell_centre` 8 bytes (f32 distance, f32 term); `surface` 24 bytes
 /// (4 sub-cell samples of a u16 signed distance and an f32 term), 40 with `surface_band: auto`
 /// on maps of up to 16 M cells (a second term table: the one for a filter that has not
-/// converged, and the one for a filter that has; [`TWO_TABLES_MAX_BYTES`]).
+/// converged, and the one for a filter that has; [`TWO_TABLES_MAX_BYTES`]). A term table that
+/// fits in a core's L2 is also copied once for each helper thread that reads it
+/// ([`REPLICATE_MAX_L2`]; at most 7 copies of at most the L2's size).
 pub struct LikelihoodField {
     params: LikelihoodFieldParams,
     combine: Combine,
