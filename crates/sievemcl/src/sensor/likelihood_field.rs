@@ -802,7 +802,7 @@ unsafe fn add_terms(lane: *mut f64, v: std::arch::x86_64::__m256) {
 pub const PREFETCH_OVER_L2: usize = 4;
 
 /// A term table of at most 1/`REPLICATE_MAX_L2` of a core's L2 cache is copied for each helper
-/// thread of a filter, made and read by that thread only ([`Replicated`]): a table that small
+/// thread of a filter, made and read by that thread only (`par::Replicated`): a table that small
 /// stays in each core's cache, and no core reads lines another one brought in. Measured on
 /// this project's 2-core VM (`update_lf_5000x60`, the paper's world, a 173 KiB table): the
 /// model's loop on 2 threads took 77–79 ns a particle with copies, 84–98 ns reading one

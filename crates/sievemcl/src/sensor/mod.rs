@@ -59,7 +59,7 @@ pub use entry::{ModelContext, ModelEntry};
 pub use likelihood_field::{
     BeamSkipParams, FieldDistance, LikelihoodField, LikelihoodFieldParams, LikelihoodFieldProb,
     LikelihoodFieldProbParams, SurfaceBand, AUTO_BAND_GAIN, AUTO_BAND_HYSTERESIS_CELLS,
-    AUTO_BAND_MIN_POINTS, AUTO_BAND_WINDOW_SIGMAS, TWO_TABLES_MAX_BYTES,
+    AUTO_BAND_MIN_POINTS, AUTO_BAND_WINDOW_SIGMAS, REPLICATE_MAX_L2, TWO_TABLES_MAX_BYTES,
 };
 pub use model::{weigh, ConditionedModel, ObservationModel, UpdateContext};
 pub use normaliser::{hit_normaliser, short_normaliser, Normaliser, NormaliserTable};
