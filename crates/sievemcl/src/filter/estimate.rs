@@ -162,9 +162,12 @@ fn first_sums(
     f
 }
 
-/// At most this many x-y bins in the set's box for the dense test for one cluster (36 yaw bins
-/// each: 9216 cells, a bit each).
-const DENSE_MAX_XY_BINS: i64 = 256;
+/// At most this many x-y bins in the set's box for the dense clustering (36 yaw bins each:
+/// 36 864 cells, a bit each; 16 m × 16 m at 0.5 m). Beyond, the hash table of
+/// [`Estimator::clusters`]: 150-350 µs at 5000 particles where the dense box, labelled run by
+/// run, takes 10-30 µs. The limit was 256 while the flood fill packed a cell's coordinates in a
+/// byte each.
+const DENSE_MAX_XY_BINS: i64 = 1024;
 
 /// The box of bins a tracking filter's particles occupy, as a dense grid of cells (every yaw
 /// bin): occupied cells are bits, and the set is one cluster when they form one component.
@@ -913,7 +916,7 @@ mod tests {
         for case in 0..60 {
             let n = 50 + case * 37;
             let (mut xs, mut ys, mut ts) = (Vec::new(), Vec::new(), Vec::new());
-            let spread = [0.05, 0.2, 0.5, 1.5][case % 4];
+            let spread = [0.05, 0.2, 0.5, 1.5, 3.0, 3.0][case % 6];
             let modes = 1 + case % 3;
             for i in 0..n {
                 let m = (i % modes) as f64;
@@ -953,8 +956,19 @@ mod tests {
                 several += 1;
             }
         }
-        // Both kinds of set were seen.
+        // Both kinds of set were seen, and boxes of more than 256 x-y bins (the dense box's
+        // limit before it labelled runs) as well as fewer.
         assert!(one >= 10 && several >= 10, "{one} one-cluster sets, {several} others");
+        let xy_bins = |s: &ParticleSet| {
+            let span = |v: &[f64]| {
+                let lo = v.iter().fold(f64::INFINITY, |a, &b| a.min(b));
+                let hi = v.iter().fold(f64::NEG_INFINITY, |a, &b| a.max(b));
+                ((hi / 0.5).floor() - (lo / 0.5).floor() + 1.0) as i64
+            };
+            span(s.x()) * span(s.y())
+        };
+        let wide = assorted_sets().iter().map(xy_bins).filter(|&b| b > 256 && b <= 1024).count();
+        assert!(wide >= 5, "{wide} sets with 257-1024 x-y bins");
     }
 
     /// The reweight's second pass inside the estimate's first gives the bits of the reweight,
@@ -1099,8 +1113,8 @@ mod tests {
         let three = [key(-1, 4, 0), key(-1, 4, 35), key(1, 5, 9), key(0, 4, 10), key(1, 4, 20)];
         assert_eq!(count(&three), 3);
         // The box's limit.
-        assert!(DenseBox::new((0, 0), (15, 15)).is_some());
-        assert!(DenseBox::new((0, 0), (16, 15)).is_none());
+        assert!(DenseBox::new((0, 0), (31, 31)).is_some());
+        assert!(DenseBox::new((0, 0), (32, 31)).is_none());
         assert!(DenseBox::new((i64::MIN, 0), (i64::MAX, 0)).is_none());
     }
 
