@@ -256,19 +256,11 @@ impl DenseBox {
         }
         // Runs are in scan order of their first cells, so a component's number is the rank of
         // its first run.
+        let count = number_sets(&mut runs.parent, &mut runs.number);
         labels.clear();
         labels.resize(self.cells(), u32::MAX);
-        let n = runs.mask.len();
-        runs.number.clear();
-        runs.number.resize(n, u32::MAX);
-        let mut count = 0u32;
-        for r in 0..n {
-            let root = find(&mut runs.parent, r as u32) as usize;
-            if runs.number[root] == u32::MAX {
-                runs.number[root] = count;
-                count += 1;
-            }
-            let label = runs.number[root];
+        for r in 0..runs.mask.len() {
+            let label = runs.number[find(&mut runs.parent, r as u32) as usize];
             let base = runs.col[r] as usize * YAW_BINS as usize;
             let mut m = runs.mask[r];
             while m != 0 {
@@ -296,6 +288,22 @@ fn widen(m: u64) -> u64 {
     let up = (m << 1 | m >> (YAW_BINS - 1)) & YAW_MASK;
     let down = (m >> 1 | m << (YAW_BINS - 1)) & YAW_MASK;
     m | up | down
+}
+
+/// Numbers the sets of the union-find `parent` in the order of their first members:
+/// `number[root]` for each set's root (`u32::MAX` elsewhere); returns how many sets.
+fn number_sets(parent: &mut [u32], number: &mut Vec<u32>) -> u32 {
+    number.clear();
+    number.resize(parent.len(), u32::MAX);
+    let mut count = 0u32;
+    for i in 0..parent.len() {
+        let root = find(parent, i as u32) as usize;
+        if number[root] == u32::MAX {
+            number[root] = count;
+            count += 1;
+        }
+    }
+    count
 }
 
 /// Joins the sets of `a` and `b` (the root of the later one goes under the other's).
@@ -634,27 +642,14 @@ impl Estimator {
                         }
                         let k = pack_bin(ix + dx, iy + dy, (it + dt).rem_euclid(YAW_BINS));
                         if let Some(o) = self.bins.get(k) {
-                            let (ra, rb) =
-                                (find(&mut self.parent, b as u32), find(&mut self.parent, o));
-                            if ra != rb {
-                                self.parent[ra.max(rb) as usize] = ra.min(rb);
-                            }
+                            union(&mut self.parent, b as u32, o);
                         }
                     }
                 }
             }
         }
         // Dense cluster ids, numbered by their smallest bin.
-        self.cluster_of_root.clear();
-        self.cluster_of_root.resize(nb, u32::MAX);
-        let mut n_clusters = 0u32;
-        for b in 0..nb {
-            let r = find(&mut self.parent, b as u32) as usize;
-            if self.cluster_of_root[r] == u32::MAX {
-                self.cluster_of_root[r] = n_clusters;
-                n_clusters += 1;
-            }
-        }
+        let n_clusters = number_sets(&mut self.parent, &mut self.cluster_of_root);
         if n_clusters == 1 {
             // The best cluster is the whole set (a long chain of bins the dense test did not
             // take): the same statistics as there.
