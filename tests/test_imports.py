@@ -206,7 +206,7 @@ def test_the_rust_core_has_no_module_cycle() -> None:
     graph = rust_module_graph(CORE)
     # The walk sees the modules and edges that matter.
     assert "sensor.beam" in graph and "filter.mcl" in graph and "sim.world" in graph
-    assert "sensor.normaliser" in graph["sensor.beam_kernel"]
+    assert "sensor.beam.normaliser" in graph["sensor.beam.kernel"]
     assert "sensor" in graph["filter.mcl"]
     # Files within a module, and the top-level modules among themselves.
     assert cycles(graph) == []

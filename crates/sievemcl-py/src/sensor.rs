@@ -7,11 +7,11 @@ use numpy::{PyArray1, PyArray2, PyArray3, PyReadonlyArray1};
 use pyo3::exceptions::{PyAttributeError, PyRuntimeError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
+use sievemcl::analysis::{learn_beam_model, peak_ratio, CasterSpec, EmOptions, StandaloneModel};
 use sievemcl::config::{ConfigValue, Section};
 use sievemcl::raycast::Caster;
 use sievemcl::sensor::{
-    learn_beam_model, peak_ratio, BeamSelection, BeamStatus, CasterSpec, EmOptions, LaserScan,
-    PoseSlice, SelectionParams, Selector, StandaloneModel,
+    BeamSelection, BeamStatus, LaserScan, PoseSlice, SelectionParams, Selector,
 };
 use sievemcl::{Error, Pose2};
 

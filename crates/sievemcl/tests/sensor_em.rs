@@ -7,11 +7,9 @@ use std::sync::Arc;
 use rand::{Rng, SeedableRng};
 use rand_distr::{Distribution, Normal};
 use rand_xoshiro::Xoshiro256PlusPlus;
+use sievemcl::analysis::{learn_beam_model, peak_ratio, EmOptions};
 use sievemcl::raycast::{ExactCaster, ObstaclePolicy, RayCaster};
-use sievemcl::sensor::{
-    learn_beam_model, peak_ratio, BeamModel, BeamModelParams, BeamSelection, Combine, EmOptions,
-    LaserScan,
-};
+use sievemcl::sensor::{BeamModel, BeamModelParams, BeamSelection, Combine, LaserScan};
 use sievemcl::{OccupancyGrid, Pose2};
 
 /// A 6 m × 5 m room (0.05 m cells), walled, with two interior boxes.

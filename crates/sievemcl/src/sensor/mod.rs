@@ -26,8 +26,8 @@
 //! ([`BeamModelParams`], [`LikelihoodFieldParams`], [`BeamSkipParams`]) with its keys, defaults
 //! and validation.
 //!
-//! Beyond the filter: [`learn_beam_model`] (EM, Probabilistic Robotics table 6.2) and
-//! [`peak_ratio`] (the paper's Fig. 3 peak analysis).
+//! Beyond the filter: [`crate::analysis`] (models by name outside the filter, EM learning of
+//! the beam model, the paper's Fig. 3 peak analysis).
 //!
 //! Constructors validate their parameters and fail with [`Error::Config`](crate::Error) naming
 //! the nav2 key (`z_hit`, `sigma_hit`, `laser_likelihood_max_dist`, `sieve_distance`,
@@ -37,38 +37,32 @@
 //! scan's `range_max`.
 
 mod beam;
-mod beam_kernel;
 mod combine;
-mod em;
 mod entry;
-mod expneg;
 mod keys;
 mod likelihood_field;
 pub mod model;
-mod normaliser;
-mod peaks;
 pub mod registry;
 mod scan;
 mod select;
-pub mod standalone;
 
-pub use beam::{BeamModel, BeamModelParams};
+pub(crate) use beam::short_density;
+pub use beam::{
+    hit_normaliser, short_normaliser, BeamModel, BeamModelParams, Normaliser, NormaliserTable,
+};
 pub use combine::{Combine, CombineParams, CombineRule};
-pub use em::{learn_beam_model, EmOptions, EmResult};
 pub use entry::{ModelContext, ModelEntry};
 pub use likelihood_field::{
     BeamSkipParams, FieldDistance, LikelihoodField, LikelihoodFieldParams, LikelihoodFieldProb,
-    LikelihoodFieldProbParams, SurfaceBand, AUTO_BAND_GAIN, AUTO_BAND_HYSTERESIS_CELLS,
-    AUTO_BAND_MIN_POINTS, AUTO_BAND_WINDOW_SIGMAS, REPLICATE_MAX_L2, TWO_TABLES_MAX_BYTES,
+    LikelihoodFieldProbParams, SurfaceBand, SurfaceDistanceField, AUTO_BAND_GAIN,
+    AUTO_BAND_HYSTERESIS_CELLS, AUTO_BAND_MIN_POINTS, AUTO_BAND_WINDOW_SIGMAS, REPLICATE_MAX_L2,
+    SAMPLES_PER_CELL, TWO_TABLES_MAX_BYTES,
 };
 pub use model::{weigh, ConditionedModel, ObservationModel, UpdateContext};
-pub use normaliser::{hit_normaliser, short_normaliser, Normaliser, NormaliserTable};
-pub use peaks::{peak_ratio, PeakAnalysis};
 pub use scan::{BeamStatus, LaserScan, MIN_RANGE_MAX};
 pub use select::{
     BeamSelection, DistanceFilter, DistanceFilterParams, SelectionParams, Selector, SelectorKind,
 };
-pub use standalone::{CasterSpec, StandaloneModel};
 
 pub use crate::geometry::PoseSlice;
 

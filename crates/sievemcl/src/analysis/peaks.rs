@@ -1,8 +1,8 @@
 //! Likelihood peak analysis (paper section 5, Fig. 3): how dominant the best pose of a scan is.
 
-use super::{BeamSelection, LaserScan, ObservationModel, PoseSlice};
 use crate::error::{Error, Result};
 use crate::geometry::Pose2;
+use crate::sensor::{BeamSelection, LaserScan, ObservationModel, PoseSlice};
 
 /// The result of [`peak_ratio`] for one selection.
 #[derive(Debug, Clone, PartialEq)]

@@ -1,9 +1,9 @@
 //! The beam model's normalisers η_hit(z*) and η_short(z*) (NOTES §2), exactly and tabulated
 //! per scan: what both the model (`beam.rs`) and its kernel (`beam_kernel.rs`) evaluate.
 
-use super::select::std_normal_cdf;
 #[cfg(doc)]
 use super::BeamModelParams;
+use crate::sensor::select::std_normal_cdf;
 
 /// N(d; 0, σ²), the normal density [1/m].
 #[inline]

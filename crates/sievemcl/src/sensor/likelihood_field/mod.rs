@@ -3,7 +3,7 @@
 //!
 //! The distance of an end point to the map's obstacles is measured one of two ways
 //! ([`FieldDistance`], config key `likelihood_field_distance`): to the obstacle *surface*,
-//! signed, sub-cell ([`SurfaceDistanceField`](crate::map::SurfaceDistanceField), ours, the
+//! signed, sub-cell ([`SurfaceDistanceField`](SurfaceDistanceField), ours, the
 //! default), or amcl's and beluga's *cell-centre* distance ([`DistanceField`]), 0 inside
 //! obstacles, for parity.
 //!
@@ -12,7 +12,7 @@
 //!
 //! - `d = max(0, s − front)` in front of the face and `d = max(0, −s − behind)` behind it,
 //!   truncated at `max_dist`; unknown cells follow `unknown_is_obstacle` (an obstacle's edge
-//!   against unknown space is no face when they are not obstacles, see `map/surface.rs`).
+//!   against unknown space is no face when they are not obstacles, see `surface.rs`).
 //!
 //! A grid places a surface only to within its cells, and how depends on how the map was made:
 //! a plan rasterised from geometry marks the cells whose centres are inside, so the surface
@@ -47,7 +47,15 @@
 //! random streams changed), median error 0.065–0.074 m (amcl's field: 0.09–0.13 m), 95th
 //! percentile 0.24–0.28 m (amcl's field: 0.16–0.23 m).
 
+mod surface;
+
 use std::sync::{Arc, Mutex};
+
+use surface::{
+    fill as fill_surface_samples, lattice_step as surface_lattice_step,
+    sample_count as surface_sample_count, BEYOND_CAP as SURFACE_BEYOND_CAP,
+};
+pub use surface::{SurfaceDistanceField, SAMPLES_PER_CELL};
 
 use rayon::prelude::*;
 
@@ -60,10 +68,7 @@ use crate::config::keys_of;
 use crate::config::Section;
 use crate::error::{Error, Result};
 use crate::geometry::{Pose2, PoseSlice};
-use crate::map::{
-    fill_surface_samples, surface_lattice_step, surface_sample_count, DistanceField, OccupancyGrid,
-    SAMPLES_PER_CELL, SURFACE_BEYOND_CAP,
-};
+use crate::map::{DistanceField, OccupancyGrid};
 use crate::par::{self, Replicated};
 
 /// How the likelihood field measures the distance `d` of a beam end point to the map's
@@ -72,7 +77,7 @@ use crate::par::{self, Replicated};
 pub enum FieldDistance {
     /// `surface` (default): `d = |s|` less the surface band ([`SurfaceBand`]), the distance
     /// to the obstacle surface in front of it and the depth behind it, sampled at half the
-    /// cell size ([`SurfaceDistanceField`](crate::map::SurfaceDistanceField): worst-case error
+    /// cell size ([`SurfaceDistanceField`](SurfaceDistanceField): worst-case error
     /// 0.354 × resolution). End points past a wall cost what end points short of it cost.
     #[default]
     Surface,
@@ -1452,7 +1457,7 @@ mod tests {
 
     #[test]
     fn surface_codes_decode_to_the_surface_field() {
-        use crate::map::SurfaceDistanceField;
+        use super::surface::SurfaceDistanceField;
         let mut r = lcg(11);
         let (w, h) = (60, 45);
         let data: Vec<i8> = (0..w * h)

@@ -1,20 +1,26 @@
 //! The beam model: Probabilistic Robotics section 6.3 and table 6.1; paper eqs. 5-11; NOTES §2.
 
+mod kernel;
+mod normaliser;
+
 use std::sync::{Arc, Mutex};
 
-use super::beam_kernel::{Beams, Kernel};
+use kernel::{Beams, Kernel};
+use normaliser::gauss;
+pub(crate) use normaliser::short_density;
+pub use normaliser::{hit_normaliser, short_normaliser, Normaliser, NormaliserTable};
+
 use super::combine::CombineRule;
 use super::combine::{sum_of_cubes, sum_of_logs, weigh_in_blocks};
 use super::entry::ModelEntry;
-use super::expneg::ExpNeg;
 use super::model::{ConditionedModel, ObservationModel, UpdateContext};
-use super::normaliser::{gauss, hit_normaliser, short_density, Normaliser, NormaliserTable};
 use super::select::SelectorKind;
 use super::{BeamStatus, Combine, LaserScan};
 use crate::config::keys_of;
 use crate::config::Section;
 use crate::error::{Error, Result};
 use crate::geometry::{Pose2, PoseSlice};
+use crate::math::ExpNeg;
 use crate::raycast::RayCaster;
 
 fn check_beam(p: &BeamModelParams) -> Result<()> {

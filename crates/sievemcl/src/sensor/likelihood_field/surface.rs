@@ -4,7 +4,7 @@
 //! # What is measured
 //!
 //! A cell is an *obstacle* if it is occupied, or unknown and `unknown_is_obstacle` (the policy of
-//! [`DistanceField`](super::DistanceField) and amcl: by default only occupied cells are
+//! [`DistanceField`](crate::map::DistanceField) and amcl: by default only occupied cells are
 //! obstacles); it is *free* if it is known free. Obstacle space is the union of the closed squares
 //! of the obstacle cells. The **surface** `S` is the set of cell edges between an obstacle cell
 //! and a free cell: the faces of the obstacles that a laser in free space can see.
@@ -79,7 +79,7 @@
 //! cap limits each sweep to the rows within reach, so bands of rows are independent and run in
 //! parallel (rayon). Results are integers until the final square root: identical bits at any
 //! thread count. Bench `field` (48 M cells, 2 m cap): 0.93 s on 2 cores (1.6 s of CPU), against
-//! 2.8 s for the cell-centre transform of [`DistanceField`](super::DistanceField) on one; the
+//! 2.8 s for the cell-centre transform of [`DistanceField`](crate::map::DistanceField) on one; the
 //! likelihood field's default band (2.4 m cap) takes 3.2 s of CPU.
 //!
 //! Grids up to 2²⁴ cells a side and 2³² − 1 samples (1 G cells) are accepted; larger ones are an
@@ -87,9 +87,9 @@
 
 use rayon::prelude::*;
 
-use super::grid::{CellClass, OccupancyGrid};
 use crate::error::{Error, Result};
 use crate::geometry::Pose2;
+use crate::map::{CellClass, OccupancyGrid};
 use crate::par;
 
 /// Samples per cell side (sub-cells of side `resolution / SAMPLES_PER_CELL`).

@@ -34,6 +34,10 @@
 //!   built from its bits. Outside `[-708, 709]` (where `2^k` would not be a normal number) and
 //!   for NaN the result is libm's: within 1 ulp of libm over the tests' 10⁶ arguments.
 
+mod expneg;
+
+pub(crate) use expneg::ExpNeg;
+
 /// `⌊x⌋` as an integer, without the libm `floor` call of baseline x86-64: equal to
 /// `x.floor() as i64` for every `f64`, saturating at the ends and 0 for NaN as `as` does.
 #[inline(always)]

@@ -1,11 +1,10 @@
 //! Learning the beam-model parameters from scans with known poses: expectation maximisation,
 //! Probabilistic Robotics section 6.3.3, table 6.2.
 
-use super::normaliser::{hit_normaliser, short_density};
-use super::{BeamModelParams, BeamStatus, LaserScan};
 use crate::error::{Error, Result};
 use crate::geometry::Pose2;
 use crate::raycast::RayCaster;
+use crate::sensor::{hit_normaliser, short_density, BeamModelParams, BeamStatus, LaserScan};
 
 /// Options of [`learn_beam_model`].
 #[derive(Debug, Clone, Copy, PartialEq)]

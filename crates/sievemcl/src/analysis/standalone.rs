@@ -5,18 +5,17 @@
 
 use std::sync::{Arc, Mutex};
 
-use super::combine::{Combine, CombineParams, CombineRule};
-use super::entry::{ModelContext, ModelEntry};
-use super::model::{weigh, ObservationModel, UpdateContext};
-use super::registry;
-use super::select::{SelectionParams, Selector, SelectorKind};
-use super::LaserScan;
 use crate::config::{nearest, normalise, ConfigValue, KeyInfo, Values};
 use crate::error::{Error, Result};
 use crate::geometry::{Pose2, PoseSlice};
 use crate::map::OccupancyGrid;
 use crate::raycast::{
     Caster, ObstaclePolicy, RayCastConfig, RayCastMethod, RayCastParams, RayCaster,
+};
+use crate::sensor::registry;
+use crate::sensor::{
+    weigh, Combine, CombineParams, CombineRule, LaserScan, ModelContext, ModelEntry,
+    ObservationModel, SelectionParams, Selector, SelectorKind, UpdateContext,
 };
 
 /// The combination rule of a standalone model when none is given: the product of the paper's

@@ -9,8 +9,8 @@
 //! Everything is branch-free except the rare exact η_short (`z <= z* < 64 h`), which sends its
 //! block of four (eight) to the portable code.
 
-use super::expneg::ExpNeg;
 use super::normaliser::{short_normaliser, NormaliserTable};
+use crate::math::ExpNeg;
 
 /// Per-beam constants of one scan (the conditioning phase), as parallel arrays.
 #[derive(Debug, Default)]
