@@ -46,6 +46,8 @@ mod par;
 pub mod raycast;
 pub mod sensor;
 pub mod sim;
+#[cfg(test)]
+mod testing;
 
 pub use error::{Error, Result};
 pub use geometry::Pose2;

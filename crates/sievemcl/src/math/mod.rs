@@ -33,6 +33,10 @@
 //!   `e^r` by its Taylor polynomial to `r¹³` (truncation below `5e-18` relative), times `2^k`
 //!   built from its bits. Outside `[-708, 709]` (where `2^k` would not be a normal number) and
 //!   for NaN the result is libm's: within 1 ulp of libm over the tests' 10⁶ arguments.
+//!
+//! Also the beam model's scalar kernels: [`ExpNeg`] (`expneg.rs`), `exp(−x)` for `x >= 0` from a
+//! 64-entry table, for its per-(beam, particle) loop; and [`std_normal_cdf`], Φ from libm's
+//! `erfc`, for its normalisers and the distance filter.
 
 mod expneg;
 
@@ -429,6 +433,12 @@ unsafe fn exp_avx2(x: &mut [f64]) {
     }
 }
 
+/// Standard normal CDF Φ(x) = erfc(−x/√2)/2, accurate in both tails.
+#[inline]
+pub(crate) fn std_normal_cdf(x: f64) -> f64 {
+    0.5 * libm::erfc(-x * std::f64::consts::FRAC_1_SQRT_2)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -623,5 +633,13 @@ mod tests {
                 assert!(z[i].to_bits() == want[i].to_bits() || (z[i].is_nan() && want[i].is_nan()));
             }
         }
+    }
+
+    #[test]
+    fn normal_cdf_values() {
+        assert!((std_normal_cdf(0.0) - 0.5).abs() < 1e-16);
+        // Φ(1.959963984540054) = 0.975.
+        assert!((std_normal_cdf(1.959963984540054) - 0.975).abs() < 1e-15);
+        assert!(std_normal_cdf(-40.0) >= 0.0 && std_normal_cdf(-40.0) < 1e-300);
     }
 }

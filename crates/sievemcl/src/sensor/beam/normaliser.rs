@@ -3,7 +3,7 @@
 
 #[cfg(doc)]
 use super::BeamModelParams;
-use crate::sensor::select::std_normal_cdf;
+use crate::math::std_normal_cdf;
 
 /// N(d; 0, σ²), the normal density [1/m].
 #[inline]

@@ -1,0 +1,261 @@
+//! The likelihood field's samples and the truncated distance of each: a grid cell's for
+//! `cell_centre` (amcl's field), a sub-cell's signed distance to the obstacle surface for
+//! `surface` (`surface.rs`), stored as a u16 code to which the band is applied when the terms
+//! are made.
+
+use rayon::prelude::*;
+
+use super::band::Band;
+use super::surface::{
+    fill as fill_surface_samples, lattice_step as surface_lattice_step,
+    sample_count as surface_sample_count, BEYOND_CAP as SURFACE_BEYOND_CAP, SAMPLES_PER_CELL,
+};
+use crate::error::{Error, Result};
+use crate::geometry::Pose2;
+use crate::map::{DistanceField, OccupancyGrid};
+use crate::par;
+
+/// How the likelihood field measures the distance `d` of a beam end point to the map's
+/// obstacles (config key `likelihood_field_distance`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum FieldDistance {
+    /// `surface` (default): `d = |s|` less the surface band ([`SurfaceBand`]), the distance
+    /// to the obstacle surface in front of it and the depth behind it, sampled at half the
+    /// cell size ([`SurfaceDistanceField`](super::SurfaceDistanceField): worst-case error
+    /// 0.354 × resolution). End points past a wall cost what end points short of it cost.
+    #[default]
+    Surface,
+    /// `cell_centre`: amcl's and beluga's field, from the end point's cell centre to the
+    /// nearest obstacle cell centre ([`DistanceField`]); 0 anywhere inside an obstacle, so end
+    /// points past a wall surface cost nothing, and a forward-facing scanner pulls the pose
+    /// towards the walls it sees. For parity with amcl.
+    CellCentre,
+}
+
+impl crate::config::NamedEnum for FieldDistance {
+    const VARIANTS: &'static [(Self, &'static [&'static str])] =
+        &[(FieldDistance::Surface, &["surface"]), (FieldDistance::CellCentre, &["cell_centre"])];
+}
+crate::impl_config_enum!(FieldDistance);
+
+/// The magnitude of a surface sample at or beyond the field's cap (the low 15 bits).
+const FAR_CODE: u16 = 0x7FFF;
+/// The bit of a surface code that marks a sample inside an obstacle (`s < 0`).
+const INSIDE_BIT: u16 = 0x8000;
+
+/// How the low 15 bits of a surface sample's u16 code encode `|s|` (the high bit is the
+/// sign, [`INSIDE_BIT`]).
+#[derive(Debug, Clone, Copy)]
+enum SurfaceCode {
+    /// `|s| = √code · lattice_step` exactly (the transform's integer squared distance), used
+    /// when every squared distance below the cap fits below [`FAR_CODE`]: a cap under 45
+    /// cells (2.26 m at 0.05 m; the default band's 2.4 m takes the quantised code there).
+    Exact { lattice_step: f64 },
+    /// `|s| = code · cap / 32767`, rounded: error ≤ `cap / 65534` (37 µm at 2.4 m).
+    Quantised,
+}
+
+/// The truncated distances of a [`Field`], one per sample.
+#[derive(Debug, Clone)]
+enum Distances {
+    /// `min(EDT, max_dist)` per cell [m] (amcl's field), 4 bytes per cell.
+    CellCentre(Vec<f32>),
+    /// The signed distance `s` per sub-cell sample as a u16 code: `min(|s|, cap)` in the low
+    /// 15 bits ([`FAR_CODE`]: the cap), [`INSIDE_BIT`] for `s < 0`; 2 bytes per sample. The
+    /// band is applied when the codes become terms, so one field serves every band.
+    Surface { codes: Vec<u16>, code: SurfaceCode },
+}
+
+/// Sample geometry and the truncated distances shared by the likelihood field models. A sample
+/// is a grid cell (`cell_centre`) or a sub-cell (`surface`); `width`, `height`, `resolution`
+/// are the sample grid's, so the kernel is the same for both.
+#[derive(Debug, Clone)]
+pub(super) struct Field {
+    pub(super) width: usize,
+    pub(super) height: usize,
+    /// Sample spacing [m].
+    pub(super) resolution: f64,
+    /// The map's cell size [m].
+    pub(super) cell: f64,
+    pub(super) origin: Pose2,
+    /// sin and cos of the origin's yaw (once: the band and the diagnostics look up every beam).
+    origin_sin_cos: (f64, f64),
+    dist: Distances,
+    pub(super) max_dist: f64,
+    /// The largest `|s|` coded [m] (`surface`): `max_dist` plus the widest band, so that a
+    /// band never brings a sample beyond the cap below `max_dist`.
+    cap: f64,
+}
+
+impl Field {
+    pub(super) fn new(
+        grid: &OccupancyGrid,
+        max_dist: f64,
+        unknown_is_obstacle: bool,
+        distance: FieldDistance,
+        max_band: f64,
+    ) -> Result<Self> {
+        let (width, height, resolution, dist, cap) = match distance {
+            FieldDistance::CellCentre => {
+                if grid.width() * grid.height() >= u32::MAX as usize {
+                    return Err(Error::map(
+                        "data",
+                        format!(
+                            "a {}×{} grid has too many cells for the likelihood field: at most {}",
+                            grid.width(),
+                            grid.height(),
+                            u32::MAX - 1
+                        ),
+                    ));
+                }
+                let df = DistanceField::new(grid, unknown_is_obstacle);
+                let cap = max_dist as f32;
+                let dist = df.distances().iter().map(|&d| d.min(cap)).collect();
+                let dist = Distances::CellCentre(dist);
+                (grid.width(), grid.height(), grid.resolution(), dist, max_dist)
+            }
+            FieldDistance::Surface => {
+                let n = surface_sample_count(grid)?;
+                let k = SAMPLES_PER_CELL;
+                let lattice_step = surface_lattice_step(grid.resolution());
+                let far = FAR_CODE as f64;
+                let cap = max_dist + max_band;
+                // Squared lattice distances below the cap are integers below (cap / step)²; a
+                // margin of one keeps them off FAR_CODE whatever the rounding of that bound.
+                let code = if (cap / lattice_step).powi(2) < far - 1.0 {
+                    SurfaceCode::Exact { lattice_step }
+                } else {
+                    SurfaceCode::Quantised
+                };
+                let mut codes = vec![0u16; n];
+                fill_surface_samples(grid, unknown_is_obstacle, cap, &mut codes, |d2, inside| {
+                    let sign = if inside { INSIDE_BIT } else { 0 };
+                    sign | match (d2, code) {
+                        (SURFACE_BEYOND_CAP, _) => FAR_CODE,
+                        // d2 < (cap / lattice_step)² < 32766: fits, below FAR_CODE.
+                        (_, SurfaceCode::Exact { .. }) => d2 as u16,
+                        (_, SurfaceCode::Quantised) => {
+                            let d = (d2 as f64).sqrt() * lattice_step;
+                            (d / cap * far).round().min(far) as u16
+                        }
+                    }
+                });
+                (
+                    grid.width() * k,
+                    grid.height() * k,
+                    grid.resolution() / k as f64,
+                    Distances::Surface { codes, code },
+                    cap,
+                )
+            }
+        };
+        Ok(Field {
+            width,
+            height,
+            resolution,
+            cell: grid.resolution(),
+            origin: grid.origin(),
+            origin_sin_cos: grid.origin().yaw.sin_cos(),
+            dist,
+            max_dist,
+            cap,
+        })
+    }
+
+    /// `|s|` [m] of a surface code, at most the cap.
+    #[inline]
+    fn magnitude(&self, c: u16, code: SurfaceCode) -> f64 {
+        let m = c & FAR_CODE;
+        match code {
+            _ if m == FAR_CODE => self.cap,
+            SurfaceCode::Exact { lattice_step } => (m as f64).sqrt() * lattice_step,
+            SurfaceCode::Quantised => m as f64 * (self.cap / FAR_CODE as f64),
+        }
+    }
+
+    /// The distance `d` [m] a surface code stands for under `band`, truncated at `max_dist`.
+    #[inline]
+    fn decode(&self, c: u16, code: SurfaceCode, band: Band) -> f64 {
+        band.apply(self.magnitude(c, code), c & INSIDE_BIT != 0).min(self.max_dist)
+    }
+
+    /// The signed distance `s` [m] of surface sample `i` to the face (negative inside, its
+    /// magnitude at most the cap); `None` for `cell_centre`.
+    #[inline]
+    pub(super) fn signed(&self, i: usize) -> Option<f64> {
+        match &self.dist {
+            Distances::CellCentre(_) => None,
+            Distances::Surface { codes, code } => {
+                let mag = self.magnitude(codes[i], *code);
+                Some(if codes[i] & INSIDE_BIT != 0 { -mag } else { mag })
+            }
+        }
+    }
+
+    #[inline]
+    fn dist(&self, i: usize, band: Band) -> f64 {
+        match &self.dist {
+            Distances::CellCentre(d) => d[i] as f64,
+            Distances::Surface { codes, code } => self.decode(codes[i], *code, band),
+        }
+    }
+
+    /// Whether sample `i` is closer than `limit` [m] to an obstacle under `band` (compared in
+    /// f32 for `cell_centre`, as before the surface field existed).
+    #[inline]
+    pub(super) fn closer_than(&self, i: usize, limit: f64, band: Band) -> bool {
+        match &self.dist {
+            Distances::CellCentre(d) => d[i] < limit as f32,
+            Distances::Surface { codes, code } => self.decode(codes[i], *code, band) < limit,
+        }
+    }
+
+    /// One f32 term per sample, `term(distance)` under `band`, then `term(max_dist)` for
+    /// off-grid end points (the sentinel index `width · height`).
+    pub(super) fn terms(&self, term: impl Fn(f64) -> f32 + Sync, band: Band) -> Vec<f32> {
+        // Sized up front: pushing the sentinel onto a full Vec would double a table that can
+        // take most of a gigabyte.
+        let mut out = Vec::with_capacity(self.width * self.height + 1);
+        crate::mem::advise_huge_pages(&mut out);
+        match &self.dist {
+            Distances::CellCentre(d) => {
+                par::extend(&mut out, d.par_iter().map(|&d| term(d as f64)))
+            }
+            Distances::Surface { codes, code } => {
+                // 65536 distinct codes: tabulate the term once, then look it up.
+                let lut: Vec<f32> =
+                    (0..=u16::MAX).map(|c| term(self.decode(c, *code, band))).collect();
+                par::extend(&mut out, codes.par_iter().map(|&c| lut[c as usize]));
+            }
+        }
+        out.push(term(self.max_dist));
+        out
+    }
+
+    /// Linear sample index of a map-frame point, `None` off the grid.
+    #[inline]
+    pub(super) fn cell_of(&self, x: f64, y: f64) -> Option<usize> {
+        let (s, c) = self.origin_sin_cos;
+        let (dx, dy) = (x - self.origin.x, y - self.origin.y);
+        let gx = (c * dx + s * dy) / self.resolution;
+        let gy = (-s * dx + c * dy) / self.resolution;
+        self.cell_of_grid(gx, gy)
+    }
+
+    #[inline(always)]
+    pub(super) fn cell_of_grid(&self, gx: f64, gy: f64) -> Option<usize> {
+        // `as usize` truncates toward zero = floor for the non-negative values let through; NaN
+        // fails the comparisons and lands off the grid.
+        if gx >= 0.0 && gy >= 0.0 {
+            let (col, row) = (gx as usize, gy as usize);
+            if col < self.width && row < self.height {
+                return Some(row * self.width + col);
+            }
+        }
+        None
+    }
+
+    pub(super) fn dist_at(&self, x: f64, y: f64, band: Band) -> f64 {
+        self.cell_of(x, y).map_or(self.max_dist, |i| self.dist(i, band))
+    }
+}
