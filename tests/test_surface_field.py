@@ -27,7 +27,7 @@ import math
 import numpy as np
 import pytest
 
-from sievemcl import Config, LikelihoodFieldModel, Localizer, sim
+from sievemcl import Config, LikelihoodFieldModel, Localizer, OccupancyGrid, sim
 
 DURATION = 40.0
 SEEDS = tuple(range(1, 6))
@@ -188,3 +188,62 @@ def test_default_field_on_a_map_built_from_range_data(world: str) -> None:
     assert 0.1 * grid.resolution <= band <= 2.0 * grid.resolution, band
     assert err <= centre_err and err <= 0.05, runs
     assert abs(fwd) <= abs(centre_fwd), runs
+
+
+def grown(grid: OccupancyGrid, cells: int) -> OccupancyGrid:
+    """``grid`` with its occupied cells grown by ``cells`` on every side (8-connected), as the
+    occupied bands of a map built from range data straddle the surface."""
+    data = np.asarray(grid.data).copy()
+    occupied = data == 100
+    for _ in range(cells):
+        o = occupied.copy()
+        o[1:, :] |= occupied[:-1, :]
+        o[:-1, :] |= occupied[1:, :]
+        o[:, 1:] |= occupied[:, :-1]
+        o[:, :-1] |= occupied[:, 1:]
+        o[1:, 1:] |= occupied[:-1, :-1]
+        o[1:, :-1] |= occupied[:-1, 1:]
+        o[:-1, 1:] |= occupied[1:, :-1]
+        o[:-1, :-1] |= occupied[1:, 1:]
+        occupied = o
+    data[occupied] = 100
+    return OccupancyGrid(data, resolution=grid.resolution, origin=grid.origin)
+
+
+@functools.cache
+def tracking_on_grown(cells: int) -> tuple[float, float, float]:
+    """The default field tracking in ``paper-static`` on the map grown by ``cells``: the mean
+    position error [m] and the median offset along the heading [m] over 3 seeds × both paths,
+    and the band learnt (the last run's) [m]."""
+    errors, along = [], []
+    band = 0.0
+    for path in PATHS:
+        for seed in (1, 2, 3):
+            log = simulated("paper-static", path, seed)
+            loc = Localizer(grown(log.map, cells), Config())
+            loc.init_pose(tuple(log.true_poses[0]), INIT_COV)
+            est = np.array(
+                [loc.update(tuple(log.odom_poses[i]), log.scan(i)).pose for i in range(len(log))]
+            )
+            truth = np.asarray(log.true_poses)
+            d = est[:, :2] - truth[:, :2]
+            errors.append(np.hypot(d[:, 0], d[:, 1]).mean())
+            along.append(np.median(np.cos(truth[:, 2]) * d[:, 0] + np.sin(truth[:, 2]) * d[:, 1]))
+            band = loc.learnt["likelihood_field_surface_band_m"]
+    return float(np.mean(errors)), float(np.median(along)), band
+
+
+@pytest.mark.parametrize("cells", [0, 1, 2])
+def test_no_lag_along_the_path_on_maps_with_thick_bands(cells: int) -> None:
+    # Issue 24, point 4. A forward-facing scanner sees the walls across its path from one side
+    # only; with every depth inside the band free, the likelihood was flat over the band along
+    # the path and the estimate trailed the truth by half of it: -0.024 and -0.049 m on maps
+    # grown by 1 and 2 cells of 0.05 m (mean errors 0.041, 0.080 m; bands learnt 0.014,
+    # 0.026 m). Measured from a surface at the learnt depth: +0.001..+0.007 m, 0.022-0.024 m,
+    # bands 0.04 and 0.09 m (2026-12-25).
+    error, along, band = tracking_on_grown(cells)
+    res = 0.05
+    assert abs(along) <= 0.3 * res, (error, along, band)
+    assert error <= 0.035, (error, along, band)
+    # The band learnt follows the growth to within a cell.
+    assert abs(band - cells * res) <= res, (error, along, band)

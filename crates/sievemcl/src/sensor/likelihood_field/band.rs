@@ -17,26 +17,41 @@
 //! ([`SurfaceBand`]):
 //!
 //! - `auto` (default): while the filter has not converged (global localization, after a
-//!   reset), `behind = ∞`: an end point inside an obstacle costs nothing, as in amcl's field,
-//!   whose wide basins global localization in a real building needs (with the depth charged,
+//!   reset), an end point inside an obstacle costs nothing, as in amcl's field, whose wide
+//!   basins global localization in a real building needs (with the depth charged,
 //!   `robotdata1` settled in a twin corridor 24 m away in every seed). After each update whose
 //!   estimate has converged, the model takes the median `s` of the scan's valid end points
 //!   within 2 `sigma_hit` of a surface at the estimate (the rest hit what the map lacks),
 //!   `b = clamp(−median, 0, 2 sigma_hit)`, into an exponential average (gain 0.1, the first
-//!   value as it is); the converged filter weighs with `behind = b`, `front = 0` (`b` as it
-//!   was when it last moved by more than an eighth of a cell: each new band builds a term
-//!   table).
-//!   The rasterised rooms of the simulator give `b` ≈ 0.005 m (a tenth of a cell), Wean Hall
-//!   0.05–0.22 m as the robot moves (0.07–0.10 m at the logs' ends, 5 seeds each). The average
-//!   is a property of the map as the scans see it, kept across re-initialisations.
+//!   value as it is), and the converged filter measures every end point from a surface `b`
+//!   behind the face: `d = |s + b|` ([`Band::Depth`]; `b` as it was when it last moved by more
+//!   than an eighth of a cell: each new band builds a term table).
+//!
+//!   The surface is a depth, not a band of depths that all cost nothing. A forward-facing
+//!   scanner sees the walls across its path from one side only, so those walls alone fix the
+//!   pose along the direction of travel. With every depth in `[0, b]` free (the rule until
+//!   2026-12-25) the scan's likelihood was flat over `b` along the path and the estimate
+//!   settled in the middle, trailing the truth by about `b/2`; and the depths measured at a
+//!   trailing estimate were shallower than the surface, so the measured band shrank towards 0
+//!   instead of reaching it. In the simulator's paper worlds with the map's occupied cells
+//!   grown by one and two cells on every side (as the bands of range-built maps straddle the
+//!   surface; `tests/test_surface_field.py`), the flat band trailed by 0.024 and 0.049 m with
+//!   bands learnt at 0.014 and 0.026 m (the growth: 0.05 and 0.10 m); measured from a depth,
+//!   the estimate is within 0.005 m of the truth along the path and the band learnt is 0.04
+//!   and 0.09 m. Walls seen side by side (a corridor's) measure the true depth whatever the
+//!   estimate's error along the path, so the average moves towards it.
+//!
+//!   The rasterised rooms of the simulator give `b` ≈ 0.01 m (a fifth of a cell), Wean Hall
+//!   about 0.12 m (1.2 of its 0.1 m cells). The average is a property of the map as the scans
+//!   see it, kept across re-initialisations.
 //! - `fixed`: `behind = t·h`, `front = t·h/2` with `t = likelihood_field_surface_tolerance`
 //!   cells of size `h`, whatever the filter's state (`t = 0`: the plain surface distance).
 
 /// How the surface field's band is set (config key `likelihood_field_surface_band`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
 pub enum SurfaceBand {
-    /// `auto` (default): inside obstacles free until the filter converges, then the band
-    /// behind the face measured from the scans at the converged estimate
+    /// `auto` (default): inside obstacles free until the filter converges, then the surface at
+    /// the depth behind the face measured from the scans at the converged estimate
     /// ([`ObservationModel::observe_estimate`](crate::sensor::ObservationModel::observe_estimate)).
     #[default]
     Auto,
@@ -51,25 +66,41 @@ impl crate::config::NamedEnum for SurfaceBand {
 }
 crate::impl_config_enum!(SurfaceBand);
 
-/// The band applied to a surface sample's signed distance `s` (module doc): `d = max(0, −s −
-/// behind)` inside an obstacle (0 when `inside_free`), `d = max(0, s − front)` in front.
+/// How a surface sample's signed distance `s` becomes the field's distance `d` (module doc).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub(super) struct Band {
-    pub(super) behind: f64,
-    pub(super) front: f64,
-    pub(super) inside_free: bool,
+pub(super) enum Band {
+    /// `d = max(0, −s − behind)` inside an obstacle and `d = max(0, s − front)` in front: end
+    /// points up to `behind` behind a face or `front` in front of it count as on it
+    /// (`surface_band: fixed`; both 0: the plain distance to the face).
+    Tolerance { behind: f64, front: f64 },
+    /// `d = max(0, s)`: inside an obstacle costs nothing (`surface_band: auto` until the filter
+    /// converges; amcl's field has the same wide basins).
+    InsideFree,
+    /// The surface lies this far [m] behind the face: `d = |s + depth|` (`surface_band: auto`
+    /// once converged).
+    Depth(f64),
 }
 
 impl Band {
-    pub(super) const NONE: Band = Band { behind: 0.0, front: 0.0, inside_free: false };
+    /// The plain distance to the face.
+    pub(super) const NONE: Band = Band::Tolerance { behind: 0.0, front: 0.0 };
 
+    /// `d` for a sample at distance `mag` [m] from the face, `inside` an obstacle or not.
     #[inline]
     pub(super) fn apply(&self, mag: f64, inside: bool) -> f64 {
-        match (inside, self.inside_free) {
-            (true, true) => 0.0,
-            (true, false) => (mag - self.behind).max(0.0),
-            (false, _) => (mag - self.front).max(0.0),
+        match (*self, inside) {
+            (Band::Depth(b), true) => (mag - b).abs(),
+            (Band::Depth(b), false) => mag + b,
+            (Band::InsideFree, true) => 0.0,
+            (Band::InsideFree, false) => mag,
+            (Band::Tolerance { behind, .. }, true) => (mag - behind).max(0.0),
+            (Band::Tolerance { front, .. }, false) => (mag - front).max(0.0),
         }
+    }
+
+    /// Whether inside obstacles is free (the not-yet-converged table of `auto`).
+    pub(super) fn inside_free(&self) -> bool {
+        matches!(self, Band::InsideFree)
     }
 }
 
@@ -97,9 +128,9 @@ pub(super) struct MeasuredBand {
 
 impl Band {
     /// The band of a `surface` field under `surface_band` for a filter that has (`converged`)
-    /// or has not converged: `fixed`, `fixed_behind` [m] behind the face and half as much in
-    /// front; `auto`, inside obstacles free until the filter converges, then the band in use
-    /// behind the face (0 before the first converged scan).
+    /// or has not converged: `fixed`, a tolerance of `fixed_behind` [m] behind the face and
+    /// half as much in front; `auto`, inside obstacles free until the filter converges, then
+    /// the surface at the depth in use (0 before the first converged scan).
     pub(super) fn of(
         surface_band: SurfaceBand,
         fixed_behind: f64,
@@ -108,12 +139,10 @@ impl Band {
     ) -> Band {
         match surface_band {
             SurfaceBand::Fixed => {
-                Band { behind: fixed_behind, front: 0.5 * fixed_behind, inside_free: false }
+                Band::Tolerance { behind: fixed_behind, front: 0.5 * fixed_behind }
             }
-            SurfaceBand::Auto if !converged => Band { behind: 0.0, front: 0.0, inside_free: true },
-            SurfaceBand::Auto => {
-                Band { behind: in_use().unwrap_or(0.0), front: 0.0, inside_free: false }
-            }
+            SurfaceBand::Auto if !converged => Band::InsideFree,
+            SurfaceBand::Auto => Band::Depth(in_use().unwrap_or(0.0)),
         }
     }
 }
@@ -249,6 +278,34 @@ mod tests {
         assert!(ll(&lf, &deep, pose, false) < best - 1.0);
         lf.observe(&deep, pose);
         assert_eq!(lf.measured_band(), None);
+    }
+
+    #[test]
+    fn auto_band_is_a_depth_not_a_range_of_free_depths() {
+        // Once a depth of 0.1 m is measured, the converged field peaks there: end points on
+        // the face (0.1 m short of the surface) cost as much as end points 0.2 m deep (0.1 m
+        // past it), and both more than at the depth. A range of free depths [0, b] made the
+        // face as good as the depth, so the likelihood was flat along a forward-facing
+        // scanner's path and the estimate trailed the truth by about b/2.
+        let params = LikelihoodFieldParams::default();
+        let (grid, deep, pose) = room_and_scan(0.1);
+        let lf = LikelihoodField::new(&grid, params, Combine::PRODUCT).unwrap();
+        for _ in 0..3 {
+            lf.observe(&deep, pose);
+        }
+        let b = lf.band_in_use().unwrap();
+        assert!((b - 0.1).abs() <= 0.0125, "band {b}");
+        let at = |depth: f64| ll(&lf, &room_and_scan(depth).1, pose, true);
+        let (face, surface, past) = (at(0.0), at(b), at(2.0 * b));
+        assert!(surface > face + 1.0 && surface > past + 1.0, "{face} {surface} {past}");
+        // Along the normal of the room's west face (x = 0.5 m, the wall behind it): the
+        // distance is |depth − b|, to within the field's sampling error (0.354 cells).
+        let d = |depth: f64| lf.distance_at(0.5 - depth, 2.0);
+        for (depth, want) in [(0.0, b), (b, 0.0), (2.0 * b, b), (-0.1, b + 0.1)] {
+            assert!((d(depth) - want).abs() <= 0.354 * 0.05, "{depth}: {} vs {want}", d(depth));
+        }
+        // Not converged: every depth inside is free, the face too.
+        assert!((ll(&lf, &room_and_scan(0.0).1, pose, false) - at(b)).abs() < 1.0);
     }
 
     #[test]

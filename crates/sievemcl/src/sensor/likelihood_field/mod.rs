@@ -7,8 +7,9 @@
 //! beluga's *cell-centre* distance ([`DistanceField`](crate::map::DistanceField)), 0 inside
 //! obstacles, for parity.
 //!
-//! **The surface band**, how far behind and in front of a face an end point still counts as on
-//! it (measured from the scans by default), is explained in `band.rs` ([`SurfaceBand`]). The
+//! **The surface band**, how far behind a face the surface lies (measured from the scans by
+//! default) or how far around it an end point still counts as on it, is explained in `band.rs`
+//! ([`SurfaceBand`]). The
 //! samples and their distances are `field.rs`, the per-particle kernel `kernels.rs`, amcl's
 //! `likelihood_field_prob` (beam skipping) `prob.rs`.
 //!
@@ -176,7 +177,7 @@ pub struct LikelihoodField {
     params: LikelihoodFieldParams,
     combine: Combine,
     field: Field,
-    /// At most one table per `band.inside_free`, all for one `z_max`.
+    /// At most one table per `band.inside_free()`, all for one `z_max`.
     tables: Mutex<Vec<TermTable>>,
     /// `surface_band: auto`: the measured band behind the face [m] and the band in use,
     /// `None` before the first converged scan.
@@ -354,7 +355,9 @@ impl LikelihoodField {
         // fit in TWO_TABLES_MAX_BYTES.
         let bytes = (self.field.width * self.field.height + 1) * std::mem::size_of::<f32>();
         let keep_other = 2 * bytes <= self.two_tables_max_bytes;
-        tables.retain(|t| t.z_max == z_max && t.band.inside_free != band.inside_free && keep_other);
+        tables.retain(|t| {
+            t.z_max == z_max && t.band.inside_free() != band.inside_free() && keep_other
+        });
         let term = |d: f64| self.combine.term(self.params.likelihood(d, z_max)) as f32;
         let off_map = term(self.params.max_dist);
         // One term per sample, then the off-map term as a sentinel read by off-grid end points.
