@@ -72,9 +72,15 @@ def test_tracks_a_carmen_log_and_writes_tum(
     csv = out.with_suffix(".csv")
     assert f"per-scan estimates: {csv}" in printed
     lines = csv.read_text().splitlines()
-    assert lines[0] == "time,x,y,yaw,var_x,var_y,var_yaw,converged,particles,fit"
+    assert lines[0] == (
+        "time,x,y,yaw,var_x,var_y,var_yaw,converged,particles,fit,"
+        "hypotheses,alt_x,alt_y,alt_yaw,alt_weight"
+    )
     table = np.genfromtxt(csv, delimiter=",", skip_header=1)
-    assert table.shape == (61, 10)
+    assert table.shape == (61, 15)
+    # One hypothesis, or a second one's weight in [0, 1) and its pose where there is one.
+    assert (table[:, 10] >= 1).all() and ((table[:, 14] >= 0) & (table[:, 14] < 1)).all()
+    assert (np.isnan(table[:, 11]) == (table[:, 10] == 1)).all()
     times, est = read_tum(out)
     np.testing.assert_allclose(table[:, 0], times, atol=1e-6)
     np.testing.assert_allclose(table[:, 1:4], est, atol=1e-6)

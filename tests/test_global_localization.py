@@ -233,3 +233,45 @@ def test_global_set_is_sized_to_the_free_area(shared_file: Callable[[str], Path]
     small = sim.simulate("paper-empty", path="static", duration=0.1).map
     loc = Localizer(small, Config(global_particles_per_m2=1.0))
     assert loc.n_particles == c.max_particles
+
+
+def twin_room() -> sim.World:
+    """paper-empty's 10 m × 7 m room with two equal boxes placed so that a half turn about the
+    room's centre maps the room onto itself: every pose has a twin with the same scans."""
+    walls = sim.World.builtin("paper-empty").objects[0]
+    boxes = [
+        {"type": "rectangle", "center": [c[0], c[1]], "size": [1.0, 0.6], "yaw": 0.4}
+        for c in ((2.6, 2.0), (7.4, 5.0))
+    ]
+    return sim.World("twin-room", [walls, *boxes], interior_point=(5.0, 3.5), home=(1.2, 1.0, 0.0))
+
+
+# A loop along the walls of the twin room, itself mapped onto itself by the half turn.
+TWIN_LOOP = [[1.2, 1.0], [8.8, 1.0], [8.8, 6.0], [1.2, 6.0]]
+
+
+def test_twin_places_stay_two_hypotheses_and_never_converged() -> None:
+    # The scans cannot tell a pose from its twin: resampling must keep both alive, the estimate
+    # must list both, and the filter must not say `converged` (issue 24: never confidently
+    # wrong). Without the hypotheses' floor one twin dies of resampling noise within seconds.
+    world = twin_room()
+
+    def twin(p: np.ndarray) -> np.ndarray:
+        return np.array([10.0 - p[0], 7.0 - p[1], (p[2] + 2 * math.pi) % (2 * math.pi) - math.pi])
+
+    for seed in (1, 2, 3):
+        log = sim.simulate(world, path=TWIN_LOOP, duration=30.0, seed=seed, path_mode="loop")
+        loc = Localizer(log.map, Config(seed=seed))
+        n, both, converged = len(log), 0, 0
+        late = range(n - 100, n)  # the last 10 s
+        for i in range(n):
+            e = loc.update(tuple(log.odom_poses[i]), log.scan(i))
+            converged += e.converged
+            if i in late and len(e.hypotheses) >= 2:
+                t = log.true_poses[i]
+                a, b = (np.array(h.pose) for h in e.hypotheses[:2])
+                near = lambda p, q: np.hypot(*(p[:2] - q[:2])) < 0.5  # noqa: E731
+                hit = (near(a, t) and near(b, twin(t))) or (near(b, t) and near(a, twin(t)))
+                both += hit and min(h.weight for h in e.hypotheses[:2]) > 0.05
+        assert converged <= 0.01 * n, (seed, converged)
+        assert both >= 0.9 * len(late), (seed, both)

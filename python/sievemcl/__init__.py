@@ -17,7 +17,7 @@ from sievemcl.errors import (
     SievemclError,
     WorldError,
 )
-from sievemcl.localizer import Estimate, Localizer, kld_sample_bound
+from sievemcl.localizer import Estimate, Hypothesis, Localizer, kld_sample_bound
 from sievemcl.maps import OccupancyGrid
 from sievemcl.models import (
     BeamModel,
@@ -40,6 +40,7 @@ __all__ = [
     "Config",
     "ConfigError",
     "Estimate",
+    "Hypothesis",
     "LaserScan",
     "LikelihoodFieldModel",
     "LikelihoodFieldProbModel",

@@ -1,4 +1,5 @@
-"""The localizer: :class:`Localizer`, :class:`Estimate` and :func:`kld_sample_bound`.
+"""The localizer: :class:`Localizer`, :class:`Estimate` (with its :class:`Hypothesis` list)
+and :func:`kld_sample_bound`.
 
 ``Localizer(grid, config)`` runs Monte Carlo localization (amcl's update cycle with sievemcl's
 observation models and beam selectors) in the Rust core; ``update`` releases the GIL.
@@ -10,6 +11,7 @@ from sievemcl import _core
 
 Localizer = _core.Localizer
 Estimate = _core.Estimate
+Hypothesis = _core.Hypothesis
 kld_sample_bound = _core.kld_sample_bound
 
-__all__ = ["Estimate", "Localizer", "kld_sample_bound"]
+__all__ = ["Estimate", "Hypothesis", "Localizer", "kld_sample_bound"]

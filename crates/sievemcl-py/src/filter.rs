@@ -248,6 +248,42 @@ fn cov_array<'py>(py: Python<'py>, c: &[[f64; 3]; 3]) -> Bound<'py, PyArray2<f64
     PyArray2::from_vec2(py, &v).unwrap_or_else(|_| PyArray2::zeros(py, [3, 3], false))
 }
 
+/// One distinct hypothesis of the particle set (a mode of the belief): its mean pose,
+/// covariance, share of the weight and particle count.
+#[pyclass(name = "Hypothesis", module = "sievemcl._core", frozen)]
+pub struct PyHypothesis {
+    inner: sievemcl::filter::PoseStats,
+}
+
+#[pymethods]
+impl PyHypothesis {
+    /// Weighted mean (x [m], y [m], yaw [rad]) of its particles, in the map frame.
+    #[getter]
+    fn pose(&self) -> (f64, f64, f64) {
+        let p = self.inner.mean;
+        (p.x, p.y, p.yaw)
+    }
+    /// (3, 3) float64 covariance of its particles (x, y [m]; yaw [rad], circular).
+    #[getter]
+    fn covariance<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        cov_array(py, &self.inner.covariance)
+    }
+    /// Its share of the weight, in [0, 1].
+    #[getter]
+    fn weight(&self) -> f64 {
+        self.inner.weight
+    }
+    /// Its number of particles.
+    #[getter]
+    fn n_particles(&self) -> usize {
+        self.inner.count
+    }
+    fn __repr__(&self) -> String {
+        let (p, w) = (self.inner.mean, self.inner.weight);
+        format!("Hypothesis(pose=({:.4}, {:.4}, {:.4}), weight={w:.4})", p.x, p.y, p.yaw)
+    }
+}
+
 #[pymethods]
 impl PyEstimate {
     /// Mean (x [m], y [m], yaw [rad]) of the highest-weight cluster, in the map frame.
@@ -321,6 +357,13 @@ impl PyEstimate {
     #[getter]
     fn cluster_weight(&self) -> f64 {
         self.inner.cluster_weight
+    }
+    /// The distinct hypotheses (modes more than 1 m apart), heaviest first, at most four:
+    /// more than one while the scans cannot tell places apart.
+    #[getter]
+    fn hypotheses(&self) -> Vec<PyHypothesis> {
+        let h = self.inner.hypotheses;
+        h.as_slice().iter().map(|&inner| PyHypothesis { inner }).collect()
     }
     /// Histogram bins counted by KLD-sampling (0 without KLD resampling).
     #[getter]
@@ -553,6 +596,7 @@ fn kld_sample_bound(bins: usize, err: f64, z: f64) -> PyResult<usize> {
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyConfig>()?;
     m.add_class::<PyEstimate>()?;
+    m.add_class::<PyHypothesis>()?;
     m.add_class::<PyLocalizer>()?;
     m.add_function(wrap_pyfunction!(kld_sample_bound, m)?)?;
     Ok(())

@@ -172,8 +172,14 @@ fn resampling(c: &mut Criterion) {
         g.bench_function(name, |b| {
             b.iter(|| {
                 set.clone_from(&template);
-                let o =
-                    r.resample(&mut set, &params, inject, |_| Pose2::new(1.0, 1.0, 0.0), &mut rng);
+                let o = r.resample(
+                    &mut set,
+                    &params,
+                    inject,
+                    |_| Pose2::new(1.0, 1.0, 0.0),
+                    None,
+                    &mut rng,
+                );
                 black_box(o)
             })
         });

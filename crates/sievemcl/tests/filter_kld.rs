@@ -37,13 +37,13 @@ fn resampler_count_follows_the_bound() {
     let mut r = Resampler::new();
     let mut rng = sievemcl::filter::rng::stream(1, 1, sievemcl::filter::rng::Stage::Resample, 0);
     let mut set = ParticleSet::from_poses(&x, &y, &yaw);
-    let o = r.resample(&mut set, &params, 0.0, |_| Pose2::IDENTITY, &mut rng);
+    let o = r.resample(&mut set, &params, 0.0, |_| Pose2::IDENTITY, None, &mut rng);
     assert!(o.bins > 380 && o.bins <= 400, "{o:?}");
     assert_eq!(o.n_particles, kld_sample_bound(o.bins, 0.05, 3.0).unwrap());
     assert_eq!(set.len(), o.n_particles);
     // Capped at max_particles.
     let capped = ResampleParams { max_particles: 1000, ..params };
     let mut set = ParticleSet::from_poses(&x, &y, &yaw);
-    let o = r.resample(&mut set, &capped, 0.0, |_| Pose2::IDENTITY, &mut rng);
+    let o = r.resample(&mut set, &capped, 0.0, |_| Pose2::IDENTITY, None, &mut rng);
     assert_eq!(o.n_particles, 1000);
 }

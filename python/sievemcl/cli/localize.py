@@ -219,6 +219,7 @@ def run(args: argparse.Namespace) -> int:
             score=colour,
             converged=res.converged,
             truth=res.truth,
+            alternative=res.alternative,
             title=f"sievemcl localize: {'/'.join(Path(args.log).parts[-2:])}",
         )
     n = len(res.times)

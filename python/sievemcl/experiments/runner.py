@@ -23,7 +23,10 @@ from sievemcl.files import write_text
 from sievemcl.localizer import Estimate, Localizer
 
 #: The header line of :meth:`RunResult.write_csv`.
-CSV_HEADER = "time,x,y,yaw,var_x,var_y,var_yaw,converged,particles,fit"
+CSV_HEADER = (
+    "time,x,y,yaw,var_x,var_y,var_yaw,converged,particles,fit,"
+    "hypotheses,alt_x,alt_y,alt_yaw,alt_weight"
+)
 
 
 @dataclass
@@ -58,6 +61,12 @@ class RunResult:
     #: at each update (a ray cast each for the beam model, a field lookup each for the
     #: likelihood field): the computation metric of a model that casts no rays.
     beam_evaluations: int = 0
+    #: Distinct hypotheses of the estimate (:attr:`sievemcl.Estimate.hypotheses`) after each
+    #: update call, (T,).
+    n_hypotheses: npt.NDArray[np.int64] = field(default_factory=lambda: np.zeros(0, np.int64))
+    #: The second hypothesis after each update call: x [m], y [m], yaw [rad] and its weight,
+    #: (T, 4); NaN and weight 0 where there is one hypothesis.
+    alternative: npt.NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 4)))
 
     @property
     def translation_errors(self) -> npt.NDArray[np.float64]:
@@ -95,9 +104,11 @@ class RunResult:
         }
 
     def write_csv(self, path: str | os.PathLike[str]) -> Path:
-        """Writes one row per scan (``time,x,y,yaw,var_x,var_y,var_yaw,converged,particles,fit``:
-        [s], [m], [m], [rad], the estimate's covariance diagonal [m², m², rad²], 0/1, the particle
-        count, the scan fit or ``nan``) under a header line, atomically; returns the path.
+        """Writes one row per scan (:data:`CSV_HEADER`: ``time,x,y,yaw`` [s], [m], [m], [rad],
+        ``var_x,var_y,var_yaw`` the estimate's covariance diagonal [m², m², rad²], ``converged``
+        0/1, ``particles``, ``fit`` or ``nan``, ``hypotheses`` the number of distinct
+        hypotheses, and ``alt_x,alt_y,alt_yaw,alt_weight`` the second one's pose and weight,
+        ``nan`` and 0 where there is none) under a header line, atomically; returns the path.
 
         The time is written in the shortest form that reads back as the same float64 (epoch
         stamps keep their last bit, as a TUM file's 9 decimals keep them); x, y and yaw with 9
@@ -106,16 +117,21 @@ class RunResult:
         decimals.
         """
         p = Path(path)
+        n = len(self.times)
+        hyp = self.n_hypotheses if len(self.n_hypotheses) == n else np.ones(n, np.int64)
+        alt = self.alternative if len(self.alternative) == n else np.full((n, 4), np.nan)
         rows = [
             f"{float(t)!r},{x:.9f},{y:.9f},{a:.9f},{vx:.9g},{vy:.9g},{va:.9g},"
-            f"{int(k)},{int(m)},{f:.4f}"
-            for t, (x, y, a), (vx, vy, va), k, m, f in zip(
+            f"{int(k)},{int(m)},{f:.4f},{int(h)},{ax:.9f},{ay:.9f},{aa:.9f},{aw:.6g}"
+            for t, (x, y, a), (vx, vy, va), k, m, f, h, (ax, ay, aa, aw) in zip(
                 self.times,
                 self.estimates,
                 self.covariance_diag,
                 self.converged,
                 self.n_particles,
                 self.fit,
+                hyp,
+                alt,
                 strict=True,
             )
         ]
@@ -165,6 +181,9 @@ def run_log(
     cov = np.empty((n, 3))
     n_particles = np.empty(n, dtype=np.int64)
     fit = np.empty(n)
+    n_hyp = np.empty(n, dtype=np.int64)
+    alt = np.full((n, 4), np.nan)
+    alt[:, 3] = 0.0
     odom = np.asarray(log.odom_poses, dtype=np.float64)
     hooks = 0.0
     evaluations = 0
@@ -178,6 +197,11 @@ def run_log(
         cov[i] = np.diagonal(est.covariance)
         n_particles[i] = est.n_particles
         fit[i] = est.fit
+        hyps = est.hypotheses
+        n_hyp[i] = len(hyps)
+        if len(hyps) > 1:
+            alt[i, :3] = hyps[1].pose
+            alt[i, 3] = hyps[1].weight
         if est.updated:
             evaluations += est.beams_used * est.n_particles
         if on_scan is not None:
@@ -199,6 +223,8 @@ def run_log(
         n_particles=n_particles,
         fit=fit,
         beam_evaluations=evaluations,
+        n_hypotheses=n_hyp,
+        alternative=alt,
     )
 
 

@@ -42,6 +42,7 @@ UNKNOWN_RGB = (200, 200, 200)
 _CONVERGED = "tab:blue"
 _NOT_CONVERGED = "tab:red"
 _TRUTH = "tab:green"
+_ALTERNATIVE = "tab:orange"
 
 
 def _matplotlib() -> Any:
@@ -249,6 +250,7 @@ def plot_run(
     score_label: str = "fit score",
     converged: npt.ArrayLike | None = None,
     truth: npt.ArrayLike | None = None,
+    alternative: npt.ArrayLike | None = None,
     title: str | None = None,
     crop: bool = True,
     width: float = 8.0,
@@ -263,6 +265,9 @@ def plot_run(
     ``converged`` ((N,) bool: blue converged, red not), else drawn in one colour. ``truth``:
     (M, 3) ground-truth poses in the map frame, NaN rows where there is none (drawn as gaps;
     all NaN, as in a log without truth, draws none and puts none in the legend).
+    ``alternative``: (N, 4) the second hypothesis per scan, ``[x, y, yaw, weight]``
+    (:attr:`sievemcl.experiments.RunResult.alternative`): drawn as crosses where its weight
+    is at least 1 % (where the filter is unsure between two places).
     ``crop``: limit the view to the map's known cells and the trajectories (else the whole
     grid). ``width`` [inch] and ``dpi`` size the picture.
     """
@@ -335,6 +340,25 @@ def plot_run(
     else:
         ax.add_collection(LineCollection(segs, colors=_CONVERGED, linewidths=1.8, zorder=3))
         handles.append(Line2D([], [], color=_CONVERGED, lw=1.8, label="estimate"))
+    if alternative is not None:
+        alt = np.asarray(alternative, dtype=np.float64).reshape(-1, 4)
+        if alt.shape[0] != est.shape[0]:
+            raise ValueError(f"alternative: expected shape ({est.shape[0]}, 4), got {alt.shape}")
+        seen = alt[(alt[:, 3] >= 0.01) & np.isfinite(alt[:, :2]).all(axis=1)]
+        if seen.size:
+            ax.scatter(
+                seen[:, 0], seen[:, 1], s=9, marker="x", color=_ALTERNATIVE, lw=0.8, zorder=4
+            )
+            handles.append(
+                Line2D(
+                    [],
+                    [],
+                    color=_ALTERNATIVE,
+                    marker="x",
+                    ls="none",
+                    label=f"second hypothesis, ≥ 1 % ({len(seen)} scans)",
+                )
+            )
     _start_end(ax, est, handles)
     _frame(ax, view)
     _scale_bar(ax, view)

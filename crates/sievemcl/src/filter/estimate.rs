@@ -4,6 +4,7 @@
 use rayon::prelude::*;
 
 use super::kld::{bin_key, pack_bin, unpack_bin, BinTable, YAW_BINS};
+use super::modes::{group_clusters, Hypotheses, MAX_HYPOTHESES, NO_MODE};
 use super::particles::{ParticleSet, Reweight, ReweightScales, REWEIGHT_CHUNK};
 use crate::geometry::{angle_diff, Pose2};
 use crate::par;
@@ -25,11 +26,11 @@ pub const CONVERGED_MAX_STDDEV: f64 = 0.5;
 /// scan). At the right pose the fit is above 0.6 on 99 % of the Wean Hall scans and 99.9 % of
 /// the simulator's, whose rooms hold unmapped obstacles.
 pub const CONVERGED_MIN_FIT: f64 = 0.6;
-/// ... and no distinct alternative ([`ClusterEstimate::alternative`]) with at least this share of
-/// the weight [-] fits the scan better than the estimate. The observation model's weights and
-/// the fit are two views of the same scan; when they disagree about which hypothesis explains
-/// it, the filter is not sure. 1 % is the weight below which an alternative is a few dozen
-/// particles, about to be resampled away.
+/// ... and no distinct hypothesis ([`ClusterEstimate::alternative`], the second of
+/// [`ClusterEstimate::hypotheses`]) holds this share of the weight [-] or more. Resampling keeps
+/// a hypothesis alive until the scans have judged it (`filter::modes`): while two places explain
+/// the scans, the filter says so instead of picking one. 1 % says the filter's own posterior
+/// puts at most one chance in a hundred on a place more than 1 m away.
 pub const CONVERGED_MAX_RIVAL_WEIGHT: f64 = 0.01;
 
 /// Weighted statistics of a set of particles.
@@ -71,11 +72,14 @@ pub struct ClusterEstimate {
     pub all: PoseStats,
     /// Number of clusters.
     pub n_clusters: usize,
-    /// The highest-weight cluster whose mean is more than [`ALTERNATIVE_MIN_DISTANCE`] from the
-    /// best cluster's, if any.
+    /// The heaviest distinct hypothesis after the first (`hypotheses`' second), if any.
     pub alternative: Option<Alternative>,
-    /// Whether the filter has converged: see [`CONVERGED_MIN_CLUSTER_WEIGHT`] and
-    /// [`CONVERGED_MAX_STDDEV`].
+    /// The distinct hypotheses (`filter::modes`): the clusters within
+    /// [`ALTERNATIVE_MIN_DISTANCE`] of a heavier one joined, heaviest first, each with its
+    /// statistics.
+    pub hypotheses: Hypotheses,
+    /// Whether the filter has converged: see [`CONVERGED_MIN_CLUSTER_WEIGHT`],
+    /// [`CONVERGED_MAX_STDDEV`] and [`CONVERGED_MAX_RIVAL_WEIGHT`].
     pub converged: bool,
 }
 
@@ -93,6 +97,9 @@ pub struct Estimator {
     /// The dense clustering: the runs of occupied cells, each cell's component.
     runs: Runs,
     labels: Vec<u32>,
+    /// Each particle's hypothesis in the last estimate ([`NO_MODE`] outside every one); empty
+    /// when the set was one cluster.
+    modes: Vec<u8>,
 }
 
 /// Particles per parallel task of the per-particle pass (any size gives the same result).
@@ -446,6 +453,7 @@ fn one_cluster(whole: PoseStats) -> ClusterEstimate {
         all: whole,
         n_clusters: 1,
         alternative: None,
+        hypotheses: Hypotheses::one(whole),
         converged: is_converged(&whole),
     }
 }
@@ -542,10 +550,12 @@ impl Estimator {
                 let mut labels = std::mem::take(&mut self.labels);
                 let count = b.components(&occupied, &mut labels, &mut self.runs);
                 let e = if count == 1 {
+                    self.modes.clear();
                     one_cluster(whole)
                 } else {
                     let (key, trig) = (&self.key, (&self.sin[..], &self.cos[..]));
-                    finish(set, first, trig, count, |i| labels[b.cell_of_key(key[i])])
+                    let modes = &mut self.modes;
+                    finish(set, first, trig, count, |i| labels[b.cell_of_key(key[i])], modes)
                 };
                 self.labels = labels;
                 return Some(e);
@@ -653,6 +663,7 @@ impl Estimator {
         if n_clusters == 1 {
             // The best cluster is the whole set (a long chain of bins the dense test did not
             // take): the same statistics as there.
+            self.modes.clear();
             return Some(one_cluster(self.second_pass(set, first, None).1));
         }
         // The cluster of every bin, once (not a root search per particle).
@@ -663,7 +674,14 @@ impl Estimator {
         }
         let (cluster_of_bin, particle_bin) = (&self.cluster_of_bin, &self.particle_bin);
         let trig = (&self.sin[..], &self.cos[..]);
-        Some(finish(set, first, trig, n_clusters, |i| cluster_of_bin[particle_bin[i] as usize]))
+        let cluster_of = |i| cluster_of_bin[particle_bin[i] as usize];
+        Some(finish(set, first, trig, n_clusters, cluster_of, &mut self.modes))
+    }
+
+    /// Each particle's hypothesis in the last estimate (`filter::modes`), `None` when the set
+    /// was one cluster (one hypothesis) or has changed since.
+    pub(crate) fn modes(&self, n: usize) -> Option<&[u8]> {
+        (self.modes.len() == n && n > 0).then_some(&self.modes[..])
     }
 }
 
@@ -672,13 +690,15 @@ impl Estimator {
 /// cluster its weight, count and weighted sums, by chunks of the set (in parallel, then in
 /// order); the clusters numbered by their first particle (the hash table's order, whichever
 /// way the clusters were found); the heaviest one's statistics (a second chunked pass over its
-/// particles); the whole set's mean; the distinct alternative.
+/// particles); the whole set's mean; the hypotheses (a third pass: their moments, and each
+/// particle's hypothesis into `modes`).
 fn finish(
     set: &ParticleSet,
     first: &FirstSums,
     (sin, cos): (&[f64], &[f64]),
     n_clusters: u32,
     cluster_of: impl Fn(usize) -> u32 + Sync,
+    modes: &mut Vec<u8>,
 ) -> ClusterEstimate {
     let n = set.len();
     let nc = n_clusters as usize;
@@ -739,18 +759,61 @@ fn finish(
     };
     // The whole set is needed for its mean only (the published `mean`).
     let all = mean_of(first, n);
-    let converged = is_converged(&best);
-    let alternative = acc
+    let hypotheses = hypotheses(set, &acc, &order, &cluster_of, modes);
+    let alternative = hypotheses.second().map(|h| Alternative { mean: h.mean, weight: h.weight });
+    let converged =
+        is_converged(&best) && alternative.is_none_or(|a| a.weight < CONVERGED_MAX_RIVAL_WEIGHT);
+    ClusterEstimate { best, all, n_clusters: nc, alternative, hypotheses, converged }
+}
+
+/// The hypotheses of clusters whose sums `acc` are in rank order (`order[rank]`: the cluster's
+/// number for `cluster_of`): grouped (`modes::group_clusters`), then one chunked pass for their
+/// centred moments, writing each particle's hypothesis into `modes`.
+fn hypotheses(
+    set: &ParticleSet,
+    acc: &[[f64; 6]],
+    order: &[usize],
+    cluster_of: &(impl Fn(usize) -> u32 + Sync),
+    modes: &mut Vec<u8>,
+) -> Hypotheses {
+    let n = set.len();
+    let (mode_of_rank, sums) = group_clusters(acc);
+    let mut mode_of_cluster = vec![NO_MODE; order.len()];
+    for (rank, &c) in order.iter().enumerate() {
+        mode_of_cluster[c] = mode_of_rank[rank];
+    }
+    let means: Vec<(Pose2, f64)> = sums
         .iter()
-        .enumerate()
-        .filter(|&(c, a)| c != best_rank && a[0] > 0.0)
-        .map(|(_, a)| Alternative {
-            mean: Pose2::new(a[2] / a[0], a[3] / a[0], a[5].atan2(a[4])),
-            weight: a[0],
+        .map(|a| {
+            let inv = 1.0 / a[0];
+            let (c, s) = (a[4] * inv, a[5] * inv);
+            (Pose2::new(a[2] * inv, a[3] * inv, s.atan2(c)), c.hypot(s))
         })
-        .filter(|alt| alt.mean.distance(&best.mean) > ALTERNATIVE_MIN_DISTANCE)
-        .max_by(|a, b| a.weight.total_cmp(&b.weight));
-    ClusterEstimate { best, all, n_clusters: nc, alternative, converged }
+        .collect();
+    modes.resize(n, NO_MODE);
+    let (x, y, yaw, w) = (set.x(), set.y(), set.yaw(), set.weights());
+    let parts: Vec<[[f64; 6]; MAX_HYPOTHESES]> =
+        par::collect(modes.par_chunks_mut(PAR_CHUNK).enumerate().map(|(k, out)| {
+            let mut m = [[0.0; 6]; MAX_HYPOTHESES];
+            for (j, label) in out.iter_mut().enumerate() {
+                let i = k * PAR_CHUNK + j;
+                *label = mode_of_cluster[cluster_of(i) as usize];
+                if let Some(&(mean, _)) = means.get(*label as usize) {
+                    let d = [x[i] - mean.x, y[i] - mean.y, angle_diff(yaw[i], mean.yaw)];
+                    add_moments(&mut m[*label as usize], w[i], d);
+                }
+            }
+            m
+        }));
+    let mut h = Hypotheses::default();
+    for (k, (a, &(mean, r))) in sums.iter().zip(&means).enumerate() {
+        let mut m = [0.0; 6];
+        for p in &parts {
+            add_sums(&mut m, &p[k]);
+        }
+        h.push(pose_stats(mean, r, m, a[0], a[1] as usize));
+    }
+    h
 }
 
 /// The cluster-level part of `converged`: [`CONVERGED_MIN_CLUSTER_WEIGHT`] and
@@ -761,7 +824,7 @@ fn is_converged(best: &PoseStats) -> bool {
 }
 
 /// Largest eigenvalue of the x-y block of a covariance.
-fn max_eigen_2x2(c: &[[f64; 3]; 3]) -> f64 {
+pub(crate) fn max_eigen_2x2(c: &[[f64; 3]; 3]) -> f64 {
     let (a, b, d) = (c[0][0], c[0][1], c[1][1]);
     let t = 0.5 * (a + d);
     let disc = (0.25 * (a - d) * (a - d) + b * b).sqrt();

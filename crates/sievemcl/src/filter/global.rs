@@ -29,6 +29,15 @@ pub const LOST_FIT_UPDATES: u64 = 10;
 /// alive through a false alarm.
 pub const LOST_GLOBAL_MASS: f64 = 0.5;
 
+/// After a reset, the reported pose is held — the estimate before the reset, carried by the
+/// odometry — until the best cluster's position standard deviation is at most this [m] again.
+/// The fresh global set and the current particles touch, so for a few updates the best cluster
+/// is the whole map, and its weighted mean lies between the current hypothesis and the map's
+/// centre: reporting it moved the estimate by 3 m on mit-csail while the pose was right. Twice
+/// [`CONVERGED_MAX_STDDEV`](super::CONVERGED_MAX_STDDEV): a tracking cloud stretched along a
+/// corridor is compact by this measure; the global set over any room is not.
+pub const RESET_HOLD_MAX_STDDEV: f64 = 1.0;
+
 /// Particles of a global initialisation on a map with `free_area` [m²] of free space:
 /// `⌈per_m2 · free_area⌉`, at least `min` (the tracking cap `max_particles`) and at most `max`
 /// (`global_max_particles`, the memory bound).

@@ -7,10 +7,11 @@ use rand_xoshiro::Xoshiro256PlusPlus;
 use rayon::prelude::*;
 
 use super::config::Config;
-use super::estimate::{Alternative, ClusterEstimate, Estimator};
+use super::estimate::{max_eigen_2x2, ClusterEstimate, Estimator};
 use super::fit::FitScorer;
-use super::global::{global_particle_count, LostDetector, LOST_GLOBAL_MASS};
+use super::global::{global_particle_count, LostDetector, LOST_GLOBAL_MASS, RESET_HOLD_MAX_STDDEV};
 use super::init::{covariance_factor, sample_gaussian, FreeSpaceSampler};
+use super::modes::{Hypotheses, ModeShares};
 use super::params::FilterParams;
 use super::particles::{reweight_chunk, ChunkWeights, ParticleSet, Reweight};
 use super::resample::{ResampleParams, Resampler};
@@ -46,10 +47,13 @@ pub struct Estimate {
     pub n_particles: usize,
     /// Whether the filter has converged: its best cluster holds most of the weight and is
     /// tight (see [`super::CONVERGED_MIN_CLUSTER_WEIGHT`], [`super::CONVERGED_MAX_STDDEV`]),
-    /// this scan and the recent ones fit the map at `pose` (≥ [`super::CONVERGED_MIN_FIT`]),
-    /// and no distinct hypothesis (≥ [`super::CONVERGED_MAX_RIVAL_WEIGHT`] of the weight, more
-    /// than 1 m away) fits the scan better.
+    /// no distinct hypothesis holds [`super::CONVERGED_MAX_RIVAL_WEIGHT`] of the weight or more,
+    /// and this scan and the recent ones fit the map at `pose` (≥ [`super::CONVERGED_MIN_FIT`]).
     pub converged: bool,
+    /// The distinct hypotheses of the weighted set, heaviest first (`filter::modes`): each
+    /// with its mean, covariance, weight and particle count. More than one while the scans
+    /// cannot tell places apart (twin corridors, a global localization in progress).
+    pub hypotheses: Hypotheses,
     /// Effective sample size `1/Σw²` after weighting, before resampling, in [1, N].
     pub ess: f64,
     /// Ray casts made in this update (observation model plus distance filter).
@@ -96,8 +100,6 @@ pub struct Mcl {
     free: FreeSpaceSampler,
     fit: FitScorer,
     lost: LostDetector,
-    /// The best distinct alternative of the last estimate (for `converged`).
-    alternative: Option<Alternative>,
     motion: Box<dyn DynMotionModel>,
     entry: &'static ModelEntry,
     /// Built lazily when the model casts rays: it needs a caster for the scans' max range.
@@ -121,6 +123,9 @@ pub struct Mcl {
     recovery_updates: u64,
     rays_cast: u64,
     last: Estimate,
+    /// Since a reset and until the best cluster is compact again: the pose reported before it,
+    /// and the odometry then ([`RESET_HOLD_MAX_STDDEV`]).
+    held: Option<(Pose2, Pose2)>,
 }
 
 impl std::fmt::Debug for Mcl {
@@ -220,7 +225,6 @@ fn move_chunk(
 struct Judge<'a> {
     fit: &'a FitScorer,
     model: Option<&'a dyn ObservationModel>,
-    alternative: Option<Alternative>,
     lost: &'a mut LostDetector,
     last: &'a mut Estimate,
 }
@@ -229,9 +233,8 @@ impl Judge<'_> {
     /// The fit of the estimate, part of `converged`, and the fit's average for recovery (the
     /// filter restarts when it stays low). Only fits of estimates from a tracking set (at most
     /// `max_particles`: `tracking`) count, so a global localization in progress is neither
-    /// judged nor restarted. `converged` needs this scan to fit, the recent ones on average too
-    /// (a kidnapped filter's cloud can find a pose that fits one scan), and no distinct
-    /// hypothesis that fits it better.
+    /// judged nor restarted. `converged` needs this scan to fit, and the recent ones on average
+    /// too (a kidnapped filter's cloud can find a pose that fits one scan).
     fn judge(self, scan: &LaserScan, tracking: bool) {
         let e = self.last;
         e.fit = self.fit.fit(scan, e.pose).unwrap_or(f64::NAN);
@@ -242,11 +245,7 @@ impl Judge<'_> {
         }
         let min_fit = super::CONVERGED_MIN_FIT;
         let fits = e.fit >= min_fit && self.lost.average().is_none_or(|a| a >= min_fit);
-        let rival = self.alternative.is_some_and(|a| {
-            a.weight >= super::CONVERGED_MAX_RIVAL_WEIGHT
-                && self.fit.fit(scan, a.mean).is_some_and(|f| f > e.fit)
-        });
-        e.converged = e.converged && fits && !rival;
+        e.converged = e.converged && fits;
         if e.converged {
             if let Some(model) = self.model {
                 model.observe_estimate(scan, e.pose);
@@ -284,7 +283,6 @@ impl Mcl {
             free,
             fit,
             lost,
-            alternative: None,
             motion,
             entry,
             model: None,
@@ -305,6 +303,7 @@ impl Mcl {
             recovery_updates: 0,
             rays_cast: 0,
             last: Estimate::initial(),
+            held: None,
         };
         // A model without ray casting is built now. A caster (and the model that uses it)
         // waits for the scans' range — `min(laser_max_range, scan.range_max)` — at the first
@@ -404,6 +403,7 @@ impl Mcl {
         self.recovery_updates = 0;
         self.lost.restart();
         self.resample_count = 0;
+        self.held = None;
         if let Some(e) = self.cluster() {
             self.set_estimate_from(&e);
         }
@@ -421,7 +421,7 @@ impl Mcl {
         self.last.converged = e.converged;
         self.last.n_clusters = e.n_clusters;
         self.last.cluster_weight = e.best.weight;
-        self.alternative = e.alternative;
+        self.last.hypotheses = e.hypotheses;
     }
 
     /// Starts tracking: `max_particles` particles drawn from a Gaussian around `map_from_base`
@@ -603,7 +603,8 @@ impl Mcl {
             }
         }
         let (beams, select_rays) = self.select(scan)?;
-        let (parts, model_rays) = self.weigh(scan, &beams, step.as_deref());
+        let power = self.likelihood_power();
+        let (parts, model_rays) = self.weigh(scan, &beams, step.as_deref(), power);
         self.odom_at_update = Some(odom);
         // The reweight's second pass runs in the estimate's first (steps 3 and 5 share a loop).
         let (rw, estimate) = match self.particles.reweight_scales(&parts) {
@@ -614,20 +615,23 @@ impl Mcl {
             Err(uniform) => (uniform, self.cluster()),
         };
         let ess = rw.ess;
-        self.update_recovery(&rw, beams.len());
+        self.update_recovery(&rw, beams.len(), power);
         if let Some(e) = estimate {
             self.set_estimate_from(&e);
         }
+        self.hold_through_reset(odom);
         // Steps 6 and 7 side by side (on two threads when there are) when resampling is due:
         // resampling reads the weighted set and writes the next one; judging reads the
         // estimate and the scan.
         let tracking = self.particles.len() <= self.params.max_particles;
         let plan = self.resample_plan(ess);
+        let weights: Vec<f64> = self.last.hypotheses.as_slice().iter().map(|h| h.weight).collect();
+        let shares = ModeShares::new(&weights);
+        let modes = shares.as_ref().zip(self.estimator.modes(self.particles.len()));
         let (particles, resampler, free) = (&mut self.particles, &mut self.resampler, &self.free);
         let judge = Judge {
             fit: &self.fit,
             model: self.model.as_deref(),
-            alternative: self.alternative,
             lost: &mut self.lost,
             last: &mut self.last,
         };
@@ -635,7 +639,8 @@ impl Mcl {
             Some((params, inject, mut rng)) => {
                 let (outcome, ()) = par::join(
                     move || {
-                        resampler.resample(particles, &params, inject, |r| free.sample(r), &mut rng)
+                        let random = |r: &mut _| free.sample(r);
+                        resampler.resample(particles, &params, inject, random, modes, &mut rng)
                     },
                     move || judge.judge(scan, tracking),
                 );
@@ -660,6 +665,7 @@ impl Mcl {
         e.kld_bins = outcome.map_or(0, |o| o.bins);
         e.n_particles = self.particles.len();
         if self.lost.lost() {
+            self.held = Some((self.last.pose, odom));
             let m = self.global_particle_count();
             self.add_global_set(m);
             self.lost.restart();
@@ -668,6 +674,20 @@ impl Mcl {
             e.n_particles = self.particles.len();
         }
         Ok(self.last)
+    }
+
+    /// Since a reset, while the best cluster is not compact (position standard deviation above
+    /// [`RESET_HOLD_MAX_STDDEV`]): the pose before the reset carried by the odometry, instead of
+    /// the mean of a cluster that spans the map. A reset never moves the estimate by itself;
+    /// only a compact cluster elsewhere does.
+    fn hold_through_reset(&mut self, odom: Pose2) {
+        let Some((pose, at)) = self.held else { return };
+        let sd = max_eigen_2x2(&self.last.covariance).sqrt();
+        if sd <= RESET_HOLD_MAX_STDDEV {
+            self.held = None;
+        } else {
+            self.last.pose = pose * at.between(&odom);
+        }
     }
 
     /// Adds `m` particles uniform over the free cells holding [`LOST_GLOBAL_MASS`] of the
@@ -705,6 +725,7 @@ impl Mcl {
             let delta = prev.between(&odom);
             e.pose = e.pose * delta;
             e.mean = e.mean * delta;
+            e.hypotheses.move_by(delta);
         }
         e.updated = false;
         e.resampled = false;
@@ -758,6 +779,7 @@ impl Mcl {
         scan: &LaserScan,
         beams: &[usize],
         step: Option<&dyn DynMotionStep>,
+        power: f64,
     ) -> (Vec<ChunkWeights>, u64) {
         let (seed, epoch) = (self.params.seed, self.epoch);
         let converged = self.last.converged;
@@ -787,6 +809,9 @@ impl Mcl {
                     let mut ll = [0.0; CHUNK];
                     let ll = &mut ll[..w.len()];
                     c.log_likelihoods(PoseSlice { x: &*x, y: &*y, yaw: &*yaw }, ll);
+                    if power != 1.0 {
+                        ll.iter_mut().for_each(|l| *l *= power);
+                    }
                     reweight_chunk(log_w, w, ll)
                 }));
             (parts, c.rays_per_pose() * n as u64)
@@ -794,17 +819,29 @@ impl Mcl {
         (parts, rays)
     }
 
+    /// The power the scan likelihoods are raised to in this update: `tracking_power` while
+    /// converged under amcl's rule, else 1.
+    fn likelihood_power(&self) -> f64 {
+        match self.combine {
+            Combine::AmclCubicSum if self.last.converged => self.params.tracking_power,
+            _ => 1.0,
+        }
+    }
+
     /// Step 4: the recovery averages (Thrun table 8.3 lines 7-10, in log space). With the
     /// product rule the scan log-likelihood grows with the number of beams, so it is taken per
     /// beam (the log geometric mean); otherwise one slightly worse scan would look like a
-    /// kidnapping. amcl's rule is averaged as amcl averages it.
-    fn update_recovery(&mut self, rw: &Reweight, n_beams: usize) {
+    /// kidnapping. amcl's rule is averaged as amcl averages it. A likelihood raised to
+    /// `power` (`tracking_power`) is taken back to the likelihood's scale: the `power`-mean
+    /// `(Σ w p^power)^(1/power)`, the plain mean's value for a tight cloud, so the averages do
+    /// not jump when the filter converges or stops being converged.
+    fn update_recovery(&mut self, rw: &Reweight, n_beams: usize, power: f64) {
         if !self.params.recovery_enabled() || rw.log_mean_likelihood.is_nan() {
             return;
         }
         let l = match self.combine {
             Combine::Product { .. } => rw.log_mean_likelihood / n_beams.max(1) as f64,
-            Combine::AmclCubicSum => rw.log_mean_likelihood,
+            Combine::AmclCubicSum => rw.log_mean_likelihood / power,
         };
         if l == f64::INFINITY {
             return;
@@ -948,6 +985,7 @@ impl Estimate {
             uniform_fallback: false,
             n_particles: 0,
             converged: false,
+            hypotheses: Hypotheses::default(),
             ess: 0.0,
             rays_cast: 0,
             beams_used: 0,

@@ -16,6 +16,7 @@ mod global;
 mod init;
 mod kld;
 mod mcl;
+mod modes;
 mod params;
 mod particles;
 mod resample;
@@ -28,10 +29,13 @@ pub use estimate::{
     CONVERGED_MIN_FIT,
 };
 pub use fit::{FitScorer, FIT_TOLERANCE};
-pub use global::{global_particle_count, LostDetector, LOST_FIT_UPDATES, LOST_GLOBAL_MASS};
+pub use global::{
+    global_particle_count, LostDetector, LOST_FIT_UPDATES, LOST_GLOBAL_MASS, RESET_HOLD_MAX_STDDEV,
+};
 pub use init::{covariance_factor, sample_gaussian, FreeSpaceSampler};
 pub use kld::{kld_sample_bound, BIN_XY, BIN_YAW};
 pub use mcl::{BuildProgress, Estimate, Mcl, MAX_ODOM_STEP};
+pub use modes::{Hypotheses, ModeShares, MAX_HYPOTHESES, MODE_FLOOR_SHARE, MODE_KEEP_MIN_WEIGHT};
 pub use params::{
     FilterParams, BYTES_PER_PARTICLE, GLOBAL_MAX_PARTICLES, GLOBAL_PARTICLES_PER_M2, MAX_PARTICLES,
     RECOVERY_FIT_THRESHOLD,

@@ -198,6 +198,17 @@ params! {
         /// is added with half the probability mass (`filter/global.rs`). 0 turns it off.
         recovery_fit_threshold: f64 = RECOVERY_FIT_THRESHOLD
             => Key::new("recovery_fit_threshold").closed(0.0, 1.0).group(Group::Filter),
+        /// While the filter is converged, the scan likelihood of amcl's rule (`combine`
+        /// `amcl`, the default models' `auto`) is raised to this power (ours; 1 is amcl
+        /// throughout). amcl's `1 + Σ p³` is nearly flat near its peak: its curvature is that
+        /// of the independent-beam product tempered to about 1/20 with 60 beams, far flatter
+        /// than the beams' correlation asks for, and the heading wanders while tracking
+        /// (docs/real_data.md). Global localization keeps the flat rule, which lets distinct
+        /// hypotheses live until the scans tell them apart. 4 is the largest power that keeps
+        /// every shared real log localized on every seed; the product rule has `temper`.
+        tracking_power: f64 = 4.0
+            => Key::new("tracking_power").nav2("— (1)").closed(1.0, 100.0)
+                .group(Group::Observation),
         /// The odometry motion model (see the table of motion models).
         robot_model_type: String = "diff-corrected".to_string()
             => Key::new("robot_model_type").aliases(&["odom_model_type"])

@@ -203,6 +203,20 @@ impl ParticleSet {
         self.set_uniform();
     }
 
+    /// Sets the weights in proportion to `rel` (one finite value > 0 per particle), normalised
+    /// (a serial sum: the same bits at any thread count).
+    pub(crate) fn set_relative_weights(&mut self, rel: impl Iterator<Item = f64>) {
+        self.w.clear();
+        self.w.extend(rel);
+        debug_assert_eq!(self.w.len(), self.x.len());
+        let inv = 1.0 / self.w.iter().sum::<f64>();
+        self.log_w.clear();
+        for w in &mut self.w {
+            *w *= inv;
+            self.log_w.push(w.ln());
+        }
+    }
+
     /// Resizes to `n` particles (new ones at the origin) with uniform weights; for initialisers
     /// that then write every pose.
     pub(crate) fn resize_uniform(&mut self, n: usize) {

@@ -2,6 +2,7 @@
 //! KLD-sampling's count, and augmented-MCL recovery injection.
 
 use super::kld::{bin_key, kld_bound_unchecked, BinTable};
+use super::modes::ModeShares;
 use super::particles::ParticleSet;
 use crate::geometry::Pose2;
 use rand::{Rng, RngCore};
@@ -182,6 +183,8 @@ pub struct Resampler {
     ny: Vec<f64>,
     nyaw: Vec<f64>,
     inj: Vec<Pose2>,
+    /// The weights drawn from when hypotheses are kept alive.
+    q: Vec<f64>,
 }
 
 impl Resampler {
@@ -190,7 +193,8 @@ impl Resampler {
         Self::default()
     }
 
-    /// Resamples `set` in place; the new weights are uniform.
+    /// Resamples `set` in place; the new weights are uniform, unless `modes` keeps hypotheses
+    /// alive (`filter::modes`).
     ///
     /// - Count: fixed at `max_particles` when `min_particles == max_particles`; otherwise
     ///   KLD-sampling (Fox 2003): i.i.d. draws from the weighted set (O(1) each with an alias
@@ -202,6 +206,12 @@ impl Resampler {
     /// - The particles that are not injected are then drawn with systematic resampling, which
     ///   has lower variance than the i.i.d. draws that fixed the count.
     ///
+    /// - With `modes` (the shares and each particle's hypothesis), the draws are from the
+    ///   weights times each particle's [`ModeShares::factor`], and each drawn particle's new
+    ///   weight is the inverse factor (normalised; the injected ones weigh as an unboosted
+    ///   draw): every hypothesis keeps its probability mass, in expectation, with at least its
+    ///   floor of particles.
+    ///
     /// All numbers come from `rng`, in a fixed order: the result is a function of `set`, the
     /// parameters and the stream only. O(N_old + N_new).
     pub fn resample<R, F>(
@@ -210,6 +220,7 @@ impl Resampler {
         params: &ResampleParams,
         inject_prob: f64,
         mut random_pose: F,
+        modes: Option<(&ModeShares, &[u8])>,
         rng: &mut R,
     ) -> ResampleOutcome
     where
@@ -224,6 +235,12 @@ impl Resampler {
         if old_n == 0 {
             return ResampleOutcome::default();
         }
+        if let Some((shares, labels)) = modes {
+            self.q.clear();
+            let w = set.weights().iter().zip(labels);
+            self.q.extend(w.map(|(&w, &m)| w * shares.factor(m)));
+        }
+        let draw: &[f64] = if modes.is_some() { &self.q } else { set.weights() };
         let (n, bins) = if min == max {
             for _ in 0..max {
                 if inject_prob > 0.0 && rng.random::<f64>() < inject_prob {
@@ -232,7 +249,7 @@ impl Resampler {
             }
             (max, 0)
         } else {
-            self.alias.rebuild(set.weights());
+            self.alias.rebuild(draw);
             self.bins.reset(max);
             let mut n = 0usize;
             while n < max {
@@ -256,7 +273,7 @@ impl Resampler {
         let injected = self.inj.len();
         let drawn = n - injected;
         let u: f64 = rng.random();
-        systematic_indices(set.weights(), drawn, u, &mut self.idx);
+        systematic_indices(draw, drawn, u, &mut self.idx);
         // One array at a time, each a gather of known length (no capacity check per push).
         let idx = &self.idx;
         for (new, old) in
@@ -270,6 +287,10 @@ impl Resampler {
         self.nyaw.extend(self.inj.iter().map(|p| p.yaw));
         // The new poses become the set's, the old ones the next resampling's scratch.
         set.swap_poses(&mut self.nx, &mut self.ny, &mut self.nyaw);
+        if let Some((shares, labels)) = modes {
+            let drawn = self.idx.iter().map(|&i| 1.0 / shares.factor(labels[i]));
+            set.set_relative_weights(drawn.chain(std::iter::repeat_n(1.0, injected)));
+        }
         ResampleOutcome { n_particles: n, injected, bins }
     }
 }
@@ -364,12 +385,12 @@ mod tests {
         let mut r = Resampler::new();
         // All particles in one bin: the count is min_particles.
         let mut tight = ParticleSet::from_poses(&[0.1; 1000], &[0.1; 1000], &[0.01; 1000]);
-        let o = r.resample(&mut tight, &params, 0.0, |_| Pose2::IDENTITY, &mut rng);
+        let o = r.resample(&mut tight, &params, 0.0, |_| Pose2::IDENTITY, None, &mut rng);
         assert_eq!((o.n_particles, o.bins, tight.len()), (10, 1, 10));
         // Spread over 100 x-bins: the count is the KLD bound of the occupied bins.
         let xs: Vec<f64> = (0..1000).map(|i| (i % 100) as f64 * 0.5 + 0.25).collect();
         let mut wide = ParticleSet::from_poses(&xs, &[0.1; 1000], &[0.01; 1000]);
-        let o = r.resample(&mut wide, &params, 0.0, |_| Pose2::IDENTITY, &mut rng);
+        let o = r.resample(&mut wide, &params, 0.0, |_| Pose2::IDENTITY, None, &mut rng);
         assert_eq!(o.n_particles, kld_bound_unchecked(o.bins, 0.05, 3.0).clamp(10, 5000));
         assert!(o.bins > 50 && o.bins <= 100, "{o:?}");
         assert!((wide.weights().iter().sum::<f64>() - 1.0).abs() < 1e-12);
@@ -383,7 +404,7 @@ mod tests {
         let params = ResampleParams { min_particles: 4000, max_particles: 4000, err: 0.05, z: 3.0 };
         let mut set = ParticleSet::from_poses(&[0.0; 4000], &[0.0; 4000], &[0.0; 4000]);
         let far = Pose2::new(50.0, 50.0, 1.0);
-        let o = Resampler::new().resample(&mut set, &params, 0.25, |_| far, &mut rng);
+        let o = Resampler::new().resample(&mut set, &params, 0.25, |_| far, None, &mut rng);
         assert!((o.injected as f64 - 1000.0).abs() < 137.0, "{o:?}");
         assert_eq!(set.x().iter().filter(|&&x| x == 50.0).count(), o.injected);
     }
