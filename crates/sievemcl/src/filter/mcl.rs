@@ -14,7 +14,8 @@ use super::init::{covariance_factor, sample_gaussian, FreeSpaceSampler};
 use super::modes::{Hypotheses, ModeShares};
 use super::params::FilterParams;
 use super::particles::{reweight_chunk, ChunkWeights, ParticleSet, Reweight};
-use super::resample::{ResampleParams, Resampler};
+use super::policy::{ResamplePolicy, UpdateGate};
+use super::resample::{ResampleOutcome, ResampleParams, Resampler};
 use super::rng::{stream, Stage, CHUNK};
 use crate::error::{Error, Result};
 use crate::geometry::{Pose2, PoseSlice};
@@ -108,6 +109,9 @@ pub struct Mcl {
     selector: Selector,
     caster: Option<Arc<Caster>>,
     progress: Arc<BuildProgress>,
+    /// When a scan runs the filter, and when the set is resampled.
+    gate_policy: UpdateGate,
+    resampling: ResamplePolicy,
     /// Where the parallel loops run (`threads`).
     runner: Runner,
     particles: ParticleSet,
@@ -276,6 +280,8 @@ impl Mcl {
         let fit = FitScorer::new(&grid);
         let lost = LostDetector::new(params.recovery_fit_threshold);
         let mut mcl = Mcl {
+            gate_policy: UpdateGate::of(&params),
+            resampling: ResamplePolicy::of(&params),
             config,
             params,
             raycast,
@@ -556,8 +562,41 @@ impl Mcl {
         runner.install(|| self.update_in_pool(odom_from_base, scan))
     }
 
-    /// [`update`](Self::update), run by the filter's runner (a pool thread, or the caller's).
+    /// [`update`](Self::update), run by the filter's runner (a pool thread, or the caller's):
+    /// the steps of ARCHITECTURE.md's "one update", in order.
     fn update_in_pool(&mut self, odom_from_base: Pose2, scan: &LaserScan) -> Result<Estimate> {
+        let odom = self.checked_odometry(odom_from_base)?;
+        if let Some(mut e) = self.gate(odom) {
+            e.fit = self.scan_fit(scan, e.pose)?;
+            return Ok(e);
+        }
+        let limited = self.effective_scan(scan)?;
+        let scan = limited.as_ref().unwrap_or(scan);
+        self.ensure_model(scan.range_max())?;
+        self.force = false;
+        self.epoch += 1;
+        // 1. Motion: here, or fused into the weighing's loop (the same bits either way).
+        let fused_step = self.move_unless_fused(odom);
+        // 2. Beam selection, once for the scan.
+        let (beams, select_rays) = self.select(scan)?;
+        // 3. Weights: the observation model's log likelihoods, into the reweight's first pass.
+        let power = self.likelihood_power();
+        let (parts, model_rays) = self.weigh(scan, &beams, fused_step.as_deref(), power);
+        self.odom_at_update = Some(odom);
+        // 4-5. Normalise (log-sum-exp) and estimate (clusters, hypotheses) in one pass.
+        let rw = self.normalise_and_estimate(&parts, odom);
+        // 6. The recovery averages.
+        self.update_recovery(&rw, beams.len(), power);
+        // 7-8. Resampling (when due) beside judging the estimate (fit, converged).
+        let outcome = self.resample_and_judge(scan, rw.ess);
+        self.record(&rw, outcome, beams.len(), select_rays + model_rays);
+        // 9. Recovery: a fresh global set when the fit stays low.
+        self.recover_if_lost(odom);
+        Ok(self.last)
+    }
+
+    /// `odom_from_base`, checked: finite, and not moved implausibly far since the last update.
+    fn checked_odometry(&self, odom_from_base: Pose2) -> Result<Pose2> {
         if !odom_from_base.is_finite() {
             return Err(Error::arg("odom_pose", format!("must be finite, got {odom_from_base:?}")));
         }
@@ -577,52 +616,47 @@ impl Mcl {
                 ));
             }
         }
-        if let Some(mut e) = self.gate(odom) {
-            e.fit = self.scan_fit(scan, e.pose)?;
-            return Ok(e);
-        }
-        let scan_owned;
-        let scan = match self.effective_scan(scan)? {
-            Some(s) => {
-                scan_owned = s;
-                &scan_owned
-            }
-            None => scan,
-        };
-        self.ensure_model(scan.range_max())?;
-        self.force = false;
-        self.epoch += 1;
-        // Steps 1-3. Unless the beam choice or the model's conditioning looks at the moved
-        // particles, each chunk is moved and weighed in one pass (the same bits either way).
+        Ok(odom)
+    }
+
+    /// Step 1: moves every particle now when the beam choice or the model's conditioning looks
+    /// at the moved particles; otherwise returns the motion step for the weighing's loop to
+    /// apply chunk by chunk (`None` on the first update after an initialisation).
+    fn move_unless_fused(&mut self, odom: Pose2) -> Option<Box<dyn DynMotionStep>> {
         let reads_poses = self.selector.reads_belief()
             || self.model.as_ref().is_none_or(|m| m.condition_reads_poses());
-        let mut step = self.motion_step(odom);
-        if reads_poses {
-            if let Some(s) = step.take() {
-                self.propagate(s.as_ref());
-            }
+        let step = self.motion_step(odom);
+        if !reads_poses {
+            return step;
         }
-        let (beams, select_rays) = self.select(scan)?;
-        let power = self.likelihood_power();
-        let (parts, model_rays) = self.weigh(scan, &beams, step.as_deref(), power);
-        self.odom_at_update = Some(odom);
-        // The reweight's second pass runs in the estimate's first (steps 3 and 5 share a loop).
-        let (rw, estimate) = match self.particles.reweight_scales(&parts) {
+        if let Some(s) = step {
+            self.propagate(s.as_ref());
+        }
+        None
+    }
+
+    /// Steps 4-5: the reweight's second pass run inside the estimate's first (one loop), the
+    /// estimate taken (held through a reset, [`hold_through_reset`](Self::hold_through_reset)).
+    fn normalise_and_estimate(&mut self, parts: &[ChunkWeights], odom: Pose2) -> Reweight {
+        let (rw, estimate) = match self.particles.reweight_scales(parts) {
             Ok(scales) => {
                 let (estimator, particles) = (&mut self.estimator, &mut self.particles);
                 self.runner.install(|| estimator.estimate_reweighting(particles, &scales))
             }
             Err(uniform) => (uniform, self.cluster()),
         };
-        let ess = rw.ess;
-        self.update_recovery(&rw, beams.len(), power);
         if let Some(e) = estimate {
             self.set_estimate_from(&e);
         }
         self.hold_through_reset(odom);
-        // Steps 6 and 7 side by side (on two threads when there are) when resampling is due:
-        // resampling reads the weighted set and writes the next one; judging reads the
-        // estimate and the scan.
+        rw
+    }
+
+    /// Steps 7-8: when resampling is due ([`ResamplePolicy`]), resampling (KLD-sampling,
+    /// injection, the hypotheses kept alive) and judging the estimate run side by side (on two
+    /// threads when there are): resampling reads the weighted set and writes the next one;
+    /// judging reads the estimate and the scan.
+    fn resample_and_judge(&mut self, scan: &LaserScan, ess: f64) -> Option<ResampleOutcome> {
         let tracking = self.particles.len() <= self.params.max_particles;
         let plan = self.resample_plan(ess);
         let weights: Vec<f64> = self.last.hypotheses.as_slice().iter().map(|h| h.weight).collect();
@@ -635,7 +669,7 @@ impl Mcl {
             lost: &mut self.lost,
             last: &mut self.last,
         };
-        let outcome = match plan {
+        match plan {
             Some((params, inject, mut rng)) => {
                 let (outcome, ()) = par::join(
                     move || {
@@ -651,29 +685,37 @@ impl Mcl {
                 judge.judge(scan, tracking);
                 None
             }
-        };
-        let rays = select_rays + model_rays;
+        }
+    }
+
+    /// What the update did, into the estimate it returns.
+    fn record(&mut self, rw: &Reweight, outcome: Option<ResampleOutcome>, beams: usize, rays: u64) {
         self.rays_cast += rays;
         let e = &mut self.last;
         e.updated = true;
         e.resampled = outcome.is_some();
         e.uniform_fallback = rw.uniform_fallback;
-        e.ess = ess;
+        e.ess = rw.ess;
         e.rays_cast = rays;
-        e.beams_used = beams.len();
+        e.beams_used = beams;
         e.injected = outcome.map_or(0, |o| o.injected);
         e.kld_bins = outcome.map_or(0, |o| o.bins);
         e.n_particles = self.particles.len();
-        if self.lost.lost() {
-            self.held = Some((self.last.pose, odom));
-            let m = self.global_particle_count();
-            self.add_global_set(m);
-            self.lost.restart();
-            let e = &mut self.last;
-            e.injected += m;
-            e.n_particles = self.particles.len();
+    }
+
+    /// Step 9: when the [`LostDetector`] says the fit stayed low, a fresh global set with
+    /// [`LOST_GLOBAL_MASS`], the reported pose held until a compact cluster takes over.
+    fn recover_if_lost(&mut self, odom: Pose2) {
+        if !self.lost.lost() {
+            return;
         }
-        Ok(self.last)
+        self.held = Some((self.last.pose, odom));
+        let m = self.global_particle_count();
+        self.add_global_set(m);
+        self.lost.restart();
+        let e = &mut self.last;
+        e.injected += m;
+        e.n_particles = self.particles.len();
     }
 
     /// Since a reset, while the best cluster is not compact (position standard deviation above
@@ -709,11 +751,7 @@ impl Mcl {
     /// and turned less than `update_min_a` and no update is forced; `None` when the filter
     /// should run.
     pub fn gate(&self, odom: Pose2) -> Option<Estimate> {
-        let p = &self.params;
-        let moved = self.odom_at_update.is_some_and(|prev| {
-            let d = prev.between(&odom);
-            d.x.hypot(d.y) > p.update_min_d || d.yaw.abs() > p.update_min_a
-        });
+        let moved = self.odom_at_update.is_some_and(|prev| self.gate_policy.moved(&prev, &odom));
         if moved || self.force {
             return None;
         }
@@ -874,11 +912,10 @@ impl Mcl {
     fn resample_plan(&mut self, ess: f64) -> Option<(ResampleParams, f64, Xoshiro256PlusPlus)> {
         self.resample_count += 1;
         let n = self.particles.len();
-        let p = &self.params;
-        let due = self.resample_count.is_multiple_of(p.resample_interval as u64);
-        if !due || (p.selective_resampling && ess >= p.selective_resampling_threshold * n as f64) {
+        if !self.resampling.due(self.resample_count, ess, n) {
             return None;
         }
+        let p = &self.params;
         // amcl restarts both averages after injecting (`pf->w_slow = pf->w_fast = 0`), which
         // makes it inject once per drop of the likelihood and then wait; Thrun's table 8.3
         // keeps them, so injection goes on while the short-term average stays below the

@@ -19,6 +19,7 @@ mod mcl;
 mod modes;
 mod params;
 mod particles;
+mod policy;
 mod resample;
 pub mod rng;
 
@@ -41,6 +42,7 @@ pub use params::{
     RECOVERY_FIT_THRESHOLD,
 };
 pub use particles::{ParticleSet, Reweight};
+pub use policy::{ResamplePolicy, UpdateGate};
 pub use resample::{systematic_indices, AliasTable, ResampleOutcome, ResampleParams, Resampler};
 
 pub use crate::config::ConfigValue;

@@ -204,10 +204,10 @@ params! {
         /// of the independent-beam product tempered to about 1/20 with 60 beams, far flatter
         /// than the beams' correlation asks for, and the heading wanders while tracking
         /// (docs/real_data.md). Global localization keeps the flat rule, which lets distinct
-        /// hypotheses live until the scans tell them apart. 4 is the largest power that keeps
-        /// every shared real log localized on every seed; the product rule has `temper`.
+        /// hypotheses live until the scans tell them apart. `docs/config.md` has what 1, 2 and
+        /// 4 do on the shared real logs; the product rule has `temper` instead.
         tracking_power: f64 = 4.0
-            => Key::new("tracking_power").nav2("— (1)").closed(1.0, 100.0)
+            => Key::new("tracking_power").closed(1.0, 100.0)
                 .group(Group::Observation),
         /// The odometry motion model (see the table of motion models).
         robot_model_type: String = "diff-corrected".to_string()
