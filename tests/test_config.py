@@ -69,8 +69,11 @@ def test_unknown_keys_warn_in_files_and_fail_as_keywords():
         Config().replace(max_particle=10)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        c = Config(base_frame_id="base_link")  # ROS plumbing: ignored, no warning
-    assert c.ignored_keys == ["base_frame_id"]
+        c = Config(use_sim_time=True)  # ROS plumbing no component reads: ignored, no warning
+    assert c.ignored_keys == ["use_sim_time"]
+    # The ROS node's own keys are the node's (ros/sievemcl_ros), unknown to the filter.
+    with pytest.raises(ConfigError, match="base_frame_id"):
+        Config(base_frame_id="base_link")
 
 
 @pytest.mark.parametrize(
@@ -113,8 +116,9 @@ def test_ros1_flat_file():
     assert (c.z_hit, c.z_short, c.z_rand) == (0.95, 0.1, 0.05)
     assert (c.recovery_alpha_slow, c.recovery_alpha_fast) == (0.0, 0.0)
     assert c.laser_max_range == -1.0
-    assert c.unknown_keys == []
-    assert "base_frame_id" in c.ignored_keys and "initial_pose_x" in c.ignored_keys
+    # The node's keys (frames, topics, …) are no filter parameters: reported, not used.
+    assert {"base_frame_id", "odom_frame_id", "transform_tolerance"} <= set(c.unknown_keys)
+    assert "initial_pose_x" in c.ignored_keys and "gui_publish_rate" in c.ignored_keys
     assert c.source.endswith("amcl_ros1.yaml")
 
 
@@ -132,8 +136,8 @@ def test_nav2_file():
     assert c.robot_model_type == "nav2_amcl::OmniMotionModel"
     assert (c.min_particles, c.max_particles, c.pf_z) == (500, 2000, 0.99)
     assert c.beam_selection == "sieve" and c.sieve_distance == 0.5 and c.seed == 7
-    assert c.unknown_keys == []
-    assert {"initial_pose.x", "initial_pose.yaw", "use_sim_time"} <= set(c.ignored_keys)
+    assert {"base_frame_id", "initial_pose.x", "initial_pose.yaw"} <= set(c.unknown_keys)
+    assert c.ignored_keys == ["use_sim_time"]
 
 
 def test_file_errors_name_file_and_key(tmp_path):

@@ -10,7 +10,7 @@ Accepted layouts:
 - nav2: ``amcl: {ros__parameters: {min_particles: 500, …}}``, also under a namespace.
 
 Nested mappings inside the parameters (nav2's ``initial_pose: {x: …, yaw: …}``) become dotted
-keys (``initial_pose.x``), which the core reports as ignored ROS plumbing.
+keys (``initial_pose.x``): the ROS node's keys, unknown to the filter.
 """
 
 from __future__ import annotations

@@ -23,39 +23,21 @@ use crate::sensor::registry as sensor_registry;
 use crate::sensor::ModelEntry;
 use crate::sensor::{Combine, CombineParams, SelectionParams, Selector};
 
-/// Keys of amcl and nav2 that configure ROS plumbing (frames, topics, TF, initial pose,
-/// services, lifecycle), not the filter: accepted and reported as ignored, not as unknown.
+/// Keys of ROS 1 amcl and nav2 that no component of sievemcl reads (rclpy's `use_sim_time`,
+/// ROS 1's map-topic and GUI switches, service introspection): accepted and reported as
+/// ignored, not as unknown. The ROS node's own keys (frames, topics, the initial pose, …) are
+/// the node's: declared in `ros/sievemcl_ros/sievemcl_ros/params.py`, never here.
 pub const IGNORED_KEYS: &[&str] = &[
-    "always_reset_initial_pose",
-    "base_frame_id",
-    "bond_heartbeat_period",
-    "bond_disable_heartbeat_timeout",
-    "first_map_only",
     "first_map_only_",
-    "global_frame_id",
     "gui_publish_rate",
     "introspection_mode",
-    "initial_cov_aa",
-    "initial_cov_xx",
-    "initial_cov_yy",
     "initial_pose",
-    "initial_pose.x",
-    "initial_pose.y",
-    "initial_pose.z",
-    "initial_pose.yaw",
     "initial_pose_a",
     "initial_pose_x",
     "initial_pose_y",
-    "map_topic",
-    "odom_frame_id",
     "receive_map_topic",
     "restore_defaults",
-    "save_pose_rate",
-    "scan_topic",
     "service_introspection_mode",
-    "set_initial_pose",
-    "tf_broadcast",
-    "transform_tolerance",
     "use_map_topic",
     "use_sim_time",
 ];
@@ -506,7 +488,7 @@ mod tests {
             ("odom_alpha3", ConfigValue::Float(0.4)),
             ("kld_z", ConfigValue::Float(0.99)),
             ("odom_model_type", "omni-corrected".into()),
-            ("base_frame_id", "base_link".into()),
+            ("gui_publish_rate", ConfigValue::Float(10.0)),
             ("no_such_key", ConfigValue::Int(3)),
             ("min_particles", ConfigValue::Float(100.0)),
         ])
@@ -518,7 +500,7 @@ mod tests {
         assert_eq!(c.filter().unwrap().min_particles, 100);
         assert_eq!(c.get("min_particles"), Some(ConfigValue::Int(100)));
         assert_eq!(r.unknown_keys, vec!["no_such_key"]);
-        assert_eq!(r.ignored_keys, vec!["base_frame_id"]);
+        assert_eq!(r.ignored_keys, vec!["gui_publish_rate"]);
         assert_eq!(c.get("kld_z"), Some(ConfigValue::Float(0.99)));
         let e = Config::from_pairs([
             ("z_hit", ConfigValue::Float(0.7)),
