@@ -4,14 +4,18 @@
 #   ros/build-env.sh            (what `make ros-env` runs)
 #
 # 1. The base: a Python 3.12 virtualenv with the `ros-jazzy-*` wheels (ros/requirements.txt),
-#    the tools to build interface packages (ros/requirements-build.txt), and the interface
-#    packages that PyPI lacks (ros/interfaces/: tf2_msgs, the nav2_msgs subset) generated and
-#    installed into it. It lives in $SIEVEMCL_ROS_CACHE (default ~/.cache/sievemcl/ros), in a
+#    the tools to build interface packages and colcon (ros/requirements-build.txt), and the
+#    interface packages that PyPI lacks (ros/interfaces/: tf2_msgs, the nav2_msgs subset,
+#    bond) generated and installed into it. It lives in $SIEVEMCL_ROS_CACHE (default ~/.cache/sievemcl/ros), in a
 #    folder named after the hash of its inputs (this script, the requirement files, the
 #    interface sources, the Python version), so it is built once per set of inputs.
 # 2. .venv-ros/ at the repository root: a light virtualenv over the base (the base's
 #    site-packages are added by a .pth file) with sievemcl installed from this checkout, so
 #    several checkouts share one base. sievemcl is reinstalled only when its sources change.
+# 3. The ament package ros/sievemcl_ros built by `colcon build` into .venv-ros/colcon/install
+#    (merged layout), as a ROS user builds it in a workspace; rebuilt when its files change.
+#    `. .venv-ros/colcon/install/setup.sh` then gives `ros2 run`'s view: the executable
+#    lib/sievemcl_ros/amcl, the launch files under share/sievemcl_ros/launch.
 #
 # Any failure exits non-zero: the test command fails rather than skipping the ROS tests.
 set -euo pipefail
@@ -65,7 +69,7 @@ build_base() {
     -e "s#/opt/python/cp312-cp312/include/python3.12#$inc#g"
   local tmp
   tmp=$(mktemp -d)
-  for pkg in tf2_msgs nav2_msgs; do
+  for pkg in tf2_msgs nav2_msgs bond; do
     log "generating $pkg"
     PATH="$base/bin:$PATH" "$base/bin/cmake" -S "ros/interfaces/$pkg" -B "$tmp/$pkg" -G Ninja \
       -DCMAKE_BUILD_TYPE=Release -DCMAKE_INSTALL_PREFIX="$base" -DCMAKE_PREFIX_PATH="$base" \
@@ -77,7 +81,7 @@ build_base() {
       || { tail -40 "$tmp/$pkg.log" >&2; exit 1; }
   done
   rm -rf "$tmp"
-  "$base/bin/python" -c 'import rclpy, tf2_msgs.msg, nav2_msgs.msg, nav2_msgs.srv' \
+  "$base/bin/python" -c 'import rclpy, tf2_msgs.msg, nav2_msgs.msg, nav2_msgs.srv, bond.msg, diagnostic_msgs.msg' \
     || { log "error: the base environment does not import rclpy and the interfaces"; exit 1; }
   touch "$base/.complete"
 }
@@ -125,6 +129,28 @@ if [ ! -f "$venv/.sievemcl" ] || [ "$(cat "$venv/.sievemcl")" != "$src" ]; then
   "$venv/bin/python" -m pip --disable-pip-version-check -q install --no-deps --force-reinstall "$repo"
   echo "$src" >"$venv/.sievemcl"
 fi
-"$venv/bin/python" -c 'import rclpy, tf2_msgs.msg, nav2_msgs.msg, sievemcl.ros.node' \
-  || { log "error: $venv does not import rclpy, the interfaces and sievemcl.ros.node"; exit 1; }
-log "ready: $venv (sievemcl-ros: $venv/bin/sievemcl-ros)"
+
+# 3. colcon build of the ament package.
+colcon_dir="$venv/colcon"
+install="$colcon_dir/install"
+pkg_src=$(find ros/sievemcl_ros -type f ! -path '*/__pycache__/*' ! -name '*.pyc' -print0 \
+  | LC_ALL=C sort -z | xargs -0 sha256sum | sha256sum | cut -c1-16)
+if [ ! -f "$colcon_dir/.source" ] || [ "$(cat "$colcon_dir/.source")" != "$pkg_src" ]; then
+  log "colcon build of ros/sievemcl_ros into $install"
+  rm -rf "$colcon_dir"
+  mkdir -p "$colcon_dir"
+  PATH="$venv/bin:$PATH" "$venv/bin/colcon" --log-base "$colcon_dir/log" build \
+    --base-paths ros --build-base "$colcon_dir/build" --install-base "$install" \
+    --merge-install >"$colcon_dir/build.log" 2>&1 \
+    || { tail -40 "$colcon_dir/build.log" >&2; exit 1; }
+  echo "$pkg_src" >"$colcon_dir/.source"
+fi
+[ -x "$install/lib/sievemcl_ros/amcl" ] \
+  || { log "error: colcon installed no $install/lib/sievemcl_ros/amcl"; exit 1; }
+check='import rclpy, tf2_msgs.msg, nav2_msgs.msg, bond.msg, diagnostic_msgs.msg, sievemcl_ros.node
+import ament_index_python as a, sievemcl_ros
+assert sievemcl_ros.__file__.startswith(a.get_package_prefix("sievemcl_ros")), sievemcl_ros.__file__'
+# shellcheck disable=SC1091  # (ROS setup files are not written for set -u)
+(set +u; . "$install/setup.sh" && "$venv/bin/python" -c "$check") \
+  || { log "error: $venv does not import rclpy, the interfaces and the installed sievemcl_ros"; exit 1; }
+log "ready: $venv (the node: $install/lib/sievemcl_ros/amcl, after . $install/setup.sh)"

@@ -16,9 +16,15 @@ Figures, each over every scan of the run after the first second:
 - **bare update**: ``Localizer.update`` on the same scans in this process, no ROS: the
   baseline, so that the ratio node / bare is the cost of the ROS side.
 
-Two runs: without and with a ``particle_cloud`` subscriber (taking the serialised bytes, so
-that this process does not spend the time of deserialising 2000 particles). The machine is
-shared: the load average is printed with the figures.
+Runs without and with a ``particle_cloud`` subscriber (taking the serialised bytes, so that
+this process does not spend the time of deserialising 2000 particles), each idle and, with
+``--load spin`` or ``both``, with another process spinning on one core (a busy loop pinned to
+CPU 0; the node may use every core): issue 25's target is median <= 5 ms and p99 <= 15 ms from
+scan to ``map → odom`` in both. The figures are printed side by side with the CPU's name; the
+machine may be shared: the load average is printed with them.
+
+The node is the colcon-installed one (``lib/sievemcl_ros/amcl``, through the ament index, as
+``ros2 run`` finds it): ``make ros-bench`` sources ``.venv-ros/colcon/install/setup.sh``.
 """
 
 from __future__ import annotations
@@ -38,6 +44,7 @@ from pathlib import Path
 import numpy as np
 import rclpy
 import rclpy.context
+from ament_index_python.packages import get_package_prefix
 from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState
 from nav2_msgs.msg import ParticleCloud
@@ -47,10 +54,10 @@ from sensor_msgs.msg import LaserScan as LaserScanMsg
 from tf2_msgs.msg import TFMessage
 
 import sievemcl
-from sievemcl.ros import node as amcl
-from sievemcl.ros import player
+from sievemcl_ros import node as amcl
+from sievemcl_ros import player
 
-BIN = Path(sys.executable).parent
+PREFIX = Path(get_package_prefix("sievemcl_ros")) / "lib" / "sievemcl_ros"
 START = 100.0
 TOLERANCE = 0.2  # s
 PARTICLES = 2000
@@ -65,6 +72,7 @@ def params_file(path: Path, pose: np.ndarray) -> Path:
         "    laser_model_type: likelihood_field\n"
         f"    min_particles: {PARTICLES}\n    max_particles: {PARTICLES}\n"
         f"    max_beams: {BEAMS}\n    update_min_d: 0.0\n    update_min_a: 0.0\n"
+        "    bond_heartbeat_period: 0.0\n"
         f"    transform_tolerance: {TOLERANCE}\n    save_pose_rate: 0.0\n"
         f"    set_initial_pose: true\n    initial_pose: {{x: {x}, y: {y}, yaw: {yaw}}}\n",
         encoding="utf-8",
@@ -120,7 +128,7 @@ def one_run(args: argparse.Namespace, domain: int, cloud: bool, tmp: Path) -> di
     node_log = open(tmp / f"node-{domain}.log", "wb")  # noqa: SIM115
     node = subprocess.Popen(
         [
-            str(BIN / "sievemcl-ros"),
+            str(PREFIX / "amcl"),
             "--ros-args",
             "-r",
             "__node:=amcl",
@@ -180,9 +188,7 @@ def one_run(args: argparse.Namespace, domain: int, cloud: bool, tmp: Path) -> di
             assert f.result().success, f"transition {tid} failed"
         play = subprocess.Popen(
             [
-                sys.executable,
-                "-m",
-                "sievemcl.ros.player",
+                str(PREFIX / "player"),
                 *pargs,
                 "--wait-for-scan-subscribers",
                 "2",
@@ -230,9 +236,21 @@ def one_run(args: argparse.Namespace, domain: int, cloud: bool, tmp: Path) -> di
     }
 
 
+def spinner() -> subprocess.Popen[bytes]:
+    """Another process spinning on one core: a busy loop pinned to CPU 0."""
+    code = "import os\nos.sched_setaffinity(0, {0})\nwhile True:\n    pass\n"
+    return subprocess.Popen([sys.executable, "-c", code])
+
+
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--duration", type=float, default=30.0, help="simulated seconds per run")
+    p.add_argument(
+        "--load",
+        choices=("none", "spin", "both"),
+        default="both",
+        help="idle, with another process spinning on one core, or both (default)",
+    )
     args = p.parse_args()
     cpu = next(
         (
@@ -252,21 +270,47 @@ def main() -> int:
         f"set-up: {PARTICLES} particles, likelihood_field, max_beams {BEAMS} (of 181), every "
         f"scan updated, 10 Hz, {args.duration:g} s per run"
     )
+    loads = {"none": [False], "spin": [True], "both": [False, True]}[args.load]
+    results = {}
     with tempfile.TemporaryDirectory() as d:
         tmp = Path(d)
-        results = {}
-        for domain, cloud in ((61, False), (62, True)):
-            results[cloud] = one_run(args, domain, cloud, tmp)
-        bare = bare_update_ms(results[False]["log"], 10)
-    for cloud, r in results.items():
-        label = "with a particle_cloud subscriber" if cloud else "no particle_cloud subscriber"
-        print(f"\n## {label}")
-        print(f"- node (scan callback -> /tf published): {stats(r['node'])}")
-        print(f"- of which the hand-over to the update thread: {stats(r['wake'])}")
-        print(f"- end to end (scan received -> map->odom received here): {stats(r['e2e'])}")
-        print(f"- updates: {int(r['updated'].sum())} of {len(r['updated'])} scans")
-        print(f"- node median / bare update median: {np.median(r['node']) / np.median(bare):.2f}")
+        domain = 61
+        for loaded in loads:
+            spin = spinner() if loaded else None
+            try:
+                for cloud in (False, True):
+                    results[loaded, cloud] = one_run(args, domain, cloud, tmp)
+                    domain += 1
+            finally:
+                if spin is not None:
+                    spin.kill()
+                    spin.wait()
+        bare = bare_update_ms(next(iter(results.values()))["log"], 10)
+    print(
+        "\n| load | particle_cloud | node median | node p99 | node max | end-to-end median "
+        "| end-to-end p99 | updates | node / bare |"
+    )
+    print("|---|---|---|---|---|---|---|---|---|")
+    ok = True
+    for (loaded, cloud), r in results.items():
+        node, e2e = r["node"], r["e2e"]
+        median, p99 = float(np.median(node)), float(np.percentile(node, 99))
+        ok &= median <= 5.0 and p99 <= 15.0
+        print(
+            f"| {'one core spinning' if loaded else 'idle'} | "
+            f"{'subscribed' if cloud else 'none'} | {median:.2f} ms | {p99:.2f} ms | "
+            f"{node.max():.2f} ms | {np.median(e2e):.2f} ms | {np.percentile(e2e, 99):.2f} ms | "
+            f"{int(r['updated'].sum())}/{len(r['updated'])} | "
+            f"{median / np.median(bare):.2f} |"
+        )
+    for (loaded, cloud), r in results.items():
+        label = f"{'one core spinning' if loaded else 'idle'}, cloud {'on' if cloud else 'off'}"
+        print(f"- {label}: hand-over to the update thread {stats(r['wake'])}")
     print(f"\nbare Localizer.update, same scans, no ROS: {stats(bare)}")
+    print(
+        "target (issue 25: median <= 5 ms, p99 <= 15 ms, scan -> map->odom in the node): "
+        + ("met in every run" if ok else "NOT met in every run")
+    )
     print(f"load average after: {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
     return 0
 

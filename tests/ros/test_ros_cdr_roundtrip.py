@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sievemcl.ros.cdr import particle_cloud_cdr, particle_cloud_from_cdr
+from sievemcl_ros.cdr import particle_cloud_cdr, particle_cloud_from_cdr
 
 
 @pytest.mark.parametrize(("n", "frame"), [(0, "map"), (1, ""), (7, "mapxy"), (2500, "wörld")])

@@ -1,4 +1,4 @@
-"""A scan's beams in the base frame (sievemcl.ros.scan), without ROS.
+"""A scan's beams in the base frame (sievemcl_ros.scan), without ROS.
 
 Cross-check: the end points that the returned LaserScan implies (its angles, ranges and planar
 mounting) against the laser-frame end points carried through the full 3D mounting transform.
@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 
 from sievemcl import ScanError
-from sievemcl.ros.scan import scan_in_base
-from sievemcl.ros.tf_buffer import Transform
+from sievemcl_ros.scan import scan_in_base
+from sievemcl_ros.tf_buffer import Transform
 
 
 def rpy(roll: float, pitch: float, yaw: float) -> tuple[float, float, float, float]:
@@ -60,15 +60,16 @@ def test_end_points_match_the_3d_mounting(roll: float, yaw: float, inc: float) -
     angle_min = -0.6
     mount = Transform((0.2, -0.05, 0.3), rpy(roll, 0.0, yaw))
     scan = scan_in_base(ranges, angle_min, angle_min + (n - 1) * inc, inc, 0.05, 8.0, mount)
-    assert scan.angle_increment > 0
     got = endpoints_of(scan)
     want = endpoints_direct(ranges.astype(np.float64), angle_min, inc, mount)
     # Sort both by bearing from the mount: a reversed scan lists the same points backwards.
     assert np.allclose(
         sorted(map(tuple, got.round(9))), sorted(map(tuple, want.round(9))), atol=1e-6
     )
-    if roll == 0.0 and inc > 0:
-        assert np.array_equal(scan.ranges, ranges)  # upright scans are passed as they are
+    # The readings are passed as they are: a mirrored or clockwise scan has a negative
+    # increment in the core's scan, which takes it as it is.
+    assert np.array_equal(scan.ranges, ranges)
+    assert scan.angle_increment == (-inc if roll else inc)
 
 
 def test_angle_max_may_be_rounded_by_one_increment() -> None:
@@ -89,7 +90,7 @@ def test_angle_max_may_be_rounded_by_one_increment() -> None:
         (dict(angle_increment=math.inf), "angle_increment"),
         (dict(angle_increment=0.0), "angle_increment"),
         (dict(range_min=5.0, range_max=2.0), "range_max"),
-        (dict(range_min=-1.0), "range_max"),
+        (dict(range_min=-1.0), "range_min"),
         (dict(range_max=math.nan), "range_max"),
     ],
 )

@@ -1,4 +1,4 @@
-"""The transform buffer (sievemcl.ros.tf_buffer), without ROS.
+"""The transform buffer (sievemcl_ros.tf_buffer), without ROS.
 
 Cross-checks: chains against sievemcl.se2's planar composition and against 4×4 homogeneous
 matrices built here with numpy (an independent implementation of the same maths).
@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from sievemcl import se2
-from sievemcl.ros.tf_buffer import (
+from sievemcl_ros.tf_buffer import (
     ConnectivityError,
     ExtrapolationError,
     Transform,

@@ -21,6 +21,7 @@ import subprocess
 import sys
 import threading
 import time
+import uuid
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
@@ -44,10 +45,36 @@ if [name for _, name in socket.if_nameindex()] != ["lo"]:
     )
 
 import rclpy.context  # noqa: E402
+from bond.msg import Status  # noqa: E402
+from lifecycle_msgs.msg import Transition  # noqa: E402
+from lifecycle_msgs.srv import ChangeState, GetState  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
-from rclpy.qos import QoSProfile  # noqa: E402
+from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
 
 BIN = Path(sys.executable).parent
+
+
+def installed(executable: str, package: str = "sievemcl_ros") -> Path:
+    """A colcon-installed executable, found as launch_ros's ``Node(package, executable)`` and
+    ``ros2 run`` find it: ``<prefix>/lib/<package>/<executable>``, the prefix from the ament
+    index (``make ros-check`` sources the install's ``setup.sh``)."""
+    try:
+        from ament_index_python.packages import PackageNotFoundError, get_package_prefix
+    except ImportError as exc:
+        missing(f"the live ROS tests need ament_index_python (make ros-check): {exc}")
+    try:
+        prefix = get_package_prefix(package)
+    except PackageNotFoundError:
+        missing(
+            f"{package} is not colcon-installed here (make ros-check builds it and sources "
+            ".venv-ros/colcon/install/setup.sh)"
+        )
+    path = Path(prefix) / "lib" / package / executable
+    if not os.access(path, os.X_OK):
+        missing(f"{path} is not an executable")
+    return path
+
+
 _domains = itertools.count(int(os.environ.get("SIEVEMCL_ROS_DOMAIN_BASE", "40")))
 
 
@@ -168,6 +195,112 @@ def wait_for(cond: Callable[[], Any], timeout: float, what: str, period: float =
         time.sleep(period)
 
 
+# nav2_lifecycle_manager's bond parameters (lifecycle_manager.cpp): heartbeat period 0.1 s,
+# heartbeat timeout `bond_timeout` (4 s), formation awaited for half of that.
+MANAGER_HEARTBEAT = 0.1
+BOND_TIMEOUT = 4.0
+
+
+class ManagerBond:
+    """The lifecycle manager's end of a bond, written from bondcpp's protocol (not from the
+    node's ``sievemcl_ros.bond``, which it checks): topic ``bond``, id the node's name, a
+    heartbeat every 0.1 s; formed at the node's first ``active`` status, broken when the
+    node's heartbeats stop for ``BOND_TIMEOUT`` or it sends ``active = false``."""
+
+    def __init__(self, probe: Probe, node_name: str) -> None:
+        self.probe = probe
+        self.id = node_name
+        self.instance_id = str(uuid.uuid4())
+        qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+        self.heard = Recorder()  # the node's statuses
+        self._sub = probe.node.create_subscription(Status, "bond", self._on_status, qos)
+        self._pub = probe.node.create_publisher(
+            Status, "bond", QoSProfile(depth=5, reliability=ReliabilityPolicy.RELIABLE)
+        )
+        self.active = True
+        self._timer = probe.node.create_timer(MANAGER_HEARTBEAT, self._beat)
+
+    def _on_status(self, msg: Any) -> None:
+        if msg.id == self.id and msg.instance_id != self.instance_id:
+            self.heard(msg)
+
+    def _beat(self) -> None:
+        m = Status(id=self.id, instance_id=self.instance_id, active=self.active)
+        m.heartbeat_timeout, m.heartbeat_period = BOND_TIMEOUT, MANAGER_HEARTBEAT
+        self._pub.publish(m)
+
+    def formed(self) -> bool:
+        return any(m.active for m in self.heard.messages())
+
+    def broken(self) -> str:
+        """Why the bond is broken ("" while it holds)."""
+        items = list(self.heard.items)
+        if any(not m.active for _, m in items):
+            return "the node sent active = false"
+        if items and time.monotonic() - items[-1][0] > BOND_TIMEOUT:
+            return f"no heartbeat from the node for {BOND_TIMEOUT} s"
+        return ""
+
+    def heartbeat_rate(self, since: float, until: float) -> float:
+        """The node's heartbeats per second over a wall-clock window."""
+        n = sum(1 for t, m in self.heard.items if since <= t < until and m.active)
+        return n / (until - since)
+
+    def close(self) -> None:
+        """The manager drops the bond (bondcpp's destructor breaks it: active = false)."""
+        self.active = False
+        self._beat()
+        self.probe.node.destroy_timer(self._timer)
+
+
+class Nav2Manager:
+    """Drives nodes as nav2's lifecycle manager does (``lifecycle_manager.cpp``'s startup):
+    for each node configure, then activate, through ``<node>/change_state``, each checked by
+    ``<node>/get_state``; after each activation a bond, which must form within half of
+    ``bond_timeout``; while the system is up, a broken bond is a failure."""
+
+    def __init__(self, probe: Probe, node_names: list[str]) -> None:
+        self.probe = probe
+        self.node_names = node_names
+        self.bonds: dict[str, ManagerBond] = {}
+
+    def change_state(self, node: str, transition: int) -> bool:
+        req = ChangeState.Request(transition=Transition(id=transition))
+        return bool(self.probe.call(ChangeState, f"/{node}/change_state", req).success)
+
+    def state(self, node: str) -> str:
+        res = self.probe.call(GetState, f"/{node}/get_state", GetState.Request())
+        return str(res.current_state.label)
+
+    def startup(self) -> None:
+        for node in self.node_names:
+            assert self.change_state(node, Transition.TRANSITION_CONFIGURE), f"configure {node}"
+            assert self.state(node) == "inactive"
+        for node in self.node_names:
+            assert self.change_state(node, Transition.TRANSITION_ACTIVATE), f"activate {node}"
+            assert self.state(node) == "active"
+            bond = ManagerBond(self.probe, node)
+            self.bonds[node] = bond
+            wait_for(
+                bond.formed,
+                BOND_TIMEOUT / 2,
+                f"Server {node} was unable to be reached by bond (nav2's startup would abort)",
+            )
+
+    def check_bonds(self) -> None:
+        for node, bond in self.bonds.items():
+            why = bond.broken()
+            assert not why, f"CRITICAL FAILURE: SERVER {node} IS DOWN: {why}"
+
+    def deactivate(self, node: str) -> ManagerBond:
+        """nav2's deactivation: the transition, then the manager's bond erased."""
+        assert self.change_state(node, Transition.TRANSITION_DEACTIVATE), f"deactivate {node}"
+        assert self.state(node) == "inactive"
+        bond = self.bonds.pop(node)
+        bond.close()
+        return bond
+
+
 class RosSession:
     """One test's ROS world: a domain, its processes and the probe."""
 
@@ -197,6 +330,26 @@ class RosSession:
                 p.stop()
                 tail = "\n".join(p.log().splitlines()[-60:])
                 print(f"--- {p.name} (exit {p.popen.returncode}), last lines:\n{tail}")
+
+
+def argv_of(spec: Any, executable: Path, params_file: str | None = None) -> list[str]:
+    """The command line that launch_ros makes of a ``sievemcl_ros.bringup.NodeSpec``: the
+    node's name, its parameter files (``--params-file``) and values (``-p``), its arguments.
+    ``params_file`` replaces the spec's first parameter file (the test's own)."""
+    argv = [str(executable), "--ros-args", "-r", f"__node:={spec.name}"]
+    for p in spec.parameters:
+        if isinstance(p, str):
+            argv += ["--params-file", params_file or p]
+        else:
+            for k, v in p.items():
+                value = str(v).lower() if isinstance(v, bool) else str(v)
+                argv += ["-p", f"{k}:={value}"]
+    for a, b in spec.remappings:
+        argv += ["-r", f"{a}:={b}"]
+    extra = list(spec.arguments)
+    if extra[:1] == ["--ros-args"]:
+        extra = extra[1:]
+    return argv + extra
 
 
 @pytest.fixture

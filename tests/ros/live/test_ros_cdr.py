@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from conftest import require_module
-from sievemcl.ros.cdr import particle_cloud_cdr
+from sievemcl_ros.cdr import particle_cloud_cdr
 
 rclpy_serialization = require_module("rclpy.serialization")
 nav2_msgs_msg = require_module("nav2_msgs.msg")

@@ -33,6 +33,7 @@ import threading
 import time
 from dataclasses import dataclass
 
+from sievemcl import se2
 from sievemcl.errors import SievemclError
 
 __all__ = [
@@ -104,8 +105,10 @@ class Transform:
 
     @staticmethod
     def from_pose2(x: float, y: float, yaw: float) -> Transform:
-        """The planar transform (x, y [m], yaw [rad] about z)."""
-        return Transform((x, y, 0.0), (0.0, 0.0, math.sin(yaw / 2.0), math.cos(yaw / 2.0)))
+        """The planar transform (x, y [m], yaw [rad] about z; :func:`sievemcl.se2.
+        quaternion_from_yaw`)."""
+        qx, qy, qz, qw = se2.quaternion_from_yaw(yaw).tolist()
+        return Transform((float(x), float(y), 0.0), (qx, qy, qz, qw))
 
     def compose(self, other: Transform) -> Transform:
         """``self ∘ other``: ``a_from_b.compose(b_from_c)`` is ``a_from_c``."""
@@ -138,9 +141,8 @@ class Transform:
     @property
     def yaw(self) -> float:
         """The heading [rad] in (−π, π] of the rotated x axis projected on the ground plane
-        (exact for rotations about z)."""
-        x, y, z, w = self.rotation
-        return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+        (exact for rotations about z; :func:`sievemcl.se2.yaw_from_quaternion`)."""
+        return float(se2.yaw_from_quaternion(self.rotation))
 
     def pose2(self) -> tuple[float, float, float]:
         """The planar part (x [m], y [m], yaw [rad])."""
@@ -321,11 +323,16 @@ class TransformBuffer:
             self._frames.add(child)
             self._cond.notify_all()
 
-    def clear(self) -> None:
-        """Forgets every transform (the node's cleanup)."""
+    def clear(self, keep_static: bool = False) -> None:
+        """Forgets every transform (the node's cleanup), or with ``keep_static`` only the
+        dynamic ones: tf2's ``clear`` on a jump back in time, which keeps ``/tf_static``."""
         with self._cond:
-            self._links.clear()
-            self._frames.clear()
+            if keep_static:
+                self._links = {c: k for c, k in self._links.items() if k.static}
+                self._frames = {f for c, k in self._links.items() for f in (c, k.parent)}
+            else:
+                self._links.clear()
+                self._frames.clear()
 
     def frames(self) -> set[str]:
         """Every frame named so far, as a parent or a child."""

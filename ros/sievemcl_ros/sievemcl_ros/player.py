@@ -1,19 +1,31 @@
-"""``python -m sievemcl.ros.player``: plays a simulated run as a robot's drivers would.
+"""``python -m sievemcl_ros.player`` (``ros2 run sievemcl_ros player``): plays a simulated run
+as a robot's drivers would.
 
 Runs :func:`sievemcl.sim.simulate` and publishes, in simulated time:
 
 - ``/clock`` (rosgraph_msgs/Clock) at every odometry sample, for nodes with ``use_sim_time``;
 - ``/tf``: ``odom → base_link`` at the odometry rate (the simulator's odometry, identity at the
   start);
-- ``/tf_static``: ``base_link → laser`` (transient local), the laser's mounting;
-- ``/scan`` (sensor_msgs/LaserScan, sensor-data QoS) at the scan rate, frame ``laser``;
+- ``/tf_static``: ``base_link → <laser>`` (transient local), each laser's mounting;
+- ``/scan`` (sensor_msgs/LaserScan, sensor-data QoS) at the scan rate, frame ``<laser>``, and
+  the same scans on ``/scan_<laser>``;
 - ``/map`` (nav_msgs/OccupancyGrid, transient local): the localizer's map of the world;
 - ``/ground_truth`` (geometry_msgs/PoseStamped, frame ``map``): the true pose at each scan.
 
 Stamps are ``--start`` [s] plus the simulated time (time 0 means "latest" to tf, so the run
 starts later). With ``--wait-for-scan-subscribers N`` the run starts once N subscribers listen
-on ``/scan`` (at most ``--wait-timeout`` seconds); ``--rate`` plays faster or slower than real
-time. Needs rclpy (a ROS 2 environment).
+on ``/scan`` and the ``/scan_<laser>`` topics together (at most ``--wait-timeout`` seconds);
+``--rate`` plays faster or slower than real time.
+
+- ``--laser NAME:X:Y:YAW:FOV`` (repeatable; [m], [rad]): several lasers, each simulated with its
+  mounting and field of view along the same run (the simulator's motion and odometry do not
+  depend on the laser), published in turn at each scan time. Without it, one laser ``laser``
+  with the simulator's defaults.
+- ``--jump-back-at T --jump-back-by D`` [s]: from simulated time ``T`` on, every stamp (and
+  ``/clock``) is ``D`` seconds earlier, as when a bag loops or a simulator's clock is reset;
+  with ``--odom-restart`` the odometry restarts at the identity there too.
+
+Needs rclpy (a ROS 2 environment).
 """
 
 from __future__ import annotations
@@ -30,27 +42,20 @@ from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PoseStamped, TransformStamped
 from nav_msgs.msg import OccupancyGrid as OccupancyGridMsg
 from rclpy.qos import (
-    DurabilityPolicy,
-    HistoryPolicy,
-    QoSProfile,
-    ReliabilityPolicy,
     qos_profile_sensor_data,
 )
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import LaserScan as LaserScanMsg
 from tf2_msgs.msg import TFMessage
 
-from sievemcl import sim
+from sievemcl import se2, sim
+from sievemcl_ros.node import MAP_QOS
+from sievemcl_ros.node import TF_QOS as NODE_TF_QOS
 
 __all__ = ["main"]
 
-LATCHED = QoSProfile(
-    depth=1,
-    history=HistoryPolicy.KEEP_LAST,
-    durability=DurabilityPolicy.TRANSIENT_LOCAL,
-    reliability=ReliabilityPolicy.RELIABLE,
-)
-TF_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+# The node's: a map and a static transform latched (transient local), tf2_ros's /tf.
+LATCHED, TF_QOS = MAP_QOS, NODE_TF_QOS
 
 
 def _time(ns: int) -> Time:
@@ -86,7 +91,7 @@ def map_message(grid, stamp: Time, frame: str = "map") -> OccupancyGridMsg:
 
 
 def parse_args(argv: Sequence[str]) -> argparse.Namespace:
-    p = argparse.ArgumentParser(prog="python -m sievemcl.ros.player", description=__doc__)
+    p = argparse.ArgumentParser(prog="python -m sievemcl_ros.player", description=__doc__)
     p.add_argument("--world", default="paper-static")
     p.add_argument("--path", default="figure8")
     p.add_argument("--duration", type=float, default=30.0, help="simulated seconds")
@@ -99,13 +104,38 @@ def parse_args(argv: Sequence[str]) -> argparse.Namespace:
     p.add_argument("--base-frame", default="base_link")
     p.add_argument("--odom-frame", default="odom")
     p.add_argument("--laser-frame", default="laser")
+    p.add_argument(
+        "--laser",
+        action="append",
+        default=[],
+        metavar="NAME:X:Y:YAW:FOV",
+        help="a laser's frame, mounting [m, m, rad] and field of view [rad] (repeatable)",
+    )
+    p.add_argument("--jump-back-at", type=float, default=None, help="simulated s")
+    p.add_argument("--jump-back-by", type=float, default=0.0, help="s")
+    p.add_argument("--odom-restart", action="store_true")
     p.add_argument("--wait-for-scan-subscribers", type=int, default=0)
     p.add_argument("--wait-timeout", type=float, default=60.0, help="wall seconds")
     return p.parse_args(argv)
 
 
-def simulate(args: argparse.Namespace) -> sim.SimLog:
-    """The run the player plays (also what a test compares against)."""
+def lasers(args: argparse.Namespace) -> list[tuple[str, dict[str, object]]]:
+    """The lasers to play: (frame, the simulator's laser settings) each."""
+    if not args.laser:
+        return [(args.laser_frame, {})]
+    out = []
+    for spec in args.laser:
+        parts = spec.split(":")
+        if len(parts) != 5:
+            raise SystemExit(f"--laser {spec!r}: expected NAME:X:Y:YAW:FOV")
+        x, y, yaw, fov = (float(v) for v in parts[1:])
+        out.append((parts[0], {"base_from_laser": (x, y, yaw), "laser_fov": fov}))
+    return out
+
+
+def simulate(args: argparse.Namespace, laser: dict[str, object] | None = None) -> sim.SimLog:
+    """The run the player plays (also what a test compares against), with the laser settings
+    ``laser`` (the simulator's defaults if ``None``)."""
     return sim.simulate(
         args.world,
         args.path,
@@ -114,34 +144,56 @@ def simulate(args: argparse.Namespace) -> sim.SimLog:
         odom_rate=args.odom_rate,
         scan_rate=args.scan_rate,
         laser_beams=args.beams,
+        **(laser or {}),
     )
+
+
+def jump_ns(args: argparse.Namespace, t_ns: int) -> int:
+    """How far [ns] the stamp of simulated time ``t_ns`` is set back (``--jump-back-*``)."""
+    if args.jump_back_at is not None and t_ns >= int(round(args.jump_back_at * 1e9)):
+        return int(round(args.jump_back_by * 1e9))
+    return 0
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     args_in = list(sys.argv if argv is None else argv)
     ros_args = rclpy.utilities.remove_ros_args(args_in)
     args = parse_args(ros_args[1:])
-    log = simulate(args)
+    runs = [(frame, simulate(args, laser)) for frame, laser in lasers(args)]
+    log = runs[0][1]
+    for frame, other in runs[1:]:
+        if not np.array_equal(other.odom_stream, log.odom_stream):
+            raise SystemExit(f"--laser {frame}: the simulated motion differs between lasers")
     rclpy.init(args=args_in)
     node = rclpy.create_node("sievemcl_player")
     pub_clock = node.create_publisher(Clock, "/clock", 10)
     pub_tf = node.create_publisher(TFMessage, "/tf", TF_QOS)
     pub_static = node.create_publisher(TFMessage, "/tf_static", LATCHED)
     pub_scan = node.create_publisher(LaserScanMsg, "/scan", qos_profile_sensor_data)
+    pub_own = {
+        frame: node.create_publisher(LaserScanMsg, f"/scan_{frame}", qos_profile_sensor_data)
+        for frame, _ in runs
+    }
     pub_map = node.create_publisher(OccupancyGridMsg, "/map", LATCHED)
     pub_truth = node.create_publisher(PoseStamped, "/ground_truth", 10)
     start_ns = int(round(args.start * 1e9))
     t0 = _time(start_ns)
-    bx, by, byaw = log.base_from_laser
-    pub_static.publish(
-        TFMessage(transforms=[_transform(t0, args.base_frame, args.laser_frame, bx, by, byaw)])
-    )
+    mounts = []
+    for frame, run in runs:
+        bx, by, byaw = run.base_from_laser
+        mounts.append(_transform(t0, args.base_frame, frame, bx, by, byaw))
+    pub_static.publish(TFMessage(transforms=mounts))
     pub_map.publish(map_message(log.map, t0))
     pub_clock.publish(Clock(clock=t0))
     log_ = node.get_logger()
     if args.wait_for_scan_subscribers > 0:
         deadline = time.monotonic() + args.wait_timeout
-        while pub_scan.get_subscription_count() < args.wait_for_scan_subscribers:
+
+        def subscribers() -> int:
+            own = sum(p.get_subscription_count() for p in pub_own.values())
+            return pub_scan.get_subscription_count() + own
+
+        while subscribers() < args.wait_for_scan_subscribers:
             if time.monotonic() > deadline:
                 log_.error(f"no {args.wait_for_scan_subscribers} /scan subscribers in time")
                 node.destroy_node()
@@ -152,8 +204,12 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     scan_times = np.round(log.times * 1e9).astype(np.int64)
     odom_times = np.round(log.odom_times * 1e9).astype(np.int64)
-    n_beams = log.ranges.shape[1]
-    angle_max = log.angle_min + (n_beams - 1) * log.angle_increment
+    odom = np.asarray(log.odom_stream, dtype=np.float64)
+    if args.odom_restart and args.jump_back_at is not None:
+        at = int(np.searchsorted(odom_times, int(round(args.jump_back_at * 1e9))))
+        if at < len(odom):
+            odom = odom.copy()
+            odom[at:] = se2.between(odom[at], odom[at:])  # identity at the jump
     k = 0  # next scan
     wall0 = time.monotonic()
     try:
@@ -162,29 +218,35 @@ def main(argv: Sequence[str] | None = None) -> int:
             delay = due - time.monotonic()
             if delay > 0:
                 time.sleep(delay)
-            stamp = _time(start_ns + t_ns)
+            stamp = _time(start_ns + t_ns - jump_ns(args, t_ns))
             pub_clock.publish(Clock(clock=stamp))
-            x, y, yaw = log.odom_stream[j]
+            x, y, yaw = odom[j]
             pub_tf.publish(
                 TFMessage(
                     transforms=[_transform(stamp, args.odom_frame, args.base_frame, x, y, yaw)]
                 )
             )
             while k < len(scan_times) and scan_times[k] <= t_ns:
-                s = LaserScanMsg()
-                s.header.stamp = _time(start_ns + int(scan_times[k]))
-                s.header.frame_id = args.laser_frame
-                s.angle_min = float(log.angle_min)
-                s.angle_max = float(angle_max)
-                s.angle_increment = float(log.angle_increment)
-                s.scan_time = 1.0 / args.scan_rate
-                s.range_min = float(log.range_min)
-                s.range_max = float(log.range_max)
-                s.ranges = log.ranges[k].astype(np.float32).tolist()
-                pub_scan.publish(s)
+                ts = int(scan_times[k])
+                scan_stamp = _time(start_ns + ts - jump_ns(args, ts))
+                for frame, run in runs:
+                    s = LaserScanMsg()
+                    s.header.stamp = scan_stamp
+                    s.header.frame_id = frame
+                    s.angle_min = float(run.angle_min)
+                    s.angle_max = float(
+                        run.angle_min + (run.ranges.shape[1] - 1) * run.angle_increment
+                    )
+                    s.angle_increment = float(run.angle_increment)
+                    s.scan_time = 1.0 / args.scan_rate
+                    s.range_min = float(run.range_min)
+                    s.range_max = float(run.range_max)
+                    s.ranges = run.ranges[k].astype(np.float32).tolist()
+                    pub_scan.publish(s)
+                    pub_own[frame].publish(s)
                 tx, ty, tyaw = log.true_poses[k]
                 g = PoseStamped()
-                g.header.stamp = s.header.stamp
+                g.header.stamp = scan_stamp
                 g.header.frame_id = "map"
                 g.pose.position.x, g.pose.position.y = float(tx), float(ty)
                 g.pose.orientation.z = math.sin(tyaw / 2.0)

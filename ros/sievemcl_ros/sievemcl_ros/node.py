@@ -1,20 +1,23 @@
 """The ``amcl`` lifecycle node: sievemcl as a drop-in replacement for nav2_amcl.
 
-Imports rclpy and the message packages (``tf2_msgs`` and ``nav2_msgs`` included), so it is
-importable only in a ROS 2 environment; the rest of :mod:`sievemcl` never imports it. Run it as
-``sievemcl-ros --ros-args -r __node:=amcl --params-file nav2_params.yaml`` or
-``python -m sievemcl.ros`` with the same arguments. ``docs/ros2.md`` describes its interface.
+Imports rclpy and the message packages (``tf2_msgs``, ``nav2_msgs``, ``bond`` and
+``diagnostic_msgs`` included), so it is importable only in a ROS 2 environment; the sievemcl
+library never imports it. Run it as ``ros2 run sievemcl_ros amcl --ros-args --params-file
+nav2_params.yaml`` (the colcon-installed executable), ``sievemcl-ros`` or ``python -m
+sievemcl_ros`` with the same arguments. ``docs/ros2.md`` describes its interface.
 
 Threads: the executor thread runs the callbacks (scans, transforms, maps, initial poses,
-services, parameters, lifecycle transitions) and only stores what they bring; one update
-thread owns the filter and does the work in arrival order: maps, initial poses, service
-requests and reconfigurations first, then the latest scan (an older scan not yet started is
-dropped: the latest scan wins). The filter update releases the GIL, so the executor keeps
-taking transforms meanwhile.
+services, parameters, lifecycle transitions, the bond and the diagnostics) and only stores
+what they bring; one update thread owns the filter and does the work in arrival order: maps,
+initial poses, service requests, reconfigurations and time jumps first, then the scans. Each
+laser (scan frame) has its own slot, where its latest scan replaces an older one not yet
+started, and its own motion gate; the slot whose scan arrived first goes first. The filter
+update releases the GIL, so the executor keeps taking transforms meanwhile.
 """
 
 from __future__ import annotations
 
+import collections
 import faulthandler
 import math
 import os
@@ -28,11 +31,15 @@ from typing import Any
 
 import numpy as np
 import rclpy
+from bond.msg import Status as BondStatus
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseWithCovarianceStamped, TransformStamped
 from nav2_msgs.msg import ParticleCloud
 from nav2_msgs.srv import SetInitialPose
 from nav_msgs.msg import OccupancyGrid as OccupancyGridMsg
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rclpy.clock import Clock, ClockChange, ClockType, JumpThreshold, TimeJump
+from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.parameter import Parameter
@@ -49,19 +56,22 @@ from sensor_msgs.msg import LaserScan as LaserScanMsg
 from std_srvs.srv import Empty
 from tf2_msgs.msg import TFMessage
 
-from sievemcl import Localizer, OccupancyGrid
+from sievemcl import Localizer, OccupancyGrid, se2
 from sievemcl.errors import ConfigError, SievemclError
-from sievemcl.ros.cdr import particle_cloud_cdr
-from sievemcl.ros.params import (
+from sievemcl_ros import bond as bond_sm
+from sievemcl_ros import diagnostics
+from sievemcl_ros.cdr import bounded_cloud, particle_cloud_cdr
+from sievemcl_ros.params import (
     FILTER_KEYS,
-    NODE_PARAMETERS,
+    NODE_KEYS,
     NodeSettings,
     ParameterSet,
     build,
     filter_defaults,
 )
-from sievemcl.ros.scan import scan_in_base
-from sievemcl.ros.tf_buffer import (
+from sievemcl_ros.saved_pose import SavedPose, SavedPoseError, read_saved_pose, write_saved_pose
+from sievemcl_ros.scan import scan_in_base
+from sievemcl_ros.tf_buffer import (
     ExtrapolationError,
     Transform,
     TransformBuffer,
@@ -91,9 +101,16 @@ TF_STATIC_QOS = QoSProfile(
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
     reliability=ReliabilityPolicy.RELIABLE,
 )
+# bondcpp's: the publisher keeps the last 5, the subscription the last 100 (reliable both).
+BOND_PUB_QOS = QoSProfile(depth=5, reliability=ReliabilityPolicy.RELIABLE)
+BOND_SUB_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+# diagnostic_updater's publisher (`/diagnostics`, keep last 10).
+DIAGNOSTICS_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 
 #: How often one kind of warning is logged at most [s] (nav2 throttles its own to 2 s).
 WARN_PERIOD = 2.0
+#: The period of `/diagnostics` [s] (diagnostic_updater's default).
+DIAGNOSTICS_PERIOD = 1.0
 
 
 def stamp_ns(stamp: Any) -> int:
@@ -119,9 +136,11 @@ def _pose_transform(pose: Any) -> Transform:
 @dataclass
 class _Scan:
     msg: Any
+    frame: str
     arrival_ns: int  # time.perf_counter_ns() when the callback got it
     deadline: float  # time.monotonic() after which it is dropped if its transforms lack
     picked_ns: int = 0  # time.perf_counter_ns() when the update thread took it up
+    waiting: bool = False  # its odometry has not arrived yet: retried when transforms come
 
 
 class _Throttle:
@@ -147,6 +166,13 @@ class _Throttle:
         log(message)
 
 
+def _moved(last: tuple[float, float, float], now: tuple[float, float, float], config: Any) -> bool:
+    """The filter's motion gate between two odometry poses: translated more than
+    ``update_min_d`` or turned more than ``update_min_a``."""
+    dx, dy, dyaw = se2.between(last, now).tolist()
+    return math.hypot(dx, dy) > config.update_min_d or abs(dyaw) > config.update_min_a
+
+
 class AmclNode(LifecycleNode):
     """nav2_amcl's interface over :class:`sievemcl.Localizer` (see the module docstring and
     ``docs/ros2.md``)."""
@@ -155,13 +181,14 @@ class AmclNode(LifecycleNode):
         super().__init__(node_name, automatically_declare_parameters_from_overrides=True, **kwargs)
         # What the user set: the overrides (parameter file, -p) and, later, run-time changes.
         self._explicit = set(self._all_parameter_names())
-        defaults = filter_defaults()
         declared = set(self._explicit)
-        for name, (default, doc) in NODE_PARAMETERS.items():
-            if name not in declared:
-                self.declare_parameter(name, default, ParameterDescriptor(description=doc))
+        for key in NODE_KEYS.values():
+            if key.name not in declared:
+                self.declare_parameter(
+                    key.name, key.default, ParameterDescriptor(description=key.doc)
+                )
         canonical_set = {FILTER_KEYS[n] for n in declared if n in FILTER_KEYS}
-        for name, default in defaults.items():
+        for name, default in filter_defaults().items():
             if name not in canonical_set:
                 self.declare_parameter(
                     name,
@@ -178,7 +205,7 @@ class AmclNode(LifecycleNode):
         # [ns of perf_counter], whether the filter updated (ros/latency_bench.py reads them).
         self._timing: list[tuple[int, int, int, int, int]] = []
 
-        # Executor side: settings, the entities, the parameter staging.
+        # Executor side: settings, the entities, the parameter staging, the bond.
         self._settings = NodeSettings()
         self._config: Any = None
         self._configured = False
@@ -193,13 +220,18 @@ class AmclNode(LifecycleNode):
         self._pose_pub: Any = None
         self._cloud_pub: Any = None
         self._tf_pub: Any = None
+        self._bond_pub: Any = None
+        self._bond: bond_sm.Bond | None = None
+        self._bond_timer: Any = None
+        self._diag_pub: Any = None
+        self._diag_timer: Any = None
+        self._jump_handle: Any = None
         self._tf = TransformBuffer()
 
         # Shared with the update thread, under self._cv.
         self._cv = threading.Condition()
         self._commands: list[tuple[str, Any]] = []
-        self._scan: _Scan | None = None
-        self._retrying = False
+        self._scans: dict[str, _Scan] = {}  # one slot per laser frame
         self._tf_dirty = False
         self._stop = False
         self._worker: threading.Thread | None = None
@@ -216,11 +248,33 @@ class AmclNode(LifecycleNode):
         self._publish_next = False
         self._map_to_odom: Transform | None = None
         self._lasers: dict[str, Transform] = {}
+        self._gates: dict[str, tuple[float, float, float]] = {}  # odometry at a laser's update
+        # The odometry the filter sees: the tf odometry through `_odom_offset`, which a jump
+        # back in time re-anchors so that the filter's odometry goes on where it was.
+        self._odom_offset = Transform()
+        self._reanchor = False
+        self._last_fed: tuple[float, float, float] | None = None
         self._map_received = False
+        # Health (written by the update thread, read by the diagnostics timer).
+        self._last_est: Any = None
+        self._update_ms: collections.deque[float] = collections.deque(maxlen=50)
+        self._scans_received = 0
+        self._scans_used = 0
+        self._last_used: float | None = None  # time.monotonic()
+        self._laser_updates: collections.Counter[str] = collections.Counter()
 
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.add_post_set_parameters_callback(self._after_set_parameters)
         self.get_logger().info("Creating (sievemcl); waiting to be configured")
+        # The node's timers run on the steady clock, as nav2's wall timers: with use_sim_time a
+        # timer on ROS time stops when /clock does, and the bond must not.
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._autostart_timer: Any = None
+        if self.get_parameter("autostart").value is True:
+            self._autostart_timer = self._timer(0.0, self._autostart)
+
+    def _timer(self, period: float, callback: Callable[[], None]) -> Any:
+        return self.create_timer(period, callback, clock=self._steady)
 
     # --- parameters --------------------------------------------------------------------
 
@@ -290,6 +344,15 @@ class AmclNode(LifecycleNode):
 
     # --- lifecycle ---------------------------------------------------------------------
 
+    def _autostart(self) -> None:
+        """``autostart``: configure and activate without a lifecycle manager."""
+        if self._autostart_timer is not None:
+            self.destroy_timer(self._autostart_timer)
+            self._autostart_timer = None
+        self.get_logger().info("autostart: configuring and activating")
+        if self.trigger_configure() == TransitionCallbackReturn.SUCCESS:
+            self.trigger_activate()
+
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
         log = self.get_logger()
         log.info("Configuring")
@@ -309,7 +372,7 @@ class AmclNode(LifecycleNode):
         with self._cv:
             self._stop = False
             self._commands = [("reconfigure", ps.config)]
-            self._scan = None
+            self._scans = {}
         if s.always_reset_initial_pose:
             self._known = False
             self._last_pose = None
@@ -323,6 +386,7 @@ class AmclNode(LifecycleNode):
                 self._on_initial_pose,
                 qos_profile_system_default,
             ),
+            self.create_subscription(BondStatus, bond_sm.TOPIC, self._on_bond, BOND_SUB_QOS),
             self.create_service(
                 Empty, "reinitialize_global_localization", self._on_global_localization
             ),
@@ -330,6 +394,8 @@ class AmclNode(LifecycleNode):
             self.create_service(SetInitialPose, "set_initial_pose", self._on_set_initial_pose),
         ]
         self._tf_pub = self.create_publisher(TFMessage, "/tf", TF_QOS)
+        self._bond_pub = self.create_publisher(BondStatus, bond_sm.TOPIC, BOND_PUB_QOS)
+        self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", DIAGNOSTICS_QOS)
         self._pose_pub = self.create_lifecycle_publisher(
             PoseWithCovarianceStamped, "amcl_pose", POSE_QOS
         )
@@ -337,6 +403,14 @@ class AmclNode(LifecycleNode):
             ParticleCloud, "particle_cloud", qos_profile_sensor_data
         )
         self._lifecycle_pubs = [self._pose_pub, self._cloud_pub]
+        # tf2_ros's buffer clears itself on a jump back in time (and on a change of time
+        # source); so does this node's, and the filter's odometry with it.
+        self._jump_handle = self.get_clock().create_jump_callback(
+            JumpThreshold(
+                min_forward=None, min_backward=Duration(nanoseconds=-1), on_clock_change=True
+            ),
+            post_callback=self._on_time_jump,
+        )
         self._map_received = False
         self._subscribe_map()
         self._subscribe_scan()
@@ -345,35 +419,70 @@ class AmclNode(LifecycleNode):
         self._configured = True
         log.info(
             f"configured: {ps.config.laser_model_type}, {ps.config.min_particles}-"
-            f"{ps.config.max_particles} particles; frames {s.global_frame_id} -> "
-            f"{s.odom_frame_id} -> {s.base_frame_id}; scan on {self._scan_sub.topic_name}, "
-            f"map on {self._map_sub.topic_name}"
+            f"{ps.config.max_particles} particles, seed {ps.config.seed}; frames "
+            f"{s.global_frame_id} -> {s.odom_frame_id} -> {s.base_frame_id}; scan on "
+            f"{self._scan_sub.topic_name}, map on {self._map_sub.topic_name}"
         )
         return TransitionCallbackReturn.SUCCESS
 
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
-        self.get_logger().info("Activating")
+        log = self.get_logger()
+        log.info("Activating")
         ret = super().on_activate(state)  # activates the lifecycle publishers
         self._active = True
+        self._scans_received = self._scans_used = 0
+        self._last_used = None
+        self._laser_updates = collections.Counter()
         s = self._settings
-        if s.set_initial_pose:
-            x, y, z, yaw = s.initial_pose
+        initial = self._initial_pose_on_activation()
+        if initial is not None:
+            x, y, z, yaw = initial
             cxx, cyy, caa = s.initial_cov
             pose = Transform((x, y, z), Transform.from_pose2(0.0, 0.0, yaw).rotation)
-            cov = np.diag([cxx, cyy, caa])
             # Stamp 0: no odometry to integrate since (nav2 stamps it now()).
-            self._enqueue("initial_pose", (pose, cov, 0, s.global_frame_id))
+            self._enqueue("initial_pose", (pose, np.diag([cxx, cyy, caa]), 0, s.global_frame_id))
         else:
             self._enqueue("activated", None)
         self._start_save_timer()
+        self._start_bond()
+        self._diag_timer = self._timer(DIAGNOSTICS_PERIOD, self._publish_diagnostics)
         return ret
+
+    def _initial_pose_on_activation(self) -> tuple[float, float, float, float] | None:
+        """``set_initial_pose`` (first, as nav2's parameters take priority), else the saved
+        pose with ``initialize_at_saved_pose``; ``None`` for neither."""
+        s = self._settings
+        if s.set_initial_pose:
+            return s.initial_pose
+        if not s.initialize_at_saved_pose:
+            return None
+        log = self.get_logger()
+        try:
+            saved = read_saved_pose(s.saved_pose_filepath)
+        except SavedPoseError as e:
+            log.warning(f"initialize_at_saved_pose: {e}; waiting for an initial pose")
+            return None
+        if saved.frame_id and saved.frame_id != s.global_frame_id:
+            log.warning(
+                f"initialize_at_saved_pose: the saved pose is in frame {saved.frame_id!r}, not "
+                f"{s.global_frame_id!r}: ignored"
+            )
+            return None
+        log.info(
+            f"initialize_at_saved_pose: starting at ({saved.x:.3f}, {saved.y:.3f}, "
+            f"{saved.yaw:.3f}) from {s.saved_pose_filepath}"
+        )
+        return (saved.x, saved.y, saved.z, saved.yaw)
 
     def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
         self.get_logger().info("Deactivating")
         self._active = False
-        if self._save_timer is not None:
-            self.destroy_timer(self._save_timer)
-            self._save_timer = None
+        for timer in (self._save_timer, self._diag_timer):
+            if timer is not None:
+                self.destroy_timer(timer)
+        self._save_timer = self._diag_timer = None
+        self._break_bond()
+        self._save_pose()
         self._write_timing()
         return super().on_deactivate(state)
 
@@ -386,11 +495,15 @@ class AmclNode(LifecycleNode):
     def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
         self.get_logger().info("Shutting down")
         self._active = False
+        self._break_bond()
         self._teardown()
         return TransitionCallbackReturn.SUCCESS
 
     def _teardown(self) -> None:
         self._stop_worker()
+        if self._jump_handle is not None:
+            self._jump_handle.unregister()
+            self._jump_handle = None
         for e in self._entities:
             if hasattr(e, "topic_name"):
                 self.destroy_subscription(e)
@@ -405,17 +518,21 @@ class AmclNode(LifecycleNode):
             self.destroy_lifecycle_publisher(pub)
         self._lifecycle_pubs = []
         self._pose_pub = self._cloud_pub = None
-        if self._tf_pub is not None:
-            self.destroy_publisher(self._tf_pub)
-            self._tf_pub = None
-        if self._save_timer is not None:
-            self.destroy_timer(self._save_timer)
-            self._save_timer = None
+        for timer in (self._save_timer, self._bond_timer, self._diag_timer):
+            if timer is not None:
+                self.destroy_timer(timer)
+        self._save_timer = self._bond_timer = self._diag_timer = None
+        self._bond = None
+        for pub in (self._tf_pub, self._bond_pub, self._diag_pub):
+            if pub is not None:
+                self.destroy_publisher(pub)
+        self._tf_pub = self._bond_pub = self._diag_pub = None
         self._tf.clear()
         self._grid = self._loc = None
         self._filter_config = None
         self._map_to_odom = None
         self._lasers.clear()
+        self._gates.clear()
         self._configured = False
 
     def _subscribe_scan(self) -> None:
@@ -438,11 +555,12 @@ class AmclNode(LifecycleNode):
             self._save_timer = None
         rate = self._settings.save_pose_rate
         if rate > 0 and self._active:
-            self._save_timer = self.create_timer(1.0 / rate, self._save_pose)
+            self._save_timer = self._timer(1.0 / rate, self._save_pose)
 
     def _save_pose(self) -> None:
-        """nav2's save_pose_rate: the last pose into initial_pose.* and initial_cov_*, so that
-        a node restarted with set_initial_pose resumes there."""
+        """nav2's save_pose_rate: the last pose into initial_pose.* and initial_cov_*, and into
+        the saved-pose file, so that a node restarted with set_initial_pose or
+        initialize_at_saved_pose resumes there."""
         pose = self._last_pose
         if pose is None:
             return
@@ -457,6 +575,100 @@ class AmclNode(LifecycleNode):
                 "initial_cov_aa": cov[2, 2],
             }
         )
+        s = self._settings
+        if s.saved_pose_filepath:
+            saved = SavedPose(
+                pose[0],
+                pose[1],
+                s.initial_pose_z,
+                pose[2],
+                s.global_frame_id,
+                self.get_clock().now().nanoseconds,
+            )
+            try:
+                write_saved_pose(s.saved_pose_filepath, saved)
+            except OSError as e:
+                self._throttle(
+                    "save-file",
+                    self.get_logger().warning,
+                    f"cannot write the saved pose to {s.saved_pose_filepath}: {e}",
+                )
+
+    # --- the bond with nav2's lifecycle manager -----------------------------------------
+
+    def _start_bond(self) -> None:
+        """nav2_util's createBond: topic ``bond``, id the node's name, heartbeat period
+        ``bond_heartbeat_period``, timeout 4 s; ≤ 0 s: no bond."""
+        s = self._settings
+        if s.bond_heartbeat_period <= 0 or self._bond_pub is None:
+            return
+        self.get_logger().info(f"Creating bond ({self.get_name()}) to lifecycle manager.")
+        self._bond = bond_sm.Bond(
+            self.get_name(),
+            heartbeat_period=s.bond_heartbeat_period,
+            disable_heartbeat_timeout=s.bond_disable_heartbeat_timeout,
+        )
+        self._bond.start(time.monotonic())
+        if self._bond_timer is not None:
+            self.destroy_timer(self._bond_timer)
+        self._bond_timer = self._timer(s.bond_heartbeat_period, self._bond_tick)
+        self._bond_tick()
+
+    def _break_bond(self) -> None:
+        """nav2_util's destroyBond: ``active = false`` now, then every heartbeat period until
+        the manager acknowledges (or bondcpp's disconnect timeout, 2 s)."""
+        b = self._bond
+        if b is None:
+            return
+        self.get_logger().info(f"Destroying bond ({self.get_name()}) to lifecycle manager.")
+        if b.die(time.monotonic()):
+            self._publish_bond(False)
+
+    def _publish_bond(self, active: bool) -> None:
+        b, pub = self._bond, self._bond_pub
+        if b is None or pub is None:
+            return
+        m = BondStatus()
+        m.header.stamp = self.get_clock().now().to_msg()
+        m.id = b.bond_id
+        m.instance_id = b.instance_id
+        m.active = active
+        m.heartbeat_timeout = float(b.heartbeat_timeout)
+        m.heartbeat_period = float(b.heartbeat_period)
+        pub.publish(m)
+
+    def _bond_tick(self) -> None:
+        b = self._bond
+        if b is None:
+            return
+        was = b.state
+        what = b.tick(time.monotonic())
+        if what is not None:
+            self._publish_bond(what)
+        self._bond_changed(was)
+        if b.broken and self._bond_timer is not None:
+            self.destroy_timer(self._bond_timer)
+            self._bond_timer = None
+
+    def _on_bond(self, msg: Any) -> None:
+        b = self._bond
+        if b is None:
+            return
+        was = b.state
+        b.on_status(msg.id, msg.instance_id, msg.active, time.monotonic())
+        if b.tick(time.monotonic()) is False and b.broken:  # the acknowledgement of a break
+            self._publish_bond(False)
+        self._bond_changed(was)
+
+    def _bond_changed(self, was: bond_sm.BondState) -> None:
+        b = self._bond
+        if b is None or b.state is was:
+            return
+        log = self.get_logger()
+        if b.state is bond_sm.BondState.ALIVE:
+            log.info("bond with the lifecycle manager formed")
+        elif b.state is bond_sm.BondState.DEAD:
+            (log.info if not self._active else log.warning)(f"bond broken: {b.reason}")
 
     # --- executor callbacks: store and hand over ---------------------------------------
 
@@ -479,8 +691,8 @@ class AmclNode(LifecycleNode):
                 )
             except ValueError as e:
                 self._throttle("tf", self.get_logger().warning, f"transform ignored: {e}")
-        if self._retrying:
-            with self._cv:
+        with self._cv:
+            if any(s.waiting for s in self._scans.values()):
                 self._tf_dirty = True
                 self._cv.notify()
 
@@ -490,13 +702,35 @@ class AmclNode(LifecycleNode):
     def _on_tf_static(self, msg: Any) -> None:
         self._on_tf_message(msg, True)
 
+    def _on_time_jump(self, jump: TimeJump) -> None:
+        back = jump.delta.nanoseconds < 0
+        if not back and jump.clock_change not in (
+            ClockChange.ROS_TIME_ACTIVATED,
+            ClockChange.ROS_TIME_DEACTIVATED,
+        ):
+            return
+        what = (
+            f"jump back in time of {-jump.delta.nanoseconds * 1e-9:.3f} s"
+            if back
+            else f"time source change ({jump.clock_change.name})"
+        )
+        self.get_logger().warning(
+            f"Detected {what}: clearing the transform buffer and the filter's odometry"
+        )
+        self._tf.clear(keep_static=True)
+        with self._cv:
+            self._scans.clear()  # stamped on the old clock
+        self._enqueue("time_jump", None)
+
     def _on_scan(self, msg: Any) -> None:
         arrival = time.perf_counter_ns()
         if not self._active:
             return
+        self._scans_received += 1
         deadline = time.monotonic() + self._settings.transform_tolerance
+        frame = strip_slash(msg.header.frame_id)
         with self._cv:
-            self._scan = _Scan(msg, arrival, deadline)
+            self._scans[frame] = _Scan(msg, frame, arrival, deadline)
             self._cv.notify()
 
     def _on_map(self, msg: Any) -> None:
@@ -541,52 +775,60 @@ class AmclNode(LifecycleNode):
                 self.get_logger().error("the update thread did not stop within 5 s")
             self._worker = None
 
+    def _next_scan(self) -> _Scan | None:
+        """The slot to process now, under ``self._cv``: of the scans that are ready (new, or
+        waiting for odometry when transforms came or their deadline passed), the one that
+        arrived first; ``None`` for none."""
+        now = time.monotonic()
+        ready = [
+            s for s in self._scans.values() if not s.waiting or self._tf_dirty or now >= s.deadline
+        ]
+        if not ready:
+            return None
+        scan = min(ready, key=lambda s: s.arrival_ns)
+        del self._scans[scan.frame]
+        return scan
+
     def _run(self) -> None:
-        retry: _Scan | None = None
         while True:
             with self._cv:
-                while not (
-                    self._stop
-                    or self._commands
-                    or self._scan is not None
-                    or (retry is not None and self._tf_dirty)
-                ):
-                    if retry is not None:
-                        left = retry.deadline - time.monotonic()
-                        if left <= 0:
-                            break
-                        self._cv.wait(left)
-                    else:
-                        self._cv.wait()
-                if self._stop:
-                    return
+                while True:
+                    if self._stop:
+                        return
+                    if self._commands:
+                        break
+                    scan = self._next_scan()
+                    if scan is not None:
+                        break
+                    waits = [s.deadline for s in self._scans.values() if s.waiting]
+                    self._cv.wait(max(0.0, min(waits) - time.monotonic()) if waits else None)
                 commands, self._commands = self._commands, []
-                scan = None
-                if not commands:
-                    if self._scan is not None:
-                        scan, self._scan = self._scan, None
-                    elif retry is not None:
-                        scan = retry
-                    retry = None
-                self._tf_dirty = False
+                if commands:
+                    scan = None
+                else:
+                    self._tf_dirty = False
             for what, arg in commands:
                 try:
                     self._do(what, arg)
                 except Exception as e:  # never let one bad request stop the updates
                     self.get_logger().error(f"{what} failed: {type(e).__name__}: {e}")
-            if scan is not None:
-                if not scan.picked_ns:
-                    scan.picked_ns = time.perf_counter_ns()
-                try:
-                    if self._process_scan(scan):
-                        retry = scan
-                except Exception as e:
-                    self._throttle(
-                        "scan-error",
-                        self.get_logger().error,
-                        f"scan skipped: {type(e).__name__}: {e}",
-                    )
-            self._retrying = retry is not None
+            if scan is None:
+                continue
+            if not scan.picked_ns:
+                scan.picked_ns = time.perf_counter_ns()
+            try:
+                retry = self._process_scan(scan)
+            except Exception as e:
+                retry = False
+                self._throttle(
+                    "scan-error",
+                    self.get_logger().error,
+                    f"scan skipped: {type(e).__name__}: {e}",
+                )
+            if retry:
+                with self._cv:
+                    scan.waiting = True
+                    self._scans.setdefault(scan.frame, scan)  # unless a newer one came
 
     def _do(self, what: str, arg: Any) -> None:
         if what == "map":
@@ -608,6 +850,7 @@ class AmclNode(LifecycleNode):
                 self.get_logger().warning("global localization requested before a map arrived")
                 return
             self._loc.init_global()
+            self._gates.clear()
             self._known = True
             self._publish_next = True
             self._publish_cloud()
@@ -615,11 +858,21 @@ class AmclNode(LifecycleNode):
         elif what == "nomotion":
             if self._loc is not None:
                 self._loc.force_update()
+                self._gates.clear()
+        elif what == "time_jump":
+            # Stamps from before the jump mean nothing on the new clock. The filter keeps its
+            # particles; its odometry goes on from where it was (`_fed_odometry`).
+            self._reanchor = True
+            self._last_stamp = 0
+            if self._pending_pose is not None:
+                pose, cov, _ = self._pending_pose
+                self._pending_pose = (pose, cov, 0)
 
     def _make_filter(self, why: str) -> None:
         assert self._grid is not None
         self._loc = Localizer(self._grid, self._filter_config)
         self._map_to_odom = None
+        self._gates.clear()
         if self._pending_pose is not None and self._active:
             pose, cov, stamp = self._pending_pose
             self._handle_initial_pose(pose, cov, stamp, self._settings.global_frame_id)
@@ -728,12 +981,28 @@ class AmclNode(LifecycleNode):
         except SievemclError as e:
             log.warning(f"Ignoring initial pose: {e}")
             return
+        self._gates.clear()
         self._pending_pose = None
         self._known = True
         self._publish_next = True
         self._last_pose, self._last_cov, self._last_stamp = (x, y, yaw), cov, now
         log.info(f"Setting pose: {x:.3f} {y:.3f} {yaw:.3f}")
         self._publish_cloud()
+
+    def _fed_odometry(self, odom_from_base: Transform) -> tuple[float, float, float]:
+        """The odometry pose the filter sees for ``odom_from_base`` (from tf). After a jump
+        back in time the offset is re-anchored so that the filter's odometry continues from
+        its last pose: a simulator or bag whose odometry restarted moves nothing across the
+        jump (the motion in between, one scan period, is lost)."""
+        if self._reanchor:
+            self._reanchor = False
+            if self._last_fed is not None:
+                self._odom_offset = Transform.from_pose2(*self._last_fed).compose(
+                    odom_from_base.inverse()
+                )
+        fed = self._odom_offset.compose(odom_from_base).pose2()
+        self._last_fed = fed
+        return fed
 
     def _process_scan(self, scan: _Scan) -> bool:
         """One scan through the filter; True when it should be retried (its odometry has not
@@ -747,7 +1016,7 @@ class AmclNode(LifecycleNode):
             return False
         s = self._settings
         msg = scan.msg
-        frame = strip_slash(msg.header.frame_id)
+        frame = scan.frame
         stamp = stamp_ns(msg.header.stamp)
         base_from_laser = self._lasers.get(frame)
         if base_from_laser is None:
@@ -755,13 +1024,14 @@ class AmclNode(LifecycleNode):
                 base_from_laser = self._tf.lookup(s.base_frame_id, frame, 0)
             except TransformError as e:
                 self._throttle(
-                    "laser",
+                    f"laser:{frame}",
                     warn,
                     f"scan skipped: no transform from its frame {frame!r} to "
                     f"{s.base_frame_id!r}: {e}",
                 )
                 return False
             self._lasers[frame] = base_from_laser
+            log.info(f"laser {frame!r} at {base_from_laser.pose2()} in {s.base_frame_id!r}")
         try:
             odom_from_base = self._tf.lookup(s.odom_frame_id, s.base_frame_id, stamp)
         except ExtrapolationError as e:
@@ -793,13 +1063,27 @@ class AmclNode(LifecycleNode):
                 "pose...",
             )
             return False
-        odom_pose = odom_from_base.pose2()
+        odom_pose = self._fed_odometry(odom_from_base)
         loc = self._loc
+        # Each laser has its own motion gate (nav2_amcl's lasers_update_): a laser's scan
+        # updates the filter once per update_min_d / update_min_a of motion since that laser
+        # last did, whichever laser updated in between. With one laser this is the core's gate.
+        last = self._gates.get(frame)
+        if last is None or _moved(last, odom_pose, self._filter_config or self._config):
+            loc.force_update()
         built = loc.raycaster is not None
+        t0 = time.perf_counter()
         est = loc.update(odom_pose, laser_scan)
+        if est.updated:
+            self._update_ms.append((time.perf_counter() - t0) * 1e3)
+            self._gates[frame] = odom_pose
+            self._laser_updates[frame] += 1
+        self._last_est = est
+        self._scans_used += 1
+        self._last_used = time.monotonic()
         if not built and loc.raycaster is not None:
             # The first update built the ray caster (`raycast_method: auto`): which, and why.
-            self.get_logger().info(f"ray caster: {loc.raycaster}")
+            log.info(f"ray caster: {loc.raycaster}")
         publish = est.updated or self._publish_next
         if publish:
             pose = est.pose
@@ -861,22 +1145,52 @@ class AmclNode(LifecycleNode):
 
     def _publish_cloud(self) -> None:
         """The particles, stamped now() as nav2 stamps them; after every filter update, and
-        at once after a reset (initial pose, global localisation), so that the reset shows."""
+        at once after a reset (initial pose, global localisation), so that the reset shows.
+        Only while someone subscribes, and at most ``particle_cloud_max_poses`` of them
+        (:func:`sievemcl_ros.cdr.bounded_cloud`)."""
         pub = self._cloud_pub
         if pub is None or self._loc is None or not self._active:
             return
+        if pub.get_subscription_count() == 0:
+            return
+        poses, weights = bounded_cloud(
+            self._loc.particles, self._loc.weights, self._settings.particle_cloud_max_poses
+        )
         # Serialised with numpy: rclpy's conversion of 2000 Particle objects costs tens of
-        # milliseconds (sievemcl/ros/cdr.py).
+        # milliseconds (sievemcl_ros/cdr.py).
         sec, nanosec = divmod(self.get_clock().now().nanoseconds, 1_000_000_000)
         pub.publish(
-            particle_cloud_cdr(
-                sec,
-                nanosec,
-                self._settings.global_frame_id,
-                self._loc.particles,
-                self._loc.weights,
-            )
+            particle_cloud_cdr(sec, nanosec, self._settings.global_frame_id, poses, weights)
         )
+
+    def _publish_diagnostics(self) -> None:
+        pub = self._diag_pub
+        if pub is None:
+            return
+        cfg = self._filter_config or self._config
+        last_used = self._last_used
+        h = diagnostics.health(
+            active=self._active,
+            has_map=self._grid is not None,
+            pose_known=self._known,
+            est=self._last_est,
+            update_ms=list(self._update_ms),
+            scans_received=self._scans_received,
+            scans_used=self._scans_used,
+            since_used=None if last_used is None else time.monotonic() - last_used,
+            fit_threshold=float(cfg.recovery_fit_threshold) if cfg is not None else 0.0,
+            lasers=dict(self._laser_updates),
+        )
+        status = DiagnosticStatus()
+        status.level = bytes([h.level])
+        status.name = f"{self.get_name()}: localization"
+        status.message = h.message
+        status.hardware_id = self.get_fully_qualified_name()
+        status.values = [KeyValue(key=k, value=v) for k, v in h.values]
+        array = DiagnosticArray()
+        array.header.stamp = self.get_clock().now().to_msg()
+        array.status = [status]
+        pub.publish(array)
 
     def _write_timing(self) -> None:
         if not self._timing_path or not self._timing:
@@ -894,7 +1208,11 @@ class AmclNode(LifecycleNode):
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """``sievemcl-ros [--ros-args ...]``: runs the node until SIGINT or SIGTERM."""
+    """``amcl [--ros-args ...]``: runs the node until SIGINT or SIGTERM.
+
+    Composition (nav2's ``use_composition``) cannot load it: it is a Python node, not a C++
+    component; the launch files refuse it with that message (docs/ros2.md).
+    """
     args = list(sys.argv if argv is None else argv)
     faulthandler.enable()  # a fatal signal prints every thread's stack to stderr
     # rclpy's own SIGINT/SIGTERM handlers shut the context down from inside the handler while

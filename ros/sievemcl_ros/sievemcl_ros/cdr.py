@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["particle_cloud_cdr", "particle_cloud_from_cdr"]
+__all__ = ["bounded_cloud", "particle_cloud_cdr", "particle_cloud_from_cdr"]
 
 _ENCAPSULATION = b"\x00\x01\x00\x00"  # CDR, little endian
 
@@ -53,6 +53,37 @@ def particle_cloud_cdr(
         body[:, 7] = w
         out += body.tobytes()
     return bytes(out)
+
+
+def bounded_cloud(
+    poses: npt.ArrayLike, weights: npt.ArrayLike, max_poses: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """At most ``max_poses`` [>= 1] of the particles, for display: all of them with their
+    weights when there are no more than that, else ``max_poses`` drawn by weight with
+    systematic (low-variance) resampling at the fixed offset 1/2, each weighing
+    ``1 / max_poses``.
+
+    Systematic drawing keeps every particle whose weight is at least ``1 / max_poses`` of the
+    total and the particles' order; the fixed offset makes the draw deterministic (no random
+    stream: a display must not consume the filter's). ``poses``: (N, 3); ``weights``: (N,),
+    >= 0. Returns ``(poses (M, 3), weights (M,))``, M = min(N, max_poses).
+    """
+    p = np.asarray(poses, dtype=np.float64).reshape(-1, 3)
+    w = np.asarray(weights, dtype=np.float64).reshape(-1)
+    if len(w) != len(p):
+        raise ValueError(f"weights: {len(w)} for {len(p)} poses")
+    if max_poses < 1:
+        raise ValueError(f"max_poses: expected >= 1, got {max_poses}")
+    if len(p) <= max_poses:
+        return p, w
+    c = np.cumsum(w)
+    total = c[-1]
+    if not (np.isfinite(total) and total > 0):  # no usable weights: evenly spaced particles
+        idx = (np.arange(max_poses) * len(p)) // max_poses
+    else:
+        u = (np.arange(max_poses) + 0.5) * (total / max_poses)
+        idx = np.minimum(np.searchsorted(c, u, side="right"), len(p) - 1)
+    return p[idx], np.full(max_poses, 1.0 / max_poses)
 
 
 def particle_cloud_from_cdr(data: bytes) -> tuple[int, int, str, np.ndarray, np.ndarray]:

@@ -1,0 +1,129 @@
+"""The node's health (sievemcl_ros.diagnostics), the saved-pose file (sievemcl_ros.saved_pose)
+and the bounded particle cloud (sievemcl_ros.cdr.bounded_cloud), without ROS."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from sievemcl_ros import diagnostics as d
+from sievemcl_ros.cdr import bounded_cloud
+from sievemcl_ros.saved_pose import SavedPose, SavedPoseError, read_saved_pose, write_saved_pose
+
+
+def est(**kw: object) -> SimpleNamespace:
+    base = dict(converged=True, n_clusters=1, cluster_weight=1.0, fit=0.9, n_particles=2000)
+    return SimpleNamespace(**{**base, **kw})
+
+
+def health(**kw: object) -> d.Health:
+    base: dict[str, object] = dict(
+        active=True,
+        has_map=True,
+        pose_known=True,
+        est=est(),
+        update_ms=[2.0, 3.0, 4.0],
+        scans_received=10,
+        scans_used=10,
+        since_used=0.1,
+        fit_threshold=0.3,
+        lasers={"front": 12, "rear": 10},
+    )
+    return d.health(**{**base, **kw})  # type: ignore[arg-type]
+
+
+def test_ambiguous_is_several_clusters_none_leading() -> None:
+    assert not d.is_ambiguous(est(n_clusters=1, cluster_weight=0.5))
+    assert not d.is_ambiguous(est(n_clusters=3, cluster_weight=0.95))
+    assert d.is_ambiguous(est(n_clusters=2, cluster_weight=0.6))
+
+
+@pytest.mark.parametrize(
+    ("kw", "level", "words"),
+    [
+        ({}, d.OK, "localized"),
+        ({"active": False}, d.STALE, "inactive"),
+        ({"has_map": False}, d.ERROR, "no map"),
+        ({"pose_known": False}, d.WARN, "no pose"),
+        ({"since_used": 6.0}, d.ERROR, "none was used for 6 s"),
+        ({"since_used": None}, d.ERROR, "never"),
+        ({"est": est(converged=False)}, d.WARN, "not converged"),
+        ({"est": est(n_clusters=2, cluster_weight=0.5)}, d.WARN, "ambiguous"),
+        ({"est": est(fit=0.1)}, d.WARN, "poor fit"),
+        ({"est": est(fit=0.1), "fit_threshold": 0.0}, d.OK, "localized"),
+    ],
+)
+def test_levels_and_messages(kw: dict, level: int, words: str) -> None:
+    h = health(**kw)
+    assert h.level == level and words in h.message, h
+
+
+def test_values_name_what_nav2_reads() -> None:
+    values = dict(health().values)
+    assert values["converged"] == "true" and values["ambiguous"] == "false"
+    assert values["fit"] == "0.900" and values["particles"] == "2000"
+    assert values["update time [ms]"] == "3.00" and values["update time max [ms]"] == "4.00"
+    assert values["lasers"] == "front: 12, rear: 10"
+
+
+def test_saved_pose_round_trip_atomic_and_nav2s_old_format(tmp_path: Path) -> None:
+    path = tmp_path / "pose"
+    pose = SavedPose(1.25, -2.5, 0.0, 3.0, "map", 1_738_678_400_123_456_789)
+    write_saved_pose(path, pose)
+    assert read_saved_pose(path) == pose
+    assert not (tmp_path / "pose.tmp").exists()
+    assert (
+        "frame_id: map" in path.read_text()
+        and "timestamp: 1738678400.123456789" in path.read_text()
+    )
+    path.write_text("# old\nx: 3.0\ny: 4.0\nz: 0.0\nyaw: 0.785\n")
+    assert read_saved_pose(path) == SavedPose(3.0, 4.0, 0.0, 0.785)
+
+
+@pytest.mark.parametrize(
+    ("text", "what"),
+    [
+        ("x: 1\ny: 2\n", "no `yaw`"),
+        ("x: 1\ny: nan\nyaw: 0\n", "`y`"),
+        ("x 1\n", "expected `key: value`"),
+        ("timestamp: soon\nx: 1\ny: 1\nyaw: 1\n", "`timestamp`"),
+    ],
+)
+def test_malformed_saved_pose_names_the_file(tmp_path: Path, text: str, what: str) -> None:
+    path = tmp_path / "pose"
+    path.write_text(text)
+    with pytest.raises(SavedPoseError, match=what) as e:
+        read_saved_pose(path)
+    assert str(path) in str(e.value)
+    with pytest.raises(SavedPoseError, match="cannot read"):
+        read_saved_pose(tmp_path / "missing")
+
+
+def test_bounded_cloud_keeps_small_sets_and_draws_large_ones_by_weight() -> None:
+    rng = np.random.default_rng(5)
+    poses = rng.normal(size=(100, 3))
+    w = rng.uniform(size=100)
+    p, q = bounded_cloud(poses, w, 100)
+    assert p is not None and np.array_equal(p, poses) and np.array_equal(q, w)
+    # 200 000 particles, 90 % of the weight on the first 1000: about 90 % of 5000 drawn there.
+    n = 200_000
+    poses = np.zeros((n, 3))
+    poses[:, 0] = np.arange(n)
+    w = np.full(n, 0.1 / (n - 1000))
+    w[:1000] = 0.9 / 1000
+    p, q = bounded_cloud(poses, w, 5000)
+    assert p.shape == (5000, 3) and np.allclose(q, 1 / 5000)
+    share = np.mean(p[:, 0] < 1000)
+    assert share == pytest.approx(0.9, abs=1e-3)  # systematic: exact to one draw in 5000
+    assert np.all(np.diff(p[:, 0]) >= 0)  # the particles' order is kept
+    # Every particle heavier than 1/5000 of the total is kept.
+    heavy = np.flatnonzero(w / w.sum() >= 1 / 5000)
+    assert set(heavy) <= set(p[:, 0].astype(int))
+    with pytest.raises(ValueError, match="max_poses"):
+        bounded_cloud(poses, w, 0)
+    zero = bounded_cloud(poses, np.zeros(n), 10)[0]
+    assert zero.shape == (10, 3) and math.isclose(zero[1, 0], n / 10)
