@@ -125,7 +125,8 @@ def test_ros1_flat_file():
 def test_ros1_file_under_node_name_reports_unknown_key():
     with pytest.warns(UserWarning, match="laser_topic"):
         c = Config.from_yaml(str(DATA / "amcl_ros1_node.yaml"))
-    assert c.unknown_keys == ["laser_topic"]
+    # laser_topic is no amcl key; base_frame_id is the ROS node's (ros/sievemcl_ros).
+    assert c.unknown_keys == ["base_frame_id", "laser_topic"]
     assert c.laser_model_type == "beam" and c.z_hit == 0.8 and c.sigma_hit == 0.15
     assert c.robot_model_type == "omni-corrected" and c.alpha5 == 0.02
     assert (c.pf_err, c.pf_z) == (0.02, 2.33)
