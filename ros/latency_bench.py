@@ -128,7 +128,7 @@ def one_run(args: argparse.Namespace, domain: int, cloud: bool, tmp: Path) -> di
     node_log = open(tmp / f"node-{domain}.log", "wb")  # noqa: SIM115
     node = subprocess.Popen(
         [
-            str(PREFIX / "amcl"),
+            str(args.node),
             "--ros-args",
             "-r",
             "__node:=amcl",
@@ -246,6 +246,13 @@ def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--duration", type=float, default=30.0, help="simulated seconds per run")
     p.add_argument(
+        "--node",
+        type=Path,
+        default=PREFIX / "amcl",
+        help="the node's executable (default: the colcon-installed amcl), to compare builds",
+    )
+    p.add_argument("--cloud", choices=("off", "on", "both"), default="both")
+    p.add_argument(
         "--load",
         choices=("none", "spin", "both"),
         default="both",
@@ -268,7 +275,7 @@ def main() -> int:
     print(f"load average before: {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
     print(
         f"set-up: {PARTICLES} particles, likelihood_field, max_beams {BEAMS} (of 181), every "
-        f"scan updated, 10 Hz, {args.duration:g} s per run"
+        f"scan updated, 10 Hz, {args.duration:g} s per run; node {args.node}"
     )
     loads = {"none": [False], "spin": [True], "both": [False, True]}[args.load]
     results = {}
@@ -278,7 +285,7 @@ def main() -> int:
         for loaded in loads:
             spin = spinner() if loaded else None
             try:
-                for cloud in (False, True):
+                for cloud in {"off": [False], "on": [True], "both": [False, True]}[args.cloud]:
                     results[loaded, cloud] = one_run(args, domain, cloud, tmp)
                     domain += 1
             finally:

@@ -32,6 +32,7 @@ def health(**kw: object) -> d.Health:
         since_used=0.1,
         fit_threshold=0.3,
         lasers={"front": 12, "rear": 10},
+        clouds_sent=3,
     )
     return d.health(**{**base, **kw})  # type: ignore[arg-type]
 
@@ -68,6 +69,7 @@ def test_values_name_what_nav2_reads() -> None:
     assert values["fit"] == "0.900" and values["particles"] == "2000"
     assert values["update time [ms]"] == "3.00" and values["update time max [ms]"] == "4.00"
     assert values["lasers"] == "front: 12, rear: 10"
+    assert values["particle clouds sent"] == "3"
 
 
 def test_saved_pose_round_trip_atomic_and_nav2s_old_format(tmp_path: Path) -> None:

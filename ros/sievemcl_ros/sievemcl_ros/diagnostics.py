@@ -56,6 +56,7 @@ def health(
     since_used: float | None,
     fit_threshold: float,
     lasers: dict[str, int] | None = None,
+    clouds_sent: int = 0,
 ) -> Health:
     """The node's health.
 
@@ -63,7 +64,8 @@ def health(
     update times [ms]; ``scans_received``, ``scans_used``: counts since activation;
     ``since_used``: seconds since a scan was last used (``None``: never); ``fit_threshold``:
     the filter's ``recovery_fit_threshold`` (a fit below it is a warning; 0: never);
-    ``lasers``: the filter updates each laser (scan frame) made since activation.
+    ``lasers``: the filter updates each laser (scan frame) made since activation;
+    ``clouds_sent``: the ``particle_cloud`` messages sent since then (only while subscribed).
     """
     values: list[tuple[str, str]] = []
     converged = bool(est.converged) if est is not None else False
@@ -84,6 +86,7 @@ def health(
         ("since last scan used [s]", f"{since_used:.1f}" if since_used is not None else "never")
     )
     values.append(("lasers", ", ".join(f"{k}: {n}" for k, n in sorted((lasers or {}).items()))))
+    values.append(("particle clouds sent", str(clouds_sent)))
     if not active:
         return Health(STALE, "inactive", values)
     if not has_map:

@@ -262,6 +262,7 @@ class AmclNode(LifecycleNode):
         self._scans_used = 0
         self._last_used: float | None = None  # time.monotonic()
         self._laser_updates: collections.Counter[str] = collections.Counter()
+        self._clouds_sent = 0
 
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.add_post_set_parameters_callback(self._after_set_parameters)
@@ -433,6 +434,7 @@ class AmclNode(LifecycleNode):
         self._scans_received = self._scans_used = 0
         self._last_used = None
         self._laser_updates = collections.Counter()
+        self._clouds_sent = 0
         s = self._settings
         initial = self._initial_pose_on_activation()
         if initial is not None:
@@ -1162,6 +1164,7 @@ class AmclNode(LifecycleNode):
         pub.publish(
             particle_cloud_cdr(sec, nanosec, self._settings.global_frame_id, poses, weights)
         )
+        self._clouds_sent += 1
 
     def _publish_diagnostics(self) -> None:
         pub = self._diag_pub
@@ -1180,6 +1183,7 @@ class AmclNode(LifecycleNode):
             since_used=None if last_used is None else time.monotonic() - last_used,
             fit_threshold=float(cfg.recovery_fit_threshold) if cfg is not None else 0.0,
             lasers=dict(self._laser_updates),
+            clouds_sent=self._clouds_sent,
         )
         status = DiagnosticStatus()
         status.level = bytes([h.level])

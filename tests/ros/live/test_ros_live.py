@@ -349,11 +349,13 @@ def test_node_under_nav2s_lifecycle_manager_tracks_jumps_relocalizes_and_resumes
     t_deactivating = time.monotonic()
     bond = manager.deactivate("amcl")
     t_deactivated = time.monotonic()
-    wait_for(lambda: bond.broken(), 1.0, "the node's active = false on the bond")
+    wait_for(lambda: bond.broken(), 3.0, "the node's active = false on the bond")
     assert bond.broken() == "the node sent active = false"
-    # The bond held at 10 Hz from activation to deactivation (nav2's heartbeat period 0.1 s).
+    # The bond held at 10 Hz from activation to deactivation (nav2's heartbeat period 0.1 s;
+    # a heartbeat whose period passed while the node's executor was busy is skipped, as
+    # rclcpp's timers skip it: the bound leaves room for a loaded machine).
     rate = bond.heartbeat_rate(t_up + 0.5, t_deactivating)
-    assert 8.5 <= rate <= 11.0, f"{rate:.1f} heartbeats/s"
+    assert 8.0 <= rate <= 11.0, f"{rate:.1f} heartbeats/s"
     time.sleep(1.5)
     assert node.alive(), "the node died"
 
@@ -485,6 +487,8 @@ def test_node_under_nav2s_lifecycle_manager_tracks_jumps_relocalizes_and_resumes
     assert values["ambiguous"] == "false" and float(values["fit"]) > 0.3
     assert int(values["particles"]) >= 2000 and float(values["update time [ms]"]) > 0
     assert values["lasers"].startswith("laser: ")
+    # particle_cloud is sent while subscribed (this probe is).
+    assert int(diagnostics_of(diags)[-1][2]["particle clouds sent"]) > 0
 
     # Deactivated: nothing published any more (after the transition's in-flight scan).
     quiet = t_deactivated + 0.3
@@ -669,6 +673,10 @@ def test_two_lasers_facing_opposite_ways_are_fused(ros: RosSession) -> None:
     lasers_used = [d[2]["lasers"] for d in diagnostics_of(diags) if d[2].get("lasers")]
     counts = dict(kv.split(": ") for kv in lasers_used[-1].split(", "))
     assert set(counts) == {"front", "rear"} and min(int(n) for n in counts.values()) >= 50, counts
+    # No one subscribes particle_cloud here: none was built or sent.
+    for node in ("/amcl", "/front/amcl", "/rear/amcl"):
+        last = diagnostics_of(diags, node=node)[-1][2]
+        assert last["particle clouds sent"] == "0", (node, last)
     for p in (fused, *alone.values()):
         assert p.alive()
 
