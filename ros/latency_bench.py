@@ -14,7 +14,11 @@ Figures, each over every scan of the run after the first second:
 - **end to end**: this process's clock, from its own receipt of the scan to its receipt of the
   node's ``map → odom`` for that scan (adds one DDS hop back);
 - **bare update**: ``Localizer.update`` on the same scans in this process, no ROS: the
-  baseline, so that the ratio node / bare is the cost of the ROS side.
+  baseline, so that the ratio node / bare is the cost of the ROS side;
+- **hand-over**: from the scan callback's entry to the update thread's pick-up, and **CPU**:
+  the CPU time the node's process (all threads) used from pick-up to publication. On a machine
+  whose cores are taken by others, the wall-clock figures above it are mostly waiting for a
+  core; the CPU time says what the node itself spends.
 
 Runs without and with a ``particle_cloud`` subscriber (taking the serialised bytes, so that
 this process does not spend the time of deserialising 2000 particles), each idle and, with
@@ -226,10 +230,12 @@ def one_run(args: argparse.Namespace, domain: int, cloud: bool, tmp: Path) -> di
     first = rows[:, 0] >= start_ns + 1_000_000_000
     node_ms = (rows[first, 3] - rows[first, 1]) * 1e-6
     wake_ms = (rows[first, 2] - rows[first, 1]) * 1e-6
+    cpu_ms = rows[first, 5] * 1e-6
     e2e = [(tfs[s] - scans[s]) * 1e-6 for s in rows[first, 0].tolist() if s in tfs and s in scans]
     return {
         "node": node_ms,
         "wake": wake_ms,
+        "cpu": cpu_ms,
         "e2e": np.array(e2e),
         "updated": rows[first, 4],
         "log": log,
@@ -295,18 +301,19 @@ def main() -> int:
         bare = bare_update_ms(next(iter(results.values()))["log"], 10)
     print(
         "\n| load | particle_cloud | node median | node p99 | node max | end-to-end median "
-        "| end-to-end p99 | updates | node / bare |"
+        "| end-to-end p99 | node CPU median | node CPU p99 | updates | node / bare |"
     )
-    print("|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
     ok = True
     for (loaded, cloud), r in results.items():
-        node, e2e = r["node"], r["e2e"]
+        node, e2e, cpu = r["node"], r["e2e"], r["cpu"]
         median, p99 = float(np.median(node)), float(np.percentile(node, 99))
         ok &= median <= 5.0 and p99 <= 15.0
         print(
             f"| {'one core spinning' if loaded else 'idle'} | "
             f"{'subscribed' if cloud else 'none'} | {median:.2f} ms | {p99:.2f} ms | "
             f"{node.max():.2f} ms | {np.median(e2e):.2f} ms | {np.percentile(e2e, 99):.2f} ms | "
+            f"{np.median(cpu):.2f} ms | {np.percentile(cpu, 99):.2f} ms | "
             f"{int(r['updated'].sum())}/{len(r['updated'])} | "
             f"{median / np.median(bare):.2f} |"
         )

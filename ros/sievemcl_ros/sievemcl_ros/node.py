@@ -140,6 +140,7 @@ class _Scan:
     arrival_ns: int  # time.perf_counter_ns() when the callback got it
     deadline: float  # time.monotonic() after which it is dropped if its transforms lack
     picked_ns: int = 0  # time.perf_counter_ns() when the update thread took it up
+    cpu_ns: int = 0  # time.process_time_ns() when the update thread began this attempt
     waiting: bool = False  # its odometry has not arrived yet: retried when transforms come
 
 
@@ -202,8 +203,10 @@ class AmclNode(LifecycleNode):
         self._throttle = _Throttle(WARN_PERIOD)
         self._timing_path = os.environ.get("SIEVEMCL_ROS_TIMING")
         # Per published transform: scan stamp, arrival, pick-up by the update thread, publication
-        # [ns of perf_counter], whether the filter updated (ros/latency_bench.py reads them).
-        self._timing: list[tuple[int, int, int, int, int]] = []
+        # [ns of perf_counter], whether the filter updated, and the CPU time [ns] the process
+        # (all its threads: the filter's pool too) used from pick-up to publication
+        # (ros/latency_bench.py reads them).
+        self._timing: list[tuple[int, int, int, int, int, int]] = []
 
         # Executor side: settings, the entities, the parameter staging, the bond.
         self._settings = NodeSettings()
@@ -818,6 +821,7 @@ class AmclNode(LifecycleNode):
                 continue
             if not scan.picked_ns:
                 scan.picked_ns = time.perf_counter_ns()
+            scan.cpu_ns = time.process_time_ns()
             try:
                 retry = self._process_scan(scan)
             except Exception as e:
@@ -1102,8 +1106,9 @@ class AmclNode(LifecycleNode):
             self._publish_tf(stamp + int(round(s.transform_tolerance * 1e9)))
             published = time.perf_counter_ns()
             if self._timing_path:
+                cpu = time.process_time_ns() - scan.cpu_ns
                 self._timing.append(
-                    (stamp, scan.arrival_ns, scan.picked_ns, published, int(est.updated))
+                    (stamp, scan.arrival_ns, scan.picked_ns, published, int(est.updated), cpu)
                 )
         if publish:
             # nav2's last_published_pose_: what a reset, a new map and the saved pose use.
