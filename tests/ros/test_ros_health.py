@@ -50,6 +50,7 @@ def test_ambiguous_is_several_clusters_none_leading() -> None:
         ({"active": False}, d.STALE, "inactive"),
         ({"has_map": False}, d.ERROR, "no map"),
         ({"pose_known": False}, d.WARN, "no pose"),
+        ({"est": None}, d.WARN, "no scan used since"),
         ({"since_used": 6.0}, d.ERROR, "none was used for 6 s"),
         ({"since_used": None}, d.ERROR, "never"),
         ({"est": est(converged=False)}, d.WARN, "not converged"),

@@ -60,7 +60,8 @@ def health(
 ) -> Health:
     """The node's health.
 
-    ``est``: the last estimate (``None`` before the first); ``update_ms``: recent filter
+    ``est``: the last estimate (``None`` before the first after a pose was set or reset:
+    then at most a warning, nothing has confirmed the pose yet); ``update_ms``: recent filter
     update times [ms]; ``scans_received``, ``scans_used``: counts since activation;
     ``since_used``: seconds since a scan was last used (``None``: never); ``fit_threshold``:
     the filter's ``recovery_fit_threshold`` (a fit below it is a warning; 0: never);
@@ -96,12 +97,14 @@ def health(
     if scans_received and (since_used is None or since_used > STUCK_AFTER):
         what = "never" if since_used is None else f"for {since_used:.0f} s"
         return Health(ERROR, f"scans arrive but none was used {what}", values)
+    if est is None:  # a pose was set (or reset), and no scan has weighed it yet
+        return Health(WARN, "pose set, no scan used since", values)
     problems = []
-    if est is not None and not converged:
+    if not converged:
         problems.append("not converged")
     if ambiguous:
         problems.append("ambiguous: several hypotheses")
-    if fit_threshold > 0 and est is not None and fit < fit_threshold:
+    if fit_threshold > 0 and fit < fit_threshold:
         problems.append(f"poor fit ({fit:.2f} < {fit_threshold:g})")
     if problems:
         return Health(WARN, "; ".join(problems), values)

@@ -857,6 +857,7 @@ class AmclNode(LifecycleNode):
                 return
             self._loc.init_global()
             self._gates.clear()
+            self._last_est = None
             self._known = True
             self._publish_next = True
             self._publish_cloud()
@@ -878,6 +879,7 @@ class AmclNode(LifecycleNode):
         assert self._grid is not None
         self._loc = Localizer(self._grid, self._filter_config)
         self._map_to_odom = None
+        self._last_est = None
         self._gates.clear()
         if self._pending_pose is not None and self._active:
             pose, cov, stamp = self._pending_pose
@@ -990,6 +992,7 @@ class AmclNode(LifecycleNode):
         self._gates.clear()
         self._pending_pose = None
         self._known = True
+        self._last_est = None  # the old particles' estimate: /diagnostics waits for a new one
         self._publish_next = True
         self._last_pose, self._last_cov, self._last_stamp = (x, y, yaw), cov, now
         log.info(f"Setting pose: {x:.3f} {y:.3f} {yaw:.3f}")

@@ -42,7 +42,7 @@ from nav2_msgs.msg import ParticleCloud
 from nav2_msgs.srv import SetInitialPose
 from rcl_interfaces.srv import GetParameters, SetParameters
 from rclpy.parameter import Parameter, parameter_value_to_python
-from rclpy.qos import qos_profile_sensor_data
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock
 from rosharness import Nav2Manager, RosSession, argv_of, installed, wait_for
 from sensor_msgs.msg import LaserScan as LaserScanMsg
@@ -64,6 +64,14 @@ DURATION = 48.0  # simulated seconds played
 JUMP_AT, JUMP_BY = 40.0, 60.0  # the clock jumps back by 60 s at 40 s: stamps 80 s on
 TOLERANCE = 0.25  # m, nav2's system test threshold
 PLAYER_ARGS = ["--world", "paper-static", "--path", "figure8", "--seed", "1"]
+# The probe's amcl_pose reader: nav2's QoS (reliable, transient local) with a deep history, so
+# that every pose is recorded when the probe's executor falls behind on a loaded machine (a
+# reader keeping the last 1, as nav2's writer does, keeps only the newest not yet taken).
+RECORD_POSES = QoSProfile(
+    depth=1000,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
 
 
 def pose_of(msg: PoseWithCovarianceStamped) -> tuple[float, float, float]:
@@ -216,7 +224,7 @@ def test_node_under_nav2s_lifecycle_manager_tracks_jumps_relocalizes_and_resumes
     )
     node = ros.start("node", amcl_argv(params))
     probe = ros.probe
-    poses = probe.subscribe("/amcl_pose", PoseWithCovarianceStamped, amcl.POSE_QOS)
+    poses = probe.subscribe("/amcl_pose", PoseWithCovarianceStamped, RECORD_POSES)
     tfs = probe.subscribe("/tf", TFMessage, amcl.TF_QOS)
     # Raw bytes, decoded with numpy when checked: deserialising thousands of particles per
     # cloud in this Python process would starve the probe on a loaded machine.
@@ -639,9 +647,9 @@ def test_two_lasers_facing_opposite_ways_are_fused(ros: RosSession) -> None:
         alone[name] = ros.start(name, argv)
     probe = ros.probe
     poses = {
-        "fused": probe.subscribe("/amcl_pose", PoseWithCovarianceStamped, amcl.POSE_QOS),
-        "front": probe.subscribe("/front/amcl_pose", PoseWithCovarianceStamped, amcl.POSE_QOS),
-        "rear": probe.subscribe("/rear/amcl_pose", PoseWithCovarianceStamped, amcl.POSE_QOS),
+        "fused": probe.subscribe("/amcl_pose", PoseWithCovarianceStamped, RECORD_POSES),
+        "front": probe.subscribe("/front/amcl_pose", PoseWithCovarianceStamped, RECORD_POSES),
+        "rear": probe.subscribe("/rear/amcl_pose", PoseWithCovarianceStamped, RECORD_POSES),
     }
     diags = probe.subscribe("/diagnostics", DiagnosticArray, 10)
     manager = Nav2Manager(probe, ["amcl"])
@@ -697,7 +705,7 @@ def test_concurrent_faults_neither_crash_nor_stall_the_node(ros: RosSession) -> 
     )
     node = ros.start("node", amcl_argv(params))
     probe = ros.probe
-    poses = probe.subscribe("/amcl_pose", PoseWithCovarianceStamped, amcl.POSE_QOS)
+    poses = probe.subscribe("/amcl_pose", PoseWithCovarianceStamped, RECORD_POSES)
     tfs = probe.subscribe("/tf", TFMessage, amcl.TF_QOS)
     diags = probe.subscribe("/diagnostics", DiagnosticArray, 10)
     clock = probe.subscribe("/clock", Clock, 10)
