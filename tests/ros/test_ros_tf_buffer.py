@@ -156,6 +156,22 @@ def test_time_zero_is_the_latest_common_time_of_the_chain() -> None:
     assert buf.lookup_stamped("base", "laser", 0)[1] == 0  # static only
 
 
+def test_earliest_is_the_latest_oldest_sample_of_the_chain() -> None:
+    buf = TransformBuffer(cache_time=3.0)
+    for t in (2, 3, 4):
+        planar(buf, "map", "odom", t * S, float(t), 0, 0)
+    for t in range(1, 8):
+        planar(buf, "odom", "base", t * S, 0, float(t), 0)
+    planar(buf, "base", "laser", 0, 0.1, 0, 0, static=True)
+    assert buf.earliest("odom", "base") == 4 * S  # 1-3 s left the 3 s cache
+    assert buf.earliest("map", "laser") == 4 * S
+    assert buf.earliest("laser", "map") == 4 * S
+    assert buf.earliest("base", "laser") == 0  # static only
+    assert buf.lookup("map", "laser", buf.earliest("map", "laser")).pose2()[0] == 4.1
+    with pytest.raises(UnknownFrameError):
+        buf.earliest("map", "nowhere")
+
+
 def test_unknown_frames_and_separate_trees() -> None:
     buf = TransformBuffer()
     planar(buf, "map", "odom", S, 0, 0, 0)

@@ -257,6 +257,11 @@ class AmclNode(LifecycleNode):
         self._odom_offset = Transform()
         self._reanchor = False
         self._last_fed: tuple[float, float, float] | None = None
+        # A pose set on a filter that no scan has updated yet, and the odometry stamp [ns] it
+        # holds at (0: no odometry then): the first scan carries it forward to its own stamp
+        # (`_carry_forward`), so that the motion until the first update is not lost.
+        self._anchor: tuple[int, tuple[float, float, float], np.ndarray] | None = None
+        self._loc_fed = False
         self._map_received = False
         # Health (written by the update thread, read by the diagnostics timer).
         self._last_est: Any = None
@@ -858,6 +863,7 @@ class AmclNode(LifecycleNode):
             self._loc.init_global()
             self._gates.clear()
             self._last_est = None
+            self._anchor = None
             self._known = True
             self._publish_next = True
             self._publish_cloud()
@@ -871,6 +877,7 @@ class AmclNode(LifecycleNode):
             # particles; its odometry goes on from where it was (`_fed_odometry`).
             self._reanchor = True
             self._last_stamp = 0
+            self._anchor = None
             if self._pending_pose is not None:
                 pose, cov, _ = self._pending_pose
                 self._pending_pose = (pose, cov, 0)
@@ -878,6 +885,8 @@ class AmclNode(LifecycleNode):
     def _make_filter(self, why: str) -> None:
         assert self._grid is not None
         self._loc = Localizer(self._grid, self._filter_config)
+        self._loc_fed = False
+        self._anchor = None
         self._map_to_odom = None
         self._last_est = None
         self._gates.clear()
@@ -889,6 +898,7 @@ class AmclNode(LifecycleNode):
             moved, now = self._odometry_since(self._last_stamp)
             x, y, yaw = Transform.from_pose2(*self._last_pose).compose(moved).pose2()
             self._loc.init_pose((x, y, yaw), self._last_cov)
+            self._anchor = (now or self._newest_odometry(), (x, y, yaw), np.asarray(self._last_cov))
             self._last_pose, self._last_stamp = (x, y, yaw), now
             self._publish_next = True
             self.get_logger().info(
@@ -993,10 +1003,53 @@ class AmclNode(LifecycleNode):
         self._pending_pose = None
         self._known = True
         self._last_est = None  # the old particles' estimate: /diagnostics waits for a new one
+        if not self._loc_fed:
+            # A filter that has seen no odometry yet starts its odometry at its first scan:
+            # the pose is carried there from the newest odometry now (nav2 loses that motion).
+            self._anchor = (now or self._newest_odometry(), (x, y, yaw), cov)
         self._publish_next = True
         self._last_pose, self._last_cov, self._last_stamp = (x, y, yaw), cov, now
         log.info(f"Setting pose: {x:.3f} {y:.3f} {yaw:.3f}")
         self._publish_cloud()
+
+    def _newest_odometry(self) -> int:
+        """The stamp [ns] of the newest odometry (0: none yet)."""
+        s = self._settings
+        try:
+            return self._tf.lookup_stamped(s.odom_frame_id, s.base_frame_id, 0)[1]
+        except TransformError:
+            return 0
+
+    def _carry_forward(self, stamp: int) -> None:
+        """Moves a pose set on a filter that no scan has updated yet (``self._anchor``) by the
+        odometry from the stamp it holds at to ``stamp`` [ns], the first scan's: the filter's
+        odometry starts at its first update, and a scan picked up late (a slow start, a
+        starved machine) would otherwise lose the motion in between. A pose set before any
+        odometry arrived holds where the odometry begins (the oldest sample kept)."""
+        assert self._anchor is not None and self._loc is not None
+        held_at, pose, cov = self._anchor
+        self._anchor = None
+        s = self._settings
+        try:
+            if held_at == 0:
+                held_at = self._tf.earliest(s.odom_frame_id, s.base_frame_id)
+            if held_at == 0 or held_at == stamp:
+                return
+            moved = self._tf.lookup_full(
+                s.base_frame_id, held_at, s.base_frame_id, stamp, s.odom_frame_id
+            )
+        except TransformError:
+            return  # older than the buffer: as nav2, the pose holds at the first scan
+        dx, dy, dyaw = moved.pose2()
+        if math.hypot(dx, dy) < 1e-6 and abs(dyaw) < 1e-6:
+            return
+        x, y, yaw = Transform.from_pose2(*pose).compose(moved).pose2()
+        self._loc.init_pose((x, y, yaw), cov)
+        later = (stamp - held_at) * 1e-9
+        self.get_logger().info(
+            f"initial pose carried by the odometry to the first scan, {later:.2f} s on: "
+            f"({x:.3f}, {y:.3f}, {yaw:.3f})"
+        )
 
     def _fed_odometry(self, odom_from_base: Transform) -> tuple[float, float, float]:
         """The odometry pose the filter sees for ``odom_from_base`` (from tf). After a jump
@@ -1074,6 +1127,8 @@ class AmclNode(LifecycleNode):
             return False
         odom_pose = self._fed_odometry(odom_from_base)
         loc = self._loc
+        if self._anchor is not None:
+            self._carry_forward(stamp)
         # Each laser has its own motion gate (nav2_amcl's lasers_update_): a laser's scan
         # updates the filter once per update_min_d / update_min_a of motion since that laser
         # last did, whichever laser updated in between. With one laser this is the core's gate.
@@ -1083,6 +1138,7 @@ class AmclNode(LifecycleNode):
         built = loc.raycaster is not None
         t0 = time.perf_counter()
         est = loc.update(odom_pose, laser_scan)
+        self._loc_fed = True
         if est.updated:
             self._update_ms.append((time.perf_counter() - t0) * 1e3)
             self._gates[frame] = odom_pose

@@ -401,6 +401,17 @@ class TransformBuffer:
         with self._cond:
             return self._lookup(target, source, int(time_ns))
 
+    def earliest(self, target: str, source: str) -> int:
+        """The earliest time [ns] at which ``target_from_source`` can be looked up: the
+        latest of the oldest samples along the path (0: every link on it is static).
+
+        Raises :class:`UnknownFrameError` or :class:`ConnectivityError`.
+        """
+        with self._cond:
+            from_source, from_target = self._path(strip_slash(target), strip_slash(source))
+            links = [self._links[f] for f in from_source + from_target]
+            return max((link.stamps[0] for link in links if not link.static), default=0)
+
     def lookup_full(
         self, target: str, target_ns: int, source: str, source_ns: int, fixed: str
     ) -> Transform:
