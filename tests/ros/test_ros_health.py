@@ -4,6 +4,7 @@ and the bounded particle cloud (sievemcl_ros.cdr.bounded_cloud), without ROS."""
 from __future__ import annotations
 
 import math
+import threading
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -78,13 +79,37 @@ def test_saved_pose_round_trip_atomic_and_nav2s_old_format(tmp_path: Path) -> No
     pose = SavedPose(1.25, -2.5, 0.0, 3.0, "map", 1_738_678_400_123_456_789)
     write_saved_pose(path, pose)
     assert read_saved_pose(path) == pose
-    assert not (tmp_path / "pose.tmp").exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["pose"]  # no temporary file left
     assert (
         "frame_id: map" in path.read_text()
         and "timestamp: 1738678400.123456789" in path.read_text()
     )
     path.write_text("# old\nx: 3.0\ny: 4.0\nz: 0.0\nyaw: 0.785\n")
     assert read_saved_pose(path) == SavedPose(3.0, 4.0, 0.0, 0.785)
+
+
+def test_saved_pose_writers_of_one_file_do_not_collide(tmp_path: Path) -> None:
+    """Several nodes left at the default ``saved_pose_filepath`` write one file: each write
+    stays whole, and none fails for another's temporary file."""
+    path = tmp_path / "pose"
+    errors: list[BaseException] = []
+
+    def writer(k: int) -> None:
+        try:
+            for i in range(200):
+                write_saved_pose(path, SavedPose(float(k), float(i), 0.0, 0.5, "map"))
+        except BaseException as e:  # noqa: BLE001 (reported by the assertion below)
+            errors.append(e)
+
+    threads = [threading.Thread(target=writer, args=(k,)) for k in range(4)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert errors == []
+    last = read_saved_pose(path)
+    assert last.x in (0.0, 1.0, 2.0, 3.0) and last.y == 199.0
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["pose"]
 
 
 @pytest.mark.parametrize(

@@ -17,8 +17,10 @@ so that a crash while saving leaves the previous pose, never half a file.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
+import threading
 from dataclasses import dataclass
 
 __all__ = ["SavedPose", "SavedPoseError", "read_saved_pose", "write_saved_pose"]
@@ -51,12 +53,19 @@ def write_saved_pose(path: str | os.PathLike[str], pose: SavedPose) -> None:
         f"frame_id: {pose.frame_id}\n"
         f"x: {pose.x!r}\ny: {pose.y!r}\nz: {pose.z!r}\nyaw: {pose.yaw!r}\n"
     )
-    tmp = f"{path}.tmp"
-    with open(tmp, "w", encoding="utf-8") as f:
-        f.write(text)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
+    # A temporary name of this process and thread: several nodes (or a node's two threads)
+    # writing the same file must not rename each other's half-written one.
+    tmp = f"{path}.{os.getpid()}.{threading.get_ident()}.tmp"
+    try:
+        with open(tmp, "w", encoding="utf-8") as f:
+            f.write(text)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.remove(tmp)
+        raise
 
 
 def read_saved_pose(path: str | os.PathLike[str]) -> SavedPose:

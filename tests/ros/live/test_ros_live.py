@@ -177,7 +177,9 @@ def diagnostics_of(
 
 def write_params(path: Path, node: str = "amcl", **extra: Any) -> Path:
     """A nav2 parameter file for the node ``node`` (its fully qualified name, without the
-    leading ``/``, as nav2's RewrittenYaml roots a namespaced node's keys)."""
+    leading ``/``, as nav2's RewrittenYaml roots a namespaced node's keys). The saved pose
+    goes beside the file unless given: not to nav2's default, shared by every test."""
+    extra.setdefault("saved_pose_filepath", str(path.with_suffix(".saved_pose")))
     lines = [f"{node}:", "  ros__parameters:"]
     for k, v in extra.items():
         lines.append(f"    {k}: {v}")
