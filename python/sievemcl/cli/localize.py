@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 import yaml
 
+from sievemcl.cli._common import accept_negative_numbers
 from sievemcl.errors import ConfigError
 from sievemcl.files import check_output
 from sievemcl.io.detect import FORMATS
@@ -345,7 +346,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         type=float,
         nargs=3,
         metavar=("X", "Y", "YAW"),
-        help="initial pose [m, m, rad] in the map frame (default: global localization)",
+        help="initial pose [m, m, rad] in the map frame (default: global localization); "
+        "negative values in any form Python reads (-6.286e-05, -.5, -1E3)",
     )
     p.add_argument(
         "--pose-std",
@@ -397,4 +399,5 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument(
         "--quiet", action="store_true", help="print only the output path; no progress bar"
     )
+    accept_negative_numbers(p)  # --pose 1 2 -6.286e-05
     p.set_defaults(func=run)

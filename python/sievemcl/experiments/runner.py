@@ -97,12 +97,27 @@ class RunResult:
     def write_csv(self, path: str | os.PathLike[str]) -> Path:
         """Writes one row per scan (``time,x,y,yaw,var_x,var_y,var_yaw,converged,particles,fit``:
         [s], [m], [m], [rad], the estimate's covariance diagonal [m², m², rad²], 0/1, the particle
-        count, the scan fit or ``nan``) under a header line, atomically; returns the path."""
+        count, the scan fit or ``nan``) under a header line, atomically; returns the path.
+
+        The time is written in the shortest form that reads back as the same float64 (epoch
+        stamps keep their last bit, as a TUM file's 9 decimals keep them); x, y and yaw with 9
+        decimals (1 nm, 1 nrad, as the TUM file), the variances with 9 significant digits (a
+        relative 1e-9 of a quantity of any size) and the fit, a share of end points, with 4
+        decimals.
+        """
         p = Path(path)
-        cols = np.column_stack([self.times, self.estimates, self.covariance_diag])
         rows = [
-            ",".join(f"{v:.9g}" for v in c) + f",{int(k)},{int(m)},{f:.4f}"
-            for c, k, m, f in zip(cols, self.converged, self.n_particles, self.fit, strict=True)
+            f"{float(t)!r},{x:.9f},{y:.9f},{a:.9f},{vx:.9g},{vy:.9g},{va:.9g},"
+            f"{int(k)},{int(m)},{f:.4f}"
+            for t, (x, y, a), (vx, vy, va), k, m, f in zip(
+                self.times,
+                self.estimates,
+                self.covariance_diag,
+                self.converged,
+                self.n_particles,
+                self.fit,
+                strict=True,
+            )
         ]
         text = CSV_HEADER + "\n" + "".join(r + "\n" for r in rows)
         write_text(p, text)
