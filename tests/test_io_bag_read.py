@@ -14,6 +14,7 @@ What these tests prove:
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -434,22 +435,72 @@ def test_unknown_or_ambiguous_topics(sim_bag: Path, tmp_path: Path) -> None:
     assert len(read_bag(tmp_path / "b", scan_topic="/scan2", odom_topic="/ekf")) == 1
 
 
-@pytest.mark.parametrize(
-    ("kwargs", "field"),
-    [
-        (dict(ranges=(1.0, 2.0)), "number of beams"),
-        (dict(angle_increment=0.4), "angle_increment"),
-        (dict(angle_min=-0.4), "angle_min"),
-        (dict(range_max=9.0), "range_max"),
-    ],
-)
-def test_mixed_geometry(tmp_path: Path, kwargs: dict[str, Any], field: str) -> None:
+def test_several_geometries_each_scan_keeps_its_own(tmp_path: Path) -> None:
     b = Bag()
     b.scan(0.0)
-    b.scan(0.1)
-    b.scan(0.2, **kwargs)
-    with pytest.raises(LogError, match=rf"b: topic /scan: scan message 2: field `{field}"):
-        read_bag(b.write(tmp_path / "b"))
+    b.scan(0.1, ranges=(1.0, 2.0), angle_min=-0.25)
+    b.scan(0.2, angle_increment=0.4, range_max=9.0)
+    b.scan(0.3)
+    b.odom(0.0, (0.0, 0.0, 0.0))
+    b.odom(0.3, (0.3, 0.0, 0.0))
+    log = read_bag(b.write(tmp_path / "b"))
+    assert [g.beams for g in log.scan_geometries] == [3, 2, 3]
+    assert log.geometry_index.tolist() == [0, 1, 2, 0]
+    assert any("3 scan geometries, each scan keeps its own" in n for n in log.notes)
+    # The scalar fields: scan 0's geometry, the largest range_max of all.
+    assert (log.angle_min, log.angle_increment, log.range_max) == (-0.5, 0.5, 10.0)
+    s1, s2 = log.scan(1), log.scan(2)
+    assert len(s1) == 2 and s1.angle_min == -0.25 and s1.ranges.tolist() == [1.0, 2.0]
+    assert s2.angles.tolist() == pytest.approx([-0.5, -0.1, 0.3])
+    assert s2.range_max == 9.0 and log.scan(-1).angle_increment == 0.5
+    assert np.isnan(log.ranges[1, 2])  # the padding after scan 1's two beams
+    part = log.subset(1, 3)
+    assert part.geometry_index.tolist() == [1, 2] and len(part.scan(0)) == 2
+    # One geometry: the plain form, as before.
+    one = Bag()
+    one.scan(0.0)
+    one.scan(0.1)
+    plain = read_bag(one.write(tmp_path / "one"))
+    assert plain.scan_geometries == () and plain.geometry_index.size == 0
+
+
+def test_robotlaser1_style_bag_localizes_with_each_scans_geometry(tmp_path: Path) -> None:
+    # A converted ROBOTLASER1 log: 181 beams from −90° by 1°, then 180 beams from −89.75°,
+    # −89.5° and −89.25°, in turn. The simulator's 721 beams by 0.25° hold all four.
+    sim = sievemcl.sim.simulate(
+        "paper-static", path="figure8", duration=12.0, seed=4, laser_fov=math.pi,
+        laser_beams=721, base_from_laser=(0.0, 0.0, 0.0),
+    )  # fmt: skip
+    b = Bag()
+    step = math.radians(1.0)
+    for i, t in enumerate(sim.times):
+        k = i % 4
+        b.scan(
+            float(t), ranges=sim.ranges[i, k::4].tolist(), range_max=float(sim.range_max),
+            angle_min=float(sim.angle_min + k * sim.angle_increment), angle_increment=step,
+        )  # fmt: skip
+        b.odom(float(t), tuple(sim.odom_poses[i]))
+    b.odom(float(sim.times[-1]) + 0.01, tuple(sim.odom_poses[-1]))
+    log = read_bag(b.write(tmp_path / "rl1"), tf=False)
+    assert [g.beams for g in log.scan_geometries] == [181, 180, 180, 180]
+    assert [round(math.degrees(g.angle_min), 4) for g in log.scan_geometries] == [
+        -90.0, -89.75, -89.5, -89.25,
+    ]  # fmt: skip
+    assert log.geometry_index.tolist() == [i % 4 for i in range(len(sim.times))]
+    np.testing.assert_array_equal(log.scan(5).ranges, sim.ranges[5, 1::4])
+    # The message's angles are float32.
+    np.testing.assert_allclose(
+        log.scan(5).angles, sim.angle_min + sim.angle_increment * np.arange(721)[1::4], atol=1e-6
+    )
+    truth = dataclasses.replace(log, true_poses=sim.true_poses)
+    res = run_log(
+        truth,
+        {"seed": 1, "laser_model_type": "beam"},
+        init=(tuple(sim.true_poses[0]), np.diag([0.01, 0.01, 0.005])),
+        grid=sim.map,
+    )
+    assert float(np.median(res.translation_errors)) < 0.08
+    assert float(res.rotation_errors.max()) < 0.1
 
 
 def test_no_scan_inside_the_odometry(tmp_path: Path) -> None:
@@ -495,3 +546,27 @@ def test_negative_ranges_are_errors_and_minus_inf_is_too_close(tmp_path: Path) -
     b.scan(0.1, ranges=(1.0, -0.5, 2.0))
     with pytest.raises(LogError, match=r"scan message 1: field `ranges\[1\]`.*negative"):
         read_bag(b.write(tmp_path / "bad"))
+
+
+def test_recorded_log_checks_its_geometries() -> None:
+    from sievemcl.io import ScanGeometry
+
+    g = (ScanGeometry(-1.0, 1.0, 0.0, 5.0, 3), ScanGeometry(-0.5, 1.0, 0.0, 5.0, 2))
+    ranges = np.array([[1.0, 2.0, 3.0], [1.0, 2.0, np.nan]], dtype=np.float32)
+    kw = dict(times=[0.0, 1.0], odom_poses=np.zeros((2, 3)), angle_min=0.0,
+              angle_increment=0.1, range_min=0.0, range_max=1.0)  # fmt: skip
+    log = RecordedLog(ranges=ranges, scan_geometries=g, geometry_index=[0, 1], **kw)  # type: ignore[arg-type]
+    assert (log.angle_min, log.range_max) == (-1.0, 5.0)
+    assert len(log.scan(1)) == 2 and log.geometries == g
+    with pytest.raises(LogError, match=r"`ranges`: scan 1 has 2 beams: the columns after"):
+        RecordedLog(ranges=np.ones((2, 3)), scan_geometries=g, geometry_index=[0, 1], **kw)  # type: ignore[arg-type]
+    with pytest.raises(LogError, match=r"`geometry_index`: scan 1: 2 is not an index"):
+        RecordedLog(ranges=ranges, scan_geometries=g, geometry_index=[0, 2], **kw)  # type: ignore[arg-type]
+    with pytest.raises(LogError, match=r"`geometry_index`: expected shape \(T,\)"):
+        RecordedLog(ranges=ranges, scan_geometries=g, geometry_index=[0], **kw)  # type: ignore[arg-type]
+    with pytest.raises(LogError, match=r"entry 1: beams 4 not in 1..3"):
+        RecordedLog(ranges=ranges, scan_geometries=(g[0], g[1]._replace(beams=4)),  # type: ignore[arg-type]
+                    geometry_index=[0, 1], **kw)  # fmt: skip
+    with pytest.raises(LogError, match=r"angle_increment"):
+        RecordedLog(ranges=ranges, scan_geometries=(g[0], g[1]._replace(angle_increment=0.0)),  # type: ignore[arg-type]
+                    geometry_index=[0, 1], **kw)  # fmt: skip

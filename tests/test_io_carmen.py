@@ -204,10 +204,23 @@ def test_robotlaser1_varying_offset_needs_base_from_laser(tmp_path: Path) -> Non
     np.testing.assert_allclose(log.true_poses[2], [1.3, 2.0, 0.0], atol=1e-12)
 
 
-def test_robotlaser1_geometry_must_not_change(tmp_path: Path) -> None:
-    text = robotlaser((0, 0, 0), (0, 0, 0), 1.0) + robotlaser((0, 0, 0), (0, 0, 0), 2.0, res=0.5)
-    with pytest.raises(LogError, match=r"line 2: field `angular_resolution`: 0.5, but line 1"):
-        read_carmen(write(tmp_path, text))
+def test_robotlaser1_lines_keep_their_own_geometry(tmp_path: Path) -> None:
+    text = (
+        robotlaser((0, 0, 0), (0, 0, 0), 1.0)
+        + robotlaser((0, 0, 0), (0, 0, 0), 2.0, res=0.5, start=-0.5)
+        + robotlaser((0, 0, 0), (0, 0, 0), 3.0)
+    )
+    log = read_carmen(write(tmp_path, text))
+    assert log.geometry_index.tolist() == [0, 1, 0]
+    np.testing.assert_allclose(log.scan(0).angles, [-1.0, 0.0, 1.0])
+    np.testing.assert_allclose(log.scan(1).angles, [-0.5, 0.0, 0.5])
+    assert any("2 scan geometries" in n for n in log.notes)
+    with pytest.raises(ConfigError, match=r"override one geometry, and the ROBOTLASER1 lines"):
+        read_carmen(write(tmp_path, text), angle_increment=0.5)
+    # Old-format lines have no geometry but the count, guessed from it: it must not change.
+    flaser = "FLASER 2 1 2 0 0 0 0 0 0 1.0 host 1.0\nFLASER 3 1 2 3 0 0 0 0 0 0 2.0 host 2.0\n"
+    with pytest.raises(LogError, match=r"line 2: field `num_readings`: 3, but line 1 has 2"):
+        read_carmen(write(tmp_path, flaser))
 
 
 def test_robotlaser1_truncated(tmp_path: Path) -> None:

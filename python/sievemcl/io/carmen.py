@@ -20,7 +20,8 @@ uses the lines below and skips every other message type (``SYNC``, ``TRUEPOS``, 
 - ``ROBOTLASER1 laser_type start_angle fov angular_resolution maximum_range accuracy
   remission_mode num_readings r… num_remissions e… laser_x laser_y laser_theta robot_x robot_y
   robot_theta tv rv forward_safety_dist side_safety_dist turn_axis``: the new-format message,
-  with its own geometry; ``robot_*`` is the odometry pose, ``laser_*`` the laser's.
+  with its own geometry (lines of several geometries: each scan keeps its own,
+  ``RecordedLog.scan_geometries``); ``robot_*`` is the odometry pose, ``laser_*`` the laser's.
 - ``ODOM x y theta tv rv accel``: odometry messages, kept as the log's ``odom_stream``.
 - ``PARAM name value``: the offsets ``robot_frontlaser_offset`` / ``robot_rearlaser_offset``.
 
@@ -69,12 +70,15 @@ import numpy.typing as npt
 from sievemcl.errors import ConfigError, LogError
 from sievemcl.io.log import (
     RecordedLog,
+    ScanGeometry,
     check_finite,
     check_ranges,
+    geometries_note,
     log_name,
     mounting_pose,
     parse_floats,
     read_text_lines,
+    stack_scans,
 )
 from sievemcl.se2 import compose, inverse
 
@@ -355,7 +359,7 @@ def read_carmen(
         rec.lineno = lineno
         if ref is None:
             ref, ref_line = extra, lineno
-        elif rec.geometry != parsed[0].geometry:
+        elif rec.geometry != parsed[0].geometry and laser != "ROBOTLASER1":
             fields = _GEOMETRY_FIELDS[laser]
             k = int(np.flatnonzero(np.array(rec.geometry) != np.array(parsed[0].geometry))[0])
             got, want = rec.geometry[k], parsed[0].geometry[k]
@@ -371,7 +375,28 @@ def read_carmen(
 
     notes: list[str] = []
     lines_of = np.array([r.lineno for r in parsed], dtype=np.int64)
-    ranges = np.stack([r.ranges for r in parsed]).astype(np.float32)
+    # ROBOTLASER1 lines carry their geometry: each line keeps its own.
+    distinct = list(dict.fromkeys(r.geometry for r in parsed))
+    scan_geometries: tuple[ScanGeometry, ...] = ()
+    geometry_index = np.zeros(0, dtype=np.int64)
+    if len(distinct) > 1:
+        if angle_min is not None or angle_increment is not None:
+            raise ConfigError(
+                f"{src}: angle_min / angle_increment override one geometry, and the "
+                f"ROBOTLASER1 lines have {len(distinct)}"
+            )
+        where_of = {g: k for k, g in enumerate(distinct)}
+        lo = float(range_min)
+        geometries = [
+            ScanGeometry(a, inc, lo, g_max if range_max is None else float(range_max), int(n))
+            for a, inc, g_max, n in distinct
+        ]
+        ranges, scan_geometries, geometry_index = stack_scans(
+            [r.ranges for r in parsed], [where_of[r.geometry] for r in parsed], geometries
+        )
+        notes.append(geometries_note(scan_geometries, geometry_index))
+    else:
+        ranges = np.stack([r.ranges for r in parsed]).astype(np.float32)
     first_pose = np.stack([r.first_pose for r in parsed])
     odom = np.stack([r.odom for r in parsed])
     n_beams = ranges.shape[1]
@@ -454,6 +479,8 @@ def read_carmen(
     odom_times, odom_stream = _odometry(odom_lines, src)
 
     return RecordedLog(
+        scan_geometries=scan_geometries,
+        geometry_index=geometry_index,
         ranges=ranges,
         times=times,
         odom_poses=odom,

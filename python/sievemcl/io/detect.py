@@ -20,13 +20,13 @@ import zlib
 from pathlib import Path
 from typing import Any
 
-from sievemcl.errors import LogError
+from sievemcl.errors import ConfigError, LogError
 from sievemcl.io.bag.read import read_bag
 from sievemcl.io.carmen import read_carmen
 from sievemcl.io.log import RecordedLog
-from sievemcl.io.wean import read_wean_log
+from sievemcl.io.wean import read_wean_log, read_wean_map
 
-__all__ = ["FORMATS", "read_log", "sniff_format"]
+__all__ = ["FORMATS", "read_log", "read_map", "sniff_format"]
 
 #: The values of :func:`read_log`'s ``format`` (``auto`` sniffs, :func:`sniff_format`).
 FORMATS = ("auto", "carmen", "wean", "bag")
@@ -87,3 +87,18 @@ def read_log(path: str | os.PathLike[str], format: str = "auto", **kwargs: Any) 
     reader: Any = _READERS[fmt]
     log: RecordedLog = reader(src, **kwargs)
     return log
+
+
+def read_map(path: str | os.PathLike[str]) -> Any:
+    """The map at ``path``: a map_server ``.yaml`` (:meth:`sievemcl.OccupancyGrid.from_yaml`) or a
+    BeeSoft ``.dat[.gz]`` map (:func:`read_wean_map`), told apart by the name; what
+    ``sievemcl localize --map`` and ``sievemcl accuracy`` read. Another name raises
+    :class:`sievemcl.ConfigError`."""
+    from sievemcl.maps import OccupancyGrid
+
+    name = os.fspath(path).lower()
+    if name.endswith((".yaml", ".yml")):
+        return OccupancyGrid.from_yaml(path)
+    if name.endswith((".dat", ".dat.gz")):
+        return read_wean_map(path)
+    raise ConfigError(f"{os.fspath(path)}: expected a map_server .yaml or a BeeSoft .dat[.gz] map")

@@ -6,7 +6,9 @@ log has no ground truth), the scan geometry is the laser's (``base_from_laser`` 
 pose in ``base_link``). It has the attributes :func:`sievemcl.experiments.run_log` reads
 (``map``, ``times``, ``odom_poses``, ``true_poses``, ``scan(i)``), as :class:`sievemcl.sim.SimLog`
 does; the ranges are one (T, M) float32 array, so ``scan(i)`` builds a
-:class:`sievemcl.LaserScan` from a row without parsing anything.
+:class:`sievemcl.LaserScan` from a row without parsing anything. A log whose scans have several
+geometries (converted ROBOTLASER1 logs alternate 181 beams from −90° with 180 beams from
+−89.75°, −89.5° and −89.25°) keeps them in ``scan_geometries``, and each scan carries its own.
 
 Units are SI (m, rad, s) whatever the file's were; angles are wrapped to (−π, π].
 """
@@ -21,7 +23,7 @@ import zlib
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import numpy.typing as npt
@@ -31,9 +33,24 @@ from sievemcl.errors import LogError, ScanError
 from sievemcl.maps import OccupancyGrid
 from sievemcl.se2 import angle_diff, between, mean_angle, wrap_angle
 
-__all__ = ["RecordedLog"]
+__all__ = ["RecordedLog", "ScanGeometry"]
 
 _GZIP_MAGIC = b"\x1f\x8b"
+
+
+class ScanGeometry(NamedTuple):
+    """The geometry of a scan: beam ``k`` of ``beams`` along ``angle_min + k·angle_increment``
+    [rad], readings in ``[range_min, range_max)`` [m]."""
+
+    angle_min: float
+    angle_increment: float
+    range_min: float
+    range_max: float
+    beams: int
+
+
+def _empty_index() -> npt.NDArray[np.int64]:
+    return np.zeros(0, dtype=np.int64)
 
 
 def _empty_poses() -> npt.NDArray[np.float64]:
@@ -57,9 +74,15 @@ class RecordedLog:
     - ``true_poses``: (T, 3) float64 ``map_from_base`` ground truth; rows of NaN where there is
       none. The default, an empty (0, 3) array, means "no ground truth at all" (all NaN).
 
-    Scan geometry, shared by every scan: ``angle_min`` [rad] (beam 0 in the laser frame),
-    ``angle_increment`` [rad] (non-zero; positive is counter-clockwise), ``range_min`` and
-    ``range_max`` [m] (``0 <= range_min < range_max``), ``base_from_laser`` (x m, y m, yaw rad).
+    Scan geometry: ``angle_min`` [rad] (beam 0 in the laser frame), ``angle_increment`` [rad]
+    (non-zero; positive is counter-clockwise), ``range_min`` and ``range_max`` [m]
+    (``0 <= range_min < range_max``), ``base_from_laser`` (x m, y m, yaw rad). By default every
+    scan has this geometry and M beams. A log of several geometries gives them in
+    ``scan_geometries``, a tuple of :class:`ScanGeometry`, and ``geometry_index`` (T,), the
+    geometry of each scan; a scan of ``beams < M`` readings holds them in the first ``beams``
+    columns of its row, NaN after them. The scalar fields are then those of scan 0's geometry
+    (``range_max`` the largest of all, what a ray caster must reach). ``scan(i)`` builds each scan
+    with its own geometry.
 
     Other fields: ``map``, the localizer's map if the log comes with one (a
     :class:`sievemcl.OccupancyGrid`; a core grid is wrapped in one) or None; ``source``, the
@@ -91,6 +114,8 @@ class RecordedLog:
     times_synthesized: bool = False
     notes: tuple[str, ...] = ()
     meta: Mapping[str, Any] = field(default_factory=dict)
+    scan_geometries: tuple[ScanGeometry, ...] = ()
+    geometry_index: npt.NDArray[np.int64] = field(default_factory=_empty_index)
 
     def __post_init__(self) -> None:
         src = self.source
@@ -189,17 +214,36 @@ class RecordedLog:
             raise fail("base_from_laser", f"expected (x, y, yaw), got {b!r}") from None
         if len(bfl) != 3 or not all(math.isfinite(v) for v in bfl):
             raise fail("base_from_laser", f"expected three finite numbers (x, y, yaw), got {b!r}")
-        try:
-            _core.LaserScan(
-                ranges[0],
+        geometries, index = self._geometries(ranges, fail)
+        if geometries:
+            g0 = geometries[int(index[0])]
+            geometry.update(
+                angle_min=g0.angle_min,
+                angle_increment=g0.angle_increment,
+                range_min=g0.range_min,
+                range_max=max(g.range_max for g in geometries),
+            )
+        checks = geometries or (
+            ScanGeometry(
                 geometry["angle_min"],
                 geometry["angle_increment"],
                 geometry["range_min"],
                 geometry["range_max"],
-                base_from_laser=(bfl[0], bfl[1], bfl[2]),
-            )
-        except ScanError as exc:
-            raise LogError(f"{src}: {exc}") from None
+                ranges.shape[1],
+            ),
+        )
+        for g in checks:
+            try:
+                _core.LaserScan(
+                    ranges[0, : g.beams],
+                    g.angle_min,
+                    g.angle_increment,
+                    g.range_min,
+                    g.range_max,
+                    base_from_laser=(bfl[0], bfl[1], bfl[2]),
+                )
+            except ScanError as exc:
+                raise LogError(f"{src}: {exc}") from None
         grid = self.map
         if grid is not None and not isinstance(grid, _core.OccupancyGrid):
             raise fail("map", f"expected an OccupancyGrid or None, got {type(grid).__name__}")
@@ -213,6 +257,7 @@ class RecordedLog:
             ("true_poses", truth),
             ("odom_times", odom_times),
             ("odom_stream", odom_stream),
+            ("geometry_index", index),
         ):
             a.setflags(write=False)
             setattr_(name, a)
@@ -225,6 +270,58 @@ class RecordedLog:
         setattr_("times_synthesized", bool(self.times_synthesized))
         setattr_("notes", notes)
         setattr_("meta", dict(self.meta))
+        setattr_("scan_geometries", geometries)
+
+    def _geometries(
+        self, ranges: npt.NDArray[np.float32], fail: Any
+    ) -> tuple[tuple[ScanGeometry, ...], npt.NDArray[np.int64]]:
+        """The validated ``scan_geometries`` and ``geometry_index``; ``()`` and an empty index
+        for a log of one geometry."""
+        given = tuple(self.scan_geometries)
+        if not given:
+            if np.asarray(self.geometry_index).size:
+                raise fail("geometry_index", "given without scan_geometries")
+            return (), _empty_index()
+        t, m = ranges.shape
+        geometries = []
+        for j, g in enumerate(given):
+            try:
+                a_min, a_inc, r_min, r_max, beams = g
+                g = ScanGeometry(float(a_min), float(a_inc), float(r_min), float(r_max), beams)
+            except (TypeError, ValueError):
+                raise fail(
+                    "scan_geometries",
+                    f"entry {j}: expected (angle_min, angle_increment, range_min, range_max, "
+                    f"beams), got {g!r}",
+                ) from None
+            if isinstance(g.beams, bool) or not isinstance(g.beams, int | np.integer):
+                raise fail("scan_geometries", f"entry {j}: beams must be an integer")
+            if not 1 <= g.beams <= m:
+                raise fail("scan_geometries", f"entry {j}: beams {g.beams} not in 1..{m} (M)")
+            geometries.append(g._replace(beams=int(g.beams)))
+        try:
+            index = np.array(self.geometry_index, dtype=np.int64)
+        except (TypeError, ValueError, OverflowError) as exc:
+            raise fail("geometry_index", f"expected (T,) integers: {exc}") from None
+        if index.shape != (t,):
+            raise fail("geometry_index", f"expected shape (T,) = {(t,)}, got {index.shape}")
+        bad = (index < 0) | (index >= len(geometries))
+        if bad.any():
+            raise fail(
+                "geometry_index",
+                f"scan {_first(bad)}: {index[_first(bad)]} is not an index of scan_geometries "
+                f"(0..{len(geometries) - 1})",
+            )
+        if max(g.beams for g in geometries) != m:
+            raise fail("scan_geometries", f"the most beams of any geometry must be M = {m}")
+        beams = np.array([g.beams for g in geometries])[index]
+        pad = np.arange(m)[None, :] >= beams[:, None]
+        if not np.isnan(ranges[pad]).all():
+            i = _first((pad & ~np.isnan(ranges)).any(axis=1))
+            raise fail(
+                "ranges", f"scan {i} has {beams[i]} beams: the columns after them must be NaN"
+            )
+        return tuple(geometries), index
 
     def __len__(self) -> int:
         return int(self.ranges.shape[0])
@@ -236,9 +333,22 @@ class RecordedLog:
 
     @property
     def angles(self) -> npt.NDArray[np.float64]:
-        """Beam angles in the laser frame [rad], (M,): ``angle_min + k·angle_increment``."""
+        """Beam angles in the laser frame [rad], (M,): ``angle_min + k·angle_increment``
+        (scan 0's geometry; :meth:`scan` gives each scan's own)."""
         k = np.arange(self.beams, dtype=np.float64)
         return np.asarray(self.angle_min + self.angle_increment * k, dtype=np.float64)
+
+    @property
+    def geometries(self) -> tuple[ScanGeometry, ...]:
+        """Every geometry of the log's scans: ``scan_geometries``, or the one of the scalar
+        fields."""
+        if self.scan_geometries:
+            return self.scan_geometries
+        return (
+            ScanGeometry(
+                self.angle_min, self.angle_increment, self.range_min, self.range_max, self.beams
+            ),
+        )
 
     @property
     def has_truth(self) -> bool:
@@ -246,7 +356,18 @@ class RecordedLog:
         return bool(np.isfinite(self.true_poses[:, 0]).any())
 
     def scan(self, i: int) -> _core.LaserScan:
-        """Scan ``i`` as a :class:`sievemcl.LaserScan` (negative indices count from the end)."""
+        """Scan ``i`` as a :class:`sievemcl.LaserScan` with its own geometry (negative indices
+        count from the end)."""
+        if self.scan_geometries:
+            g = self.scan_geometries[int(self.geometry_index[i])]
+            return _core.LaserScan(
+                self.ranges[i, : g.beams],
+                g.angle_min,
+                g.angle_increment,
+                g.range_min,
+                g.range_max,
+                base_from_laser=self.base_from_laser,
+            )
         return _core.LaserScan(
             self.ranges[i],
             self.angle_min,
@@ -262,7 +383,7 @@ class RecordedLog:
             yield self.scan(i)
 
     def subset(self, start: int = 0, stop: int | None = None, step: int = 1) -> RecordedLog:
-        """The scans ``start:stop:step`` as a new log (same map and geometry).
+        """The scans ``start:stop:step`` as a new log (same map, each scan its geometry).
 
         The odometry stream keeps the samples from the first kept scan's time to the last
         one's (all of it where its times are NaN). Raises :class:`sievemcl.LogError` if the
@@ -281,6 +402,7 @@ class RecordedLog:
             true_poses=self.true_poses[idx],
             odom_times=self.odom_times[keep],
             odom_stream=self.odom_stream[keep],
+            geometry_index=self.geometry_index[idx] if self.scan_geometries else _empty_index(),
         )
 
     def with_map(self, grid: _core.OccupancyGrid | None) -> RecordedLog:
@@ -292,6 +414,35 @@ class RecordedLog:
             f"RecordedLog(name={self.name!r}, scans={len(self)}, beams={self.beams}, "
             f"map={'yes' if self.map is not None else 'no'}, source={self.source!r})"
         )
+
+
+def stack_scans(
+    ranges: Sequence[npt.NDArray[np.float32]],
+    geometry_of: Sequence[int],
+    geometries: Sequence[ScanGeometry],
+) -> tuple[npt.NDArray[np.float32], tuple[ScanGeometry, ...], npt.NDArray[np.int64]]:
+    """The readers' (T, M) ``ranges``, ``scan_geometries`` and ``geometry_index`` of scans of
+    one or several geometries: scan ``i``'s readings ``ranges[i]`` have the geometry
+    ``geometries[geometry_of[i]]``. One geometry gives the plain form (``()`` and an empty
+    index, every row full); several pad the shorter rows with NaN."""
+    if len(geometries) <= 1:
+        return np.stack(ranges).astype(np.float32), (), _empty_index()
+    m = max(g.beams for g in geometries)
+    out = np.full((len(ranges), m), np.nan, dtype=np.float32)
+    for i, r in enumerate(ranges):
+        out[i, : len(r)] = r
+    return out, tuple(geometries), np.asarray(geometry_of, dtype=np.int64)
+
+
+def geometries_note(geometries: Sequence[ScanGeometry], index: npt.NDArray[np.int64]) -> str:
+    """The readers' note on a log of several scan geometries: each one and its scan count."""
+    counts = np.bincount(index, minlength=len(geometries))
+    parts = [
+        f"{g.beams} beams from {math.degrees(g.angle_min):.4g}° by "
+        f"{math.degrees(g.angle_increment):.4g}° ({int(n)} scans)"
+        for g, n in zip(geometries, counts, strict=True)
+    ]
+    return f"{len(geometries)} scan geometries, each scan keeps its own: " + "; ".join(parts)
 
 
 def _first(mask: npt.NDArray[np.bool_]) -> int:

@@ -13,8 +13,10 @@ Conventions (REP-103 axes, REP-105 frames, SI units):
   driver that does not stamp) fall back to the bag's record times, with a note. Scans stored
   out of stamp order are sorted (stable), with a note.
 - Scan geometry: ``angle_min``, ``angle_increment``, ``range_min``, ``range_max`` and the beam
-  count of the first scan; every scan must share them exactly (a different value raises
-  :class:`sievemcl.LogError` naming the scan's index in the bag and the field). Ranges are kept
+  count of each scan. Where they are the same in every scan, the log has one geometry; where
+  they differ (a bag converted from a ROBOTLASER1 log alternates 181 beams from −90° with 180
+  from −89.75°, −89.5° and −89.25°), each scan keeps its own (``RecordedLog.scan_geometries``,
+  with a note listing them). Ranges are kept
   as recorded (float32): NaN, −inf ("too close", REP-117) and readings below ``range_min`` are
   invalid beams, +inf and readings at or above ``range_max`` max-range readings (REP-117); a
   negative finite range is a :class:`sievemcl.LogError` naming the scan and the beam, as in the
@@ -61,7 +63,7 @@ import numpy.typing as npt
 
 from sievemcl.errors import LogError
 from sievemcl.io.bag._compat import open_reader
-from sievemcl.io.log import RecordedLog, log_name
+from sievemcl.io.log import RecordedLog, ScanGeometry, geometries_note, log_name, stack_scans
 from sievemcl.se2 import interpolate, yaw_from_quaternion
 
 __all__ = ["read_bag", "LASER_SCAN", "ODOMETRY", "POSE_TYPES", "TF_TYPES"]
@@ -86,7 +88,6 @@ _DEFAULT_BASE = "base_link"
 _STATIC_TOL = 1e-9
 # Tilt of the laser's z axis from base_link's beyond which the 2D projection gets a note [rad].
 _TILT_NOTE_RAD = 0.02
-_GEOMETRY = ("angle_min", "angle_increment", "range_min", "range_max")
 
 
 def _install_hint() -> str:
@@ -116,6 +117,9 @@ class _Scans:
     ranges: list[npt.NDArray[np.float32]] = field(default_factory=list)
     geometry: tuple[float, float, float, float, int] | None = None
     frame_id: str = ""
+    #: Every distinct geometry, in order of first appearance, and each scan's index into it.
+    geometries: list[tuple[float, float, float, float, int]] = field(default_factory=list)
+    geometry_of: list[int] = field(default_factory=list)
 
 
 @dataclass
@@ -263,14 +267,9 @@ def _read_contents(
             if scans.geometry is None:
                 scans.geometry = geometry
                 scans.frame_id = _frame(msg.header.frame_id)
-            elif geometry != scans.geometry:
-                names = (*_GEOMETRY, "number of beams (len(ranges))")
-                k = next(j for j in range(5) if geometry[j] != scans.geometry[j])
-                raise LogError(
-                    f"{src}: topic {scan_t}: scan message {i}: field `{names[k]}` is "
-                    f"{geometry[k]}, the first scan's is {scans.geometry[k]}; every scan must "
-                    "share one geometry"
-                )
+            if geometry not in scans.geometries:
+                scans.geometries.append(geometry)
+            scans.geometry_of.append(scans.geometries.index(geometry))
             scans.stamps.append(_nanoseconds(msg.header.stamp))
             scans.record.append(rec)
             r = np.asarray(msg.ranges, dtype=np.float32)
@@ -405,8 +404,8 @@ def read_bag(
     without ``.bag``). The conventions are in the module docstring.
 
     Raises :class:`sievemcl.LogError` naming the bag: missing, truncated or corrupt, no or
-    several LaserScan topics, an unknown or mistyped topic, scans of different geometry, no
-    scan inside the odometry's time span, or rosbags not installed.
+    several LaserScan topics, an unknown or mistyped topic, no scan inside the odometry's time
+    span, or rosbags not installed.
     """
     bag = Path(path)
     src = str(bag)
@@ -449,7 +448,12 @@ def _assemble(
     if not times.any():
         times = np.array(scans.record, dtype=np.int64)
         notes.append(f"{c.scan_topic}: every header stamp is 0; used the bag's record times")
-    ranges = np.stack(scans.ranges)
+    geometries = [ScanGeometry(*g) for g in scans.geometries]
+    ranges, scan_geometries, geometry_index = stack_scans(
+        scans.ranges, scans.geometry_of, geometries
+    )
+    if scan_geometries:
+        notes.append(f"{c.scan_topic}: {geometries_note(scan_geometries, geometry_index)}")
     index = np.arange(len(times), dtype=np.int64)
     back = int((np.diff(times) < 0).sum())
     if back:
@@ -526,6 +530,9 @@ def _assemble(
 
     angle_min, angle_increment, range_min, range_max, _ = scans.geometry
     return RecordedLog(
+        scan_geometries=scan_geometries,
+        # `index`: each kept scan's message number, after sorting and dropping.
+        geometry_index=geometry_index[index] if scan_geometries else geometry_index,
         ranges=ranges,
         times=np.asarray(times * 1e-9, dtype=np.float64),
         odom_poses=odom_poses,
