@@ -1,5 +1,6 @@
 """Running the sweep's tasks: one task (:func:`run_task`), and every task of a spec on a local
-process pool or a Dask cluster (:func:`run_sweep`).
+process pool or a Dask cluster (:func:`run_sweep`, on :func:`run_calls`, which runs any list of
+calls there: ``sievemcl accuracy``'s runs too).
 
 Runs are independent and seeded (see :mod:`sievemcl.experiments.paper`), so the results do not
 depend on the executor, the number of workers or the order in which runs finish.
@@ -22,7 +23,7 @@ from sievemcl.errors import ConfigError
 from sievemcl.experiments.runner import run_log
 from sievemcl.experiments.spec import GROUPS, LOST_THRESHOLD, PaperSpec, Task, tasks_of
 
-__all__ = ["DASK_TIMEOUT", "run_sweep", "run_sweep_where", "run_task"]
+__all__ = ["DASK_TIMEOUT", "run_calls", "run_sweep", "run_sweep_where", "run_task"]
 
 
 @lru_cache(maxsize=8)
@@ -130,44 +131,78 @@ def run_sweep_where(
     """:func:`run_sweep`, plus where it ran (a phrase for the report: "on ...")."""
     spec.validate()
     tasks = tasks_of(spec)
-    workers = max(1, min(workers or os.cpu_count() or 1, len(tasks)))
+    names = [f"{t.group}/{t.path}/seed{t.seed}/{t.label}" for t in tasks]
+    return run_calls(
+        run_task,
+        [(spec, t) for t in tasks],
+        names,
+        workers=workers,
+        progress=progress,
+        scheduler=scheduler,
+        timeout=timeout,
+    )
+
+
+def run_calls(
+    fn: Callable[..., dict[str, Any]],
+    calls: Sequence[tuple[Any, ...]],
+    names: Sequence[str],
+    *,
+    workers: int | None = None,
+    progress: Callable[[int, int, dict[str, Any]], None] | None = None,
+    scheduler: str | None = None,
+    timeout: float = DASK_TIMEOUT,
+) -> tuple[list[dict[str, Any]], str]:
+    """``fn(*call)`` for every call of ``calls``, on the executor :func:`run_sweep` describes
+    (one process, a local pool of ``workers`` spawned processes, or Dask with ``scheduler``);
+    returns the results in call order, and where they ran (a phrase: "on ...").
+
+    ``fn`` must be a module-level function (pickled by name) and the calls' arguments
+    picklable; ``names[i]`` names call ``i`` in the message of an exception it raises.
+    ``progress(done, total, result)`` as for :func:`run_sweep`. :func:`run_sweep` and
+    ``sievemcl accuracy`` (:mod:`sievemcl.experiments.accuracy`) run on it.
+    """
+    if len(names) != len(calls):
+        raise ValueError(f"{len(calls)} calls but {len(names)} names")
+    workers = max(1, min(workers or os.cpu_count() or 1, len(calls)))
     if scheduler is not None:
-        return _run_on_dask(spec, tasks, scheduler, workers, progress, timeout)
+        return _run_on_dask(fn, calls, names, scheduler, workers, progress, timeout)
     results: list[dict[str, Any]] = []
     if workers == 1:
-        for i, t in enumerate(tasks):
-            results.append(run_task(spec, t))
+        for i, c in enumerate(calls):
+            results.append(fn(*c))
             if progress:
-                progress(i + 1, len(tasks), results[-1])
+                progress(i + 1, len(calls), results[-1])
         return results, "in one process"
     # `spawn`: the Rust thread pool of a parent must never be forked into a child.
     ctx = multiprocessing.get_context("spawn")
     done: dict[int, dict[str, Any]] = {}
     with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
-        futures = {pool.submit(run_task, spec, t): i for i, t in enumerate(tasks)}
+        futures = {pool.submit(fn, *c): i for i, c in enumerate(calls)}
         try:
             # Reported as they finish (a progress bar then moves with the work, not with the
-            # slowest early run); returned in task order.
+            # slowest early run); returned in call order.
             for future in as_completed(futures):
                 i = futures[future]
                 try:
                     done[i] = future.result()
                 except Exception as exc:
-                    raise _named(exc, tasks[i], "in the local pool") from exc
+                    raise _named(exc, names[i], "in the local pool") from exc
                 if progress:
-                    progress(len(done), len(tasks), done[i])
+                    progress(len(done), len(calls), done[i])
         finally:
             for future in futures:
                 future.cancel()
-    return [done[i] for i in range(len(tasks))], f"on a local pool of {workers} processes"
+    return [done[i] for i in range(len(calls))], f"on a local pool of {workers} processes"
 
 
 # --- Dask ----------------------------------------------------------------------------------
 
 
 def _run_on_dask(
-    spec: PaperSpec,
-    tasks: Sequence[Task],
+    fn: Callable[..., dict[str, Any]],
+    calls: Sequence[tuple[Any, ...]],
+    names: Sequence[str],
     scheduler: str,
     workers: int,
     progress: Callable[[int, int, dict[str, Any]], None] | None,
@@ -182,7 +217,7 @@ def _run_on_dask(
 
     cluster = None
     if scheduler == "local":
-        # One thread per worker: each run already uses one core (threads=1 in run_task), and
+        # One thread per worker: each run already uses one core (threads=1 in its config), and
         # several runs in one process would share its lru_caches' memory, not its speed.
         cluster = distributed.LocalCluster(
             n_workers=workers,
@@ -209,7 +244,7 @@ def _run_on_dask(
                 if cluster is not None
                 else f"on a Dask cluster at {address} ({n_workers} workers at the start)"
             )
-            return _gather_in_order(distributed, client, spec, tasks, progress), where
+            return _gather_in_order(distributed, client, fn, calls, names, progress), where
     finally:
         if cluster is not None:
             cluster.close()
@@ -252,12 +287,14 @@ def _check_dask_workers(client: Any, address: str, timeout: float) -> int:
 def _gather_in_order(
     distributed: Any,
     client: Any,
-    spec: PaperSpec,
-    tasks: Sequence[Task],
+    fn: Callable[..., dict[str, Any]],
+    calls: Sequence[tuple[Any, ...]],
+    names: Sequence[str],
     progress: Callable[[int, int, dict[str, Any]], None] | None,
 ) -> list[dict[str, Any]]:
-    """Submits one future per task; reports them as they finish, returns them in task order."""
-    futures = client.map(run_task, [spec] * len(tasks), list(tasks), pure=True)
+    """Submits one future per call; reports them as they finish, returns them in call order."""
+    columns = [list(c) for c in zip(*calls, strict=True)]
+    futures = client.map(fn, *columns, pure=True)
     index = {f.key: i for i, f in enumerate(futures)}
     done: dict[int, dict[str, Any]] = {}
     try:
@@ -266,18 +303,18 @@ def _gather_in_order(
             try:
                 done[i] = future.result()
             except Exception as exc:
-                raise _named(exc, tasks[i], "on a Dask worker") from exc
+                raise _named(exc, names[i], "on a Dask worker") from exc
             if progress:
-                progress(len(done), len(tasks), done[i])
+                progress(len(done), len(calls), done[i])
     finally:
         # On an error, the other runs must not keep a shared cluster busy.
         client.cancel([f for f in futures if not f.done()])
-    return [done[i] for i in range(len(tasks))]
+    return [done[i] for i in range(len(calls))]
 
 
-def _named(exc: Exception, task: Task, where: str) -> Exception:
+def _named(exc: Exception, name: str, where: str) -> Exception:
     """``exc`` again, its message prefixed with the run that raised it and ``where``."""
-    msg = f"run {task.group}/{task.path}/seed{task.seed}/{task.label} failed {where}: {exc}"
+    msg = f"run {name} failed {where}: {exc}"
     try:
         return type(exc)(msg)
     except Exception:
