@@ -140,6 +140,22 @@ _BEGIN = "<!-- BEGIN GENERATED: sievemcl.Config.markdown()"
 _END = "<!-- END GENERATED -->"
 
 
+def parse_overrides(items: list[str] | tuple[str, ...], what: str = "--set") -> dict[str, Any]:
+    """``KEY=VALUE`` strings (``sievemcl localize --set``, a suite's configurations) as a dict,
+    each value read as YAML (``0.7`` a float, ``beam`` a string, ``true`` a bool). A malformed
+    item raises :class:`sievemcl.ConfigError` naming ``what``."""
+    out: dict[str, Any] = {}
+    for item in items:
+        key, sep, value = str(item).partition("=")
+        if not sep or not key.strip():
+            raise ConfigError(f"{what} {item!r}: expected KEY=VALUE")
+        try:
+            out[key.strip()] = yaml.safe_load(value)
+        except (yaml.YAMLError, RecursionError) as e:
+            raise ConfigError(f"{what} {item!r}: value is not valid YAML: {e}") from e
+    return out
+
+
 def render_docs(text: str) -> str:
     """``text`` (``docs/config.md``) with its generated block replaced by the tables of
     :meth:`Config.markdown`, generated from the core's key table."""
@@ -149,4 +165,4 @@ def render_docs(text: str) -> str:
     return text[:a] + "\n" + Config.markdown() + text[b:]
 
 
-__all__ = ["Config", "read_parameter_file", "render_docs"]
+__all__ = ["Config", "parse_overrides", "read_parameter_file", "render_docs"]

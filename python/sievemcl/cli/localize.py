@@ -25,7 +25,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from sievemcl.cli._common import accept_negative_numbers
 from sievemcl.errors import ConfigError
@@ -39,27 +38,18 @@ MIN_MEDIAN_FIT = 0.5
 
 
 def _read_map(path: str) -> Any:
-    from sievemcl import OccupancyGrid, io
+    from sievemcl.io import read_map
 
-    name = path.lower()
-    if name.endswith((".yaml", ".yml")):
-        return OccupancyGrid.from_yaml(path)
-    if name.endswith((".dat", ".dat.gz")):
-        return io.read_wean_map(path)
-    raise ConfigError(f"--map {path}: expected a map_server .yaml or a BeeSoft .dat[.gz] map")
+    try:
+        return read_map(path)
+    except ConfigError as exc:
+        raise ConfigError(f"--map {exc}") from None
 
 
 def _overrides(items: list[str]) -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for item in items:
-        key, sep, value = item.partition("=")
-        if not sep or not key.strip():
-            raise ConfigError(f"--set {item!r}: expected KEY=VALUE")
-        try:
-            out[key.strip()] = yaml.safe_load(value)
-        except (yaml.YAMLError, RecursionError) as e:
-            raise ConfigError(f"--set {item!r}: value is not valid YAML: {e}") from e
-    return out
+    from sievemcl.config import parse_overrides
+
+    return parse_overrides(items, "--set")
 
 
 def _with_tum_truth(log: Any, path: str, max_diff: float) -> Any:
