@@ -314,12 +314,12 @@ class RecordedLog:
             )
         if max(g.beams for g in geometries) != m:
             raise fail("scan_geometries", f"the most beams of any geometry must be M = {m}")
-        beams = np.array([g.beams for g in geometries])[index]
-        pad = np.arange(m)[None, :] >= beams[:, None]
+        counts = np.array([g.beams for g in geometries])[index]
+        pad = np.arange(m)[None, :] >= counts[:, None]
         if not np.isnan(ranges[pad]).all():
             i = _first((pad & ~np.isnan(ranges)).any(axis=1))
             raise fail(
-                "ranges", f"scan {i} has {beams[i]} beams: the columns after them must be NaN"
+                "ranges", f"scan {i} has {counts[i]} beams: the columns after them must be NaN"
             )
         return tuple(geometries), index
 
@@ -417,7 +417,7 @@ class RecordedLog:
 
 
 def stack_scans(
-    ranges: Sequence[npt.NDArray[np.float32]],
+    ranges: Sequence[npt.NDArray[np.floating[Any]]],
     geometry_of: Sequence[int],
     geometries: Sequence[ScanGeometry],
 ) -> tuple[npt.NDArray[np.float32], tuple[ScanGeometry, ...], npt.NDArray[np.int64]]:
