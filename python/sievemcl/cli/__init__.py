@@ -21,12 +21,19 @@ from types import ModuleType
 from typing import IO, Any
 
 import sievemcl
-from sievemcl.cli import bench, localize, reproduce, simulate
+from sievemcl.cli import accuracy, bench, localize, reproduce, simulate
 from sievemcl.cli import eval as eval_command
 from sievemcl.errors import SievemclError
 
 #: The command modules, in the order --help lists them.
-COMMANDS: tuple[ModuleType, ...] = (reproduce, localize, simulate, eval_command, bench)
+COMMANDS: tuple[ModuleType, ...] = (
+    reproduce,
+    localize,
+    simulate,
+    eval_command,
+    bench,
+    accuracy,
+)
 
 
 def build_parser() -> argparse.ArgumentParser:
