@@ -250,3 +250,22 @@ def test_confidently_wrong_counts_converged_scans_far_off() -> None:
     assert s["max_step"] == pytest.approx(2.0, abs=0.01)
     # Scored: rows 10..29, of which the 6 off ones are wrong.
     assert s["within"] == pytest.approx(14 / 20)
+
+
+def test_dask_gives_the_pools_numbers(sim_data: Path, tmp_path: Path) -> None:
+    require_module("distributed", "dask")
+    suite = _suite(tmp_path / "tiny.yaml", SUITE)
+    outs = []
+    for name, extra in (
+        ("pool", ["--jobs", "2"]),
+        ("dask", ["--scheduler", "local", "--jobs", "2"]),
+    ):
+        out = tmp_path / name
+        argv = ["accuracy", str(suite), "--out", str(out), "--data", str(sim_data), "--quick"]
+        assert main([*argv, "--no-peer", "--no-figures", "--quiet", *extra]) == 0
+        outs.append(json.loads((out / "results.json").read_text()))
+    assert "Dask LocalCluster" in outs[1]["where"]
+    keys = ("run", "within", "median_err", "p95_err", "max_step", "confident_wrong")
+    assert [[r[k] for k in keys] for r in outs[0]["runs"]] == [
+        [r[k] for k in keys] for r in outs[1]["runs"]
+    ]

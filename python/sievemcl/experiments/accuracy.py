@@ -593,5 +593,6 @@ def _picture(path: Path, run: Run, row: Mapping[str, Any]) -> Path:
         row["estimates"],
         converged=None if run.kind == "amcl" else row["converged"],
         truth=truth,
+        truth_label="reference",
         title=f"{run.name}{score}",
     )

@@ -253,6 +253,7 @@ def plot_run(
     crop: bool = True,
     width: float = 8.0,
     dpi: int = 120,
+    truth_label: str = "ground truth",
 ) -> Path:
     """Draws a run on its map into a PNG at ``path``; returns the path.
 
@@ -262,7 +263,8 @@ def plot_run(
     ``score_label``; each segment takes the score of the scan it ends at) when given, else by
     ``converged`` ((N,) bool: blue converged, red not), else drawn in one colour. ``truth``:
     (M, 3) ground-truth poses in the map frame, NaN rows where there is none (drawn as gaps;
-    all NaN, as in a log without truth, draws none and puts none in the legend).
+    all NaN, as in a log without truth, draws none and puts none in the legend), named
+    ``truth_label`` in the legend.
     ``crop``: limit the view to the map's known cells and the trajectories (else the whole
     grid). ``width`` [inch] and ``dpi`` size the picture.
     """
@@ -295,7 +297,7 @@ def plot_run(
         )
     if ref is not None:
         ax.plot(ref[:, 0], ref[:, 1], color=_TRUTH, lw=1.2, ls="--", zorder=2)
-        handles.append(Line2D([], [], color=_TRUTH, lw=1.2, ls="--", label="ground truth"))
+        handles.append(Line2D([], [], color=_TRUTH, lw=1.2, ls="--", label=truth_label))
     segs = _segments(est)
     if score is not None:
         s = np.asarray(score, dtype=np.float64).ravel()
