@@ -150,6 +150,8 @@ def test_data_root_resolution(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -
         ("configs: {x: [nokey]}\nlogs: [{log: a, map: m}]\n", r"configs: x 'nokey'.*KEY=VALUE"),
         ("logs: [{log: a, map: m, reference: {csv: r}}]\n", r"reference: expected \{tum"),
         ("logs: [{log: a, map: m}, {log: a, map: m}]\n", r"a second log named 'a'"),
+        ("amcl_peer: {zz: 1}\nlogs: [{log: a, map: m}]\n", r"amcl_peer: unknown key\(s\) \['zz'\]"),
+        ("amcl_peer: {z_hit: a}\nlogs: [{log: a, map: m}]\n", r"amcl_peer: values must be numb"),
     ],
 )
 def test_bad_suites(tmp_path: Path, body: str, message: str) -> None:
@@ -269,3 +271,18 @@ def test_dask_gives_the_pools_numbers(sim_data: Path, tmp_path: Path) -> None:
     assert [[r[k] for k in keys] for r in outs[0]["runs"]] == [
         [r[k] for k in keys] for r in outs[1]["runs"]
     ]
+
+
+def test_the_peers_parameters_from_the_suite(tmp_path: Path) -> None:
+    require_module("amcl", "bench")
+    body = (
+        "amcl_peer: {z_hit: 0.8, z_rand: 0.05}\n"
+        "logs: [{name: a, log: a, map: m, reference: {wean: r}}]\n"
+    )
+    suite = accuracy.load_suite(_suite(tmp_path / "s.yaml", body), data=str(tmp_path))
+    peer = suite.runs[-1]
+    assert (peer.kind, peer.init, peer.name) == ("amcl", "known", "a/amcl/known")
+    assert peer.config == "nav2, z_hit=0.8, z_rand=0.05"
+    assert dict(peer.overrides) == {"z_hit": 0.8, "z_rand": 0.05}
+    none = accuracy.load_suite(_suite(tmp_path / "s.yaml", body), data=str(tmp_path), peer=False)
+    assert [r.kind for r in none.runs] == ["sievemcl"]

@@ -13,7 +13,8 @@ overrides; ``default`` is no override); and the initialisation, global or from t
     configs:
       default: {}
       cell_centre: [likelihood_field_distance=cell_centre]   # or a mapping {key: value}
-    amcl_peer: true                  # nav2_amcl's row per log, where the [bench] extra is
+    amcl_peer: true                  # nav2_amcl's row per log, where the [bench] extra is;
+                                     # or a mapping over NAV2_AMCL: {z_hit: 0.8, ...}
     quick_first: 600                 # --quick: seed 1 only, the first 600 scans of each log
     logs:
       - name: mit-csail
@@ -67,6 +68,7 @@ from sievemcl.experiments import scoring
 __all__ = [
     "KNOWN_START_STD",
     "NAV2_AMCL",
+    "ROS1_AMCL_MIXTURE",
     "Run",
     "Suite",
     "load_suite",
@@ -87,6 +89,12 @@ NAV2_AMCL: dict[str, float] = dict(
     max_beams=60, particles=500,
 )  # fmt: skip
 
+#: The mixture of ROS 1 amcl's defaults (and of ``sievemcl bench``'s peer), a suite's
+#: ``amcl_peer: {z_hit: 0.8, z_short: 0.1, z_max: 0.05, z_rand: 0.05}``: with it the peer scored
+#: 0.86–0.89 within 0.3 m / 0.1 rad on mit-csail (median 0.066–0.070 m, relations
+#: 0.050 ± 0.045 m), issue 24's figures; with nav2's, 0.79–0.82 (0.078–0.084 m, 0.055 m).
+ROS1_AMCL_MIXTURE = dict(z_hit=0.8, z_short=0.1, z_max=0.05, z_rand=0.05)
+
 #: The peer's update gates [m], [rad]: it updates on every scan, as issue 24's amcl figures were
 #: measured. nav2's own gates (0.25 m, 0.2 rad), with the estimate carried along by the odometry
 #: between updates, scored 0.46 within 0.3 m / 0.1 rad on mit-csail's first 600 scans, against
@@ -104,7 +112,8 @@ PEER_LABEL = "amcl (nav2, beam)"
 class Run:
     """One run of the suite: picklable, so that it travels to a pool process or Dask worker.
 
-    ``kind`` is ``"sievemcl"`` or ``"amcl"`` (the peer). Paths are absolute.
+    ``kind`` is ``"sievemcl"`` or ``"amcl"`` (the peer; its ``overrides`` are over
+    :data:`NAV2_AMCL`). Paths are absolute.
     """
 
     log_name: str
@@ -227,10 +236,24 @@ def load_suite(
         raise ConfigError(f"suite {src}: logs: expected a non-empty list")
     from sievemcl.bench import peer as amcl_peer
 
-    with_peer = bool(doc.get("amcl_peer", True)) if peer is None else peer
-    with_peer = with_peer and amcl_peer.available()
+    peer_doc = doc.get("amcl_peer", True)
+    peer_params: tuple[tuple[str, float], ...] = ()
+    if isinstance(peer_doc, Mapping):
+        bad_keys = sorted(set(peer_doc) - set(NAV2_AMCL))
+        if bad_keys:
+            raise ConfigError(
+                f"suite {src}: amcl_peer: unknown key(s) {bad_keys}; known: {sorted(NAV2_AMCL)}"
+            )
+        try:
+            peer_params = tuple((str(k), float(v)) for k, v in peer_doc.items())
+        except (TypeError, ValueError):
+            raise ConfigError(f"suite {src}: amcl_peer: values must be numbers") from None
+    elif not isinstance(peer_doc, bool):
+        raise ConfigError(f"suite {src}: amcl_peer: expected true, false or a mapping")
+    wanted = bool(peer_doc) if peer is None else peer
+    with_peer = wanted and amcl_peer.available()
     notes: list[str] = []
-    if (doc.get("amcl_peer", True) if peer is None else peer) and not amcl_peer.available():
+    if wanted and not amcl_peer.available():
         notes.append("no amcl peer rows: the [bench] extra (PyPI amcl) is not installed")
     runs: list[Run] = []
     names: set[str] = set()
@@ -300,7 +323,12 @@ def load_suite(
                         dataclasses.replace(base, config=c, overrides=configs[c], seed=s, init=i)
                     )
         if with_peer and reference:
-            runs.append(dataclasses.replace(base, kind="amcl", init="known", config="nav2"))
+            label = "nav2" + "".join(f", {k}={v:g}" for k, v in peer_params)
+            runs.append(
+                dataclasses.replace(
+                    base, kind="amcl", init="known", config=label, overrides=peer_params
+                )
+            )
     return Suite(str(doc.get("name") or src.stem), str(src), root, tuple(runs), quick, tuple(notes))
 
 
@@ -354,7 +382,7 @@ def run_one(run: Run) -> dict[str, Any]:
     c0, w0 = time.process_time(), time.perf_counter()
     if run.kind == "amcl":
         assert ref is not None
-        estimates, converged = _run_amcl(log, grid, ref.first_valid_pose)
+        estimates, converged = _run_amcl(log, grid, ref.first_valid_pose, run.overrides)
         extra: dict[str, Any] = {"updates": None}
     else:
         estimates, converged, extra = _run_sievemcl(run, log, grid, ref)
@@ -375,7 +403,10 @@ def run_one(run: Run) -> dict[str, Any]:
         "x_real_time": span / cpu if cpu > 0 and math.isfinite(span) else math.nan,
         **extra,
     }
-    if ref is not None:
+    if ref is None:  # not scored; how far the estimate jumps is known without a reference
+        steps = np.hypot(*np.diff(estimates[:, :2], axis=0).T) if len(times) > 1 else [0.0]
+        row["max_step"] = float(np.max(steps))
+    else:
         row.update(
             scoring.score(
                 times,
@@ -425,13 +456,14 @@ def _run_sievemcl(
 
 
 def _run_amcl(
-    log: Any, grid: Any, start: tuple[float, float, float]
+    log: Any, grid: Any, start: tuple[float, float, float], params: Sequence[tuple[str, float]]
 ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.bool_]]:
-    """The amcl peer over the log (the module doc); no ``converged`` flag (all False)."""
+    """The amcl peer over the log (the module doc), ``params`` over :data:`NAV2_AMCL`; no
+    ``converged`` flag (all False)."""
     from sievemcl.bench.peer import AmclPeer
     from sievemcl.se2 import between, compose
 
-    p = NAV2_AMCL
+    p = {**NAV2_AMCL, **dict(params)}
     z = (p["z_hit"], p["z_short"], p["z_max"], p["z_rand"], p["sigma_hit"], p["lambda_short"])
     peer = AmclPeer(
         np.asarray(grid.data), grid.resolution, tuple(grid.origin), int(p["particles"]),
