@@ -468,7 +468,7 @@ def test_robotlaser1_style_bag_localizes_with_each_scans_geometry(tmp_path: Path
     # A converted ROBOTLASER1 log: 181 beams from −90° by 1°, then 180 beams from −89.75°,
     # −89.5° and −89.25°, in turn. The simulator's 721 beams by 0.25° hold all four.
     sim = sievemcl.sim.simulate(
-        "paper-static", path="figure8", duration=12.0, seed=4, laser_fov=math.pi,
+        "paper-static", path="figure8", duration=30.0, seed=4, laser_fov=math.pi,
         laser_beams=721, base_from_laser=(0.0, 0.0, 0.0),
     )  # fmt: skip
     b = Bag()
@@ -501,6 +501,20 @@ def test_robotlaser1_style_bag_localizes_with_each_scans_geometry(tmp_path: Path
     )
     assert float(np.median(res.translation_errors)) < 0.08
     assert float(res.rotation_errors.max()) < 0.1
+    # Read as one geometry (scan 0's for every scan, what a reader that ignored the others
+    # would do), the beams of the other scans point 0.25–0.75° off: the heading is biased.
+    one = dataclasses.replace(truth, scan_geometries=(), geometry_index=np.zeros(0, np.int64))
+    res_one = run_log(
+        one,
+        {"seed": 1, "laser_model_type": "beam"},
+        init=(tuple(sim.true_poses[0]), np.diag([0.01, 0.01, 0.005])),
+        grid=sim.map,
+    )
+
+    def bias(r: Any) -> float:
+        return float(np.mean(sievemcl.se2.angle_diff(r.estimates[:, 2], r.truth[:, 2])))
+
+    assert abs(bias(res)) < 0.5 * abs(bias(res_one)), (bias(res), bias(res_one))
 
 
 def test_no_scan_inside_the_odometry(tmp_path: Path) -> None:
