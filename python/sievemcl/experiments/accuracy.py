@@ -451,6 +451,7 @@ def _run_sievemcl(
         "converged_share": s["converged_share"],
         "median_fit": s["median_fit"],
         "time_to_converged_s": s["time_to_converged"],
+        "alternative": res.alternative,  # per scan, for the picture (not a table column)
     }
     return res.estimates, np.asarray(res.converged, dtype=bool), extra
 
@@ -626,5 +627,6 @@ def _picture(path: Path, run: Run, row: Mapping[str, Any]) -> Path:
         converged=None if run.kind == "amcl" else row["converged"],
         truth=truth,
         truth_label="reference",
+        alternative=row.get("alternative"),
         title=f"{run.name}{score}",
     )
