@@ -80,7 +80,7 @@ def cases(xfail: dict[tuple[str, str], str]) -> list[object]:
 
 # Measured misses of the default field: none. Means of the 5 runs (2026-12-15, band `auto`):
 # 0.013-0.025 m, +0.002…+0.006 m along the heading; the beam model 0.014-0.026 m, amcl's field
-# 0.18-0.24 m (+0.08…+0.12 m). The table is in docs/benchmarks/2026-12-14-surface-field.md.
+# 0.18-0.24 m (+0.08…+0.12 m). The table is in docs/benchmarks/likelihood_field.md.
 ERROR_MISSES: dict[tuple[str, str], str] = {}
 BIAS_MISSES: dict[tuple[str, str], str] = {}
 BEAM_MISSES: dict[tuple[str, str], str] = {}

@@ -41,7 +41,7 @@
 //! [`RANKING`] is fastest first by the geometric mean over three maps of the criterion
 //! medians of `benches/raycast.rs` — ns per ray, particle-major (the beam model's order), one
 //! core, 2000 poses × 100 beams from free cells, `max_range` 20 m, 360 bins — measured
-//! 2026-12-14 on the shared 2-core machine at load 3–6 (`docs/benchmarks/2026-12-14-raycast.md`):
+//! 2026-12-14 on the shared 2-core machine at load 3–6 (`docs/benchmarks/raycast.md`):
 //!
 //! | method | room (400×400, 0.05 m) | willow (0.05 m) | warehouse (0.03 m) | geometric mean |
 //! |---|---|---|---|---|
