@@ -35,8 +35,8 @@ import numpy as np
 import numpy.typing as npt
 
 from sievemcl import _core, se2
-from sievemcl.errors import MapError
-from sievemcl.files import atomic_write
+from sievemcl.errors import ArgumentError, MapError
+from sievemcl.files import all_or_none, atomic_write, derived_path
 
 MODES = ("trinary", "scale", "raw")
 
@@ -90,13 +90,20 @@ class OccupancyGrid(_core.OccupancyGrid):
         Grids holding only 0, 100 and −1 are written in ``trinary`` mode with map_saver's grey
         levels; any other grid in ``raw`` mode (pixel = cell value, 255 = unknown). Either way
         :meth:`from_yaml` loads back an identical grid. Both files are written atomically (a
-        temporary file renamed into place), so a failure never leaves a half-written map.
+        temporary file renamed into place), both or neither, so a failure never leaves a
+        half-written map; ``path`` must be a regular file or a new path (an
+        :class:`~sievemcl.ArgumentError` otherwise: nothing is made beside a device).
         ``image_format`` is ``"pgm"`` or ``"png"``.
         """
         if image_format not in ("pgm", "png"):
             raise MapError(f"image_format: expected 'pgm' or 'png', got {image_format!r}")
         yaml_path = Path(path)
-        image_path = yaml_path.with_suffix("." + image_format)
+        image_path = derived_path(yaml_path, yaml_path.with_suffix("." + image_format).name)
+        if image_path is None:
+            raise ArgumentError(
+                f"{yaml_path}: is not a regular file, and the map's image goes beside its YAML "
+                "file: write the map to a file in a folder"
+            )
         data = self.data
         trinary = bool(np.isin(data, (-1, 0, 100)).all())
         if trinary:
@@ -128,10 +135,11 @@ class OccupancyGrid(_core.OccupancyGrid):
         }
         import yaml
 
-        atomic_write(image_path, write_image)
-        atomic_write(
-            yaml_path, lambda f: f.write(yaml.safe_dump(meta, sort_keys=False).encode("utf-8"))
-        )
+        with all_or_none():  # both files or neither
+            atomic_write(image_path, write_image)
+            atomic_write(
+                yaml_path, lambda f: f.write(yaml.safe_dump(meta, sort_keys=False).encode("utf-8"))
+            )
         return image_path
 
     @property

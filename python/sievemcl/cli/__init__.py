@@ -7,13 +7,15 @@ arguments and returns the exit code. A new command is a new module plus its entr
 
 Errors of the :class:`sievemcl.SievemclError` family (and ``OSError``, and ``MemoryError`` for
 an input larger than the machine's memory) print one line,
-``sievemcl: error: ...``, and exit 2; warnings print one line each, ``sievemcl: warning: ...``.
-``--debug`` shows the traceback, and warnings in Python's own form, instead.
+``sievemcl: error: ...``, and exit 2; warnings print one line each, ``sievemcl: warning: ...``;
+Ctrl-C prints ``sievemcl: interrupted`` and exits 130. ``--debug`` shows the traceback, and
+warnings in Python's own form, instead.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import warnings
 from collections.abc import Sequence
@@ -24,6 +26,7 @@ import sievemcl
 from sievemcl.cli import bench, localize, reproduce, simulate
 from sievemcl.cli import eval as eval_command
 from sievemcl.errors import SievemclError
+from sievemcl.files import is_broken_pipe
 
 #: The command modules, in the order --help lists them.
 COMMANDS: tuple[ModuleType, ...] = (reproduce, localize, simulate, eval_command, bench)
@@ -66,11 +69,36 @@ def main(argv: Sequence[str] | None = None) -> int:
                 show: Any = _warning_line
                 warnings.showwarning = show
             return int(args.func(args) or 0)
+    except KeyboardInterrupt:
+        if args.debug:
+            raise
+        # Ctrl-C: one line, and the shell's code for SIGINT (what was being written is
+        # dropped: every output is atomic).
+        print("sievemcl: interrupted", file=sys.stderr)
+        return 130
     except (SievemclError, OSError, MemoryError) as exc:
         if args.debug:
             raise
-        # MemoryError: an input larger than this machine's memory (a whole log is read at
-        # once); numpy says how much it asked for, Python's own says nothing.
-        text = str(exc) if not isinstance(exc, MemoryError) else f"out of memory: {exc}".strip()
+        if is_broken_pipe(exc):
+            # The reader of standard output (or of a pipe named by an output) went away.
+            # Python would flush stdout again at exit and print a traceback of that.
+            _silence_stdout()
+            text = "broken pipe: the program reading the output closed it"
+        elif isinstance(exc, MemoryError):
+            # An input larger than this machine's memory; numpy says how much it asked for,
+            # Python's own says nothing.
+            text = f"out of memory: {exc}".strip()
+        else:
+            text = str(exc)
         print(f"sievemcl: error: {text.rstrip(': ')}", file=sys.stderr)
         return 2
+
+
+def _silence_stdout() -> None:
+    """Points standard output at /dev/null, so that the flush at exit cannot fail again."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+    except (OSError, ValueError, AttributeError):
+        pass

@@ -2,9 +2,15 @@
 
 from __future__ import annotations
 
+import contextlib
+import os
+import shutil
+import tempfile
+from collections.abc import Iterator
 from pathlib import Path
 
 from sievemcl.errors import ConfigError
+from sievemcl.files import in_device_folder
 
 #: The ``--help`` words for an ``--out`` folder that :func:`new_out_dir` checks.
 OUT_DIR_HELP = "created; if it exists, it must be an empty directory"
@@ -12,13 +18,38 @@ OUT_DIR_HELP = "created; if it exists, it must be an empty directory"
 
 def new_out_dir(value: str) -> Path:
     """The ``--out`` folder of a command that writes several files into it: absent (the command
-    creates it) or an empty directory.
+    creates it, and the folders above it) or an empty directory, and not in ``/dev``.
 
-    Anything else (a folder with files, a file) raises :class:`sievemcl.ConfigError`; commands
-    call this before doing any work, so that a refused ``--out`` costs nothing and the outputs
-    of two runs never mix in one folder.
+    Anything else (a folder with files, a file, a device) raises :class:`sievemcl.ConfigError`;
+    commands call this before doing any work, so that a refused ``--out`` costs nothing and the
+    outputs of two runs never mix in one folder.
     """
     out = Path(value)
     if out.exists() and (not out.is_dir() or any(out.iterdir())):
         raise ConfigError(f"--out: {out} exists and is not an empty directory")
+    above = Path(os.path.abspath(out))
+    while not above.exists():
+        above = above.parent
+    if in_device_folder(above):
+        raise ConfigError(f"--out: {out} is in /dev, the folder of devices; refusing to write")
+    if not os.access(above, os.W_OK | os.X_OK):
+        raise ConfigError(f"--out: cannot create {out}: {above} is not writable")
     return out
+
+
+@contextlib.contextmanager
+def staged_out_dir(out: Path) -> Iterator[Path]:
+    """A hidden folder beside ``out`` (checked by :func:`new_out_dir`) to write the outputs into,
+    renamed to ``out`` when the block ends; removed, and ``out`` left as it was, when the block
+    raises. So a command writes all its files or none."""
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
+    try:
+        mask = os.umask(0o022)
+        os.umask(mask)
+        os.chmod(tmp, 0o777 & ~mask)  # as mkdir would make it
+        yield tmp
+        os.replace(tmp, out)  # onto an empty directory too
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise

@@ -14,7 +14,7 @@ import sys
 from dataclasses import asdict
 from pathlib import Path
 
-from sievemcl.files import write_text
+from sievemcl.files import check_outputs, write_text
 
 
 def run(args: argparse.Namespace) -> int:
@@ -22,6 +22,7 @@ def run(args: argparse.Namespace) -> int:
     from sievemcl import __version__
     from sievemcl.bench import DEFAULT_MAPS, LF_REFERENCE, format_table, run_bench, shared_maps_dir
 
+    check_outputs({"--json": args.json})  # before the work
     maps = args.map or (["room"] if args.quick else list(DEFAULT_MAPS))
     if not args.map and shared_maps_dir() is None:
         maps = ["room"]

@@ -15,7 +15,7 @@ import math
 from pathlib import Path
 
 from sievemcl.errors import ConfigError
-from sievemcl.files import write_text
+from sievemcl.files import all_or_none, check_outputs, write_text
 
 
 def run(args: argparse.Namespace) -> int:
@@ -26,6 +26,7 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError(f"--max-diff must be a finite number >= 0 [s], got {args.max_diff}")
     if not (math.isfinite(args.delta) and args.delta > 0):
         raise ConfigError(f"--delta must be a finite number > 0, got {args.delta}")
+    check_outputs({"--json": args.json, "--plot": args.plot})  # before the work
     if args.plot is not None:
         # Before the work: a missing matplotlib is one line, not a traceback after it.
         from sievemcl.viz.plots import require_matplotlib
@@ -58,18 +59,19 @@ def run(args: argparse.Namespace) -> int:
             f"  RPE over {args.delta:g} {args.delta_unit} along {along}: {ev.pairs.shape[0]} {kind}"
         )
         print(ev.table())
-    if args.json is not None:
-        write_text(Path(args.json), json.dumps(ev.as_dict(), indent=2, allow_nan=False) + "\n")
-        if not args.quiet:
-            print(f"json: {args.json}")
-    if args.plot is not None:
-        from sievemcl.viz.plots import plot_eval
+    with all_or_none():  # both outputs, or neither
+        if args.json is not None:
+            text = json.dumps(ev.as_dict(), indent=2, allow_nan=False) + "\n"
+            write_text(Path(args.json), text)
+        if args.plot is not None:
+            from sievemcl.viz.plots import plot_eval
 
-        plot_eval(
-            ev, args.plot, title=f"{Path(args.estimate).name} against {Path(args.reference).name}"
-        )
-        if not args.quiet:
-            print(f"plot: {args.plot}")
+            title = f"{Path(args.estimate).name} against {Path(args.reference).name}"
+            plot_eval(ev, args.plot, title=title)
+    if not args.quiet:
+        for what, path in (("json", args.json), ("plot", args.plot)):
+            if path is not None:
+                print(f"{what}: {path}")
     return 0
 
 

@@ -28,13 +28,19 @@ import numpy as np
 import yaml
 
 from sievemcl.errors import ConfigError
-from sievemcl.files import check_output
+from sievemcl.files import all_or_none, check_outputs, derived_path
 from sievemcl.io.detect import FORMATS
 
 #: Below this median scan fit the run ends with a warning and exit code 1: fewer than half of
 #: the end points lie near the map's surfaces (the core's ``CONVERGED_MIN_FIT``), which a right
 #: pose in the right map does not give (wrong map, mounting pose, units or frame).
 MIN_MEDIAN_FIT = 0.5
+
+
+def csv_name(out: Path) -> str:
+    """The name of the per-scan CSV beside the trajectory ``out``: ``est.tum`` → ``est.csv``
+    (``est.csv`` → ``est.estimates.csv``)."""
+    return out.stem + (".estimates" if out.suffix == ".csv" else "") + ".csv"
 
 
 def _read_map(path: str) -> Any:
@@ -110,10 +116,11 @@ def run(args: argparse.Namespace) -> int:
     from sievemcl.io import read_log, write_tum
     from sievemcl.progress import Progress
 
-    check_output(args.out)  # a refused --out costs nothing
-    for path in (args.plot, args.record):
-        if path is not None:
-            check_output(path)
+    # Every output is checked before the log is read, and written only if all can be.
+    out = Path(args.out)
+    csv_path = derived_path(out, csv_name(out))
+    outputs = {"--out": out, "the CSV beside --out": csv_path}
+    targets = check_outputs({**outputs, "--plot": args.plot, "--record": args.record})
     if args.plot is not None:
         from sievemcl.viz.plots import require_matplotlib
 
@@ -200,26 +207,30 @@ def run(args: argparse.Namespace) -> int:
         if recorder is not None:
             recorder.abort()
         raise
-    recorded = recorder.close() if recorder is not None else None
-    out = Path(args.out)
-    write_tum(out, res.times, res.estimates)
-    csv = res.write_csv(
-        out.with_name(out.stem + (".estimates" if out.suffix == ".csv" else "") + ".csv")
-    )
-    plotted = None
-    if args.plot is not None:
-        from sievemcl.viz.plots import plot_run
+    plotted = recorded = None
+    with all_or_none():  # every output, or none of them
+        recorded = recorder.close() if recorder is not None else None
+        write_tum(out, res.times, res.estimates)
+        if csv_path is not None:
+            res.write_csv(csv_path)
+        if args.plot is not None:
+            from sievemcl.viz.plots import plot_run
 
-        colour = {"fit": res.fit, "converged": None}[args.plot_colour]
-        plotted = plot_run(
-            args.plot,
-            used_grid,
-            res.estimates,
-            score=colour,
-            converged=res.converged,
-            truth=res.truth,
-            title=f"sievemcl localize: {'/'.join(Path(args.log).parts[-2:])}",
-        )
+            colour = {"fit": res.fit, "converged": None}[args.plot_colour]
+            plotted = plot_run(
+                args.plot,
+                used_grid,
+                res.estimates,
+                score=colour,
+                converged=res.converged,
+                truth=res.truth,
+                title=f"sievemcl localize: {'/'.join(Path(args.log).parts[-2:])}",
+            )
+    csv = (
+        csv_path
+        if csv_path is not None
+        else f"not written (--out is {targets['--out'].describe()}: nothing goes beside it)"
+    )
     n = len(res.times)
     s = res.summary()
     if not args.quiet:

@@ -1,7 +1,8 @@
 """``sievemcl reproduce``: the paper's experiments in the built-in simulator, one command.
 
 Writes the CSVs, figures and ``report.md`` into ``--out`` (created; if it exists, it must be an
-empty directory, as for ``sievemcl simulate``: the files of two sweeps never mix).
+empty directory, as for ``sievemcl simulate``: the files of two sweeps never mix), all of them
+or, when one cannot be written, none.
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ import math
 from pathlib import Path
 from typing import Any
 
-from sievemcl.cli._common import OUT_DIR_HELP, new_out_dir
+from sievemcl.cli._common import OUT_DIR_HELP, new_out_dir, staged_out_dir
 from sievemcl.errors import ConfigError
 from sievemcl.progress import Progress
 
@@ -85,14 +86,16 @@ def run(args: argparse.Namespace) -> int:
                     f"({r['wall_time']:.1f} s)"
                 )
 
-        files = paper.reproduce(
-            spec,
-            out,
-            workers=args.workers,
-            progress=progress,
-            scheduler=args.scheduler,
-            figures=not args.no_figures,
-        )
+        with staged_out_dir(out) as staging:  # every file, or none
+            staged = paper.reproduce(
+                spec,
+                staging,
+                workers=args.workers,
+                progress=progress,
+                scheduler=args.scheduler,
+                figures=not args.no_figures,
+            )
+    files = {k: out / Path(v).relative_to(staging) for k, v in staged.items()}
     print(f"report: {files['report']}" + (" (no figures: --no-figures)" if args.no_figures else ""))
     t1 = Path(files["table1"]).read_text().strip().splitlines()[1:]
     what = "ray casts" if args.model == "beam" else "beam evaluations"

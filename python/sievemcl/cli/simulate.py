@@ -1,11 +1,11 @@
 """``sievemcl simulate WORLD --path figure8 --out run``: a simulator run written to disk.
 
 Writes into ``--out`` (created; if it exists, it must be an empty directory, as for
-``sievemcl reproduce``): ``map.yaml`` + ``map.pgm`` (the
-localizer's map), ``world.yaml`` (the world as simulated), ``truth.tum`` (the true pose at every
-scan, on the bag's clock: sim time + 1 700 000 000 s), ``bag/`` (a ROS 2 bag with ``/scan``,
-``/odom``, ``/tf``, ``/tf_static``, ``/ground_truth``; needs ``pip install sievemcl[bag]``) and
-``run.png`` (world, map and driven path, with a legend).
+``sievemcl reproduce``; all the files or, when one cannot be written, none): ``map.yaml`` +
+``map.pgm`` (the localizer's map), ``world.yaml`` (the world as simulated), ``truth.tum`` (the
+true pose at every scan, on the bag's clock: sim time + 1 700 000 000 s), ``bag/`` (a ROS 2 bag
+with ``/scan``, ``/odom``, ``/tf``, ``/tf_static``, ``/ground_truth``; needs ``pip install
+sievemcl[bag]``) and ``run.png`` (world, map and driven path, with a legend).
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from sievemcl.cli._common import OUT_DIR_HELP, new_out_dir
+from sievemcl.cli._common import OUT_DIR_HELP, new_out_dir, staged_out_dir
 from sievemcl.errors import ConfigError
 from sievemcl.progress import Progress
 
@@ -54,24 +54,24 @@ def run(args: argparse.Namespace) -> int:
         path_mode=args.path_mode,
         **config,
     )
-    out.mkdir(parents=True, exist_ok=True)
-    log.map.to_yaml(out / "map.yaml")
-    log.world.to_yaml(out / "world.yaml")
-    # The truth at every scan, on the bag's clock: `sievemcl eval` compares an estimate of
-    # `sievemcl localize run/bag` with it directly.
-    write_tum(out / "truth.tum", DEFAULT_START_TIME + log.times, log.true_poses)
-    written = ["map.yaml", "map.pgm", "world.yaml", "truth.tum"]
-    if not args.no_bag:
-        from sievemcl.io.bag.write import write_bag
+    with staged_out_dir(out) as staging:  # every file, or none
+        log.map.to_yaml(staging / "map.yaml")
+        log.world.to_yaml(staging / "world.yaml")
+        # The truth at every scan, on the bag's clock: `sievemcl eval` compares an estimate of
+        # `sievemcl localize run/bag` with it directly.
+        write_tum(staging / "truth.tum", DEFAULT_START_TIME + log.times, log.true_poses)
+        written = ["map.yaml", "map.pgm", "world.yaml", "truth.tum"]
+        if not args.no_bag:
+            from sievemcl.io.bag.write import write_bag
 
-        with Progress(None, desc="writing the bag", unit="sample", quiet=args.quiet) as bar:
-            write_bag(log, out / "bag", progress=bar.callback())
-        written.append("bag/")
-    if not args.no_png:
-        from sievemcl.sim.render import render_png
+            with Progress(None, desc="writing the bag", unit="sample", quiet=args.quiet) as bar:
+                write_bag(log, staging / "bag", progress=bar.callback())
+            written.append("bag/")
+        if not args.no_png:
+            from sievemcl.sim.render import render_png
 
-        render_png(log, out / "run.png")
-        written.append("run.png")
+            render_png(log, staging / "run.png")
+            written.append("run.png")
     name = args.world if args.world in BUILTIN_WORLDS else Path(args.world).name
     if not args.quiet:
         print(

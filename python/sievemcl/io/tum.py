@@ -22,7 +22,7 @@ from typing import IO, Any
 import numpy as np
 import numpy.typing as npt
 
-from sievemcl.errors import ConfigError, LogError
+from sievemcl.errors import ArgumentError, ConfigError, LogError
 from sievemcl.files import atomic_write
 from sievemcl.io.log import parse_floats, read_text_lines
 from sievemcl.se2 import quaternion_from_yaw, yaw_from_quaternion
@@ -76,6 +76,8 @@ def write_tum(path: str | os.PathLike[str], times: npt.ArrayLike, poses: npt.Arr
         atomic_write(p, write)
     except OSError as exc:
         raise LogError(f"{p}: cannot write: {exc.strerror or exc}") from None
+    except ArgumentError as exc:  # a path no output may be written to (sievemcl.files)
+        raise LogError(f"cannot write: {exc}") from None
     return p
 
 

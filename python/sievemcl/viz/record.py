@@ -190,9 +190,10 @@ class RunRecorder:
         self._last_est: npt.NDArray[np.float64] | None = None
         self._last_truth: npt.NDArray[np.float64] | None = None
         # The rules of every output file (sievemcl.files): written beside the target and
-        # renamed at close; a symbolic link written through, a FIFO or a device directly.
+        # renamed at close; a symbolic link written through, a descriptor, a FIFO or a device
+        # directly, frame by frame (a recording is not held in memory).
         try:
-            self._out: AtomicFile | None = AtomicFile(self.path)
+            self._out: AtomicFile | None = AtomicFile(self.path, stream=True)
         except OSError as exc:
             raise SievemclError(
                 f"{self.path}: cannot write the recording: {exc.strerror or exc}"
