@@ -18,6 +18,7 @@ use sievemcl::filter::{
 
 use crate::convert::{float_array, from_value, value_pairs};
 use crate::errors::{arg_err, IntoPyResult};
+use crate::gil::detach;
 use crate::map::PyOccupancyGrid;
 use crate::sensor::PyLaserScan;
 
@@ -392,7 +393,7 @@ impl PyLocalizer {
     ) -> PyResult<Self> {
         let cfg = config.map(|c| c.inner.clone()).unwrap_or_default();
         let g = grid.inner.clone();
-        let inner = py.detach(|| Mcl::new(g, cfg)).py()?;
+        let inner = detach(py, || Mcl::new(g, cfg)).py()?;
         let progress = inner.build_progress();
         Ok(PyLocalizer { inner: Mutex::new(inner), progress })
     }
@@ -407,19 +408,19 @@ impl PyLocalizer {
     ) -> PyResult<()> {
         let c = cov3(cov)?;
         let p = crate::convert::pose_arg(pose, "pose")?;
-        py.detach(|| self.lock().init_pose(p, c)).py()
+        detach(py, || self.lock().init_pose(p, c)).py()
     }
 
     /// Global localization: particles uniform over the free cells, yaw uniform.
     fn init_global(&self, py: Python<'_>) -> PyResult<()> {
-        py.detach(|| self.lock().init_global()).py()
+        detach(py, || self.lock().init_global()).py()
     }
 
     /// Builds what updates need for scans of range `range_max` [m] — the ray caster of the
     /// beam model or the distance filter — now instead of at the first update (releases the
     /// GIL; `build_progress` can be read from another thread meanwhile).
     fn prepare(&self, py: Python<'_>, range_max: f64) -> PyResult<()> {
-        py.detach(|| self.lock().prepare(range_max)).py()
+        detach(py, || self.lock().prepare(range_max)).py()
     }
 
     /// `(done, total)` of the current or last ray-casting table build (units: table rows or
@@ -434,14 +435,14 @@ impl PyLocalizer {
     /// one).
     #[getter]
     fn raycaster(&self, py: Python<'_>) -> Option<String> {
-        py.detach(|| self.lock().caster_choice().map(|c| c.to_string()))
+        detach(py, || self.lock().caster_choice().map(|c| c.to_string()))
     }
 
     /// The ray caster's choice as a dict: `method`, `requested`, `theta_bins`, `table_bytes`,
     /// `build_seconds`, `reason`; None until one is built.
     #[getter]
     fn raycaster_choice<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
-        let Some(c) = py.detach(|| self.lock().caster_choice().cloned()) else { return Ok(None) };
+        let Some(c) = detach(py, || self.lock().caster_choice().cloned()) else { return Ok(None) };
         let d = PyDict::new(py);
         d.set_item("method", c.method.name())?;
         d.set_item("requested", c.requested.name())?;
@@ -458,7 +459,7 @@ impl PyLocalizer {
     /// that the map's surfaces were measured at. Empty before that and for other models.
     #[getter]
     fn learnt<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let learnt = py.detach(|| self.lock().model_learnt());
+        let learnt = detach(py, || self.lock().model_learnt());
         let d = PyDict::new(py);
         for (k, v) in learnt {
             d.set_item(k, v)?;
@@ -468,7 +469,7 @@ impl PyLocalizer {
 
     /// Makes the next update run whatever the motion.
     fn force_update(&self, py: Python<'_>) {
-        py.detach(|| self.lock().force_update());
+        detach(py, || self.lock().force_update());
     }
 
     /// One filter step: `odom_pose` = the robot pose (x, y, yaw) in the odometry frame,
@@ -481,20 +482,20 @@ impl PyLocalizer {
     ) -> PyResult<PyEstimate> {
         let odom = crate::convert::pose_arg(odom_pose, "odom_pose")?;
         let s = &scan.inner;
-        let inner = py.detach(|| self.lock().update(odom, s)).py()?;
+        let inner = detach(py, || self.lock().update(odom, s)).py()?;
         Ok(PyEstimate { inner })
     }
 
     /// The current estimate.
     #[getter]
     fn estimate(&self, py: Python<'_>) -> PyEstimate {
-        PyEstimate { inner: py.detach(|| self.lock().estimate()) }
+        PyEstimate { inner: detach(py, || self.lock().estimate()) }
     }
 
     /// Particle poses, (N, 3) float64 [x m, y m, yaw rad] in the map frame (a copy).
     #[getter]
     fn particles<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        let flat = py.detach(|| {
+        let flat = detach(py, || {
             let m = self.lock();
             let p = m.particles();
             let mut flat = Vec::with_capacity(3 * p.len());
@@ -512,30 +513,30 @@ impl PyLocalizer {
     /// Normalised particle weights, (N,) float64 (a copy).
     #[getter]
     fn weights<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        let w = py.detach(|| self.lock().particles().weights().to_vec());
+        let w = detach(py, || self.lock().particles().weights().to_vec());
         PyArray1::from_vec(py, w)
     }
 
     /// Ray casts made since construction.
     #[getter]
     fn rays_cast(&self, py: Python<'_>) -> u64 {
-        py.detach(|| self.lock().rays_cast())
+        detach(py, || self.lock().rays_cast())
     }
 
     /// Number of particles.
     #[getter]
     fn n_particles(&self, py: Python<'_>) -> usize {
-        py.detach(|| self.lock().particles().len())
+        detach(py, || self.lock().particles().len())
     }
 
     /// The configuration in use.
     #[getter]
     fn config(&self, py: Python<'_>) -> PyConfig {
-        PyConfig::of(py.detach(|| self.lock().config().clone()))
+        PyConfig::of(detach(py, || self.lock().config().clone()))
     }
 
     fn __repr__(&self, py: Python<'_>) -> String {
-        let (n, r) = py.detach(|| {
+        let (n, r) = detach(py, || {
             let m = self.lock();
             (m.particles().len(), m.rays_cast())
         });

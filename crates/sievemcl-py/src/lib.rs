@@ -7,6 +7,7 @@
 mod convert;
 mod errors;
 mod filter;
+mod gil;
 mod map;
 mod raycast;
 mod sensor;
@@ -22,5 +23,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     sensor::register(m)?;
     filter::register(m)?;
     sim::register(m)?;
+    gil::register(m)?;
     Ok(())
 }

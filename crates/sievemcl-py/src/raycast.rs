@@ -12,6 +12,7 @@ use sievemcl::raycast::{
 
 use crate::convert::{finite_vector, poses_soa};
 use crate::errors::IntoPyResult;
+use crate::gil::detach;
 use crate::map::PyOccupancyGrid;
 
 /// A ray caster bound to one occupancy grid (see `sievemcl.raycast` in the Rust docs for the
@@ -67,7 +68,7 @@ impl PyRayCaster {
                 as u64,
         };
         let grid = grid.inner.clone();
-        let caster = py.detach(|| Caster::build(&grid, &config)).py()?;
+        let caster = detach(py, || Caster::build(&grid, &config)).py()?;
         Ok(PyRayCaster { caster: Arc::new(caster), config, rays_cast: AtomicU64::new(0) })
     }
 
@@ -86,9 +87,10 @@ impl PyRayCaster {
         let (n, m) = (x.len(), angles.len());
         let mut out = vec![0f32; n * m];
         let caster = &*self.caster;
-        let count = py
-            .detach(|| cast_batch(caster, PoseSlice { x: &x, y: &y, yaw: &yaw }, angles, &mut out))
-            .py()?;
+        let count = detach(py, || {
+            cast_batch(caster, PoseSlice { x: &x, y: &y, yaw: &yaw }, angles, &mut out)
+        })
+        .py()?;
         self.rays_cast.fetch_add(count, Ordering::Relaxed);
         let arr = numpy::ndarray::Array2::from_shape_vec((n, m), out)
             .map_err(|e| pyo3::exceptions::PyRuntimeError::new_err(e.to_string()))?;

@@ -17,6 +17,7 @@ use sievemcl::{Error, Pose2};
 
 use crate::convert::{from_value, pose_arg, poses_soa, value_pairs};
 use crate::errors::{arg_err, IntoPyResult};
+use crate::gil::detach;
 use crate::map::PyOccupancyGrid;
 use crate::raycast::PyRayCaster;
 
@@ -288,7 +289,7 @@ impl PyObservationModel {
         let pose = pose_arg(pose, "pose")?;
         let spec = caster_spec(raycaster)?;
         let (m, g, s) = (&self.inner, &grid.inner, &scan.inner);
-        let (ps, _) = py.detach(|| m.beam_likelihoods(g, s, pose, &spec)).py()?;
+        let (ps, _) = detach(py, || m.beam_likelihoods(g, s, pose, &spec)).py()?;
         Ok(PyArray1::from_vec(py, ps))
     }
 
@@ -351,7 +352,7 @@ impl PyObservationModel {
         let (m, g, s) = (&self.inner, &grid.inner, &scan.inner);
         let p = PoseSlice { x: &x, y: &y, yaw: &yaw };
         let (out, rays) =
-            py.detach(|| m.log_likelihoods(g, s, p, &sel, &w, &spec, converged)).py()?;
+            detach(py, || m.log_likelihoods(g, s, p, &sel, &w, &spec, converged)).py()?;
         Ok((PyArray1::from_vec(py, out), rays))
     }
 
@@ -378,7 +379,7 @@ impl PyObservationModel {
         let spec = caster_spec(raycaster)?;
         let (m, g, s) = (&self.inner, &grid.inner, &scan.inner);
         let p = PoseSlice { x: &x, y: &y, yaw: &yaw };
-        let kept = py.detach(|| m.integrated_beams(g, s, p, &sel, &spec, converged)).py()?;
+        let kept = detach(py, || m.integrated_beams(g, s, p, &sel, &spec, converged)).py()?;
         Ok(PyArray1::from_vec(py, kept.into_iter().map(|k| k as i64).collect()))
     }
 
@@ -463,12 +464,11 @@ fn learn_beam_params<'py>(
         ..d
     };
     let g = grid.inner.clone();
-    let r = py
-        .detach(|| {
-            let caster = Caster::build(&g, &spec.config(range))?;
-            learn_beam_model(&caster, &scans, &poses, &options)
-        })
-        .py()?;
+    let r = detach(py, || {
+        let caster = Caster::build(&g, &spec.config(range))?;
+        learn_beam_model(&caster, &scans, &poses, &options)
+    })
+    .py()?;
     let out = PyDict::new(py);
     for (k, v) in r.params.values() {
         out.set_item(k, from_value(py, &v)?)?;
@@ -529,7 +529,7 @@ fn peak_ratio_py<'py>(
     for &dv in &ds {
         let sel = BeamSelection::sieve(dv).py()?;
         let a =
-            py.detach(|| peak_ratio(obs.as_ref(), &scans, &poses, &sel, min_separation)).py()?;
+            detach(py, || peak_ratio(obs.as_ref(), &scans, &poses, &sel, min_separation)).py()?;
         ll.extend_from_slice(&a.log_likelihoods);
         first.extend(a.first.iter().map(|&i| i as i64));
         second.extend(a.second.iter().map(|s| s.map_or(-1, |i| i as i64)));

@@ -18,6 +18,7 @@ use sievemcl::sim::{
 use sievemcl::{Error, Pose2};
 
 use crate::errors::{to_py, IntoPyResult};
+use crate::gil::detach;
 use crate::map::PyOccupancyGrid;
 use crate::sensor::PyLaserScan;
 
@@ -272,7 +273,7 @@ impl PySimWorld {
     /// The modeled geometry rasterised at `resolution` [m]: cell centre inside ⇒ occupied.
     fn rasterize(&self, py: Python<'_>, resolution: f64) -> PyResult<PyOccupancyGrid> {
         let w = self.inner.clone();
-        let g = py.detach(move || w.rasterize(resolution)).py()?;
+        let g = detach(py, move || w.rasterize(resolution)).py()?;
         Ok(PyOccupancyGrid { inner: Arc::new(g) })
     }
 
@@ -717,7 +718,7 @@ fn simulate(
     let cfg = kw.config()?;
     let w = world.inner.clone();
     let p = path.inner.clone();
-    let log = py.detach(move || core_simulate(&w, &p, &cfg, duration, seed)).py()?;
+    let log = detach(py, move || core_simulate(&w, &p, &cfg, duration, seed)).py()?;
     Ok(PySimLog { inner: Arc::new(log) })
 }
 
@@ -763,7 +764,7 @@ fn map_from_log(
         max_range_free,
     };
     let log = log.inner.clone();
-    let grid = py.detach(move || core_map_from_log(&log, &cfg, seed)).py()?;
+    let grid = detach(py, move || core_map_from_log(&log, &cfg, seed)).py()?;
     Ok(PyOccupancyGrid { inner: Arc::new(grid) })
 }
 

@@ -21,8 +21,16 @@
 //! 2 threads the update took 0.40 ms where the team takes 0.34 (criterion
 //! `update_lf_5000x60`, 0.53 ms on one thread).
 //!
-//! Outside a runner (the standalone models and casters called from Python, say) the loops are
-//! rayon's own.
+//! Outside a runner (the standalone models and casters called from Python, the tables a filter
+//! builds when it is made) the loops are rayon's, on a pool of this crate's own ([`pool`]), or
+//! on the rayon pool the caller runs in.
+//!
+//! **After `fork`** only the forking thread exists in the child; a pool's or a team's threads do
+//! not. rayon's global pool, once started in the parent, never works in the child (its jobs
+//! wait for threads that are not there: a `Localizer` built in a child forked from a process
+//! that had built one hung for ever). So the crate never uses rayon's global pool; its own pool
+//! is made again in a process that did not make it (by process id), and a team made in another
+//! process runs its loops on the calling thread alone (the same results: the pieces are fixed).
 
 use std::cell::RefCell;
 use std::sync::atomic::{AtomicBool, AtomicPtr, AtomicU64, AtomicUsize, Ordering};
@@ -35,7 +43,7 @@ use rayon::prelude::*;
 /// How this thread runs the crate's parallel loops now.
 #[derive(Clone)]
 enum Mode {
-    /// rayon's own (on the pool the thread is in, or the global one).
+    /// rayon's (on the pool the thread is in, or this crate's [`pool`]).
     Rayon,
     /// In order on this thread.
     Serial,
@@ -65,7 +73,12 @@ fn with_mode<T>(mode: Mode, f: impl FnOnce() -> T) -> T {
 }
 
 fn mode() -> Mode {
-    MODE.with(|s| s.borrow().clone())
+    let m = MODE.with(|s| s.borrow().clone());
+    if matches!(m, Mode::Rayon) && rayon::current_thread_index().is_none() && pool().is_none() {
+        // No pool of ours could be started (no threads to spare): in order, here.
+        return Mode::Serial;
+    }
+    m
 }
 
 /// Runs `f` with this crate's parallel loops run in order on this thread (restored on return
@@ -118,6 +131,8 @@ pub(crate) struct Team {
     shared: Arc<Shared>,
     helpers: Vec<std::thread::JoinHandle<()>>,
     threads: usize,
+    /// The process that started the helpers: in a child forked from it they do not exist.
+    pid: u32,
 }
 
 impl std::fmt::Debug for Team {
@@ -143,7 +158,7 @@ impl Team {
             sleep: Mutex::new(()),
             wake: Condvar::new(),
         });
-        let mut team = Team { shared, helpers: Vec::new(), threads };
+        let mut team = Team { shared, helpers: Vec::new(), threads, pid: std::process::id() };
         for k in 1..threads {
             let shared = Arc::clone(&team.shared);
             let h = std::thread::Builder::new().name(format!("sievemcl-{k}")).spawn(move || {
@@ -159,6 +174,11 @@ impl Team {
     /// `work` itself shares out the pieces ([`Pieces`]), so a helper that arrives late finds
     /// fewer or none.
     fn run(&self, work: &(dyn Fn() + Sync)) {
+        if self.pid != std::process::id() {
+            // A forked child: no helper will come (and the state they shared may have been
+            // copied mid-change). This thread takes every piece.
+            return serial(work);
+        }
         let sh = &*self.shared;
         // SAFETY: the 'static is a lie kept by `Close` below: the job is withdrawn and every
         // helper inside it has left before this function returns or unwinds.
@@ -196,8 +216,12 @@ impl Team {
 
 impl Drop for Team {
     /// Tells the helpers to exit, without waiting for them (as a rayon pool does): a process
-    /// forked after the team started has no helper threads to wait for.
+    /// forked after the team started has no helper threads to wait for, nor to tell (and its
+    /// copy of the lock may have been taken by one at the fork: it is left alone).
     fn drop(&mut self) {
+        if self.pid != std::process::id() {
+            return;
+        }
         self.shared.shutdown.store(true, Ordering::SeqCst);
         let _g = lock(&self.shared.sleep);
         self.shared.wake.notify_all();
@@ -338,7 +362,7 @@ where
 {
     match mode() {
         Mode::Serial => (a(), b()),
-        Mode::Rayon => rayon::join(a, b),
+        Mode::Rayon => in_pool(|| rayon::join(a, b)),
         Mode::Team(team) => {
             let (a, b) = (Mutex::new(Some(a)), Mutex::new(Some(b)));
             let (ra, rb) = (Mutex::new(None), Mutex::new(None));
@@ -410,7 +434,7 @@ where
             iter.with_producer(Shared { f, len, team })
         }
         Mode::Team(_) => iter.with_producer(InOrder(f)),
-        Mode::Rayon => iter.for_each(f),
+        Mode::Rayon => in_pool(|| iter.for_each(f)),
     }
 }
 
@@ -498,7 +522,54 @@ where
             iter.with_producer(Shared { out, len, team })
         }
         Mode::Team(_) => iter.with_producer(Append(out)),
-        Mode::Rayon => out.par_extend(iter),
+        Mode::Rayon => in_pool(|| out.par_extend(iter)),
+    }
+}
+
+/// This crate's rayon pool, made by the process that uses it, and its process.
+struct OwnPool {
+    pid: u32,
+    pool: rayon::ThreadPool,
+}
+
+/// The current [`OwnPool`] (null until the first loop outside a runner).
+static POOL: AtomicPtr<OwnPool> = AtomicPtr::new(std::ptr::null_mut());
+
+/// The rayon pool for loops outside a runner, as many threads as rayon's global pool would have
+/// (`RAYON_NUM_THREADS`, else the CPUs), made by this process: the first call in a process
+/// (the first after a `fork` too) starts it. None when its threads cannot be started.
+///
+/// A pool made by the parent of a forked process is left as it is, never dropped: its threads
+/// are not in this process, and dropping it would signal them through state copied at the fork.
+pub(crate) fn pool() -> Option<&'static rayon::ThreadPool> {
+    let pid = std::process::id();
+    loop {
+        let current = POOL.load(Ordering::Acquire);
+        // SAFETY: a published pool is never freed (see above), so the pointer stays valid.
+        if let Some(own) = unsafe { current.as_ref() } {
+            if own.pid == pid {
+                return Some(&own.pool);
+            }
+        }
+        let pool = rayon::ThreadPoolBuilder::new()
+            .thread_name(|k| format!("sievemcl-pool-{k}"))
+            .build()
+            .ok()?;
+        let fresh = Box::into_raw(Box::new(OwnPool { pid, pool }));
+        if POOL.compare_exchange(current, fresh, Ordering::AcqRel, Ordering::Acquire).is_err() {
+            // Another thread of this process published one first: use that one.
+            // SAFETY: `fresh` was never published.
+            drop(unsafe { Box::from_raw(fresh) });
+        }
+    }
+}
+
+/// Runs `f` on the rayon pool the calling thread is in, else on [`pool`] (waiting for it).
+/// [`mode`] says [`Mode::Serial`] where neither is.
+fn in_pool<T: Send>(f: impl FnOnce() -> T + Send) -> T {
+    match pool() {
+        Some(p) if rayon::current_thread_index().is_none() => p.install(f),
+        _ => f(),
     }
 }
 
@@ -794,6 +865,47 @@ mod tests {
         }
         let v: Vec<u64> = (0..1000).collect();
         assert_eq!(team.install(|| loops(&v)).0, serial(|| loops(&v)).0);
+    }
+
+    /// A child forked after the parent ran loops on this crate's pool and on a team: rayon's
+    /// global pool hung there for ever (issue 28). Both work in the child, with the same
+    /// results, and so does a new team.
+    #[cfg(target_os = "linux")]
+    #[test]
+    fn loops_work_in_a_forked_child() {
+        let v: Vec<u64> = (0..10_000).collect();
+        let want = serial(|| loops(&v)).0;
+        let team = Runner::new(2).unwrap();
+        assert_eq!(team.install(|| loops(&v)).0, want);
+        assert_eq!(loops(&v).0, want); // outside a runner: the crate's pool
+        assert!(pool().is_some());
+        // SAFETY: the child runs this crate's loops and leaves by `_exit`.
+        let pid = unsafe { libc::fork() };
+        assert!(pid >= 0, "fork failed");
+        if pid == 0 {
+            let ok = loops(&v).0 == want
+                && team.install(|| loops(&v)).0 == want
+                && Runner::new(2).unwrap().install(|| loops(&v)).0 == want
+                && join(|| loops(&v).0, || loops(&v).0) == (want.clone(), want.clone());
+            // SAFETY: ends the child without running the parent's exit handlers.
+            unsafe { libc::_exit(if ok { 0 } else { 1 }) };
+        }
+        let t0 = Instant::now();
+        loop {
+            let mut status = 0;
+            // SAFETY: waits for our own child.
+            let r = unsafe { libc::waitpid(pid, &mut status, libc::WNOHANG) };
+            if r == pid {
+                assert!(libc::WIFEXITED(status) && libc::WEXITSTATUS(status) == 0, "{status}");
+                break;
+            }
+            if t0.elapsed() > Duration::from_secs(120) {
+                // SAFETY: our own child.
+                unsafe { libc::kill(pid, libc::SIGKILL) };
+                panic!("the forked child hung");
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
     }
 
     #[test]

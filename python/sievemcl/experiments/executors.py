@@ -140,7 +140,9 @@ def run_sweep_where(
             if progress:
                 progress(i + 1, len(tasks), results[-1])
         return results, "in one process"
-    # `spawn`: the Rust thread pool of a parent must never be forked into a child.
+    # `spawn`, not Linux's default `fork`: the library works in a forked child (issue 28;
+    # tests/test_process.py), but a child forked from a process with threads (the progress
+    # bar's, Dask's, a user's) inherits their locks as they were; a fresh interpreter does not.
     ctx = multiprocessing.get_context("spawn")
     done: dict[int, dict[str, Any]] = {}
     with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
