@@ -179,3 +179,119 @@ def test_every_parameter_is_documented():
 def test_exports():
     assert sievemcl.Config is Config
     assert {"Config", "Localizer", "Estimate", "kld_sample_bound"} <= set(sievemcl.__all__)
+
+
+# --- issue 28: another node's parameters, duplicate keys, files that are not files -----------
+
+NAV2_OTHER_NODES = """\
+bt_navigator:
+  ros__parameters:
+    max_particles: 12345
+    default_server_timeout: 20
+controller_server:
+  ros__parameters:
+    controller_frequency: 20.0
+"""
+
+
+def test_another_nodes_parameters_are_refused_naming_the_nodes(tmp_path: Path) -> None:
+    """A nav2 file with `max_particles` under `bt_navigator` only set it, with an "unknown
+    parameter" warning (issue 28, 7): the amcl node's section is read, or the one named."""
+    p = tmp_path / "nav2.yaml"
+    p.write_text(NAV2_OTHER_NODES)
+    with pytest.raises(ConfigError, match=r"nav2\.yaml.*no node `amcl`.*bt_navigator"):
+        Config.from_yaml(p)
+    # The node named (`-r __node:=...`, `--params-node`) is read; only its section.
+    c = Config.from_yaml(p, node="bt_navigator")
+    assert c.max_particles == 12345 and c.unknown_keys == ["default_server_timeout"]
+    with pytest.raises(ConfigError, match="no node `my_amcl`"):
+        Config.from_yaml(p, node="my_amcl")
+    # A ROS 1 file under another node's name is no amcl file either.
+    ros1 = tmp_path / "ros1.yaml"
+    ros1.write_text("move_base:\n  max_particles: 500\n")
+    with pytest.raises(ConfigError, match="no node `amcl`.*move_base"):
+        Config.from_yaml(ros1)
+
+
+def test_the_amcl_node_among_others_and_nav2_wildcards(tmp_path: Path) -> None:
+    p = tmp_path / "nav2.yaml"
+    p.write_text(
+        "/**:\n  ros__parameters:\n    use_sim_time: true\n    max_particles: 4000\n"
+        + NAV2_OTHER_NODES
+        + "amcl:\n  ros__parameters:\n    min_particles: 300\n"
+    )
+    c = Config.from_yaml(p)
+    # The wildcard's keys apply to every node, amcl's own section over them.
+    assert (c.min_particles, c.max_particles) == (300, 4000) and c.unknown_keys == []
+    p.write_text(p.read_text() + "robot1:\n  amcl:\n    ros__parameters:\n      min_particles: 9\n")
+    with pytest.raises(ConfigError, match=r"several nodes `amcl` \(amcl, robot1/amcl\)"):
+        Config.from_yaml(p)
+    assert Config.from_yaml(p, node="robot1/amcl").min_particles == 9
+    # `/robot1/amcl:` spells the same node.
+    q = tmp_path / "ns.yaml"
+    q.write_text("/robot1/amcl:\n  ros__parameters:\n    min_particles: 11\n")
+    assert Config.from_yaml(q, node="amcl").min_particles == 11
+
+
+@pytest.mark.parametrize(
+    "text, key, lines",
+    [
+        ("min_particles: 100\nmax_particles: 900\nmin_particles: 500\n", "min_particles", (1, 3)),
+        (
+            "amcl:\n  ros__parameters:\n    max_particles: 900\n    z_hit: 0.5\n"
+            "    max_particles: 90\n",
+            "max_particles",
+            (3, 5),
+        ),
+        ("amcl:\n  ros__parameters: {}\namcl:\n  ros__parameters: {}\n", "amcl", (1, 3)),
+    ],
+)
+def test_duplicate_keys_in_a_parameter_file_are_refused(
+    tmp_path: Path, text: str, key: str, lines: tuple[int, int]
+) -> None:
+    """`resolution: 0.05` then `resolution: 5` loaded a 5 m grid (issue 28, 8): YAML's last
+    key won. A key given twice in one mapping is an error naming it and both lines."""
+    p = tmp_path / "dup.yaml"
+    p.write_text(text)
+    with pytest.raises(ConfigError, match=rf"dup\.yaml.*`{key}`.*lines? {lines[0]} and {lines[1]}"):
+        Config.from_yaml(p)
+    # A merge key (`<<: *base`) overridden by the mapping's own key is YAML, not a duplicate.
+    base = "base: &b {min_particles: 100, max_particles: 900}\n"
+    p.write_text(base + "amcl:\n  <<: *b\n  min_particles: 200\n")
+    c = Config.from_yaml(p)
+    assert (c.min_particles, c.max_particles) == (200, 900)
+
+
+def test_a_parameter_file_that_is_not_a_regular_file_or_too_large(tmp_path: Path) -> None:
+    """A parameter file at /dev/zero read until memory ran out (issue 28, 13)."""
+    import os
+
+    fifo = tmp_path / "fifo.yaml"
+    os.mkfifo(fifo)
+    for path, what in (("/dev/zero", "character device"), (fifo, "FIFO"), (tmp_path, "directory")):
+        with pytest.raises(ConfigError, match=f"{what}.*expected a regular file"):
+            Config.from_yaml(path)
+    link = tmp_path / "link.yaml"
+    link.symlink_to("/dev/zero")
+    with pytest.raises(ConfigError, match="character device"):
+        Config.from_yaml(link)
+    from sievemcl.files import MAX_TEXT_FILE_BYTES
+
+    big = tmp_path / "big.yaml"
+    with open(big, "w") as f:
+        f.write("min_particles: 100\n")
+        f.write("# padding\n" * (MAX_TEXT_FILE_BYTES // 10 + 1))
+    with pytest.raises(ConfigError, match=f"larger than.*{MAX_TEXT_FILE_BYTES}"):
+        Config.from_yaml(big)
+
+
+def test_localize_reads_the_node_named_by_params_node(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from sievemcl.cli import main
+
+    p = tmp_path / "nav2.yaml"
+    p.write_text(NAV2_OTHER_NODES)
+    args = ["localize", str(tmp_path / "none.log"), "--params", str(p), "--out", "/dev/null"]
+    assert main(args) == 2
+    assert "no node `amcl`" in capsys.readouterr().err

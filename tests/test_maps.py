@@ -325,3 +325,52 @@ def test_numbers_written_without_a_dot_are_numbers(tmp_path: Path) -> None:
     )
     g = OccupancyGrid.from_yaml(p)
     assert g.resolution == 0.05 and g.origin == (10.0, -2.0, 0.0)
+
+
+# --- issue 28 ---------------------------------------------------------------------------------
+
+
+def test_a_duplicate_map_key_is_refused_naming_both_lines(tmp_path: Path) -> None:
+    """`resolution: 0.05` then `resolution: 5` loaded a 5 m grid (issue 28, 8)."""
+    _save(tmp_path, np.full((2, 2), 255, np.uint8), "L", "m.pgm")
+    p = write_yaml(tmp_path, "m.pgm")
+    p.write_text(p.read_text() + "resolution: 5\n")
+    first = next(i for i, ln in enumerate(p.read_text().splitlines(), 1) if "resolution" in ln)
+    last = len(p.read_text().splitlines())
+    with pytest.raises(MapError, match=rf"map\.yaml.*`resolution`.*lines {first} and {last}"):
+        OccupancyGrid.from_yaml(p)
+
+
+def test_an_image_that_is_not_a_regular_file_is_named_for_what_it_is(tmp_path: Path) -> None:
+    """An image that is a directory, a FIFO or /dev/zero read "not found" (issue 28, 12), and a
+    map YAML linking to /dev/zero read until memory ran out (13)."""
+    import os
+
+    os.mkfifo(tmp_path / "fifo.pgm")
+    (tmp_path / "dir.pgm").mkdir()
+    for image, what in (
+        ("dir.pgm", "is a directory"),
+        ("fifo.pgm", "is a FIFO"),
+        ("/dev/zero", "is a character device"),
+        ("missing.pgm", "not found"),
+    ):
+        p = write_yaml(tmp_path, image)
+        with pytest.raises(MapError, match=f"field `image`.*{what}") as info:
+            OccupancyGrid.from_yaml(p)
+        assert str(p) in str(info.value)
+    link = tmp_path / "zero.yaml"
+    link.symlink_to("/dev/zero")
+    for p, what in ((link, "character device"), (tmp_path / "dir.pgm", "directory")):
+        with pytest.raises(MapError, match=f"{what}.*expected a regular file"):
+            OccupancyGrid.from_yaml(p)
+    from sievemcl.files import MAX_TEXT_FILE_BYTES
+
+    big = write_yaml(tmp_path, "m.pgm")
+    with open(big, "a") as f:
+        f.write("# padding\n" * (MAX_TEXT_FILE_BYTES // 10 + 1))
+    with pytest.raises(MapError, match="larger than"):
+        OccupancyGrid.from_yaml(big)
+    # Nothing is made beside a device: the image would go there.
+    with pytest.raises(sievemcl.ArgumentError, match="not a regular file"):
+        OccupancyGrid(np.zeros((3, 3), np.int8), 0.1).to_yaml("/dev/null")
+    assert not os.path.lexists("/dev/null.pgm")

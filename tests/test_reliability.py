@@ -183,5 +183,6 @@ def test_an_unwritable_output_names_the_users_path(tmp_path: Path) -> None:
     # The OSError named the temporary file (".x.json.t3temgji") instead.
     from sievemcl.files import write_text
 
-    with pytest.raises(OSError, match=r"missing/x\.json'?$"):
+    # Since issue 28 the folder is checked first: an ArgumentError naming the path and folder.
+    with pytest.raises(sievemcl.ArgumentError, match=r"missing/x\.json: the folder .* not exist"):
         write_text(tmp_path / "missing" / "x.json", "{}")

@@ -468,6 +468,57 @@ def write_text(path: str | os.PathLike[str], content: str) -> Path:
     return atomic_write(path, lambda f: f.write(content), text=True)
 
 
+# --- input files ------------------------------------------------------------------------------
+
+#: The largest text file a reader takes whole: a map YAML, a parameter file, a world or waypoint
+#: file (4 MiB; nav2's full parameter file is about 15 kB, a map YAML 200 B). Logs are streamed.
+MAX_TEXT_FILE_BYTES = 4 << 20
+
+
+def input_file(
+    path: str | os.PathLike[str], error: type[Exception] = ArgumentError, what: str = "file"
+) -> Path:
+    """``path`` as a :class:`~pathlib.Path` if it names a regular file (through links); else
+    ``error`` naming it and saying what it is: not found, a directory, a FIFO, a character
+    device (``/dev/zero`` reads for ever), a socket. ``what`` names the file in messages
+    ("map YAML", "image"). Readers call it before opening a file they read whole."""
+    p = Path(path)
+    try:
+        st = os.stat(p)
+    except FileNotFoundError:
+        raise error(f"{p}: cannot read the {what}: not found") from None
+    except OSError as exc:
+        raise error(f"{p}: cannot read the {what}: {exc.strerror or exc}") from None
+    if not stat.S_ISREG(st.st_mode):
+        raise error(f"{p}: is {_kind_name(st.st_mode)}: expected a regular file ({what})")
+    return p
+
+
+def read_input_text(
+    path: str | os.PathLike[str],
+    error: type[Exception] = ArgumentError,
+    what: str = "file",
+    max_bytes: int = MAX_TEXT_FILE_BYTES,
+) -> str:
+    """The UTF-8 text of the regular file ``path`` (a byte-order mark dropped), at most
+    ``max_bytes``; ``error`` naming the file otherwise (:func:`input_file`, larger than the
+    bound, unreadable, not UTF-8)."""
+    p = input_file(path, error, what)
+    try:
+        with open(p, "rb") as f:
+            raw = f.read(max_bytes + 1)
+    except OSError as exc:
+        raise error(f"{p}: cannot read the {what}: {exc.strerror or exc}") from None
+    if len(raw) > max_bytes:
+        raise error(
+            f"{p}: larger than {max_bytes} bytes, the most a {what} may be (it is read whole)"
+        )
+    try:
+        return raw.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise error(f"{p}: not UTF-8 text (byte {exc.start}): {exc.reason}") from None
+
+
 def is_broken_pipe(exc: BaseException) -> bool:
     """Whether ``exc`` is a write to a pipe or socket whose reader has gone."""
     return isinstance(exc, BrokenPipeError) or (
@@ -476,6 +527,7 @@ def is_broken_pipe(exc: BaseException) -> bool:
 
 
 __all__ = [
+    "MAX_TEXT_FILE_BYTES",
     "AtomicFile",
     "Target",
     "all_or_none",
@@ -484,6 +536,8 @@ __all__ = [
     "check_outputs",
     "derived_path",
     "in_device_folder",
+    "input_file",
     "output_target",
+    "read_input_text",
     "write_text",
 ]

@@ -35,8 +35,9 @@ import numpy as np
 import numpy.typing as npt
 
 from sievemcl import _core, se2
+from sievemcl._yaml import read_yaml
 from sievemcl.errors import ArgumentError, MapError
-from sievemcl.files import all_or_none, atomic_write, derived_path
+from sievemcl.files import all_or_none, atomic_write, derived_path, input_file
 
 MODES = ("trinary", "scale", "raw")
 
@@ -189,20 +190,8 @@ def _number(v: object) -> object:
 
 
 def _read_yaml(path: Path) -> dict[str, Any]:
-    import yaml
-
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise MapError(f"{path}: map YAML file not found") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise MapError(f"{path}: cannot read map YAML: {exc}") from None
-    try:
-        doc = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise MapError(f"{path}: not valid YAML: {exc}") from None
-    except RecursionError:  # PyYAML recurses once per nesting level
-        raise MapError(f"{path}: YAML nested too deeply to read") from None
+    # A regular file of a bounded size, no key twice (sievemcl._yaml).
+    doc = read_yaml(path, MapError, "map YAML")
     if not isinstance(doc, dict):
         raise MapError(f"{path}: expected a mapping of map_server keys, got {type(doc).__name__}")
 
@@ -283,8 +272,10 @@ def load_image(
     path = Path(path)
     if mode not in MODES:
         raise MapError(f"{path}: field `mode`: expected one of {', '.join(MODES)}, got {mode!r}")
-    if not path.is_file():
-        raise MapError(f"{path}: field `image`: image file not found")
+    try:
+        input_file(path, MapError, "image")  # not a directory, a FIFO or /dev/zero
+    except MapError as exc:
+        raise MapError(f"field `image`: {exc}") from None
     depth = _png_bit_depth(path)
     if depth is not None and depth > 8:
         raise MapError(f"{path}: field `image`: {depth}-bit PNG, expected an 8-bit image")

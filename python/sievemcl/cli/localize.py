@@ -129,6 +129,18 @@ def run(args: argparse.Namespace) -> int:
         from sievemcl.viz.record import _modules
 
         _modules()  # the [viz] extra, checked before the run
+    # The configuration before the log: a bad parameter costs no reading.
+    if args.params_node is not None and args.params is None:
+        raise ConfigError("--params-node: names the node of a --params file; give --params")
+    base = (
+        Config.from_yaml(args.params, node=args.params_node).to_dict()
+        if args.params is not None
+        else {}
+    )
+    over = _overrides(args.set or [])
+    if args.seed is not None:
+        over["seed"] = args.seed
+    cfg = Config(**{**base, **over})
     kwargs, tum_truth = _reader_options(args)
     try:
         log = read_log(args.log, args.format, **kwargs)
@@ -152,11 +164,6 @@ def run(args: argparse.Namespace) -> int:
     grid = _read_map(args.map) if args.map is not None else None
     if grid is None and getattr(log, "map", None) is None:
         raise ConfigError(f"{args.log}: the log has no map; pass --map")
-    base = Config.from_yaml(args.params).to_dict() if args.params is not None else {}
-    over = _overrides(args.set or [])
-    if args.seed is not None:
-        over["seed"] = args.seed
-    cfg = Config(**{**base, **over})
     init: Any = "global"
     if args.pose is not None:
         x, y, yaw = args.pose
@@ -347,6 +354,12 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--format", choices=FORMATS, default="auto", help="log format (default: auto)")
     p.add_argument("--map", help="map_server .yaml or BeeSoft .dat[.gz] map (else the log's)")
     p.add_argument("--params", help="amcl / nav2 parameter file (YAML)")
+    p.add_argument(
+        "--params-node",
+        metavar="NAME",
+        help="the node whose section of --params to read (default: amcl; with a namespace, "
+        "robot1/amcl, to pick one of several)",
+    )
     p.add_argument(
         "--set", action="append", metavar="KEY=VALUE", help="override one parameter (repeatable)"
     )

@@ -11,6 +11,7 @@ import numpy.typing as npt
 
 from sievemcl import _core
 from sievemcl.errors import ConfigError
+from sievemcl.files import read_input_text
 from sievemcl.sim.world import World
 
 __all__ = ["BUILTIN_PATHS", "SimPath", "load_path"]
@@ -23,16 +24,9 @@ BUILTIN_PATHS: tuple[str, ...] = tuple(_core.SimPath.builtin_names())
 
 def _read_waypoint_file(p: Path) -> tuple[list[list[float]], str | None]:
     if p.suffix.lower() in (".yaml", ".yml"):
-        import yaml
+        from sievemcl._yaml import read_yaml
 
-        try:
-            doc = yaml.safe_load(p.read_text(encoding="utf-8"))
-        except yaml.YAMLError as exc:
-            raise ConfigError(f"{p}: not valid YAML: {exc}") from None
-        except UnicodeDecodeError as exc:
-            raise ConfigError(f"{p}: not UTF-8 text (byte {exc.start}): {exc.reason}") from None
-        except RecursionError:  # PyYAML recurses once per nesting level
-            raise ConfigError(f"{p}: YAML nested too deeply to read") from None
+        doc = read_yaml(p, ConfigError, "waypoint file")
         mode = None
         if isinstance(doc, dict):
             unknown = sorted(set(doc) - {"waypoints", "mode"})
@@ -56,10 +50,7 @@ def _read_waypoint_file(p: Path) -> tuple[list[list[float]], str | None]:
                 raise ConfigError(f"{p}: field `waypoints[{i}]`: out of range, got {q!r}") from None
         return pts, mode
     pts = []
-    try:
-        text = p.read_text(encoding="utf-8")
-    except UnicodeDecodeError as exc:
-        raise ConfigError(f"{p}: not UTF-8 text (byte {exc.start}): {exc.reason}") from None
+    text = read_input_text(p, ConfigError, "waypoint file")
     for n, line in enumerate(text.splitlines(), start=1):
         line = line.split("#", 1)[0].strip()
         if not line:

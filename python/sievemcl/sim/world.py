@@ -17,7 +17,8 @@ import numpy as np
 import numpy.typing as npt
 
 from sievemcl import _core
-from sievemcl.errors import WorldError
+from sievemcl.errors import ArgumentError, WorldError
+from sievemcl.files import all_or_none, derived_path
 from sievemcl.maps import OccupancyGrid
 from sievemcl.sim import worldfile
 
@@ -201,7 +202,9 @@ class World:
 
     def to_yaml(self, path: str | os.PathLike[str]) -> Path:
         """Writes the world as a world file. A world built from a grid also writes that grid
-        beside it (``<stem>_base.yaml`` + ``.pgm``) and refers to it."""
+        beside it (``<stem>_base.yaml`` + ``.pgm``) and refers to it: ``path`` must then be a
+        regular file or a new path (nothing is made beside a device), all three files or
+        none."""
         p = Path(path)
         desc = {
             "name": self.name,
@@ -211,11 +214,18 @@ class World:
             "home": self.home,
         }
         base = self.base_map
-        if base is not None:
-            base_yaml = p.with_name(p.stem + "_base.yaml")
+        if base is None:
+            return worldfile.write_world_file(desc, p)
+        base_yaml = derived_path(p, p.stem + "_base.yaml")
+        if base_yaml is None:
+            raise ArgumentError(
+                f"{p}: is not a regular file, and the world's base map goes beside it: write "
+                "the world to a file in a folder"
+            )
+        with all_or_none():
             base.to_yaml(base_yaml)
             desc["base_map"] = base_yaml.name
-        return worldfile.write_world_file(desc, p)
+            return worldfile.write_world_file(desc, p)
 
     def __repr__(self) -> str:
         return f"World(name={self.name!r}, objects={len(self.objects)}, source={self.source!r})"

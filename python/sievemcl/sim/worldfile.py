@@ -242,24 +242,12 @@ def parse_world(doc: Any, source: str, base_dir: Path | None = None) -> dict[str
 
 
 def read_world_file(path: str | os.PathLike[str]) -> dict[str, Any]:
-    """Reads and validates a world YAML file (see the module doc for the format)."""
-    import yaml
+    """Reads and validates a world YAML file (see the module doc for the format): a regular
+    file of at most :data:`sievemcl.files.MAX_TEXT_FILE_BYTES`, no key twice in a mapping."""
+    from sievemcl._yaml import read_yaml
 
     p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise WorldError(f"{p}: cannot read the world file: {exc.strerror or exc}") from None
-    except UnicodeDecodeError as exc:
-        raise WorldError(f"{p}: not UTF-8 text (byte {exc.start}): {exc.reason}") from None
-    try:
-        doc = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" (line {mark.line + 1}, column {mark.column + 1})" if mark is not None else ""
-        raise WorldError(f"{p}: not valid YAML{where}: {getattr(exc, 'problem', exc)}") from None
-    except RecursionError:  # PyYAML recurses once per nesting level
-        raise WorldError(f"{p}: YAML nested too deeply to read") from None
+    doc = read_yaml(p, WorldError, "world file")
     return parse_world(doc, str(p), p.parent)
 
 
