@@ -55,7 +55,7 @@ def test_errors_name_the_file(tmp_path: Path) -> None:
     junk.write_text("# only a comment\n\nhello world\n")
     with pytest.raises(LogError, match=r"junk\.log: not a CARMEN log .* nor a Wean Hall log"):
         read_log(junk)
-    with pytest.raises(LogError, match=r"missing\.log: cannot read"):
+    with pytest.raises(LogError, match=r"missing\.log: file not found \(cannot read"):
         read_log(tmp_path / "missing.log")
     with pytest.raises(LogError, match=r"junk\.log: format 'csv': expected one of auto, carmen"):
         read_log(junk, "csv")

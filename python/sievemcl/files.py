@@ -486,11 +486,12 @@ def input_file(
     try:
         st = os.stat(p)
     except FileNotFoundError:
-        raise error(f"{p}: cannot read the {what}: not found") from None
+        raise error(f"{p}: file not found (cannot read the {what})") from None
     except OSError as exc:
         raise error(f"{p}: cannot read the {what}: {exc.strerror or exc}") from None
     if not stat.S_ISREG(st.st_mode):
-        raise error(f"{p}: is {_kind_name(st.st_mode)}: expected a regular file ({what})")
+        kind = _kind_name(st.st_mode)
+        raise error(f"{p}: is {kind}, cannot read it as the {what} (expected a regular file)")
     return p
 
 

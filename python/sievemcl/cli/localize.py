@@ -141,9 +141,12 @@ def run(args: argparse.Namespace) -> int:
     if args.seed is not None:
         over["seed"] = args.seed
     cfg = Config(**{**base, **over})
+    if args.first is not None and args.first < 1:
+        raise ConfigError(f"--first must be >= 1, got {args.first}")
     kwargs, tum_truth = _reader_options(args)
     try:
-        log = read_log(args.log, args.format, **kwargs)
+        # With --first the log is read (and decompressed) only as far as those scans go.
+        log = read_log(args.log, args.format, first=args.first, **kwargs)
     except TypeError as e:  # a truth keyword the log's reader does not take
         if not kwargs:
             raise
@@ -156,9 +159,7 @@ def run(args: argparse.Namespace) -> int:
         for note in getattr(log, "notes", ()):
             print(f"{args.log}: note: {note}")
     if args.first is not None:
-        if args.first < 1:
-            raise ConfigError(f"--first must be >= 1, got {args.first}")
-        log = log.subset(0, args.first)
+        log = log.subset(0, args.first)  # the odometry stream cut to the scans' span
     if tum_truth is not None:
         log = _with_tum_truth(log, tum_truth, args.truth_max_diff)
     grid = _read_map(args.map) if args.map is not None else None

@@ -69,12 +69,13 @@ import numpy.typing as npt
 from sievemcl.errors import ConfigError, LogError
 from sievemcl.io.log import (
     RecordedLog,
+    TextLines,
     check_finite,
+    check_first,
     check_ranges,
     log_name,
     mounting_pose,
     parse_floats,
-    read_text_lines,
 )
 from sievemcl.se2 import compose, inverse
 
@@ -104,6 +105,7 @@ _NEW_HEAD = (
 _NEW_POSE = ("laser_x", "laser_y", "laser_theta", "robot_x", "robot_y", "robot_theta")
 _NEW_TAIL = ("tv", "rv", "forward_safety_dist", "side_safety_dist", "turn_axis")
 _ODOM = ("x", "y", "theta", "tv", "rv", "accel")
+_BOM_NOTE = "the file starts with a UTF-8 byte-order mark, skipped (its first line is read)"
 
 
 def guess_laser_geometry(num_readings: int) -> tuple[float, float]:
@@ -276,6 +278,52 @@ def _param_float(params: dict[str, tuple[str, int]], key: str, src: str) -> floa
     return v
 
 
+class _Laser:
+    """The lines of one laser message type, parsed as they are read."""
+
+    def __init__(self, kind: str, wanted: bool) -> None:
+        self.kind = kind
+        #: Whether its lines are parsed (else only counted, for messages).
+        self.wanted = wanted
+        self.parse = _parse_new if kind == "ROBOTLASER1" else _parse_old
+        self.parsed: list[_Line] = []
+        #: Lines of this type seen (parsed or not).
+        self.count = 0
+        #: The trailer field count of the first line, and that line.
+        self.ref: int | None = None
+        self.ref_line = 0
+        #: The first error in these lines: raised if this type is the one read.
+        self.error: LogError | None = None
+
+    def add(self, lineno: int, tok: list[str], src: str) -> None:
+        self.count += 1
+        if self.error is not None or not self.wanted:
+            return
+        where = f"{src}: line {lineno}"
+        try:
+            rec, extra = self.parse(tok, where, self.ref, self.ref_line)
+        except LogError as exc:
+            self.error = exc
+            return
+        rec.lineno = lineno
+        if self.ref is None:
+            self.ref, self.ref_line = extra, lineno
+        elif rec.geometry != self.parsed[0].geometry:
+            fields = _GEOMETRY_FIELDS[self.kind]
+            k = int(np.flatnonzero(np.array(rec.geometry) != np.array(self.parsed[0].geometry))[0])
+            got, want = rec.geometry[k], self.parsed[0].geometry[k]
+            if fields[k].startswith("num"):
+                got_s, want_s = str(int(got)), str(int(want))
+            else:
+                got_s, want_s = repr(got), repr(want)
+            self.error = LogError(
+                f"{where}: field `{fields[k]}`: {got_s}, but line {self.ref_line} has {want_s} "
+                "(one log must keep one scan geometry)"
+            )
+            return
+        self.parsed.append(rec)
+
+
 def read_carmen(
     path: str | os.PathLike[str],
     *,
@@ -288,6 +336,7 @@ def read_carmen(
     truth: str | None = None,
     period: float = 0.1,
     name: str | None = None,
+    first: int | None = None,
 ) -> RecordedLog:
     """Reads the scans of one laser of a CARMEN log (plain or gzip) as a :class:`RecordedLog`.
 
@@ -298,8 +347,11 @@ def read_carmen(
     geometry (default: the line's, or :func:`guess_laser_geometry`). ``base_from_laser``
     (x m, y m, yaw rad): overrides the mounting pose. ``truth``: None (no ground truth) or
     ``"laser_pose"``. ``period`` [s] > 0: scan period used when the log has no time stamps.
-    ``name``: defaults to the file name without its suffixes. The module doc says exactly how
-    each field is interpreted.
+    ``name``: defaults to the file name without its suffixes. ``first``: read only the first
+    ``first`` scans (None: all): the file is read, and decompressed, no further than they go;
+    with ``laser="auto"`` the type read is then the best one seen by then, and ``PARAM`` and
+    ``ODOM`` lines after it are not seen. The module doc says exactly how each field is
+    interpreted.
 
     Raises :class:`sievemcl.LogError` naming the file, line and field on bad input, and
     :class:`sievemcl.ConfigError` on a bad argument.
@@ -317,8 +369,11 @@ def read_carmen(
         raise ConfigError(f"period: expected a finite number of seconds > 0, got {period!r}")
     bfl_arg = None if base_from_laser is None else _pose_arg(base_from_laser, "base_from_laser")
 
-    lines = read_text_lines(src)
-    by_type: dict[str, list[tuple[int, list[str]]]] = {m: [] for m in LASER_MESSAGES}
+    check_first(first, src)
+    lines = TextLines(src)
+    # Each laser type is parsed as its lines come (a line's tokens are not kept: a big log held
+    # as tokens took 15 times its size); an error is kept and raised if that type is read.
+    by_type = {m: _Laser(m, wanted=laser in ("auto", m)) for m in LASER_MESSAGES}
     odom_lines: list[tuple[int, list[str]]] = []
     params: dict[str, tuple[str, int]] = {}
     for lineno, line in enumerate(lines, start=1):
@@ -327,7 +382,13 @@ def read_carmen(
             continue
         kind = tok[0]
         if kind in by_type:
-            by_type[kind].append((lineno, tok))
+            state = by_type[kind]
+            state.add(lineno, tok, src)
+            if first is not None:
+                # Done once the best laser type seen has its `first` scans (or has failed).
+                best = next(m for m in by_type.values() if m.count and m.wanted)
+                if best.error is not None or len(best.parsed) >= first:
+                    break
         elif kind == "ODOM":
             odom_lines.append((lineno, tok))
         elif kind == "PARAM":
@@ -336,40 +397,20 @@ def read_carmen(
             params.setdefault(tok[1], (tok[2], lineno))
 
     if laser == "auto":
-        found = [m for m in LASER_MESSAGES if by_type[m]]
+        found = [m for m in LASER_MESSAGES if by_type[m].count]
         if not found:
             raise LogError(f"{src}: no laser lines ({', '.join(LASER_MESSAGES)}) in the log")
         laser = found[0]
-    rows = by_type[laser]
-    if not rows:
-        others = ", ".join(f"{m} ×{len(v)}" for m, v in by_type.items() if v) or "none"
+    chosen = by_type[laser]
+    if not chosen.count:
+        others = ", ".join(f"{m} ×{v.count}" for m, v in by_type.items() if v.count) or "none"
         raise LogError(f"{src}: no {laser} lines in the log (laser lines found: {others})")
+    if chosen.error is not None:
+        raise chosen.error
+    parsed = chosen.parsed[:first]
+    ref = chosen.ref
 
-    parse = _parse_new if laser == "ROBOTLASER1" else _parse_old
-    parsed: list[_Line] = []
-    ref: int | None = None
-    ref_line = 0
-    for lineno, tok in rows:
-        where = f"{src}: line {lineno}"
-        rec, extra = parse(tok, where, ref, ref_line)
-        rec.lineno = lineno
-        if ref is None:
-            ref, ref_line = extra, lineno
-        elif rec.geometry != parsed[0].geometry:
-            fields = _GEOMETRY_FIELDS[laser]
-            k = int(np.flatnonzero(np.array(rec.geometry) != np.array(parsed[0].geometry))[0])
-            got, want = rec.geometry[k], parsed[0].geometry[k]
-            if fields[k].startswith("num"):
-                got_s, want_s = str(int(got)), str(int(want))
-            else:
-                got_s, want_s = repr(got), repr(want)
-            raise LogError(
-                f"{where}: field `{fields[k]}`: {got_s}, but line {ref_line} has {want_s} "
-                "(one log must keep one scan geometry)"
-            )
-        parsed.append(rec)
-
-    notes: list[str] = []
+    notes: list[str] = [_BOM_NOTE] if lines.bom else []
     lines_of = np.array([r.lineno for r in parsed], dtype=np.int64)
     ranges = np.stack([r.ranges for r in parsed]).astype(np.float32)
     first_pose = np.stack([r.first_pose for r in parsed])

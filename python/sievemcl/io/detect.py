@@ -9,21 +9,20 @@
   ``TRUEPOS``).
 - ``"wean"``: it is ``O`` or ``L``, the records of the CMU Wean Hall logs.
 
-Files whose name ends in ``.gz`` are read through gzip.
+A file that starts with gzip's magic bytes is read through gzip (whatever its name), as the
+readers read it, and only as far as the sniffing needs.
 """
 
 from __future__ import annotations
 
-import gzip
 import os
-import zlib
 from pathlib import Path
 from typing import Any
 
 from sievemcl.errors import LogError
 from sievemcl.io.bag.read import read_bag
 from sievemcl.io.carmen import read_carmen
-from sievemcl.io.log import RecordedLog
+from sievemcl.io.log import RecordedLog, TextLines
 from sievemcl.io.wean import read_wean_log
 
 __all__ = ["FORMATS", "read_log", "sniff_format"]
@@ -46,28 +45,25 @@ def sniff_format(path: str | os.PathLike[str]) -> str:
     p = Path(src)
     if (p.suffix == ".bag" and p.is_file()) or (p.is_dir() and (p / "metadata.yaml").is_file()):
         return "bag"
-    opener: Any = gzip.open if src.endswith(".gz") else open
-    try:
-        with opener(src, "rt", encoding="utf-8", errors="replace") as f:
-            for _, line in zip(range(_SNIFF_LINES), f, strict=False):
-                word = line.split(maxsplit=1)[0] if line.strip() else ""
-                if not word or word.startswith("#"):
-                    continue
-                if word in _CARMEN_WORDS:
-                    return "carmen"
-                if word in ("O", "L"):
-                    return "wean"
-    except OSError as e:
-        raise LogError(f"{src}: cannot read: {e.strerror or e}") from e
-    except (EOFError, zlib.error) as e:  # a truncated or corrupt gzip stream
-        raise LogError(f"{src}: cannot decompress the gzip stream (truncated?): {e}") from e
+    # The readers' own streaming (gzip by its magic bytes, bounded lines, a byte-order mark
+    # dropped); a FIFO or a device is refused, a truncated gzip stream a LogError.
+    for _, line in zip(range(_SNIFF_LINES), TextLines(src), strict=False):
+        word = line.split(maxsplit=1)[0] if line.strip() else ""
+        if not word or word.startswith("#"):
+            continue
+        if word in _CARMEN_WORDS:
+            return "carmen"
+        if word in ("O", "L"):
+            return "wean"
     raise LogError(
         f"{src}: not a CARMEN log (no FLASER/ROBOTLASER1/ODOM record) nor a Wean Hall log "
         f"(no O/L record) in its first {_SNIFF_LINES} lines; pass --format (format= in Python)"
     )
 
 
-def read_log(path: str | os.PathLike[str], format: str = "auto", **kwargs: Any) -> RecordedLog:
+def read_log(
+    path: str | os.PathLike[str], format: str = "auto", *, first: int | None = None, **kwargs: Any
+) -> RecordedLog:
     """Reads a CARMEN log, a CMU Wean Hall log or a ROS 1 / ROS 2 bag into a
     :class:`~sievemcl.io.RecordedLog`.
 
@@ -75,7 +71,8 @@ def read_log(path: str | os.PathLike[str], format: str = "auto", **kwargs: Any) 
     (:func:`sniff_format`), ``"carmen"`` reads with :func:`~sievemcl.io.read_carmen`,
     ``"wean"`` with :func:`~sievemcl.io.read_wean_log`, ``"bag"`` with
     :func:`~sievemcl.io.read_bag`. ``kwargs`` go to that reader (a keyword it does not take is a
-    ``TypeError``, as in a direct call).
+    ``TypeError``, as in a direct call). ``first``: only the first ``first`` scans, read (and
+    decompressed) no further than they need; every reader takes it.
 
     Raises :class:`sievemcl.LogError` naming the file: an unknown ``format``, a file that cannot
     be read or whose format none of the rules recognises, and every error of the reader.
@@ -85,5 +82,5 @@ def read_log(path: str | os.PathLike[str], format: str = "auto", **kwargs: Any) 
         raise LogError(f"{src}: format {format!r}: expected one of {', '.join(FORMATS)}")
     fmt = sniff_format(src) if format == "auto" else format
     reader: Any = _READERS[fmt]
-    log: RecordedLog = reader(src, **kwargs)
+    log: RecordedLog = reader(src, first=first, **kwargs)
     return log

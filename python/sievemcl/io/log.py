@@ -28,6 +28,7 @@ import numpy.typing as npt
 
 from sievemcl import _core
 from sievemcl.errors import LogError, ScanError
+from sievemcl.files import input_file
 from sievemcl.maps import OccupancyGrid
 from sievemcl.se2 import angle_diff, between, mean_angle, wrap_angle
 
@@ -301,26 +302,103 @@ def _first(mask: npt.NDArray[np.bool_]) -> int:
 # --- helpers shared by the readers of this package ------------------------------------------
 
 
-def read_text_lines(path: str | os.PathLike[str], error: type[Exception] = LogError) -> list[str]:
-    """The lines of a text file, gunzipped when it starts with the gzip magic bytes.
+#: The longest line a text reader takes [bytes] (16 MiB: a ROBOTLASER1 line of a million
+#: readings is 8 MB); a longer one is an error, so that a file without line ends (a gzip bomb
+#: of zeros) is never held whole.
+MAX_LINE_BYTES = 1 << 24
+#: What the readers read at a time [bytes], after decompression.
+_CHUNK = 1 << 20
+#: The characters ``str.splitlines`` ends a line at, in Latin-1 (every reader splits so).
+_BREAKS = "\n\r\v\f\x1c\x1d\x1e\x85"
+_BOM = b"\xef\xbb\xbf"
 
-    Decoded as Latin-1 (every byte is a character, so no decoding error; the formats read here
-    are ASCII numbers plus host names). Raises ``error`` naming the file when it is missing,
-    unreadable or a truncated gzip stream.
+
+class TextLines:
+    """The lines of a text file, read as they are needed: plain, or gunzipped when it starts
+    with the gzip magic bytes (whatever its name), so a reader that stops early (``first``
+    scans) decompresses only that far.
+
+    Iterating gives each line without its end, split as ``str.splitlines`` splits (``\n``,
+    ``\r\n``, a lone ``\r``, ...), decoded as Latin-1 (every byte is a character, so no
+    decoding error; the formats read here are ASCII numbers plus host names). A UTF-8
+    byte-order mark at the start is dropped (:attr:`bom` says so). Raises ``error`` naming the
+    file when it is not a regular file (:func:`sievemcl.files.input_file`), cannot be read, is
+    a truncated or corrupt gzip stream (when the reading gets there), or has a line longer than
+    :data:`MAX_LINE_BYTES`.
     """
-    p = Path(path)
-    try:
-        raw = p.read_bytes()
-    except FileNotFoundError:
-        raise error(f"{p}: file not found") from None
-    except OSError as exc:
-        raise error(f"{p}: cannot read: {exc.strerror or exc}") from None
-    if raw[:2] == _GZIP_MAGIC:
+
+    def __init__(
+        self, path: str | os.PathLike[str], error: type[Exception] = LogError, what: str = "log"
+    ) -> None:
+        self.path = Path(path)
+        self.error = error
+        #: Whether the text started with a UTF-8 byte-order mark (dropped).
+        self.bom = False
+        input_file(self.path, error, what)
+
+    def _chunks(self) -> Iterator[bytes]:
+        p, error = self.path, self.error
         try:
-            raw = gzip.decompress(raw)
-        except (OSError, EOFError, zlib.error) as exc:
-            raise error(f"{p}: cannot decompress the gzip stream (truncated?): {exc}") from None
-    return raw.decode("latin-1").splitlines()
+            raw = open(p, "rb")  # noqa: SIM115 - closed below
+        except FileNotFoundError:
+            raise error(f"{p}: file not found") from None
+        except OSError as exc:
+            raise error(f"{p}: cannot read: {exc.strerror or exc}") from None
+        with raw:
+            head = raw.read(2)
+            raw.seek(0)
+            stream: Any = gzip.GzipFile(fileobj=raw, mode="rb") if head == _GZIP_MAGIC else raw
+            first = True
+            while True:
+                try:
+                    chunk = stream.read(_CHUNK)
+                except (EOFError, zlib.error, gzip.BadGzipFile) as exc:
+                    raise error(
+                        f"{p}: cannot decompress the gzip stream (truncated?): {exc}"
+                    ) from None
+                except OSError as exc:
+                    raise error(f"{p}: cannot read: {exc.strerror or exc}") from None
+                if first:
+                    first = False
+                    if chunk.startswith(_BOM):
+                        self.bom = True
+                        chunk = chunk[len(_BOM) :]
+                if not chunk:
+                    return
+                yield chunk
+
+    def __iter__(self) -> Iterator[str]:
+        rest = ""
+        lineno = 0
+        for chunk in self._chunks():
+            parts = (rest + chunk.decode("latin-1")).splitlines(keepends=True)
+            # The last part goes on with the next chunk unless it ended, and a "\r" may be
+            # the first half of "\r\n".
+            last = parts[-1]
+            rest = parts.pop() if last[-1] not in _BREAKS or last[-1] == "\r" else ""
+            if len(rest) > MAX_LINE_BYTES:
+                raise self.error(
+                    f"{self.path}: line {lineno + len(parts) + 1}: longer than "
+                    f"{MAX_LINE_BYTES} bytes (not a text log?)"
+                )
+            for part in parts:
+                lineno += 1
+                yield part[:-2] if part.endswith("\r\n") else part[:-1]
+        if rest:
+            yield rest.rstrip(_BREAKS) if rest[-1] == "\r" else rest
+
+
+def read_text_lines(path: str | os.PathLike[str], error: type[Exception] = LogError) -> list[str]:
+    """Every line of a text file (:class:`TextLines`, read whole)."""
+    return list(TextLines(path, error))
+
+
+def check_first(first: int | None, src: str) -> None:
+    """``first``, the number of scans a reader stops after: None (all) or an integer >= 1."""
+    if first is None:
+        return
+    if isinstance(first, bool) or not isinstance(first, int | np.integer) or first < 1:
+        raise LogError(f"{src}: first: expected None or a number of scans >= 1, got {first!r}")
 
 
 def log_name(path: str | os.PathLike[str]) -> str:

@@ -24,7 +24,7 @@ import numpy.typing as npt
 
 from sievemcl.errors import ArgumentError, ConfigError, LogError
 from sievemcl.files import atomic_write
-from sievemcl.io.log import parse_floats, read_text_lines
+from sievemcl.io.log import TextLines, parse_floats
 from sievemcl.se2 import quaternion_from_yaw, yaw_from_quaternion
 
 __all__ = ["HEADER", "read_tum", "write_tum"]
@@ -96,7 +96,7 @@ def read_tum(
         raise ConfigError(f"quaternion_tol: expected a number >= 0, got {quaternion_tol!r}")
     rows: list[npt.NDArray[np.float64]] = []
     linenos: list[int] = []
-    for lineno, line in enumerate(read_text_lines(src), start=1):
+    for lineno, line in enumerate(TextLines(src, what="trajectory"), start=1):
         tok = line.split()
         if not tok or tok[0].startswith("#"):
             continue

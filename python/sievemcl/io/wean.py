@@ -43,12 +43,13 @@ import numpy.typing as npt
 from sievemcl.errors import ConfigError, LogError, MapError
 from sievemcl.io.log import (
     RecordedLog,
+    TextLines,
     check_finite,
+    check_first,
     check_ranges,
     log_name,
     mounting_pose,
     parse_floats,
-    read_text_lines,
 )
 from sievemcl.maps import MAX_MAP_CELLS, OccupancyGrid
 
@@ -92,16 +93,17 @@ def read_wean_map(
             f"{src}: field `free_thresh`: must be below occupied_thresh ({occupied_thresh}), "
             f"got {free_thresh}"
         )
-    lines = read_text_lines(src, MapError)
+    lines = iter(enumerate(TextLines(src, MapError, "map"), start=1))
 
     header: dict[str, tuple[str, int]] = {}
     start = None
-    for lineno, line in enumerate(lines, start=1):
+    size_line = ""
+    for lineno, line in lines:
         s = line.strip()
         if not s:
             continue
         if s.startswith(_MAP_START):
-            start = lineno
+            start, size_line = lineno, s
             break
         if not s.startswith(_HEADER_PREFIX):
             raise MapError(
@@ -138,7 +140,7 @@ def read_wean_map(
                 f"{src}: line {header[key][1]}: field `{key}`: non-zero map shifts are not "
                 "supported (their sign convention is undocumented)"
             )
-    size = lines[start - 1].strip()[len(_MAP_START) :].split()
+    size = size_line[len(_MAP_START) :].split()
     try:
         if len(size) != 2:
             raise ValueError
@@ -160,8 +162,8 @@ def read_wean_map(
         )
     values = np.empty((size_x, size_y), dtype=np.float64)
     x = 0
-    for lineno in range(start + 1, len(lines) + 1):
-        tok = lines[lineno - 1].split()
+    for lineno, line in lines:
+        tok = line.split()
         if not tok:
             continue
         where = f"{src}: line {lineno}"
@@ -209,6 +211,7 @@ def read_wean_log(
     range_max: float = NO_RETURN_RANGE,
     base_from_laser: tuple[float, float, float] | None = None,
     name: str | None = None,
+    first: int | None = None,
 ) -> RecordedLog:
     """Reads a Wean Hall robot log (``robotdata*.log``, plain or gzip) as a :class:`RecordedLog`.
 
@@ -217,13 +220,15 @@ def read_wean_log(
     ``map_path``: a map file for :func:`read_wean_map` to attach as ``map``. ``range_min``,
     ``range_max`` [m]: the scans' limits. ``base_from_laser`` (x m, y m, yaw rad): overrides the
     mounting pose derived from the log (see the module doc). ``true_poses`` are NaN.
-    ``meta["lines"]``: (T,) int64, the file line of each scan.
+    ``meta["lines"]``: (T,) int64, the file line of each scan. ``first``: read only the first
+    ``first`` scans (None: all): the file is read, and decompressed, no further.
 
     Raises :class:`sievemcl.LogError` naming the file, the line and the field on bad input
     (:class:`sievemcl.MapError` for a bad map).
     """
     src = os.fspath(path)
-    lines = read_text_lines(src)
+    check_first(first, src)
+    lines = TextLines(src)
     scan_rows: list[npt.NDArray[np.float64]] = []
     scan_lines: list[int] = []
     odom_rows: list[npt.NDArray[np.float64]] = []
@@ -249,6 +254,8 @@ def read_wean_log(
             check_finite(ts, ["ts"], where)
             scan_rows.append(np.concatenate([pose, ranges, ts]))
             scan_lines.append(lineno)
+            if first is not None and len(scan_rows) >= first:
+                break  # the rest of the file is not read (nor decompressed)
         elif kind == "O":
             if len(tok) != 1 + len(_O_FIELDS):
                 what = "truncated line" if len(tok) < 1 + len(_O_FIELDS) else "too many fields"
@@ -281,6 +288,8 @@ def read_wean_log(
         f"scan geometry: {WEAN_BEAMS} beams counter-clockwise from −90° in 1° steps "
         "(instruct.txt; CARMEN's 180-beam geometry)",
     ]
+    if lines.bom:
+        notes.append("the file starts with a UTF-8 byte-order mark, skipped")
     if base_from_laser is None:
         bfl = mounting_pose(robot, laser_pose, lines_of, src, "xl")
         notes.append(

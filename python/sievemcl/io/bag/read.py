@@ -60,8 +60,9 @@ import numpy as np
 import numpy.typing as npt
 
 from sievemcl.errors import LogError
+from sievemcl.files import input_file
 from sievemcl.io.bag._compat import open_reader
-from sievemcl.io.log import RecordedLog, log_name
+from sievemcl.io.log import RecordedLog, check_first, log_name
 from sievemcl.se2 import interpolate, yaw_from_quaternion
 
 __all__ = ["read_bag", "LASER_SCAN", "ODOMETRY", "POSE_TYPES", "TF_TYPES"]
@@ -218,8 +219,12 @@ def _read_contents(
     odom_topic: str | None,
     truth_topic: str | None,
     want_tf: bool,
+    first: int | None = None,
 ) -> _Contents:
-    """One pass over the bag; every value taken out of rosbags' messages as plain numbers."""
+    """One pass over the bag; every value taken out of rosbags' messages as plain numbers.
+    With ``first``, the pass stops once it has that many scans and the odometry and truth
+    streams have reached the last of them (in header stamp and record time): what their
+    interpolation needs."""
     src = str(bag)
     topics = {t: info.msgtype for t, info in reader.topics.items() if info.msgtype is not None}
     scan_t, _ = _choose(src, topics, scan_topic, (LASER_SCAN,), "scan", required=True)
@@ -247,7 +252,20 @@ def _read_contents(
     odom = _Stream() if odom_t else None
     truth = _Stream() if truth_t else None
     edges: dict[tuple[str, str], _Edge] = {}
+
+    def enough() -> bool:
+        if first is None or len(scans.stamps) < first:
+            return False
+        stamp, rec = scans.stamps[first - 1], scans.record[first - 1]
+        return all(
+            s.stamps and s.stamps[-1] >= stamp and s.record[-1] >= rec
+            for s in (odom, truth)
+            if s is not None
+        )
+
     for conn, t_ns, raw in reader.messages(connections=conns):
+        if enough():
+            break
         msg = reader.deserialize(raw, conn.msgtype)
         rec = int(t_ns)
         topic = conn.topic
@@ -392,6 +410,7 @@ def read_bag(
     base_from_laser: tuple[float, float, float] | None = None,
     tf: bool = True,
     name: str | None = None,
+    first: int | None = None,
 ) -> RecordedLog:
     """Reads a ROS 1 ``.bag`` file or a ROS 2 bag folder into a :class:`~sievemcl.io.RecordedLog`.
 
@@ -402,7 +421,9 @@ def read_bag(
     ``map_from_base`` (default: no ground truth). ``base_from_laser``: the laser's mounting pose
     in the base frame (x m, y m, yaw rad); default: from the bag's static transforms when
     ``tf`` is true, else (0, 0, 0). ``name``: the log's name (default: the file or folder name
-    without ``.bag``). The conventions are in the module docstring.
+    without ``.bag``). ``first``: only the first ``first`` scans in the bag's order (None:
+    all), the bag read no further than they and their odometry and truth need. The
+    conventions are in the module docstring.
 
     Raises :class:`sievemcl.LogError` naming the bag: missing, truncated or corrupt, no or
     several LaserScan topics, an unknown or mistyped topic, scans of different geometry, no
@@ -410,8 +431,9 @@ def read_bag(
     """
     bag = Path(path)
     src = str(bag)
-    if not bag.exists():
-        raise LogError(f"{src}: file not found")
+    check_first(first, src)
+    if not bag.is_dir():
+        input_file(bag, LogError, "bag")  # missing, a FIFO, a device: refused here
     try:
         reader = open_reader(bag)
     except ImportError:
@@ -421,14 +443,16 @@ def read_bag(
     want_tf = tf and base_from_laser is None
     try:
         with reader:
-            contents = _read_contents(bag, reader, scan_topic, odom_topic, truth_topic, want_tf)
+            contents = _read_contents(
+                bag, reader, scan_topic, odom_topic, truth_topic, want_tf, first
+            )
     except LogError:
         raise
     except Exception as exc:  # AssertionError, struct.error, sqlite3 errors, ReaderError, ...
         raise LogError(
             f"{src}: cannot read the bag (truncated or corrupt?): {type(exc).__name__}: {exc}"
         ) from exc
-    return _assemble(bag, contents, base_from_laser, tf, name)
+    return _assemble(bag, contents, base_from_laser, tf, name, first)
 
 
 def _assemble(
@@ -437,6 +461,7 @@ def _assemble(
     base_from_laser: tuple[float, float, float] | None,
     tf: bool,
     name: str | None,
+    first: int | None = None,
 ) -> RecordedLog:
     src = str(bag)
     notes: list[str] = []
@@ -449,6 +474,9 @@ def _assemble(
     if not times.any():
         times = np.array(scans.record, dtype=np.int64)
         notes.append(f"{c.scan_topic}: every header stamp is 0; used the bag's record times")
+    if first is not None and len(times) > first:  # the pass stops after the scan it needs
+        times = times[:first]
+        scans.ranges = scans.ranges[:first]
     ranges = np.stack(scans.ranges)
     index = np.arange(len(times), dtype=np.int64)
     back = int((np.diff(times) < 0).sum())
