@@ -63,6 +63,7 @@ class Bag:
         angle_increment: float = 0.5,
         range_max: float = 10.0,
         topic: str = "/scan",
+        angle_max: float | None = None,
     ) -> None:
         self.msgs.append(
             (
@@ -75,6 +76,7 @@ class Bag:
                     angle_increment=angle_increment,
                     range_max=range_max,
                     ranges=ranges,
+                    angle_max=angle_max,
                 ),
             )
         )
@@ -139,7 +141,9 @@ class Bag:
                 return T[msgtype](
                     header=header(t, f["frame"]),
                     angle_min=f["angle_min"],
-                    angle_max=f["angle_min"] + (len(r) - 1) * f["angle_increment"],
+                    angle_max=f["angle_min"] + (len(r) - 1) * f["angle_increment"]
+                    if f["angle_max"] is None
+                    else f["angle_max"],
                     angle_increment=f["angle_increment"],
                     time_increment=0.0,
                     scan_time=0.1,
@@ -495,3 +499,84 @@ def test_negative_ranges_are_errors_and_minus_inf_is_too_close(tmp_path: Path) -
     b.scan(0.1, ranges=(1.0, -0.5, 2.0))
     with pytest.raises(LogError, match=r"scan message 1: field `ranges\[1\]`.*negative"):
         read_bag(b.write(tmp_path / "bad"))
+
+
+# --- issue 28 ---------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "angle_min, angle_increment, angle_max, ok",
+    [
+        (math.pi / 2, math.pi / 180, -math.pi / 2, False),  # the issue's: reversed limits
+        (-math.pi / 2, math.pi / 180, math.pi / 2, True),
+        (math.pi / 2, -math.pi / 180, -math.pi / 2, True),  # clockwise, as some drivers
+        (-math.pi / 2, math.pi / 180, math.pi / 2 + math.pi / 180, True),  # one beam past
+        (-math.pi / 2, math.pi / 360, math.pi / 2, False),  # half the increment
+        (-math.pi / 2, math.pi / 180, 3 * math.pi / 2, False),  # a turn too far
+    ],
+)
+def test_scan_angles_must_agree_with_angle_max(
+    tmp_path: Path, angle_min: float, angle_increment: float, angle_max: float, ok: bool
+) -> None:
+    """angle_min = +π/2, angle_max = −π/2 and a positive increment passed without a note and
+    the run failed (issue 28, 9): angle_min + (n − 1)·angle_increment must be angle_max, within
+    one increment (drivers that count the end beam apart)."""
+    b = Bag()
+    for k in range(3):
+        b.scan(0.1 * k, [2.0] * 181, angle_min=angle_min, angle_increment=angle_increment,
+               angle_max=angle_max)  # fmt: skip
+    path = b.write(tmp_path / "b")
+    if ok:
+        assert len(read_bag(path)) == 3
+        return
+    with pytest.raises(LogError, match=r"scan message 0: field `angle_max`.*angle_min \+ \(n"):
+        read_bag(path)
+
+
+def test_a_later_scan_with_another_angle_max_is_refused(tmp_path: Path) -> None:
+    b = Bag()
+    b.scan(0.0)
+    b.scan(0.1, angle_max=-0.5)
+    with pytest.raises(LogError, match=r"scan message 1: field `angle_max`"):
+        read_bag(b.write(tmp_path / "b"))
+
+
+@pytest.mark.parametrize("field", ["angle_min", "angle_increment", "range_max"])
+def test_a_nan_geometry_names_the_field_and_what_is_wrong(tmp_path: Path, field: str) -> None:
+    """A NaN scan geometry read "is nan, the first scan's is nan" (issue 28, 12)."""
+    b = Bag()
+    b.scan(0.0, **{field: math.nan})
+    b.scan(0.1, **{field: math.nan})
+    with pytest.raises(LogError) as info:
+        read_bag(b.write(tmp_path / "b"))
+    msg = str(info.value)
+    assert f"scan message 0: field `{field}`" in msg and "finite" in msg, msg
+    assert "the first scan's" not in msg
+
+
+def test_a_hole_in_the_odometry_is_said_and_not_interpolated(tmp_path: Path) -> None:
+    """A 40 s hole in /odom was interpolated silently (issue 28, 10): the scans inside it have
+    no odometry; they are dropped with a note, and the motion across the hole is left whole,
+    one step for the filter, as a robot whose odometry stopped would give it."""
+    b = Bag()
+    for k in range(601):  # scans at 10 Hz for 60 s
+        b.scan(0.1 * k)
+    for k in range(601):  # odometry at 10 Hz, moving 0.1 m/s, but nothing in (10 s, 50 s)
+        t = 0.1 * k
+        if 10.0 < t < 50.0 - 1e-9:
+            continue
+        b.odom(t, (0.1 * t, 0.0, 0.0))
+    log = read_bag(b.write(tmp_path / "b"))
+    holes = [n for n in log.notes if "hole" in n]
+    assert len(holes) == 1 and "40.0 s" in holes[0] and "/odom" in holes[0], log.notes
+    t = log.times - log.times[0]
+    assert not ((t > 10.0 + 1e-6) & (t < 50.0 - 1e-6)).any()
+    assert len(log) == 601 - 399  # the scans at 10.0 and 50.0 s have odometry
+    np.testing.assert_allclose(log.odom_poses[:, 0], 0.1 * t, atol=1e-6)  # t: 1e-7 s steps
+    assert log.meta["odom_gaps"] == [pytest.approx((T0 + 10.0, T0 + 50.0))]
+    # Ordinary jitter in the odometry's rate is no hole.
+    b = Bag()
+    for k in range(50):
+        b.scan(0.1 * k)
+        b.odom(0.1 * k + (0.04 if k % 7 == 0 else 0.0), (0.0, 0.0, 0.0))
+    assert not [n for n in read_bag(b.write(tmp_path / "c")).notes if "hole" in n]

@@ -110,12 +110,13 @@ class _Stream:
 
 @dataclass
 class _Scans:
-    """The scans: stamps and record times [ns], (M,) float32 ranges, the first's geometry."""
+    """The scans: stamps and record times [ns], (M,) float32 ranges, the first's geometry
+    (angle_min, angle_increment, range_min, range_max, beams, angle_max)."""
 
     stamps: list[int] = field(default_factory=list)
     record: list[int] = field(default_factory=list)
     ranges: list[npt.NDArray[np.float32]] = field(default_factory=list)
-    geometry: tuple[float, float, float, float, int] | None = None
+    geometry: tuple[float, float, float, float, int, float] | None = None
     frame_id: str = ""
 
 
@@ -277,13 +278,15 @@ def _read_contents(
                 float(msg.range_min),
                 float(msg.range_max),
                 len(msg.ranges),
+                float(msg.angle_max),
             )
             if scans.geometry is None:
+                _check_geometry(geometry, f"{src}: topic {scan_t}: scan message {i}")
                 scans.geometry = geometry
                 scans.frame_id = _frame(msg.header.frame_id)
             elif geometry != scans.geometry:
-                names = (*_GEOMETRY, "number of beams (len(ranges))")
-                k = next(j for j in range(5) if geometry[j] != scans.geometry[j])
+                names = (*_GEOMETRY, "number of beams (len(ranges))", "angle_max")
+                k = next(j for j in range(6) if geometry[j] != scans.geometry[j])
                 raise LogError(
                     f"{src}: topic {scan_t}: scan message {i}: field `{names[k]}` is "
                     f"{geometry[k]}, the first scan's is {scans.geometry[k]}; every scan must "
@@ -342,6 +345,58 @@ def _read_contents(
         truth_topic=truth_t,
         odom_choice_note=odom_note,
     )
+
+
+def _check_geometry(g: tuple[float, float, float, float, int, float], where: str) -> None:
+    """The first scan's geometry, as a LaserScan consumer must check it: finite numbers, and
+    ``angle_min + (n − 1)·angle_increment`` at ``angle_max`` within one increment (some
+    drivers count the end beam apart), so that a reversed sweep or a wrong increment is not
+    read as another scan."""
+    angle_min, inc, range_min, range_max, n, angle_max = g
+    for name, v in zip(
+        (*_GEOMETRY, "angle_max"), (angle_min, inc, range_min, range_max, angle_max), strict=True
+    ):
+        if not math.isfinite(v):
+            raise LogError(f"{where}: field `{name}` is {v}; expected a finite number")
+    end = angle_min + (n - 1) * inc
+    if abs(end - angle_max) > abs(inc) * (1.0 + 1e-6) + 1e-6:
+        fit = (
+            f"; an angle_increment of {(angle_max - angle_min) / (n - 1):.6g} rad would fit"
+            if n > 1
+            else ""
+        )
+        raise LogError(
+            f"{where}: field `angle_max` is {angle_max:.6g} rad, but angle_min + (n − 1)·"
+            f"angle_increment = {angle_min:.6g} + {n - 1} × {inc:.6g} = {end:.6g} rad ({n} "
+            f"beams): the scan's angles disagree{fit}"
+        )
+
+
+#: An odometry (or truth) stream's gap is a hole when longer than this [s] and than
+#: :data:`_HOLE_FACTOR` times its median interval: no motion is interpolated across it.
+_HOLE_MIN_S = 1.0
+_HOLE_FACTOR = 10.0
+
+
+def _holes(t_ns: npt.NDArray[np.int64]) -> list[tuple[int, int]]:
+    """The holes of a stream of (sorted) stamps: ``(start, end)`` [ns] of each gap longer
+    than :data:`_HOLE_MIN_S` and :data:`_HOLE_FACTOR` median intervals."""
+    if t_ns.size < 2:
+        return []
+    dt = np.diff(t_ns)
+    limit = max(_HOLE_MIN_S * 1e9, _HOLE_FACTOR * float(np.median(dt)))
+    return [(int(t_ns[i]), int(t_ns[i + 1])) for i in np.flatnonzero(dt > limit)]
+
+
+def _in_holes(times: npt.NDArray[np.int64], holes: list[tuple[int, int]]) -> npt.NDArray[np.bool_]:
+    inside = np.zeros(times.shape, dtype=bool)
+    for a, b in holes:
+        inside |= (times > a) & (times < b)
+    return inside
+
+
+def _hole_words(holes: list[tuple[int, int]]) -> str:
+    return ", ".join(f"{(b - a) * 1e-9:.1f} s ({a * 1e-9:.3f}..{b * 1e-9:.3f} s)" for a, b in holes)
 
 
 # --- interpolation and tf ---------------------------------------------------------------------
@@ -503,12 +558,27 @@ def _assemble(
                 f"({_span(odom_t)})"
             )
             times, ranges, index = times[inside], ranges[inside], index[inside]
+        # A hole in the odometry has no motion to interpolate: its scans are dropped, and the
+        # filter takes the motion across it in one step, as from a robot whose odometry stopped.
+        odom_holes = _holes(odom_t)
+        if odom_holes:
+            hole = _in_holes(times, odom_holes)
+            notes.append(
+                f"{c.odom_topic} has {len(odom_holes)} hole(s) with no message: "
+                f"{_hole_words(odom_holes)}; dropped the {int(hole.sum())} scans inside, whose "
+                "motion is not known (not interpolated: the filter sees the motion across "
+                "each hole as one step)"
+            )
+            if hole.all():
+                raise LogError(f"{src}: every scan lies in a hole of {c.odom_topic}")
+            times, ranges, index = times[~hole], ranges[~hole], index[~hole]
         odom_poses = interpolate(odom_t, odom_p, times)
         base_frame = c.odom.child_frame_id or _DEFAULT_BASE
     else:
         if c.odom is not None:
             raise LogError(f"{src}: topic {c.odom_topic} has no messages")
         odom_t, odom_p = np.zeros(0, dtype=np.int64), np.zeros((0, 3))
+        odom_holes = []
         odom_poses = np.zeros((len(times), 3))
         base_frame = _DEFAULT_BASE
         notes.append("no odometry topic in the bag: odom_poses are all zero (a stationary robot)")
@@ -518,7 +588,13 @@ def _assemble(
         if not c.truth.poses:
             raise LogError(f"{src}: topic {c.truth_topic} has no messages")
         tt, tp = _stream_arrays(c.truth, notes, c.truth_topic or "truth")
-        ok = (times >= tt[0]) & (times <= tt[-1])
+        truth_holes = _holes(tt)
+        ok = (times >= tt[0]) & (times <= tt[-1]) & ~_in_holes(times, truth_holes)
+        if truth_holes:
+            notes.append(
+                f"{c.truth_topic} has {len(truth_holes)} hole(s) with no message: "
+                f"{_hole_words(truth_holes)}; the scans inside have no ground truth (NaN)"
+            )
         true_poses[ok] = interpolate(tt, tp, times[ok])
         if not ok.all():
             notes.append(
@@ -552,7 +628,7 @@ def _assemble(
                     f"{base_frame!r}'s plane; base_from_laser is its 2D projection"
                 )
 
-    angle_min, angle_increment, range_min, range_max, _ = scans.geometry
+    angle_min, angle_increment, range_min, range_max, _, _ = scans.geometry
     return RecordedLog(
         ranges=ranges,
         times=np.asarray(times * 1e-9, dtype=np.float64),
@@ -577,5 +653,6 @@ def _assemble(
             "laser_frame": laser_frame,
             "base_frame": base_frame,
             "bag_index": index,
+            "odom_gaps": [(a * 1e-9, b * 1e-9) for a, b in odom_holes],
         },
     )
