@@ -181,3 +181,16 @@ def test_out_of_memory_is_one_line(
     assert main(localize(files, "--out", str(files["dir"] / "o.tum"))) == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith("sievemcl: error: out of memory") and len(err.splitlines()) == 1, err
+
+
+@pytest.mark.parametrize("item", ["max_particles=", "max_particles= ", "max_particles=null"])
+def test_a_set_without_a_value_says_so(
+    item: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """``--set max_particles=`` said "NoneType" (issue 28, 12)."""
+    write_log(tmp_path / "run.log")
+    args = ["localize", str(tmp_path / "run.log"), "--out", str(tmp_path / "o.tum"), "--set", item]
+    assert main(args) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "max_particles" in err[0] and "no value" in err[0], err
+    assert "NoneType" not in err[0]

@@ -91,3 +91,21 @@ def test_eval_bad_input(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> N
     bad.write_text("0 1 2\n")
     assert main(["eval", str(bad), str(r)]) == 2
     assert f"{bad}: line 1" in capsys.readouterr().err
+
+
+def test_numbers_in_messages_are_plain_and_short(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """``eval`` printed ``np.float64(...)``, and a time of 1e300 s 300 digits (issue 28, 12)."""
+    ok = tmp_path / "ok.tum"
+    ok.write_text("0.0 0 0 0 0 0 0 1\n1.0 1 0 0 0 0 0 1\n")
+    back = tmp_path / "back.tum"
+    back.write_text("0.0 0 0 0 0 0 0 1\n1.0 1 0 0 0 0 0 1\n0.5 1 0 0 0 0 0 1\n")
+    huge = tmp_path / "huge.tum"
+    huge.write_text("1e300 0 0 0 0 0 0 1\n2e300 1 0 0 0 0 0 1\n")
+    for est, ref in ((back, ok), (huge, ok), (ok, huge)):
+        assert main(["eval", str(est), str(ref)]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and "np." not in err[0] and len(err[0]) < 400, err
+    assert main(["eval", str(huge), str(ok)]) == 2
+    assert "1e+300" in capsys.readouterr().err

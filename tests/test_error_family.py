@@ -146,3 +146,41 @@ def test_a_localizer_shared_by_threads() -> None:
         t.join(timeout=60)
     assert not errors, errors
     assert np.isfinite(loc.estimate.pose).all()
+
+
+# --- issue 28 ---------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "bad", [None, "1 2 3", b"xyz", [1.0, None, 0.0], {"x": 1}, ["a", "b", "c"]]
+)
+def test_what_is_not_numbers_is_a_type_error(bad: object) -> None:
+    """``update(None, scan)`` gave an ArgumentError about NaN (issue 28, 12): numpy made None a
+    NaN. A value that is not numbers at all is a TypeError naming the argument, as in any
+    Python API; numbers of a wrong value stay ArgumentErrors."""
+    loc, g = localizer(), grid()
+    calls = [
+        ("odom_pose", lambda: loc.update(bad, scan())),  # type: ignore[arg-type]
+        ("pose", lambda: loc.init_pose(bad, np.eye(3) * 0.01)),  # type: ignore[arg-type]
+        ("cov", lambda: loc.init_pose((2.0, 2.0, 0.0), bad)),  # type: ignore[arg-type]
+        ("poses", lambda: sievemcl.RayCaster(g, "exact", max_range=5.0).cast(bad, np.zeros(3))),  # type: ignore[arg-type]
+        (
+            "angles",
+            lambda: sievemcl.RayCaster(g, "exact", max_range=5.0).cast(np.zeros((1, 3)), bad),
+        ),  # type: ignore[arg-type]
+        ("poses", lambda: sievemcl.LikelihoodFieldModel().log_likelihood(g, bad, scan())),  # type: ignore[arg-type]
+    ]
+    for name, call in calls:
+        with pytest.raises(TypeError, match=name) as e:
+            call()
+        assert not isinstance(e.value, SievemclError), (name, e.value)
+    # Numbers are still numbers: a Python int past 64 bits, bools, numpy scalars.
+    est = loc.update([2**70 // 2**69, np.float32(0.0), False], scan())
+    assert np.isfinite(est.pose).all()
+
+
+def test_a_key_with_no_value_says_so() -> None:
+    """``--set max_particles=`` said "NoneType" (issue 28, 12)."""
+    with pytest.raises(ConfigError, match="max_particles.*no value given") as e:
+        sievemcl.Config(max_particles=None)
+    assert e.value.key == "max_particles" and "NoneType" not in str(e.value)

@@ -277,7 +277,7 @@ def test_bad_arguments_name_the_argument() -> None:
         rc.cast(np.zeros((4, 3)), np.zeros((3, 1)))
     with pytest.raises(ValueError, match="angles"):
         rc.cast(np.zeros((4, 3)), [0.0, math.inf])
-    with pytest.raises(ValueError, match="poses"):
+    with pytest.raises(TypeError, match="poses"):  # text is no numbers: a TypeError (issue 28)
         rc.cast([["a", "b", "c"]], angles)
     assert rc.rays_cast == 0
 

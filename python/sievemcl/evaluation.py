@@ -37,6 +37,7 @@ import numpy as np
 import numpy.typing as npt
 
 from sievemcl import se2
+from sievemcl._format import number, seconds
 from sievemcl.errors import ArgumentError, ConfigError, LogError
 
 __all__ = [
@@ -135,7 +136,7 @@ def associate(
     """
     te, tr = _times("est_times", est_times), _times("ref_times", ref_times)
     if not (isinstance(max_diff, int | float) and math.isfinite(max_diff) and max_diff >= 0):
-        raise ConfigError(f"max_diff: expected a finite number >= 0 [s], got {max_diff!r}")
+        raise ConfigError(f"max_diff: expected a finite number >= 0 [s], got {number(max_diff)}")
     empty = np.zeros(0, dtype=np.int64)
     if te.size == 0 or tr.size == 0:
         return empty, empty
@@ -205,7 +206,7 @@ def rpe_pairs(
     """
     s = np.asarray(values, dtype=np.float64).ravel()
     if not (isinstance(delta, int | float) and math.isfinite(delta) and delta > 0):
-        raise ConfigError(f"delta: expected a finite number > 0, got {delta!r}")
+        raise ConfigError(f"delta: expected a finite number > 0, got {number(delta)}")
     if s.size and (not np.isfinite(s).all() or np.any(np.diff(s) < 0)):
         raise ArgumentError(
             "values: expected finite, non-decreasing values (a path length past float range?)"
@@ -224,7 +225,7 @@ def rpe_pairs(
             i = j
         return np.array(pairs, dtype=np.int64).reshape(-1, 2)
     if not (isinstance(rel_tol, int | float) and rel_tol >= 0):
-        raise ConfigError(f"rel_tol: expected a number >= 0, got {rel_tol!r}")
+        raise ConfigError(f"rel_tol: expected a number >= 0, got {number(rel_tol)}")
     n = s.size
     idx = np.arange(n)
     k = np.searchsorted(s, s + delta, side="left")
@@ -353,7 +354,7 @@ def evaluate(
     if ie.size == 0:
 
         def span(t: Array) -> str:
-            return f"{t[0]:.3f}..{t[-1]:.3f} s" if t.size else "no poses"
+            return f"{seconds(t[0])}..{seconds(t[-1])} s" if t.size else "no poses"
 
         raise LogError(
             f"no estimated pose is within max_diff {max_diff:g} s of a reference pose "

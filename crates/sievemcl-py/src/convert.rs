@@ -2,17 +2,46 @@
 //! (through `errors::to_py`) naming the argument.
 
 use numpy::{PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
+use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
-use pyo3::types::{PyBool, PyFloat, PyInt, PyString};
+use pyo3::types::{PyBool, PyBytes, PyFloat, PyInt, PyString};
 use sievemcl::config::ConfigValue;
 use sievemcl::Pose2;
 
 use crate::errors::arg_err;
 
-/// `obj` as a C-contiguous float64 numpy array.
+/// `obj` as a C-contiguous float64 numpy array. What is not numbers at all is a `TypeError`,
+/// as in any Python API: `None` (which numpy would turn into NaN, and the error into one about
+/// finiteness), text, or an array of such; numbers of the wrong shape or value are an
+/// `ArgumentError`.
 pub fn float_array<'py>(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<Bound<'py, PyAny>> {
+    let type_err =
+        |what: String| PyTypeError::new_err(format!("{name}: expected real numbers, got {what}"));
+    let type_name =
+        |o: &Bound<'_, PyAny>| o.get_type().name().map(|n| n.to_string()).unwrap_or_default();
+    if obj.is_none() || obj.is_instance_of::<PyString>() || obj.is_instance_of::<PyBytes>() {
+        return Err(type_err(type_name(obj)));
+    }
     let np = obj.py().import("numpy")?;
-    np.call_method1("ascontiguousarray", (obj, "float64"))
+    let raw = np
+        .call_method1("asarray", (obj,))
+        .map_err(|e| arg_err(name, format!("expected real numbers: {e}")))?;
+    let kind: String = raw.getattr("dtype")?.getattr("kind")?.extract()?;
+    match kind.as_str() {
+        "b" | "i" | "u" | "f" => {}
+        // Python objects: numbers (an int past 64 bits) pass; None, text, a dict do not.
+        "O" => {
+            for item in raw.getattr("flat")?.try_iter()? {
+                let item = item?;
+                let text = item.is_instance_of::<PyString>() || item.is_instance_of::<PyBytes>();
+                if item.is_none() || text || item.extract::<f64>().is_err() {
+                    return Err(type_err(format!("an array holding {}", type_name(&item))));
+                }
+            }
+        }
+        _ => return Err(type_err(format!("an array of {}", raw.getattr("dtype")?.str()?))),
+    }
+    np.call_method1("ascontiguousarray", (raw, "float64"))
         .map_err(|e| arg_err(name, format!("expected real numbers: {e}")))
 }
 
@@ -127,6 +156,10 @@ pub fn value_pairs(
         .map(|(k, v)| match to_value(&v) {
             _ if !known(&k) => Ok((k, ConfigValue::Bool(false))),
             Some(c) => Ok((k, c)),
+            None if v.is_none() => Err(crate::errors::to_py(sievemcl::Error::config(
+                k.as_str(),
+                format!("no value given (None, YAML null or `{k}:` with nothing after it){at}"),
+            ))),
             None => {
                 let tn = v.get_type().name().map(|n| n.to_string()).unwrap_or_default();
                 Err(crate::errors::to_py(sievemcl::Error::config(

@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 import yaml
 
+from sievemcl._format import seconds
 from sievemcl.errors import ConfigError
 from sievemcl.files import all_or_none, check_outputs, derived_path
 from sievemcl.io.detect import FORMATS
@@ -60,6 +61,8 @@ def _overrides(items: list[str]) -> dict[str, Any]:
         key, sep, value = item.partition("=")
         if not sep or not key.strip():
             raise ConfigError(f"--set {item!r}: expected KEY=VALUE")
+        if not value.strip():
+            raise ConfigError(f"--set {item!r}: no value after '=' (expected KEY=VALUE)")
         try:
             out[key.strip()] = yaml.safe_load(value)
         except (yaml.YAMLError, RecursionError) as e:
@@ -82,8 +85,8 @@ def _with_tum_truth(log: Any, path: str, max_diff: float) -> Any:
     if i.size == 0:
         raise ConfigError(
             f"--truth {path}: no pose within {max_diff} s of a scan (the log's times "
-            f"{float(log.times[0]):.3f}-{float(log.times[-1]):.3f} s, the file's "
-            f"{float(ref_t[0]):.3f}-{float(ref_t[-1]):.3f} s)"
+            f"{seconds(log.times[0])}-{seconds(log.times[-1])} s, the file's "
+            f"{seconds(ref_t[0])}-{seconds(ref_t[-1])} s)"
         )
     truth = np.full((len(log.times), 3), np.nan)
     truth[i] = ref_p[j]

@@ -22,6 +22,7 @@ from typing import IO, Any
 import numpy as np
 import numpy.typing as npt
 
+from sievemcl._format import number
 from sievemcl.errors import ArgumentError, ConfigError, LogError
 from sievemcl.files import atomic_write
 from sievemcl.io.log import TextLines, parse_floats
@@ -119,7 +120,7 @@ def read_tum(
         if rows and v[0] < rows[-1][0]:
             raise LogError(
                 f"{where}: field `timestamp`: {tok[0]} is before the previous pose's "
-                f"{rows[-1][0]!r} (line {linenos[-1]}); times must not decrease"
+                f"{number(rows[-1][0])} (line {linenos[-1]}); times must not decrease"
             )
         rows.append(v)
         linenos.append(lineno)

@@ -59,6 +59,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from sievemcl._format import seconds
 from sievemcl.errors import LogError
 from sievemcl.files import input_file
 from sievemcl.io.bag._compat import open_reader
@@ -418,7 +419,7 @@ def _stream_arrays(
 
 
 def _span(t_ns: npt.NDArray[np.int64]) -> str:
-    return f"{t_ns[0] * 1e-9:.3f}..{t_ns[-1] * 1e-9:.3f} s"
+    return f"{seconds(t_ns[0] * 1e-9)}..{seconds(t_ns[-1] * 1e-9)} s"
 
 
 def _lookup(
