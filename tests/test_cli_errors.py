@@ -194,3 +194,23 @@ def test_a_set_without_a_value_says_so(
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "max_particles" in err[0] and "no value" in err[0], err
     assert "NoneType" not in err[0]
+
+
+@pytest.mark.parametrize("std", ["1e9", "10", "1e300"])
+def test_a_pose_spread_beyond_the_map_names_the_option(
+    std: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """An initial covariance of diag(1e18, 1e18, 0.1), which the docs allowed, gave an
+    estimate 4e8 m away with a covariance of 3.6e-15 (issue 28, 14); the room here is 5 × 4 m
+    (a diagonal of 6.4 m)."""
+    write_log(tmp_path / "run.log")
+    room().to_yaml(tmp_path / "room.yaml")
+    out = tmp_path / "o.tum"
+    args = ["localize", str(tmp_path / "run.log"), "--map", str(tmp_path / "room.yaml")]
+    args += ["--pose", "1.0", "2.0", "0.0", "--pose-std", std, "0.1", "--out", str(out)]
+    assert main(args) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and f"--pose-std {float(std):g} 0.1" in err[0], err
+    assert not out.exists()
+    if std != "1e300":  # 1e300² is infinite: "must be finite"
+        assert "diagonal" in err[0] and "init_global" in err[0], err

@@ -184,3 +184,19 @@ def test_a_key_with_no_value_says_so() -> None:
     with pytest.raises(ConfigError, match="max_particles.*no value given") as e:
         sievemcl.Config(max_particles=None)
     assert e.value.key == "max_particles" and "NoneType" not in str(e.value)
+
+
+def test_an_initial_spread_beyond_the_map_is_refused() -> None:
+    """diag(1e18, 1e18, 0.1) on a 4 m map gave an estimate 4e8 m away (issue 28, 14)."""
+    loc = localizer()
+    for cov in (
+        np.diag([1e18, 1e18, 0.1]),
+        np.diag([40.0, 0.0, 0.1]),
+        [[20, 19.9, 0], [19.9, 20, 0], [0, 0, 0.1]],
+    ):
+        with pytest.raises(ArgumentError, match="diagonal") as e:
+            loc.init_pose((2.0, 2.0, 0.0), np.asarray(cov, dtype=float))
+        assert e.value.field == "cov"
+    loc.init_pose((2.0, 2.0, 0.0), np.diag([25.0, 25.0, 10.0]))  # 5 m: within the 5.66 m
+    est = loc.update((0.0, 0.0, 0.0), scan())
+    assert np.isfinite(est.pose).all() and abs(est.pose[0]) < 10 and abs(est.pose[1]) < 10

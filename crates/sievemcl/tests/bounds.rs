@@ -85,7 +85,22 @@ fn an_initial_spread_beyond_any_map_is_refused() {
     let huge = [[1e300, 0.0, 0.0], [0.0, 1e300, 0.0], [0.0, 0.0, 0.1]];
     let e = mcl.init_pose(Pose2::new(1.0, 1.0, 0.0), huge).unwrap_err();
     assert!(matches!(e, Error::InvalidArgument { ref name, .. } if name == "cov"), "{e}");
-    let wide = [[1e6, 0.0, 0.0], [0.0, 1e6, 0.0], [0.0, 0.0, 1e6]];
+    // A spread the docs allowed, 1e18 m² (10⁹ m), on a 2 m room: an estimate 4e8 m away with a
+    // covariance of 3.6e-15 (issue 28). A standard deviation beyond the map's diagonal
+    // (2.83 m here) puts nearly every particle off the map: refused, naming the bound; so is
+    // one along a diagonal (the largest eigenvalue counts, not the diagonal entries).
+    let diagonal = 2.0f64 * 2f64.sqrt();
+    for cov in [
+        [[1e18, 0.0, 0.0], [0.0, 1e18, 0.0], [0.0, 0.0, 0.1]],
+        [[1.01 * diagonal * diagonal, 0.0, 0.0], [0.0, 0.01, 0.0], [0.0, 0.0, 0.1]],
+        [[5.0, 4.99, 0.0], [4.99, 5.0, 0.0], [0.0, 0.0, 0.1]],
+    ] {
+        let e = mcl.init_pose(Pose2::new(1.0, 1.0, 0.0), cov).unwrap_err();
+        assert!(matches!(e, Error::InvalidArgument { ref name, .. } if name == "cov"), "{e}");
+        assert!(e.to_string().contains("map") && e.to_string().contains("init_global"), "{e}");
+    }
+    let s = 0.99 * diagonal;
+    let wide = [[s * s, 0.0, 0.0], [0.0, s * s, 0.0], [0.0, 0.0, 1e6]];
     mcl.init_pose(Pose2::new(1.0, 1.0, 0.0), wide).unwrap();
     let scan = LaserScan::new(vec![0.5; 10], -1.0, 0.2, 0.0, 5.0, Pose2::IDENTITY).unwrap();
     let est = mcl.update(Pose2::IDENTITY, &scan).unwrap();

@@ -28,7 +28,7 @@ import numpy as np
 import yaml
 
 from sievemcl._format import seconds
-from sievemcl.errors import ConfigError
+from sievemcl.errors import ArgumentError, ConfigError
 from sievemcl.files import all_or_none, check_outputs, derived_path
 from sievemcl.io.detect import FORMATS
 
@@ -206,14 +206,25 @@ def run(args: argparse.Namespace) -> int:
                     )
                 bar.update()
 
-            res = run_log(
-                log,
-                cfg,
-                init=init,
-                grid=grid,
-                on_scan=on_scan,
-                on_start=on_start,
-            )
+            try:
+                res = run_log(
+                    log,
+                    cfg,
+                    init=init,
+                    grid=grid,
+                    on_scan=on_scan,
+                    on_start=on_start,
+                )
+            except ArgumentError as exc:
+                # The initial pose is checked against the map as the run starts: say which
+                # option it came from.
+                flag = {"pose": "--pose", "cov": "--pose-std"}.get(exc.field or "")
+                if flag is None or args.pose is None:
+                    raise
+                given = " ".join(
+                    f"{v:g}" for v in (args.pose if flag == "--pose" else args.pose_std)
+                )
+                raise ConfigError(f"{flag} {given}: {exc}") from None
     except BaseException:
         if recorder is not None:
             recorder.abort()

@@ -427,7 +427,9 @@ impl Mcl {
     /// Starts tracking: `max_particles` particles drawn from a Gaussian around `map_from_base`
     /// with covariance `cov` of (x [m], y [m], yaw [rad]) (symmetric positive semi-definite),
     /// as amcl's initial pose. The next update is forced (no motion needed) and re-anchors the
-    /// odometry; the recovery averages restart.
+    /// odometry; the recovery averages restart. The pose must lie on the map and the position's
+    /// largest standard deviation be at most the map's diagonal ([`Error::InvalidArgument`]
+    /// `pose` / `cov` otherwise).
     pub fn init_pose(&mut self, map_from_base: Pose2, cov: [[f64; 3]; 3]) -> Result<()> {
         if !map_from_base.is_finite() {
             return Err(Error::arg("pose", format!("must be finite, got {map_from_base:?}")));
@@ -446,16 +448,23 @@ impl Mcl {
             ));
         }
         let l = covariance_factor(&cov)?;
-        // A spread beyond any map only puts particles where no map is, and at 10¹⁵⁰ m the
-        // estimate's covariance overflowed.
-        let max_var = OccupancyGrid::MAX_COORDINATE * OccupancyGrid::MAX_COORDINATE;
-        if let Some(v) = [cov[0][0], cov[1][1]].into_iter().find(|&v| v > max_var) {
+        // A spread beyond the map only puts particles where no map is: at 10⁹ m on a room the
+        // estimate went 4·10⁸ m away, sure of itself (issue 28), and at 10¹⁵⁰ m its covariance
+        // overflowed. The bound is the map's diagonal, on the position's largest standard
+        // deviation (the 2 × 2 block's largest eigenvalue: a spread along a diagonal counts).
+        let (a, b, c) = (cov[0][0], 0.5 * (cov[0][1] + cov[1][0]), cov[1][1]);
+        let largest_var = 0.5 * (a + c) + (0.25 * (a - c) * (a - c) + b * b).sqrt();
+        let res = self.grid.resolution();
+        let (w, h) = (self.grid.width() as f64 * res, self.grid.height() as f64 * res);
+        let diagonal = w.hypot(h).min(OccupancyGrid::MAX_COORDINATE);
+        if !(largest_var <= diagonal * diagonal) {
             return Err(Error::arg(
                 "cov",
                 format!(
-                    "a position variance of {v:e} m² spreads the particles beyond any map (at \
-                     most {max_var:e} m², a standard deviation of {:e} m)",
-                    OccupancyGrid::MAX_COORDINATE
+                    "a position standard deviation of {:.4e} m spreads the particles beyond the \
+                     map (its diagonal is {diagonal:.4} m, the most allowed); for an unknown \
+                     pose use init_global()",
+                    largest_var.sqrt()
                 ),
             ));
         }
