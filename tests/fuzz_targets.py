@@ -6,13 +6,22 @@ property**: the call returns a valid result or raises a :class:`sievemcl.Sievemc
 message, for a file reader, names the file); never another exception, a crash or a hang; and a
 result that the localizer can use gives a finite estimate when it is used.
 
-- File targets (``carmen``, ``wean_log``, ``wean_map``, ``map_yaml``, ``map_pgm``, ``map_png``,
-  ``bag``, ``tum``, ``params``): the bytes are a whole file, written to a temporary path and read
-  by the reader. Their seeds are the real files of the shared data (``../shared/data``), trimmed
-  where a whole file would make one example slow (the first lines of a log, a corner of the Wean
-  map, the first messages of the bag; see each seed function), and converted where the shared
-  data has no file of that format (a PNG of a shared PGM, a TUM trajectory of the CARMEN log's
-  poses; the parameter files are the test suite's own, ``tests/data/config``).
+- File targets (``carmen``, ``wean_log``, ``wean_map``, ``read_log``, ``map_yaml``, ``map_pgm``,
+  ``map_png``, ``bag``, ``bag2``, ``tum``, ``params``, ``world``): the bytes are a whole file,
+  written to a temporary path and read by the reader (``bag2``: a ROS 2 bag folder's
+  ``metadata.yaml`` and storage file in one input, :data:`BAG2_SPLIT` between them). Their
+  seeds are the real files of the shared data (``../shared/data``), trimmed where a whole file
+  would make one example slow (the first lines of a log, a corner of the Wean map, the first
+  messages of a bag, of a reference trajectory; see each seed function), and converted where
+  the shared data has no file of that format (a PNG of a shared PGM, a ROS 2 bag of a ROS 1
+  bag's messages, a TUM trajectory of the CARMEN log's poses; the parameter files are the test
+  suite's own, ``tests/data/config``).
+- Issue 28's cases (``Target.cases``): inputs made here from what issue 28 found broken (a
+  byte-order mark, a gzip stream corrupt after its first records, a key given twice, another
+  nav2 node's parameters, a key without a value, a map image at ``/dev/zero`` or a directory,
+  scan angles that disagree with ``angle_max``, a NaN scan geometry, a hole in the odometry,
+  times that go back or reach 1e300 s), each with whether its reader must refuse it; they join
+  the seeds in the corpus (:func:`seeds_of`) of the suite's tests and of ``make fuzz``.
 - Structured targets (``config``, ``laser_scan``, ``localizer``): the bytes are decoded by
   :class:`Draw` into arguments (numbers biased to extremes: NaN, ±inf, ±1e308, subnormals, 0).
 
@@ -217,6 +226,17 @@ EXTREME_TOKENS: tuple[bytes, ...] = (
     b"!!binary",
     b"&a",
     b"*a",
+    # issue 28's cases: a byte-order mark, paths that are no regular files, nav2's layout
+    b"\xef\xbb\xbf",
+    b"/dev/zero",
+    b"/dev/stdout",
+    b".",
+    b"/**",
+    b"ros__parameters",
+    b"bt_navigator",
+    b"amcl",
+    b"resolution",
+    b"max_particles",
 )
 
 
@@ -329,11 +349,24 @@ def guarded(fn: Callable[[], Any], seconds: float = CALL_DEADLINE_S) -> tuple[An
     return result, None
 
 
+#: The particles of :func:`localize_on`'s global start, at most.
+GLOBAL_PARTICLES = 2000
+
+
 def localize_on(grid: sievemcl.OccupancyGrid, steps: list[tuple[Any, Any]], **cfg: Any) -> None:
     """A fresh localizer on ``grid``, globally initialised, updated with ``(odom, scan)`` steps:
     every update returns a finite estimate or raises a SievemclError (after which the filter
-    still answers with a finite estimate)."""
-    loc, err = guarded(lambda: sievemcl.Localizer(grid, small_config(**cfg)))
+    still answers with a finite estimate).
+
+    The global start takes at most :data:`GLOBAL_PARTICLES` particles: by default it takes 200
+    per m² of free space, up to 500 000 (20 000 on the shared maps), and on a map of 5 m cells
+    (a mutation of issue 28's duplicate ``resolution``) the first estimate of 500 000 scattered
+    particles took 36 s: the estimator's cost (reported apart), not the reader's."""
+    loc, err = guarded(
+        lambda: sievemcl.Localizer(
+            grid, small_config(**{"global_max_particles": GLOBAL_PARTICLES, **cfg})
+        )
+    )
     if err is not None:
         return
     _, err = guarded(loc.init_global)
@@ -389,6 +422,9 @@ class Target:
     text: bool = True
     suffix: str = ""
     gzip_seeds: bool = False
+    #: Issue 28's cases for this reader, ``[(input, refused)]``: whether the reader must refuse
+    #: it (a SievemclError) or read it. Part of the corpus (:func:`seeds_of`) beside the seeds.
+    cases: Callable[[], list[tuple[bytes, bool]]] | None = None
 
     def run(self, data: bytes) -> None:
         """Checks the property for ``data`` (a whole file for file targets)."""
@@ -429,12 +465,21 @@ def _run_wean_map(path: Path) -> None:
 
 
 def _run_read_log(path: Path) -> None:
-    if path.read_bytes()[:2] == b"\x1f\x8b":  # read_log tells gzip by the name
-        path = path.rename(path.with_name(path.name + ".gz"))
     log, err = guarded(lambda: sievemcl.io.read_log(path))
     _file_error_names_file(err, path)
     if log is not None:
         check_log(log, path)
+    # Streamed: the first 3 scans, read no further (issue 28). When both reads give the same
+    # laser's scans, the first ones are the whole read's first ones.
+    part, err = guarded(lambda: sievemcl.io.read_log(path, first=3))
+    _file_error_names_file(err, path)
+    if part is not None:
+        assert 1 <= len(part) <= 3
+        same = log is not None and part.meta.get("laser_message") == log.meta.get("laser_message")
+        if same:
+            n = len(part)
+            np.testing.assert_array_equal(part.times, log.times[:n])
+            np.testing.assert_array_equal(part.ranges, log.ranges[:n])
 
 
 def _map_pair(path: Path, image: bytes, ext: str) -> tuple[Path, Path]:
@@ -483,7 +528,7 @@ def _run_bag(path: Path) -> None:
     log, err = guarded(lambda: sievemcl.io.read_bag(path))
     _file_error_names_file(err, path)
     if log is not None:
-        check_log(log, path)
+        check_bag_log(log, path)
 
 
 def _run_tum(path: Path) -> None:
@@ -756,38 +801,74 @@ def seeds_map_png(shared: Path) -> list[bytes]:
 
 
 def seeds_bag(shared: Path) -> list[bytes]:
-    """The first 8 scan messages of the ccny demo.bag, rewritten by rosbags' ROS 1 writer with
-    the bag's own connection (message definition and MD5); the whole bag takes 1 s to read."""
+    """The first 8 scan messages of the ccny demo.bag, and the first 60 messages of the
+    mit-csail bag (scans, odometry and tf), each rewritten by rosbags' ROS 1 writer with the
+    bag's own connections (message definition and MD5); a whole bag takes 1 s to read."""
+    return [
+        _trim_ros1(shared / "ccny_scan_tools_demo/demo.bag", 8),
+        _trim_ros1(shared / "slam2d/mit-csail/mit-csail.sort.bag", 60),
+    ]
+
+
+def _trim_ros1(src: Path, n: int) -> bytes:
     import rosbags.rosbag1 as rosbag1
 
     from sievemcl.io.bag._compat import _ros1_reader_class
 
-    src = shared / "ccny_scan_tools_demo/demo.bag"
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "small.bag"
         with _ros1_reader_class(rosbag1)(src) as reader, rosbag1.Writer(out) as writer:
-            conns = {
-                c.id: writer.add_connection(
-                    c.topic, c.msgtype, msgdef=c.msgdef.data, md5sum=c.digest
-                )
-                for c in reader.connections
-            }
+            conns: dict[int, Any] = {}
             for k, (c, t, raw) in enumerate(reader.messages()):
-                if k >= 8:
+                if k >= n:
                     break
+                if c.id not in conns:
+                    conns[c.id] = writer.add_connection(
+                        c.topic, c.msgtype, msgdef=c.msgdef.data, md5sum=c.digest
+                    )
                 writer.write(conns[c.id], t, raw)
-        return [out.read_bytes()]
+        return out.read_bytes()
+
+
+def seeds_bag2(shared: Path) -> list[bytes]:
+    """The first 60 messages of the mit-csail bag (scans, odometry and tf) converted to ROS 2
+    (CDR, rosbags' Humble types; the shared data has no ROS 2 bag), in sqlite3 and in mcap
+    storage, each as one input (:func:`bag2_input`)."""
+    from rosbags.highlevel import AnyReader
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    src = shared / "slam2d/mit-csail/mit-csail.sort.bag"
+    ts = get_typestore(Stores.ROS2_HUMBLE)
+    out = []
+    for plugin in (StoragePlugin.SQLITE3, StoragePlugin.MCAP):
+        with tempfile.TemporaryDirectory() as tmp:
+            bag = Path(tmp) / "bag"
+            with AnyReader([src]) as reader, Writer(bag, version=8, storage_plugin=plugin) as w:
+                conns: dict[str, Any] = {}
+                for k, (c, t, raw) in enumerate(reader.messages()):
+                    if k >= 60:
+                        break
+                    msgtype = c.msgtype.replace("tf/msg/tfMessage", "tf2_msgs/msg/TFMessage")
+                    if c.topic not in conns:
+                        conns[c.topic] = w.add_connection(c.topic, msgtype, typestore=ts)
+                    msg = reader.deserialize(raw, c.msgtype)
+                    w.write(conns[c.topic], t, bytes(ts.serialize_cdr(msg, msgtype)))
+            out.append(bag2_input(bag))
+    return out
 
 
 def seeds_tum(shared: Path) -> list[bytes]:
-    """A TUM trajectory of the csm log's first 30 laser poses (written here by write_tum; the
-    shared data has no TUM file)."""
+    """A TUM trajectory of the csm log's first 30 laser poses (written here by write_tum), and
+    the first 30 poses of the intel reference trajectory (``slam2d/intel/reference.tum``, a
+    real file of the shared data)."""
     log = sievemcl.io.read_carmen(shared / "csm_laserazos/laserazosSM3.log", truth="laser_pose")
     with tempfile.TemporaryDirectory() as tmp:
         p = Path(tmp) / "t.tum"
         times = np.arange(30) * 0.1
         sievemcl.io.write_tum(p, times, log.true_poses[:30])
-        return [p.read_bytes()]
+        written = p.read_bytes()
+    return [written, _lines((shared / "slam2d/intel/reference.tum").read_bytes(), 30)]
 
 
 def seeds_params(shared: Path) -> list[bytes]:
@@ -813,20 +894,273 @@ def seeds_structured(shared: Path) -> list[bytes]:
     return [bytes(64), bytes(range(256)), b"\xff" * 128]
 
 
+# --- issue 28's cases ---------------------------------------------------------------------------
+
+_BOM = b"\xef\xbb\xbf"
+
+
+def _flaser_lines(n: int) -> bytes:
+    out = []
+    for i in range(n):
+        t = 0.1 * i
+        ranges = " ".join(f"{1.0 + 0.01 * k:.2f}" for k in range(31))
+        pose = f"{1.0 + t:.3f} 1.5 0.0"
+        out.append(f"FLASER 31 {ranges} {pose} {pose} {100 + t:.2f} host {t:.2f}")
+    return ("\n".join(out) + "\n").encode()
+
+
+def _wean_lines(n: int) -> bytes:
+    ranges = " ".join(["150"] * 180)
+    return "".join(
+        f"L {10 * i} 0 0 {10 * i + 25} 0 0 {ranges} {0.1 * i:.2f}\n" for i in range(n)
+    ).encode()
+
+
+def _corrupt_tail(data: bytes) -> bytes:
+    """``data`` gzip-compressed, then bytes that are no deflate stream: the whole stream is
+    refused, its first records can be read (``first=``)."""
+    import zlib
+
+    comp = zlib.compressobj(9, zlib.DEFLATED, 31)
+    head = comp.compress(data) + comp.flush(zlib.Z_SYNC_FLUSH)
+    return head + bytes((k * 97 + 13) % 256 for k in range(512))
+
+
+def cases_carmen() -> list[tuple[bytes, bool]]:
+    log = _flaser_lines(6)
+    return [
+        (_BOM + log, False),  # the first record was dropped without a note
+        (gzip.compress(_BOM + log, mtime=0), False),
+        (log.replace(b"\n", b"\r\n"), False),
+        (_corrupt_tail(log), True),
+    ]
+
+
+def cases_wean_log() -> list[tuple[bytes, bool]]:
+    log = _wean_lines(4)
+    return [(_BOM + log, False), (_corrupt_tail(log), True)]
+
+
+def cases_wean_map() -> list[tuple[bytes, bool]]:
+    """A 4 × 4 BeeSoft map: after a byte-order mark (read), and gzip-compressed with a corrupt
+    tail (refused)."""
+    rows = "\n".join(" ".join(["0.9"] * 4) for _ in range(4))
+    text = f"robot_specifications->resolution 10\nglobal_map[0]: 4 4\n{rows}\n".encode()
+    return [(_BOM + text, False), (_corrupt_tail(text), True)]
+
+
+def cases_read_log() -> list[tuple[bytes, bool]]:
+    return [*cases_carmen(), *cases_wean_log()]
+
+
+_MAP_KEYS = (
+    b"image: tb3_sandbox.pgm\nresolution: 0.05\norigin: [-10.0, -10.0, 0.0]\nnegate: 0\n"
+    b"occupied_thresh: 0.65\nfree_thresh: 0.196\n"
+)
+
+
+def cases_map_yaml() -> list[tuple[bytes, bool]]:
+    return [
+        (_MAP_KEYS + b"resolution: 5\n", True),  # a key twice: YAML kept the last
+        (_MAP_KEYS.replace(b"tb3_sandbox.pgm", b"/dev/zero"), True),  # read until memory ran out
+        (_MAP_KEYS.replace(b"tb3_sandbox.pgm", b"."), True),  # a directory: "not found"
+        (_BOM + _MAP_KEYS, False),
+    ]
+
+
+def cases_params() -> list[tuple[bytes, bool]]:
+    other = b"bt_navigator:\n  ros__parameters:\n    max_particles: 4000\n"
+    amcl = b"amcl:\n  ros__parameters:\n    min_particles: 300\n    max_particles: 900\n"
+    return [
+        (other, True),  # another node's parameters were applied
+        (amcl + b"    max_particles: 90\n", True),  # a key twice
+        (b"max_particles:\n", True),  # no value ("NoneType")
+        (b"/**:\n  ros__parameters:\n    use_sim_time: true\n" + other + amcl, False),
+        (_BOM + amcl, False),
+    ]
+
+
+def cases_tum() -> list[tuple[bytes, bool]]:
+    ok = b"0.0 0 0 0 0 0 0 1\n1.0 1 0 0 0 0 0 1\n"
+    return [
+        (ok + b"0.5 1 0 0 0 0 0 1\n", True),  # printed np.float64(...)
+        (b"1e300 0 0 0 0 0 0 1\n2e300 1 0 0 0 0 0 1\n", False),  # 300 digits
+        (_BOM + ok, False),
+    ]
+
+
+def cases_world() -> list[tuple[bytes, bool]]:
+    return [(b"name: dup\nname: again\nobjects: []\n", True)]
+
+
+def cases_bag() -> list[tuple[bytes, bool]]:
+    """ROS 1 bags written here: scan angles that disagree with angle_max, a NaN geometry, and
+    a 4 s hole in the odometry (read, with a note, the scans inside dropped)."""
+    return _bag_cases(1)
+
+
+def cases_bag2() -> list[tuple[bytes, bool]]:
+    """The same as ROS 2 bags (:func:`bag2_input`), and a metadata file that is no YAML, a
+    storage file cut in half and one missing."""
+    cases = _bag_cases(2)
+    meta, _, storage = _case_bag(2, -math.pi / 2, math.pi / 30, math.pi / 2).partition(BAG2_SPLIT)
+    return [
+        *cases,
+        (b"rosbag2_bagfile_information: [\n" + BAG2_SPLIT + storage, True),
+        (meta + BAG2_SPLIT + storage[: len(storage) // 2], True),
+        (meta, True),
+    ]
+
+
+def _bag_cases(ros: int) -> list[tuple[bytes, bool]]:
+    half, inc = math.pi / 2, math.pi / 30
+    return [
+        (_case_bag(ros, half, inc, -half), True),  # angle_min +π/2, angle_max −π/2, inc > 0
+        (_case_bag(ros, math.nan, inc, half), True),  # "is nan, the first scan's is nan"
+        (_case_bag(ros, -half, inc, half, hole=(2.0, 6.0)), False),
+    ]
+
+
+def _case_bag(
+    ros: int,
+    angle_min: float,
+    inc: float,
+    angle_max: float,
+    hole: tuple[float, float] | None = None,
+) -> bytes:
+    """A bag of 8 s, /scan (31 beams) and /odom at 10 Hz, no odometry inside ``hole``: a ROS 1
+    file, or a ROS 2 folder in mcap storage as one input (:func:`bag2_input`)."""
+    from rosbags.typesys import Stores, get_typestore
+
+    ts = get_typestore(Stores.ROS1_NOETIC if ros == 1 else Stores.ROS2_HUMBLE)
+    T = ts.types
+    t0 = 1_700_000_000
+
+    def header(t: float, frame: str) -> Any:
+        ns = t0 * 10**9 + int(round(t * 1e9))
+        stamp = T["builtin_interfaces/msg/Time"](sec=ns // 10**9, nanosec=ns % 10**9)
+        kw = {"seq": 0} if ros == 1 else {}
+        return T["std_msgs/msg/Header"](stamp=stamp, frame_id=frame, **kw)
+
+    def odom(t: float) -> Any:
+        vec, cov = T["geometry_msgs/msg/Vector3"], np.zeros(36)
+        pose = T["geometry_msgs/msg/Pose"](
+            position=T["geometry_msgs/msg/Point"](x=1.0 + 0.1 * t, y=1.5, z=0.0),
+            orientation=T["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=0.0, w=1.0),
+        )
+        twist = T["geometry_msgs/msg/Twist"](linear=vec(x=0, y=0, z=0), angular=vec(x=0, y=0, z=0))
+        return T["nav_msgs/msg/Odometry"](
+            header=header(t, "odom"),
+            child_frame_id="base_link",
+            pose=T["geometry_msgs/msg/PoseWithCovariance"](pose=pose, covariance=cov),
+            twist=T["geometry_msgs/msg/TwistWithCovariance"](twist=twist, covariance=cov),
+        )
+
+    def scan(t: float) -> Any:
+        return T["sensor_msgs/msg/LaserScan"](
+            header=header(t, "base_link"),
+            angle_min=angle_min,
+            angle_max=angle_max,
+            angle_increment=inc,
+            time_increment=0.0,
+            scan_time=0.1,
+            range_min=0.05,
+            range_max=5.0,
+            ranges=np.linspace(1.0, 2.0, 31, dtype=np.float32),
+            intensities=np.zeros(0, dtype=np.float32),
+        )
+
+    def serialize(msg: Any, msgtype: str) -> bytes:
+        raw = ts.serialize_ros1(msg, msgtype) if ros == 1 else ts.serialize_cdr(msg, msgtype)
+        return bytes(raw)
+
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / ("case.bag" if ros == 1 else "case")
+        if ros == 1:
+            from rosbags.rosbag1 import Writer as Writer1
+
+            writer: Any = Writer1(out)
+        else:
+            from rosbags.rosbag2 import StoragePlugin
+            from rosbags.rosbag2 import Writer as Writer2
+
+            writer = Writer2(out, version=8, storage_plugin=StoragePlugin.MCAP)
+        scan_t, odom_t = "sensor_msgs/msg/LaserScan", "nav_msgs/msg/Odometry"
+        with writer as w:
+            c_scan = w.add_connection("/scan", scan_t, typestore=ts)
+            c_odom = w.add_connection("/odom", odom_t, typestore=ts)
+            for k in range(80):
+                t = 0.1 * k
+                ns = t0 * 10**9 + int(round(t * 1e9))
+                if hole is None or not hole[0] < t < hole[1]:
+                    w.write(c_odom, ns, serialize(odom(t), odom_t))
+                w.write(c_scan, ns + 1, serialize(scan(t), scan_t))
+        return out.read_bytes() if ros == 1 else bag2_input(out)
+
+
+# --- ROS 2 bags as one input ----------------------------------------------------------------------
+
+#: Between a ROS 2 bag's ``metadata.yaml`` and its storage file in one input of the ``bag2``
+#: target (a YAML comment line, so that the metadata stays YAML up to it).
+BAG2_SPLIT = b"\n# -- sievemcl fuzz: the storage file follows --\n"
+_SQLITE_MAGIC = b"SQLite format 3\x00"
+
+
+def bag2_input(folder: Path) -> bytes:
+    """A ROS 2 bag folder (metadata.yaml and one storage file) as one input: the metadata, with
+    its storage file renamed ``input.db3`` or ``input.mcap`` (what :func:`_run_bag2` writes),
+    :data:`BAG2_SPLIT`, the storage file."""
+    (storage,) = [p for p in folder.iterdir() if p.name != "metadata.yaml"]
+    meta = (folder / "metadata.yaml").read_bytes()
+    meta = meta.replace(storage.name.encode(), b"input" + storage.suffix.encode())
+    return meta + BAG2_SPLIT + storage.read_bytes()
+
+
+def _run_bag2(path: Path) -> None:
+    meta, split, storage = path.read_bytes().partition(BAG2_SPLIT)
+    bag = path.with_suffix("")
+    bag.mkdir()
+    (bag / "metadata.yaml").write_bytes(meta)
+    if split:
+        suffix = ".db3" if storage.startswith(_SQLITE_MAGIC) else ".mcap"
+        (bag / f"input{suffix}").write_bytes(storage)
+    log, err = guarded(lambda: sievemcl.io.read_bag(bag))
+    _file_error_names_file(err, bag)
+    if log is not None:
+        check_bag_log(log, bag)
+
+
+def check_bag_log(log: Any, path: Path) -> None:
+    """A log read from a bag (:func:`check_log`), with no scan inside a hole of the odometry:
+    there is no motion there to interpolate (issue 28)."""
+    check_log(log, path)
+    for a, b in log.meta.get("odom_gaps", []):
+        assert not ((log.times > a) & (log.times < b)).any(), (a, b)
+
+
 TARGETS: dict[str, Target] = {
     t.name: t
     for t in (
-        Target("carmen", _run_carmen, None, seeds_carmen, suffix=".log"),
-        Target("wean_log", _run_wean_log, None, seeds_wean_log, suffix=".log"),
-        Target("wean_map", _run_wean_map, None, seeds_wean_map, suffix=".dat"),
-        Target("read_log", _run_read_log, None, seeds_read_log, suffix=".log"),
-        Target("map_yaml", _run_map_yaml, None, seeds_map_yaml, suffix=".yaml"),
+        Target("carmen", _run_carmen, None, seeds_carmen, suffix=".log", cases=cases_carmen),
+        Target(
+            "wean_log", _run_wean_log, None, seeds_wean_log, suffix=".log", cases=cases_wean_log
+        ),
+        Target(
+            "wean_map", _run_wean_map, None, seeds_wean_map, suffix=".dat", cases=cases_wean_map
+        ),
+        Target(
+            "read_log", _run_read_log, None, seeds_read_log, suffix=".log", cases=cases_read_log
+        ),
+        Target(
+            "map_yaml", _run_map_yaml, None, seeds_map_yaml, suffix=".yaml", cases=cases_map_yaml
+        ),
         Target("map_pgm", _run_map_pgm, None, seeds_map_pgm, text=False, suffix=".pgm"),
         Target("map_png", _run_map_png, None, seeds_map_png, text=False, suffix=".png"),
-        Target("bag", _run_bag, None, seeds_bag, text=False, suffix=".bag"),
-        Target("tum", _run_tum, None, seeds_tum, suffix=".tum"),
-        Target("params", _run_params, None, seeds_params, suffix=".yaml"),
-        Target("world", _run_world, None, seeds_world, suffix=".yaml"),
+        Target("bag", _run_bag, None, seeds_bag, text=False, suffix=".bag", cases=cases_bag),
+        Target("bag2", _run_bag2, None, seeds_bag2, suffix=".bag2", cases=cases_bag2),
+        Target("tum", _run_tum, None, seeds_tum, suffix=".tum", cases=cases_tum),
+        Target("params", _run_params, None, seeds_params, suffix=".yaml", cases=cases_params),
+        Target("world", _run_world, None, seeds_world, suffix=".yaml", cases=cases_world),
         Target("config", None, _run_config, seeds_structured, text=False),
         Target("laser_scan", None, _run_laser_scan, seeds_structured, text=False),
         Target("localizer", None, _run_localizer, seeds_structured, text=False),
@@ -834,12 +1168,25 @@ TARGETS: dict[str, Target] = {
 }
 
 
-def seeds_of(target: Target, shared: Path | None = None) -> list[bytes]:
-    """The target's seeds (cached per process)."""
+def valid_seeds_of(target: Target, shared: Path | None = None) -> list[bytes]:
+    """The target's seeds made from the shared data, which its reader accepts (cached)."""
     key = f"seeds:{target.name}"
     if key not in _SEED_CACHE:
         _SEED_CACHE[key] = target.seeds(shared or _shared_root())
     return list(_SEED_CACHE[key])
+
+
+def cases_of(target: Target) -> list[tuple[bytes, bool]]:
+    """Issue 28's cases for the target, ``[(input, refused)]`` (cached)."""
+    key = f"cases:{target.name}"
+    if key not in _SEED_CACHE:
+        _SEED_CACHE[key] = target.cases() if target.cases is not None else []
+    return list(_SEED_CACHE[key])
+
+
+def seeds_of(target: Target, shared: Path | None = None) -> list[bytes]:
+    """The target's corpus: its valid seeds, then issue 28's cases (cached per process)."""
+    return valid_seeds_of(target, shared) + [data for data, _ in cases_of(target)]
 
 
 def mutated_input(target: Target, data: bytes) -> bytes:
@@ -851,6 +1198,17 @@ def mutated_input(target: Target, data: bytes) -> bytes:
     seeds = seeds_of(target)
     seed = seeds[d.int(0, len(seeds) - 1)]
     gz = seed[:2] == b"\x1f\x8b"
-    if gz and d.int(0, 4):  # mostly mutate the text inside, then compress again
-        return gzip.compress(mutate(gzip.decompress(seed), d, text=target.text), mtime=0)
+    inside = _gunzip(seed) if gz else None
+    if inside is not None and d.int(0, 4):  # mostly mutate the text inside, then compress again
+        return gzip.compress(mutate(inside, d, text=target.text), mtime=0)
     return mutate(seed, d, text=target.text and not gz)
+
+
+def _gunzip(data: bytes) -> bytes | None:
+    """``data`` decompressed, or None for a stream that is corrupt (issue 28's cases)."""
+    import zlib
+
+    try:
+        return gzip.decompress(data)
+    except (OSError, EOFError, zlib.error):  # gzip.BadGzipFile is an OSError
+        return None
