@@ -580,3 +580,29 @@ def test_a_hole_in_the_odometry_is_said_and_not_interpolated(tmp_path: Path) -> 
         b.scan(0.1 * k)
         b.odom(0.1 * k + (0.04 if k % 7 == 0 else 0.0), (0.0, 0.0, 0.0))
     assert not [n for n in read_bag(b.write(tmp_path / "c")).notes if "hole" in n]
+
+
+def test_the_filter_survives_a_hole_in_the_odometry(tmp_path: Path) -> None:
+    """A gap the filter must survive (issue 28, 10): 70 s of the simulator's figure-8 with no
+    odometry from 10 s to 50 s (the robot drove about 8 m meanwhile). The scans inside are
+    dropped, the filter takes the motion across the hole as one step, and localizes again: it
+    is within 0.3 m of the truth over the last 10 s (0.13 m here; 1.4-2 m just after the hole,
+    below 0.35 m 2 s later, with seeds 1, 2 and 3)."""
+    sim = sievemcl.sim.simulate("paper-static", path="figure8", duration=70.0, seed=1)
+    b = Bag()
+    for t, r in zip(sim.times, sim.ranges, strict=True):
+        b.scan(float(t), [float(v) for v in r], angle_min=sim.angle_min,
+               angle_increment=sim.angle_increment, range_max=sim.range_max)  # fmt: skip
+    for t, odom, truth in zip(sim.odom_times, sim.odom_stream, sim.true_stream, strict=True):
+        if not 10.0 < t < 50.0:
+            b.odom(float(t), (float(odom[0]), float(odom[1]), float(odom[2])))
+        b.odom(float(t), (float(truth[0]), float(truth[1]), float(truth[2])), topic="/truth")
+    bag = b.write(tmp_path / "hole.bag", ros=1)
+    log = read_bag(bag, odom_topic="/odom", truth_topic="/truth").with_map(sim.map)
+    assert any("hole" in n and "40.0 s" in n for n in log.notes), log.notes
+    x, y, yaw = (float(v) for v in log.true_poses[0])
+    res = run_log(log, {"seed": 1}, init=((x, y, yaw), np.diag([0.1**2, 0.1**2, 0.05**2])))
+    t = log.times - log.times[0]
+    assert np.isfinite(res.estimates).all()
+    assert res.translation_errors[t < 10.0].max() < 0.3
+    assert res.translation_errors[t > 60.0].max() < 0.3, res.translation_errors[t > 50.0]
