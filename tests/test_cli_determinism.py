@@ -1,5 +1,6 @@
 """The whole command line is deterministic (issue 15): ``sievemcl localize`` run twice with the
-same seed, at 1 and at 2 threads, in fresh processes, writes byte-identical files.
+same seed, at 1, 2, 3 and 7 threads, in fresh processes, writes byte-identical files (issue 28
+found this held at those counts; it is kept so).
 
 Each run happens in its own empty working folder with a relative ``--out``, and every file the
 command leaves there is compared, so an output added to ``localize`` later (a CSV, a summary) is
@@ -38,9 +39,10 @@ def run_cli(args: list[str], cwd: Path) -> dict[str, bytes]:
 
 
 def runs(tmp_path: Path, args: list[str]) -> list[dict[str, bytes]]:
-    """Two runs at 1 thread and two at 2 threads, each in a fresh folder."""
+    """Runs at 1, 2, 3 and 7 threads and again at 1, each in a fresh folder (3 and 7: chunks
+    of particles that do not share out evenly, more threads than cores)."""
     out = []
-    for threads in (1, 1, 2, 2):
+    for threads in (1, 2, 3, 7, 1):
         cwd = tmp_path / f"run{len(out)}_t{threads}"
         cwd.mkdir()
         out.append(run_cli([*args, "--set", f"threads={threads}"], cwd))
@@ -79,7 +81,7 @@ def check_identical(results: list[dict[str, bytes]]) -> None:
             assert r[name] == results[0][name], f"{name} differs between run 0 and run {k}"
 
 
-def test_localize_is_byte_identical_at_1_and_2_threads(tmp_path: Path) -> None:
+def test_localize_is_byte_identical_at_any_thread_count(tmp_path: Path) -> None:
     log, grid = room_log(tmp_path)
     args = ["localize", str(log), "--map", str(grid), "--seed", "7", "--quiet"]
     args += ["--set", "max_particles=4000", "--set", "update_min_d=0.05"]
