@@ -44,8 +44,10 @@ bench:
 	cargo bench -p sievemcl
 
 # The fuzz targets of tests/test_fuzz.py for a long run, coverage-guided (atheris) where it
-# installs, else hypothesis; FUZZ_SECONDS per target (default 60). Reports cases per second and
-# every failure found (tools/fuzz.py).
+# installs, else the suite's mutations; FUZZ_SECONDS per target (default 60). Every file reader
+# (maps, parameter files, CARMEN and Wean Hall logs and maps, ROS 1 and ROS 2 bags, TUM files,
+# worlds) starts from the real files and issue 28's cases. Reports cases per second and every
+# failure found (tools/fuzz.py).
 FUZZ_SECONDS ?= 60
 fuzz:
 	$(PYTHON) tools/fuzz.py --seconds $(FUZZ_SECONDS)

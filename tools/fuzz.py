@@ -4,7 +4,8 @@ Each target runs in its own process for ``--seconds`` (default 60):
 
 - ``--engine atheris`` (the default where ``atheris`` imports: ``pip install atheris``, or the
   ``fuzz`` extra): coverage-guided, libFuzzer's mutator on the real files of the shared data
-  (the targets' seeds are the starting corpus, kept under ``fuzz-out/corpus/<target>``), with
+  and issue 28's cases (``fuzz_targets.seeds_of``: the starting corpus, kept under
+  ``fuzz-out/corpus/<target>``), with
   sievemcl's Python code, PyYAML, Pillow's Python layer and rosbags instrumented for coverage.
   The Rust core is not instrumented (no sanitizer build on the stable toolchain), so inside it
   the search is blind, but every input still runs through it.
