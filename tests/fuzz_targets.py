@@ -926,6 +926,21 @@ def _corrupt_tail(data: bytes) -> bytes:
     return head + bytes((k * 97 + 13) % 256 for k in range(512))
 
 
+def _robotlaser_lines(n: int, fov: float) -> bytes:
+    """``n`` ROBOTLASER1 lines of 31 readings 0.1 rad apart (a sweep of 3 rad) and the field of
+    view ``fov``."""
+    ranges = " ".join(f"{1.0 + 0.01 * k:.2f}" for k in range(31))
+    out = []
+    for i in range(n):
+        t = 0.1 * i
+        pose = f"{1.0 + t:.3f} 1.5 0.0"
+        out.append(
+            f"ROBOTLASER1 0 -1.5 {fov} 0.1 5.0 0.01 0 31 {ranges} 0 {pose} {pose} "
+            f"0.1 0.0 0.5 0.3 1000000 {100 + t:.2f} host {t:.2f}"
+        )
+    return ("\n".join(out) + "\n").encode()
+
+
 def cases_carmen() -> list[tuple[bytes, bool]]:
     log = _flaser_lines(6)
     return [
@@ -933,6 +948,8 @@ def cases_carmen() -> list[tuple[bytes, bool]]:
         (gzip.compress(_BOM + log, mtime=0), False),
         (log.replace(b"\n", b"\r\n"), False),
         (_corrupt_tail(log), True),
+        (_robotlaser_lines(4, 3.0), False),
+        (_robotlaser_lines(4, 1.5), True),  # 30 steps of 0.1 rad are no sweep of 1.5 rad
     ]
 
 

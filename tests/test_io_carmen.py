@@ -210,6 +210,25 @@ def test_robotlaser1_geometry_must_not_change(tmp_path: Path) -> None:
         read_carmen(write(tmp_path, text))
 
 
+def test_robotlaser1_angles_must_agree_with_the_field_of_view(tmp_path: Path) -> None:
+    """A neighbour of issue 28, 9 (a bag's angle_max): 3 readings 0.5 rad apart span 1 rad, not
+    the lines' field of view of 2 rad. Refused, naming the line and the field, unless the
+    caller gives the increment; one step less is a driver's end beam counted apart, and is
+    read. A later line with another field of view is refused as any change of geometry."""
+    zero = (0.0, 0.0, 0.0)
+    p = write(tmp_path, robotlaser(zero, zero, 1.0, res=0.5) + robotlaser(zero, zero, 2.0, res=0.5))
+    with pytest.raises(LogError, match=r"line 1: field `field_of_view` is 2 rad, but .* = 1 rad"):
+        read_carmen(p)
+    np.testing.assert_allclose(read_carmen(p, angle_increment=0.5).angles, [-1.0, -0.5, 0.0])
+    for res in (2.0 / 3.0, 1.0):  # 2 steps span 4/3 rad (one step short of 2 rad), 2 rad
+        assert len(read_carmen(write(tmp_path, robotlaser(zero, zero, 1.0, res=res)))) == 1
+    wider = robotlaser(zero, zero, 2.0).replace(
+        "ROBOTLASER1 0 -1.0 2.0 ", "ROBOTLASER1 0 -1.0 3.0 "
+    )
+    with pytest.raises(LogError, match=r"line 2: field `field_of_view`: 3.0, but line 1 has 2.0"):
+        read_carmen(write(tmp_path, robotlaser(zero, zero, 1.0) + wider))
+
+
 def test_robotlaser1_truncated(tmp_path: Path) -> None:
     line = robotlaser((0, 0, 0), (0, 0, 0), 1.0).split()
     with pytest.raises(LogError, match=r"line 1: truncated line: ROBOTLASER1"):

@@ -241,16 +241,41 @@ def _parse_new(tok: list[str], where: str, ref: int | None, ref_line: int) -> tu
     tail = parse_floats(tok[start + 6 : need], _NEW_TAIL, where)
     del tail
     extra, ipc = _trailer(tok, need, "turn_axis", ref, ref_line, where)
-    # start_angle, angular_resolution, maximum_range, num_readings: one geometry per log.
-    geometry = (float(head[1]), float(head[3]), float(head[4]), float(n))
+    # start_angle, angular_resolution, maximum_range, num_readings, field_of_view: one geometry
+    # per log.
+    geometry = (float(head[1]), float(head[3]), float(head[4]), float(n), float(head[2]))
     return _Line(0, ranges, pose[:3], pose[3:], ipc, geometry), extra
 
 
 _GEOMETRY_FIELDS = {
-    "ROBOTLASER1": ("start_angle", "angular_resolution", "maximum_range", "num_readings"),
+    "ROBOTLASER1": (
+        "start_angle",
+        "angular_resolution",
+        "maximum_range",
+        "num_readings",
+        "field_of_view",
+    ),
     "FLASER": ("num_readings",),
     "RLASER": ("num_readings",),
 }
+
+
+def _check_sweep(geometry: tuple[float, ...], where: str) -> None:
+    """A ROBOTLASER1 line's angles, as a consumer of a scan must check them: ``num_readings −
+    1`` steps of ``angular_resolution`` span ``field_of_view`` within one step (some drivers
+    count the end beam apart), so that a wrong resolution is not read as another scan (issue
+    28)."""
+    _, res, _, n, fov = geometry
+    if n < 2:
+        return
+    span = (n - 1) * abs(res)
+    if abs(span - abs(fov)) > abs(res) * (1.0 + 1e-6) + 1e-6:
+        raise LogError(
+            f"{where}: field `field_of_view` is {fov:.6g} rad, but (num_readings − 1)·"
+            f"angular_resolution = {int(n) - 1} × {res:.6g} = {span:.6g} rad: the scan's angles "
+            f"disagree; an angular_resolution of {fov / (n - 1):.6g} rad would fit (or pass "
+            "angle_increment)"
+        )
 
 
 def _pose_arg(value: Any, name: str) -> tuple[float, float, float]:
@@ -420,6 +445,8 @@ def read_carmen(
     # Geometry.
     if laser == "ROBOTLASER1":
         g_angle_min, g_inc, g_max = parsed[0].geometry[:3]
+        if angle_increment is None:
+            _check_sweep(parsed[0].geometry, f"{src}: line {lines_of[0]}")
         notes.append(f"scan geometry from the ROBOTLASER1 lines ({n_beams} beams)")
     else:
         if n_beams < 2 and angle_increment is None:
