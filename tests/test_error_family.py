@@ -169,6 +169,8 @@ def test_what_is_not_numbers_is_a_type_error(bad: object) -> None:
             lambda: sievemcl.RayCaster(g, "exact", max_range=5.0).cast(np.zeros((1, 3)), bad),
         ),  # type: ignore[arg-type]
         ("poses", lambda: sievemcl.LikelihoodFieldModel().log_likelihood(g, bad, scan())),  # type: ignore[arg-type]
+        ("ranges", lambda: sievemcl.LaserScan(bad, -1.0, 0.1, 0.05, 5.0)),  # type: ignore[arg-type]
+        ("data", lambda: sievemcl.OccupancyGrid(bad, 0.1)),  # type: ignore[arg-type]
     ]
     for name, call in calls:
         with pytest.raises(TypeError, match=name) as e:

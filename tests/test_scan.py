@@ -55,14 +55,24 @@ def test_empty_scan() -> None:
         LaserScan(np.array([], dtype=np.float32), 0.0, 0.1, 0.0, 5.0)
 
 
-@pytest.mark.parametrize(
-    "ranges",
-    [np.array(["a", "b"]), np.array([1 + 2j]), np.zeros((2, 2)), [object()]],
-    ids=["str", "complex", "2d", "object"],
-)
+@pytest.mark.parametrize("ranges", [np.array([1 + 2j]), np.zeros((2, 2))], ids=["complex", "2d"])
 def test_wrong_dtype_or_shape(ranges: object) -> None:
     with pytest.raises(ScanError, match="ranges"):
         LaserScan(ranges, 0.0, 0.1, 0.0, 5.0)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize(
+    "ranges",
+    [None, "1 2", np.array(["a", "b"]), [object()], [1.0, None]],
+    ids=["none", "text", "str", "object", "holding-none"],
+)
+def test_what_is_no_numbers_is_a_type_error(ranges: object) -> None:
+    """No numbers at all is a wrong Python type, a TypeError naming the field, as for the
+    filter's arguments (issue 28, 12: ``LaserScan(None, ...)`` read "got dtype kind 'O'")."""
+    with pytest.raises(TypeError, match="ranges: expected real numbers") as e:
+        LaserScan(ranges, 0.0, 0.1, 0.0, 5.0)  # type: ignore[arg-type]
+    assert not isinstance(e.value, ScanError)
+    assert len(LaserScan(np.array([1, 2], dtype=object), 0.0, 0.1, 0.0, 5.0)) == 2
 
 
 def test_scan_error_is_value_error() -> None:

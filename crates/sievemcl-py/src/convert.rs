@@ -12,37 +12,62 @@ use crate::errors::arg_err;
 
 /// `obj` as a C-contiguous float64 numpy array. What is not numbers at all is a `TypeError`,
 /// as in any Python API: `None` (which numpy would turn into NaN, and the error into one about
-/// finiteness), text, or an array of such; numbers of the wrong shape or value are an
-/// `ArgumentError`.
+/// finiteness), text, or an array of such ([`check_numbers`]); numbers of the wrong shape or
+/// value are an `ArgumentError`.
 pub fn float_array<'py>(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<Bound<'py, PyAny>> {
-    let type_err =
-        |what: String| PyTypeError::new_err(format!("{name}: expected real numbers, got {what}"));
-    let type_name =
-        |o: &Bound<'_, PyAny>| o.get_type().name().map(|n| n.to_string()).unwrap_or_default();
-    if obj.is_none() || obj.is_instance_of::<PyString>() || obj.is_instance_of::<PyBytes>() {
-        return Err(type_err(type_name(obj)));
-    }
-    let np = obj.py().import("numpy")?;
-    let raw = np
-        .call_method1("asarray", (obj,))
-        .map_err(|e| arg_err(name, format!("expected real numbers: {e}")))?;
+    let raw = numbers(obj, name, |e| arg_err(name, format!("expected real numbers: {e}")))?;
     let kind: String = raw.getattr("dtype")?.getattr("kind")?.extract()?;
+    if !matches!(kind.as_str(), "b" | "i" | "u" | "f" | "O") {
+        let dtype = raw.getattr("dtype")?.str()?.to_string();
+        return Err(type_error(name, format!("an array of {dtype}")));
+    }
+    obj.py()
+        .import("numpy")?
+        .call_method1("ascontiguousarray", (raw, "float64"))
+        .map_err(|e| arg_err(name, format!("expected real numbers: {e}")))
+}
+
+fn type_error(name: &str, what: String) -> PyErr {
+    PyTypeError::new_err(format!("{name}: expected real numbers, got {what}"))
+}
+
+fn type_name(o: &Bound<'_, PyAny>) -> String {
+    o.get_type().name().map(|n| n.to_string()).unwrap_or_default()
+}
+
+/// `numpy.asarray(obj)` (a failure goes through `fail`), after [`check_numbers`].
+pub fn numbers<'py>(
+    obj: &Bound<'py, PyAny>,
+    name: &str,
+    fail: impl FnOnce(PyErr) -> PyErr,
+) -> PyResult<Bound<'py, PyAny>> {
+    if obj.is_none() || obj.is_instance_of::<PyString>() || obj.is_instance_of::<PyBytes>() {
+        return Err(type_error(name, type_name(obj)));
+    }
+    let arr = obj.py().import("numpy")?.call_method1("asarray", (obj,)).map_err(fail)?;
+    check_numbers(&arr, name)?;
+    Ok(arr)
+}
+
+/// A `TypeError` naming `name` when the array `arr` holds what is no number at all: text, or
+/// Python objects that are `None`, text or not convertible to a float (numbers as objects, an
+/// int past 64 bits say, pass). Numbers of a wrong shape or value are the caller's to refuse.
+pub fn check_numbers(arr: &Bound<'_, PyAny>, name: &str) -> PyResult<()> {
+    let kind: String = arr.getattr("dtype")?.getattr("kind")?.extract()?;
     match kind.as_str() {
-        "b" | "i" | "u" | "f" => {}
-        // Python objects: numbers (an int past 64 bits) pass; None, text, a dict do not.
+        "U" | "S" => Err(type_error(name, "an array of text".to_string())),
         "O" => {
-            for item in raw.getattr("flat")?.try_iter()? {
+            for item in arr.getattr("flat")?.try_iter()? {
                 let item = item?;
                 let text = item.is_instance_of::<PyString>() || item.is_instance_of::<PyBytes>();
                 if item.is_none() || text || item.extract::<f64>().is_err() {
-                    return Err(type_err(format!("an array holding {}", type_name(&item))));
+                    return Err(type_error(name, format!("an array holding {}", type_name(&item))));
                 }
             }
+            Ok(())
         }
-        _ => return Err(type_err(format!("an array of {}", raw.getattr("dtype")?.str()?))),
+        _ => Ok(()),
     }
-    np.call_method1("ascontiguousarray", (raw, "float64"))
-        .map_err(|e| arg_err(name, format!("expected real numbers: {e}")))
 }
 
 fn ndim(arr: &Bound<'_, PyAny>) -> PyResult<usize> {

@@ -116,8 +116,8 @@ fn int8_grid<'py>(data: &Bound<'py, PyAny>) -> PyResult<PyReadonlyArray2<'py, i8
         return Ok(a);
     }
     let fail = |why: String| to_py(Error::map("data", why));
-    let np = data.py().import("numpy")?;
-    let arr = np.call_method1("asarray", (data,)).map_err(|e| fail(e.to_string()))?;
+    // None or text is no grid at all: a TypeError, as in any Python API.
+    let arr = crate::convert::numbers(data, "data", |e| fail(e.to_string()))?;
     let ndim: usize = arr.getattr("ndim")?.extract()?;
     if ndim != 2 {
         return Err(fail(format!("expected a (height, width) array, got {ndim} dimensions")));

@@ -41,12 +41,14 @@ impl PyLaserScan {
         range_max: f64,
         base_from_laser: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
-        // Any real 1-D array-like goes through numpy's float32 conversion; anything else is a
+        // Any real 1-D array-like goes through numpy's float32 conversion; what is no numbers
+        // at all (None, text) is a TypeError, as in any Python API; other bad values are a
         // ScanError naming the field.
-        let np = ranges.py().import("numpy")?;
-        let arr = np
-            .call_method1("asarray", (ranges,))
-            .map_err(|e| crate::errors::to_py(Error::scan("ranges", e.to_string())))?;
+        let arr = crate::convert::numbers(ranges, "ranges", |e| {
+            crate::errors::to_py(Error::scan("ranges", e.to_string()))
+        })?;
+        let kind: String = arr.getattr("dtype")?.getattr("kind")?.extract()?;
+        let arr = if kind == "O" { arr.call_method1("astype", ("float64",))? } else { arr };
         let kind: String = arr.getattr("dtype")?.getattr("kind")?.extract()?;
         if !matches!(kind.as_str(), "f" | "i" | "u") {
             return Err(crate::errors::to_py(Error::scan(
