@@ -214,3 +214,19 @@ def test_a_pose_spread_beyond_the_map_names_the_option(
     assert not out.exists()
     if std != "1e300":  # 1e300² is infinite: "must be finite"
         assert "diagonal" in err[0] and "init_global" in err[0], err
+
+
+@pytest.mark.parametrize("truth, what", [("/dev/zero", "character device"), (".", "directory")])
+def test_a_truth_that_is_not_a_regular_file_says_what_it_is(
+    truth: str, what: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """``--truth /dev/zero`` read "no such file exists" (a neighbour of issue 28, 12: an image
+    that is a directory or /dev/zero read "not found")."""
+    write_log(tmp_path / "run.log")
+    room().to_yaml(tmp_path / "room.yaml")
+    args = ["localize", str(tmp_path / "run.log"), "--map", str(tmp_path / "room.yaml")]
+    args += ["--truth", str(tmp_path) if truth == "." else truth, "--out", str(tmp_path / "o.tum")]
+    assert main(args) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--truth" in err[0] and f"is a {what}" in err[0], err
+    assert "no such file" not in err[0] and not (tmp_path / "o.tum").exists()

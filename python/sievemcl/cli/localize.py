@@ -29,7 +29,7 @@ import yaml
 
 from sievemcl._format import seconds
 from sievemcl.errors import ArgumentError, ConfigError
-from sievemcl.files import all_or_none, check_outputs, derived_path
+from sievemcl.files import all_or_none, check_outputs, derived_path, input_file
 from sievemcl.io.detect import FORMATS
 
 #: Below this median scan fit the run ends with a warning and exit code 1: fewer than half of
@@ -104,12 +104,16 @@ def _reader_options(args: argparse.Namespace) -> tuple[dict[str, Any], str | Non
         return {}, None
     if args.truth == "laser_pose":
         return {"truth": "laser_pose"}, None
-    if not Path(args.truth).is_file():
-        raise ConfigError(
-            f"--truth {args.truth}: expected `laser_pose` (a corrected CARMEN log) or a TUM "
-            f"trajectory file, and no such file exists (format {fmt})"
-        )
-    return {}, args.truth
+    if Path(args.truth).exists():
+        try:  # a device, a FIFO or a folder is named for what it is, not "no such file"
+            input_file(args.truth, ConfigError, "a TUM trajectory file")
+        except ConfigError as exc:
+            raise ConfigError(f"--truth {exc}") from None
+        return {}, args.truth
+    raise ConfigError(
+        f"--truth {args.truth}: expected `laser_pose` (a corrected CARMEN log) or a TUM "
+        f"trajectory file, and no such file exists (format {fmt})"
+    )
 
 
 def run(args: argparse.Namespace) -> int:
