@@ -606,3 +606,34 @@ def test_the_filter_survives_a_hole_in_the_odometry(tmp_path: Path) -> None:
     assert np.isfinite(res.estimates).all()
     assert res.translation_errors[t < 10.0].max() < 0.3
     assert res.translation_errors[t > 60.0].max() < 0.3, res.translation_errors[t > 50.0]
+
+
+def test_a_ros2_bag_folder_holds_regular_files_only(sim_bag: Path, tmp_path: Path) -> None:
+    """A neighbour of issue 28, 13 (a map YAML linking to /dev/zero read until memory ran out):
+    a bag folder whose metadata.yaml links to /dev/zero, whose storage is a FIFO, or whose
+    metadata is past the bound is refused, naming the file and what it is."""
+    import os
+    import shutil
+
+    from sievemcl.files import MAX_TEXT_FILE_BYTES
+
+    def copy(name: str) -> Path:
+        return Path(shutil.copytree(sim_bag, tmp_path / name))
+
+    bag = copy("zero")
+    (bag / "metadata.yaml").unlink()
+    (bag / "metadata.yaml").symlink_to("/dev/zero")
+    with pytest.raises(LogError, match=r"metadata\.yaml: is a character device"):
+        read_bag(bag)
+    bag = copy("fifo")
+    (storage,) = [p for p in bag.iterdir() if p.name != "metadata.yaml"]
+    storage.unlink()
+    os.mkfifo(storage)
+    with pytest.raises(LogError, match=rf"{storage.name}: is a FIFO"):
+        read_bag(bag)
+    bag = copy("big")
+    with open(bag / "metadata.yaml", "a") as f:
+        f.write("#" * (MAX_TEXT_FILE_BYTES + 1))
+    with pytest.raises(LogError, match=r"metadata\.yaml: larger than"):
+        read_bag(bag)
+    assert len(read_bag(sim_bag)) > 0

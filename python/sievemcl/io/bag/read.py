@@ -61,7 +61,7 @@ import numpy.typing as npt
 
 from sievemcl._format import seconds
 from sievemcl.errors import LogError
-from sievemcl.files import input_file
+from sievemcl.files import MAX_TEXT_FILE_BYTES, input_file
 from sievemcl.io.bag._compat import open_reader
 from sievemcl.io.log import RecordedLog, check_first, log_name
 from sievemcl.se2 import interpolate, yaw_from_quaternion
@@ -488,7 +488,9 @@ def read_bag(
     bag = Path(path)
     src = str(bag)
     check_first(first, src)
-    if not bag.is_dir():
+    if bag.is_dir():
+        _check_bag_folder(bag)
+    else:
         input_file(bag, LogError, "bag")  # missing, a FIFO, a device: refused here
     try:
         reader = open_reader(bag)
@@ -509,6 +511,26 @@ def read_bag(
             f"{src}: cannot read the bag (truncated or corrupt?): {type(exc).__name__}: {exc}"
         ) from exc
     return _assemble(bag, contents, base_from_laser, tf, name, first)
+
+
+def _check_bag_folder(bag: Path) -> None:
+    """A ROS 2 bag folder's files (``metadata.yaml``, the storage files) must be regular files,
+    the metadata at most :data:`~sievemcl.files.MAX_TEXT_FILE_BYTES`: rosbags reads the
+    metadata whole, so a ``metadata.yaml`` linking to ``/dev/zero`` read until memory ran out,
+    as a map YAML did (issue 28, 13)."""
+    try:
+        entries = sorted(bag.iterdir())
+    except OSError as exc:
+        raise LogError(f"{bag}: cannot read the bag folder: {exc.strerror or exc}") from None
+    for p in entries:
+        if not p.is_dir():
+            input_file(p, LogError, f"file of the ROS 2 bag {bag}")
+    meta = bag / "metadata.yaml"
+    if meta.is_file() and meta.stat().st_size > MAX_TEXT_FILE_BYTES:
+        raise LogError(
+            f"{meta}: larger than {MAX_TEXT_FILE_BYTES} bytes, the most a bag's metadata may be "
+            "(it is read whole)"
+        )
 
 
 def _assemble(
