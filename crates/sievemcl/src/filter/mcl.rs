@@ -457,7 +457,7 @@ impl Mcl {
         let res = self.grid.resolution();
         let (w, h) = (self.grid.width() as f64 * res, self.grid.height() as f64 * res);
         let diagonal = w.hypot(h).min(OccupancyGrid::MAX_COORDINATE);
-        if !(largest_var <= diagonal * diagonal) {
+        if largest_var.is_nan() || largest_var > diagonal * diagonal {
             return Err(Error::arg(
                 "cov",
                 format!(
