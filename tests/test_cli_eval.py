@@ -109,3 +109,32 @@ def test_numbers_in_messages_are_plain_and_short(
         assert len(err) == 1 and "np." not in err[0] and len(err[0]) < 400, err
     assert main(["eval", str(huge), str(ok)]) == 2
     assert "1e+300" in capsys.readouterr().err
+
+
+def test_huge_errors_print_short_and_json_stays_valid(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A neighbour of issue 28, 12 (a time of 1e300 s printed 300 digits): errors of 1e200 m
+    printed 201-digit cells and an RMSE of inf (the squares overflowed), and errors past the
+    largest float made ``--json`` end in a traceback (JSON has no infinity)."""
+    import json
+
+    ok = tmp_path / "ok.tum"
+    ok.write_text("0.0 0 0 0 0 0 0 1\n1.0 1 0 0 0 0 0 1\n2.0 2 0 0 0 0 0 1\n")
+    far = tmp_path / "far.tum"
+    far.write_text("".join(f"{t}.0 1e200 0 0 0 0 0 1\n" for t in range(3)))
+    assert main(["eval", str(far), str(ok)]) == 0
+    out = capsys.readouterr().out
+    table = [line for line in out.splitlines() if line.startswith(("APE", "RPE"))]
+    assert len(table) == 4 and max(map(len, table)) < 90, out
+    ape = next(line for line in out.splitlines() if line.startswith("APE translation"))
+    assert ape.split()[3:] == ["1e+200", "1e+200", "1e+200", "0.0000", "1e+200", "1e+200"]
+    js = tmp_path / "e.json"
+    assert main(["eval", str(far), str(ok), "--json", str(js), "--quiet"]) == 0
+    assert json.loads(js.read_text())["ape_trans"]["rmse"] == pytest.approx(1e200)
+    a, b = tmp_path / "a.tum", tmp_path / "b.tum"
+    a.write_text("0.0 1e308 0 0 0 0 0 1\n1.0 1e308 0 0 0 0 0 1\n")
+    b.write_text("0.0 -1e308 0 0 0 0 0 1\n1.0 -1e308 0 0 0 0 0 1\n")
+    assert main(["eval", str(a), str(b), "--json", str(js), "--quiet"]) == 0
+    assert json.loads(js.read_text())["ape_trans"]["rmse"] is None  # inf: JSON's null
+    assert "Traceback" not in capsys.readouterr().err

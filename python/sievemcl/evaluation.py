@@ -58,6 +58,19 @@ IndexArray = npt.NDArray[np.int64]
 #: The statistics each error series reports, in the order they print.
 STAT_NAMES = ("rmse", "mean", "median", "std", "min", "max")
 
+#: Errors [m or rad] from which :class:`ErrorStats` scales the series before squaring it.
+_HUGE_ERROR = 1e150
+#: Table cells at least this large are written in exponent form (``1e+200``, not 201 digits).
+_FIXED_CELL_BELOW = 1e5
+
+
+def _cell(v: float) -> str:
+    """One number of :meth:`Evaluation.table`, 10 characters wide."""
+    if math.isfinite(v) and abs(v) >= _FIXED_CELL_BELOW:
+        return f"{v:>10.4g}"
+    return f"{v:>10.4f}"
+
+
 #: Relative slack when a travelled distance or elapsed time is compared with ``delta``: sums of
 #: sampled steps carry rounding, and a segment of exactly ``delta`` must count as reaching it.
 _REACH_RTOL = 1e-9
@@ -84,22 +97,31 @@ class ErrorStats:
         if e.size == 0:
             nan = math.nan
             return cls(nan, nan, nan, nan, nan, nan, 0)
+        scale = float(np.max(np.abs(e)))
+        if _HUGE_ERROR < scale < math.inf:
+            # The squares of errors past ~1e154 overflow: scaled by the largest, the RMSE and
+            # the std stay finite (`eval` printed inf for errors of 1e200 m).
+            u = e / scale
+            rmse, std = float(np.sqrt(np.mean(u * u)) * scale), float(np.std(u) * scale)
+        else:
+            rmse, std = float(np.sqrt(np.mean(e * e))), float(np.std(e))
         return cls(
-            rmse=float(np.sqrt(np.mean(e * e))),
+            rmse=rmse,
             mean=float(np.mean(e)),
             median=float(np.median(e)),
-            std=float(np.std(e)),
+            std=std,
             min=float(np.min(e)),
             max=float(np.max(e)),
             count=int(e.size),
         )
 
     def as_dict(self) -> dict[str, float | None]:
-        """``{rmse, mean, median, std, min, max}``, NaN as ``None`` (JSON's null)."""
+        """``{rmse, mean, median, std, min, max}``, NaN and ±inf (an error past the largest
+        float) as ``None``: JSON's null, JSON having no infinity."""
         out: dict[str, float | None] = {}
         for name in STAT_NAMES:
             v = getattr(self, name)
-            out[name] = None if math.isnan(v) else v
+            out[name] = v if math.isfinite(v) else None
         return out
 
 
@@ -315,7 +337,7 @@ class Evaluation:
         width = max(map(len, labels.values()))
         lines = [" " * width + "".join(f"{name:>10}" for name in STAT_NAMES)]
         for key, st in self.stats().items():
-            cells = "".join(f"{getattr(st, name):>10.4f}" for name in STAT_NAMES)
+            cells = "".join(_cell(getattr(st, name)) for name in STAT_NAMES)
             lines.append(f"{labels[key]:<{width}}{cells}")
         return "\n".join(lines)
 
