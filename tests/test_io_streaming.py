@@ -75,15 +75,20 @@ def test_localize_first_reads_only_what_it_needs(tmp_path: Path) -> None:
     assert len(read_tum(tmp_path / "est.tum")[0]) == 20
 
 
+# The peak is VmHWM, this process's own: ru_maxrss keeps the high-water mark of the memory
+# the process was forked or vforked from (Linux carries it across exec), so under a pytest
+# process that had grown to 270 MB the test failed.
 _PEAK = """
-import resource, sys
+import sys
 from sievemcl.io import read_log
 try:
     log = read_log(sys.argv[1], first=int(sys.argv[2]) if sys.argv[2] != "-" else None)
     print("scans", len(log))
 except Exception as e:
     print(type(e).__name__, str(e)[:200])
-print("peak_mib", resource.getrusage(resource.RUSAGE_SELF).ru_maxrss // 1024)
+with open("/proc/self/status") as f:
+    hwm = next(int(line.split()[1]) for line in f if line.startswith("VmHWM:"))
+print("peak_mib", hwm // 1024)
 """
 
 
