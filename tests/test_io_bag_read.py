@@ -64,6 +64,7 @@ class Bag:
         angle_increment: float = 0.5,
         range_max: float = 10.0,
         topic: str = "/scan",
+        angle_max: float | None = None,
     ) -> None:
         self.msgs.append(
             (
@@ -76,6 +77,7 @@ class Bag:
                     angle_increment=angle_increment,
                     range_max=range_max,
                     ranges=ranges,
+                    angle_max=angle_max,
                 ),
             )
         )
@@ -140,7 +142,9 @@ class Bag:
                 return T[msgtype](
                     header=header(t, f["frame"]),
                     angle_min=f["angle_min"],
-                    angle_max=f["angle_min"] + (len(r) - 1) * f["angle_increment"],
+                    angle_max=f["angle_min"] + (len(r) - 1) * f["angle_increment"]
+                    if f["angle_max"] is None
+                    else f["angle_max"],
                     angle_increment=f["angle_increment"],
                     time_increment=0.0,
                     scan_time=0.1,
@@ -584,3 +588,141 @@ def test_recorded_log_checks_its_geometries() -> None:
     with pytest.raises(LogError, match=r"angle_increment"):
         RecordedLog(ranges=ranges, scan_geometries=(g[0], g[1]._replace(angle_increment=0.0)),  # type: ignore[arg-type]
                     geometry_index=[0, 1], **kw)  # fmt: skip
+
+
+# --- issue 28 ---------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "angle_min, angle_increment, angle_max, ok",
+    [
+        (math.pi / 2, math.pi / 180, -math.pi / 2, False),  # the issue's: reversed limits
+        (-math.pi / 2, math.pi / 180, math.pi / 2, True),
+        (math.pi / 2, -math.pi / 180, -math.pi / 2, True),  # clockwise, as some drivers
+        (-math.pi / 2, math.pi / 180, math.pi / 2 + math.pi / 180, True),  # one beam past
+        (-math.pi / 2, math.pi / 360, math.pi / 2, False),  # half the increment
+        (-math.pi / 2, math.pi / 180, 3 * math.pi / 2, False),  # a turn too far
+    ],
+)
+def test_scan_angles_must_agree_with_angle_max(
+    tmp_path: Path, angle_min: float, angle_increment: float, angle_max: float, ok: bool
+) -> None:
+    """angle_min = +π/2, angle_max = −π/2 and a positive increment passed without a note and
+    the run failed (issue 28, 9): angle_min + (n − 1)·angle_increment must be angle_max, within
+    one increment (drivers that count the end beam apart)."""
+    b = Bag()
+    for k in range(3):
+        b.scan(0.1 * k, [2.0] * 181, angle_min=angle_min, angle_increment=angle_increment,
+               angle_max=angle_max)  # fmt: skip
+    path = b.write(tmp_path / "b")
+    if ok:
+        assert len(read_bag(path)) == 3
+        return
+    with pytest.raises(LogError, match=r"scan message 0: field `angle_max`.*angle_min \+ \(n"):
+        read_bag(path)
+
+
+def test_a_later_scan_with_another_angle_max_is_refused(tmp_path: Path) -> None:
+    b = Bag()
+    b.scan(0.0)
+    b.scan(0.1, angle_max=-0.5)
+    with pytest.raises(LogError, match=r"scan message 1: field `angle_max`"):
+        read_bag(b.write(tmp_path / "b"))
+
+
+@pytest.mark.parametrize("field", ["angle_min", "angle_increment", "range_max"])
+def test_a_nan_geometry_names_the_field_and_what_is_wrong(tmp_path: Path, field: str) -> None:
+    """A NaN scan geometry read "is nan, the first scan's is nan" (issue 28, 12)."""
+    b = Bag()
+    b.scan(0.0, **{field: math.nan})
+    b.scan(0.1, **{field: math.nan})
+    with pytest.raises(LogError) as info:
+        read_bag(b.write(tmp_path / "b"))
+    msg = str(info.value)
+    assert f"scan message 0: field `{field}`" in msg and "finite" in msg, msg
+    assert "the first scan's" not in msg
+
+
+def test_a_hole_in_the_odometry_is_said_and_not_interpolated(tmp_path: Path) -> None:
+    """A 40 s hole in /odom was interpolated silently (issue 28, 10): the scans inside it have
+    no odometry; they are dropped with a note, and the motion across the hole is left whole,
+    one step for the filter, as a robot whose odometry stopped would give it."""
+    b = Bag()
+    for k in range(601):  # scans at 10 Hz for 60 s
+        b.scan(0.1 * k)
+    for k in range(601):  # odometry at 10 Hz, moving 0.1 m/s, but nothing in (10 s, 50 s)
+        t = 0.1 * k
+        if 10.0 < t < 50.0 - 1e-9:
+            continue
+        b.odom(t, (0.1 * t, 0.0, 0.0))
+    log = read_bag(b.write(tmp_path / "b"))
+    holes = [n for n in log.notes if "hole" in n]
+    assert len(holes) == 1 and "40.0 s" in holes[0] and "/odom" in holes[0], log.notes
+    t = log.times - log.times[0]
+    assert not ((t > 10.0 + 1e-6) & (t < 50.0 - 1e-6)).any()
+    assert len(log) == 601 - 399  # the scans at 10.0 and 50.0 s have odometry
+    np.testing.assert_allclose(log.odom_poses[:, 0], 0.1 * t, atol=1e-6)  # t: 1e-7 s steps
+    assert log.meta["odom_gaps"] == [pytest.approx((T0 + 10.0, T0 + 50.0))]
+    # Ordinary jitter in the odometry's rate is no hole.
+    b = Bag()
+    for k in range(50):
+        b.scan(0.1 * k)
+        b.odom(0.1 * k + (0.04 if k % 7 == 0 else 0.0), (0.0, 0.0, 0.0))
+    assert not [n for n in read_bag(b.write(tmp_path / "c")).notes if "hole" in n]
+
+
+def test_the_filter_survives_a_hole_in_the_odometry(tmp_path: Path) -> None:
+    """A gap the filter must survive (issue 28, 10): 70 s of the simulator's figure-8 with no
+    odometry from 10 s to 50 s (the robot drove about 8 m meanwhile). The scans inside are
+    dropped, the filter takes the motion across the hole as one step, and localizes again: it
+    is within 0.3 m of the truth over the last 10 s (0.13 m here; 1.4-2 m just after the hole,
+    below 0.35 m 2 s later, with seeds 1, 2 and 3)."""
+    sim = sievemcl.sim.simulate("paper-static", path="figure8", duration=70.0, seed=1)
+    b = Bag()
+    for t, r in zip(sim.times, sim.ranges, strict=True):
+        b.scan(float(t), [float(v) for v in r], angle_min=sim.angle_min,
+               angle_increment=sim.angle_increment, range_max=sim.range_max)  # fmt: skip
+    for t, odom, truth in zip(sim.odom_times, sim.odom_stream, sim.true_stream, strict=True):
+        if not 10.0 < t < 50.0:
+            b.odom(float(t), (float(odom[0]), float(odom[1]), float(odom[2])))
+        b.odom(float(t), (float(truth[0]), float(truth[1]), float(truth[2])), topic="/truth")
+    bag = b.write(tmp_path / "hole.bag", ros=1)
+    log = read_bag(bag, odom_topic="/odom", truth_topic="/truth").with_map(sim.map)
+    assert any("hole" in n and "40.0 s" in n for n in log.notes), log.notes
+    x, y, yaw = (float(v) for v in log.true_poses[0])
+    res = run_log(log, {"seed": 1}, init=((x, y, yaw), np.diag([0.1**2, 0.1**2, 0.05**2])))
+    t = log.times - log.times[0]
+    assert np.isfinite(res.estimates).all()
+    assert res.translation_errors[t < 10.0].max() < 0.3
+    assert res.translation_errors[t > 60.0].max() < 0.3, res.translation_errors[t > 50.0]
+
+
+def test_a_ros2_bag_folder_holds_regular_files_only(sim_bag: Path, tmp_path: Path) -> None:
+    """A neighbour of issue 28, 13 (a map YAML linking to /dev/zero read until memory ran out):
+    a bag folder whose metadata.yaml links to /dev/zero, whose storage is a FIFO, or whose
+    metadata is past the bound is refused, naming the file and what it is."""
+    import os
+    import shutil
+
+    from sievemcl.files import MAX_TEXT_FILE_BYTES
+
+    def copy(name: str) -> Path:
+        return Path(shutil.copytree(sim_bag, tmp_path / name))
+
+    bag = copy("zero")
+    (bag / "metadata.yaml").unlink()
+    (bag / "metadata.yaml").symlink_to("/dev/zero")
+    with pytest.raises(LogError, match=r"metadata\.yaml: is a character device"):
+        read_bag(bag)
+    bag = copy("fifo")
+    (storage,) = [p for p in bag.iterdir() if p.name != "metadata.yaml"]
+    storage.unlink()
+    os.mkfifo(storage)
+    with pytest.raises(LogError, match=rf"{storage.name}: is a FIFO"):
+        read_bag(bag)
+    bag = copy("big")
+    with open(bag / "metadata.yaml", "a") as f:
+        f.write("#" * (MAX_TEXT_FILE_BYTES + 1))
+    with pytest.raises(LogError, match=r"metadata\.yaml: larger than"):
+        read_bag(bag)
+    assert len(read_bag(sim_bag)) > 0

@@ -35,8 +35,9 @@ import numpy as np
 import numpy.typing as npt
 
 from sievemcl import _core, se2
-from sievemcl.errors import MapError
-from sievemcl.files import atomic_write
+from sievemcl._yaml import read_yaml
+from sievemcl.errors import ArgumentError, MapError
+from sievemcl.files import all_or_none, atomic_write, derived_path, input_file
 
 MODES = ("trinary", "scale", "raw")
 
@@ -90,13 +91,20 @@ class OccupancyGrid(_core.OccupancyGrid):
         Grids holding only 0, 100 and −1 are written in ``trinary`` mode with map_saver's grey
         levels; any other grid in ``raw`` mode (pixel = cell value, 255 = unknown). Either way
         :meth:`from_yaml` loads back an identical grid. Both files are written atomically (a
-        temporary file renamed into place), so a failure never leaves a half-written map.
+        temporary file renamed into place), both or neither, so a failure never leaves a
+        half-written map; ``path`` must be a regular file or a new path (an
+        :class:`~sievemcl.ArgumentError` otherwise: nothing is made beside a device).
         ``image_format`` is ``"pgm"`` or ``"png"``.
         """
         if image_format not in ("pgm", "png"):
             raise MapError(f"image_format: expected 'pgm' or 'png', got {image_format!r}")
         yaml_path = Path(path)
-        image_path = yaml_path.with_suffix("." + image_format)
+        image_path = derived_path(yaml_path, yaml_path.with_suffix("." + image_format).name)
+        if image_path is None:
+            raise ArgumentError(
+                f"{yaml_path}: is not a regular file, and the map's image goes beside its YAML "
+                "file: write the map to a file in a folder"
+            )
         data = self.data
         trinary = bool(np.isin(data, (-1, 0, 100)).all())
         if trinary:
@@ -128,10 +136,11 @@ class OccupancyGrid(_core.OccupancyGrid):
         }
         import yaml
 
-        atomic_write(image_path, write_image)
-        atomic_write(
-            yaml_path, lambda f: f.write(yaml.safe_dump(meta, sort_keys=False).encode("utf-8"))
-        )
+        with all_or_none():  # both files or neither
+            atomic_write(image_path, write_image)
+            atomic_write(
+                yaml_path, lambda f: f.write(yaml.safe_dump(meta, sort_keys=False).encode("utf-8"))
+            )
         return image_path
 
     @property
@@ -181,20 +190,8 @@ def _number(v: object) -> object:
 
 
 def _read_yaml(path: Path) -> dict[str, Any]:
-    import yaml
-
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise MapError(f"{path}: map YAML file not found") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise MapError(f"{path}: cannot read map YAML: {exc}") from None
-    try:
-        doc = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise MapError(f"{path}: not valid YAML: {exc}") from None
-    except RecursionError:  # PyYAML recurses once per nesting level
-        raise MapError(f"{path}: YAML nested too deeply to read") from None
+    # A regular file of a bounded size, no key twice (sievemcl._yaml).
+    doc = read_yaml(path, MapError, "map YAML")
     if not isinstance(doc, dict):
         raise MapError(f"{path}: expected a mapping of map_server keys, got {type(doc).__name__}")
 
@@ -275,8 +272,10 @@ def load_image(
     path = Path(path)
     if mode not in MODES:
         raise MapError(f"{path}: field `mode`: expected one of {', '.join(MODES)}, got {mode!r}")
-    if not path.is_file():
-        raise MapError(f"{path}: field `image`: image file not found")
+    try:
+        input_file(path, MapError, "image")  # not a directory, a FIFO or /dev/zero
+    except MapError as exc:
+        raise MapError(f"field `image`: {exc}") from None
     depth = _png_bit_depth(path)
     if depth is not None and depth > 8:
         raise MapError(f"{path}: field `image`: {depth}-bit PNG, expected an 8-bit image")

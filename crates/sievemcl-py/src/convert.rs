@@ -2,18 +2,72 @@
 //! (through `errors::to_py`) naming the argument.
 
 use numpy::{PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
+use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
-use pyo3::types::{PyBool, PyFloat, PyInt, PyString};
+use pyo3::types::{PyBool, PyBytes, PyFloat, PyInt, PyString};
 use sievemcl::config::ConfigValue;
 use sievemcl::Pose2;
 
 use crate::errors::arg_err;
 
-/// `obj` as a C-contiguous float64 numpy array.
+/// `obj` as a C-contiguous float64 numpy array. What is not numbers at all is a `TypeError`,
+/// as in any Python API: `None` (which numpy would turn into NaN, and the error into one about
+/// finiteness), text, or an array of such ([`check_numbers`]); numbers of the wrong shape or
+/// value are an `ArgumentError`.
 pub fn float_array<'py>(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<Bound<'py, PyAny>> {
-    let np = obj.py().import("numpy")?;
-    np.call_method1("ascontiguousarray", (obj, "float64"))
+    let raw = numbers(obj, name, |e| arg_err(name, format!("expected real numbers: {e}")))?;
+    let kind: String = raw.getattr("dtype")?.getattr("kind")?.extract()?;
+    if !matches!(kind.as_str(), "b" | "i" | "u" | "f" | "O") {
+        let dtype = raw.getattr("dtype")?.str()?.to_string();
+        return Err(type_error(name, format!("an array of {dtype}")));
+    }
+    obj.py()
+        .import("numpy")?
+        .call_method1("ascontiguousarray", (raw, "float64"))
         .map_err(|e| arg_err(name, format!("expected real numbers: {e}")))
+}
+
+fn type_error(name: &str, what: String) -> PyErr {
+    PyTypeError::new_err(format!("{name}: expected real numbers, got {what}"))
+}
+
+fn type_name(o: &Bound<'_, PyAny>) -> String {
+    o.get_type().name().map(|n| n.to_string()).unwrap_or_default()
+}
+
+/// `numpy.asarray(obj)` (a failure goes through `fail`), after [`check_numbers`].
+pub fn numbers<'py>(
+    obj: &Bound<'py, PyAny>,
+    name: &str,
+    fail: impl FnOnce(PyErr) -> PyErr,
+) -> PyResult<Bound<'py, PyAny>> {
+    if obj.is_none() || obj.is_instance_of::<PyString>() || obj.is_instance_of::<PyBytes>() {
+        return Err(type_error(name, type_name(obj)));
+    }
+    let arr = obj.py().import("numpy")?.call_method1("asarray", (obj,)).map_err(fail)?;
+    check_numbers(&arr, name)?;
+    Ok(arr)
+}
+
+/// A `TypeError` naming `name` when the array `arr` holds what is no number at all: text, or
+/// Python objects that are `None`, text or not convertible to a float (numbers as objects, an
+/// int past 64 bits say, pass). Numbers of a wrong shape or value are the caller's to refuse.
+pub fn check_numbers(arr: &Bound<'_, PyAny>, name: &str) -> PyResult<()> {
+    let kind: String = arr.getattr("dtype")?.getattr("kind")?.extract()?;
+    match kind.as_str() {
+        "U" | "S" => Err(type_error(name, "an array of text".to_string())),
+        "O" => {
+            for item in arr.getattr("flat")?.try_iter()? {
+                let item = item?;
+                let text = item.is_instance_of::<PyString>() || item.is_instance_of::<PyBytes>();
+                if item.is_none() || text || item.extract::<f64>().is_err() {
+                    return Err(type_error(name, format!("an array holding {}", type_name(&item))));
+                }
+            }
+            Ok(())
+        }
+        _ => Ok(()),
+    }
 }
 
 fn ndim(arr: &Bound<'_, PyAny>) -> PyResult<usize> {
@@ -127,6 +181,10 @@ pub fn value_pairs(
         .map(|(k, v)| match to_value(&v) {
             _ if !known(&k) => Ok((k, ConfigValue::Bool(false))),
             Some(c) => Ok((k, c)),
+            None if v.is_none() => Err(crate::errors::to_py(sievemcl::Error::config(
+                k.as_str(),
+                format!("no value given (None, YAML null or `{k}:` with nothing after it){at}"),
+            ))),
             None => {
                 let tn = v.get_type().name().map(|n| n.to_string()).unwrap_or_default();
                 Err(crate::errors::to_py(sievemcl::Error::config(

@@ -26,15 +26,22 @@ from typing import Any
 
 import numpy as np
 
+from sievemcl._format import seconds
 from sievemcl.cli._common import accept_negative_numbers
-from sievemcl.errors import ConfigError
-from sievemcl.files import check_output
+from sievemcl.errors import ArgumentError, ConfigError
+from sievemcl.files import all_or_none, check_outputs, derived_path, input_file
 from sievemcl.io.detect import FORMATS
 
 #: Below this median scan fit the run ends with a warning and exit code 1: fewer than half of
 #: the end points lie near the map's surfaces (the core's ``CONVERGED_MIN_FIT``), which a right
 #: pose in the right map does not give (wrong map, mounting pose, units or frame).
 MIN_MEDIAN_FIT = 0.5
+
+
+def csv_name(out: Path) -> str:
+    """The name of the per-scan CSV beside the trajectory ``out``: ``est.tum`` → ``est.csv``
+    (``est.csv`` → ``est.estimates.csv``)."""
+    return out.stem + (".estimates" if out.suffix == ".csv" else "") + ".csv"
 
 
 def _read_map(path: str) -> Any:
@@ -67,8 +74,8 @@ def _with_tum_truth(log: Any, path: str, max_diff: float) -> Any:
     if i.size == 0:
         raise ConfigError(
             f"--truth {path}: no pose within {max_diff} s of a scan (the log's times "
-            f"{float(log.times[0]):.3f}-{float(log.times[-1]):.3f} s, the file's "
-            f"{float(ref_t[0]):.3f}-{float(ref_t[-1]):.3f} s)"
+            f"{seconds(log.times[0])}-{seconds(log.times[-1])} s, the file's "
+            f"{seconds(ref_t[0])}-{seconds(ref_t[-1])} s)"
         )
     truth = np.full((len(log.times), 3), np.nan)
     truth[i] = ref_p[j]
@@ -86,12 +93,16 @@ def _reader_options(args: argparse.Namespace) -> tuple[dict[str, Any], str | Non
         return {}, None
     if args.truth == "laser_pose":
         return {"truth": "laser_pose"}, None
-    if not Path(args.truth).is_file():
-        raise ConfigError(
-            f"--truth {args.truth}: expected `laser_pose` (a corrected CARMEN log) or a TUM "
-            f"trajectory file, and no such file exists (format {fmt})"
-        )
-    return {}, args.truth
+    if Path(args.truth).exists():
+        try:  # a device, a FIFO or a folder is named for what it is, not "no such file"
+            input_file(args.truth, ConfigError, "a TUM trajectory file")
+        except ConfigError as exc:
+            raise ConfigError(f"--truth {exc}") from None
+        return {}, args.truth
+    raise ConfigError(
+        f"--truth {args.truth}: expected `laser_pose` (a corrected CARMEN log) or a TUM "
+        f"trajectory file, and no such file exists (format {fmt})"
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -101,10 +112,11 @@ def run(args: argparse.Namespace) -> int:
     from sievemcl.io import read_log, write_tum
     from sievemcl.progress import Progress
 
-    check_output(args.out)  # a refused --out costs nothing
-    for path in (args.plot, args.record):
-        if path is not None:
-            check_output(path)
+    # Every output is checked before the log is read, and written only if all can be.
+    out = Path(args.out)
+    csv_path = derived_path(out, csv_name(out))
+    outputs = {"--out": out, "the CSV beside --out": csv_path}
+    targets = check_outputs({**outputs, "--plot": args.plot, "--record": args.record})
     if args.plot is not None:
         from sievemcl.viz.plots import require_matplotlib
 
@@ -113,9 +125,24 @@ def run(args: argparse.Namespace) -> int:
         from sievemcl.viz.record import _modules
 
         _modules()  # the [viz] extra, checked before the run
+    # The configuration before the log: a bad parameter costs no reading.
+    if args.params_node is not None and args.params is None:
+        raise ConfigError("--params-node: names the node of a --params file; give --params")
+    base = (
+        Config.from_yaml(args.params, node=args.params_node).to_dict()
+        if args.params is not None
+        else {}
+    )
+    over = _overrides(args.set or [])
+    if args.seed is not None:
+        over["seed"] = args.seed
+    cfg = Config(**{**base, **over})
+    if args.first is not None and args.first < 1:
+        raise ConfigError(f"--first must be >= 1, got {args.first}")
     kwargs, tum_truth = _reader_options(args)
     try:
-        log = read_log(args.log, args.format, **kwargs)
+        # With --first the log is read (and decompressed) only as far as those scans go.
+        log = read_log(args.log, args.format, first=args.first, **kwargs)
     except TypeError as e:  # a truth keyword the log's reader does not take
         if not kwargs:
             raise
@@ -128,19 +155,12 @@ def run(args: argparse.Namespace) -> int:
         for note in getattr(log, "notes", ()):
             print(f"{args.log}: note: {note}")
     if args.first is not None:
-        if args.first < 1:
-            raise ConfigError(f"--first must be >= 1, got {args.first}")
-        log = log.subset(0, args.first)
+        log = log.subset(0, args.first)  # the odometry stream cut to the scans' span
     if tum_truth is not None:
         log = _with_tum_truth(log, tum_truth, args.truth_max_diff)
     grid = _read_map(args.map) if args.map is not None else None
     if grid is None and getattr(log, "map", None) is None:
         raise ConfigError(f"{args.log}: the log has no map; pass --map")
-    base = Config.from_yaml(args.params).to_dict() if args.params is not None else {}
-    over = _overrides(args.set or [])
-    if args.seed is not None:
-        over["seed"] = args.seed
-    cfg = Config(**{**base, **over})
     init: Any = "global"
     if args.pose is not None:
         x, y, yaw = args.pose
@@ -179,39 +199,54 @@ def run(args: argparse.Namespace) -> int:
                     )
                 bar.update()
 
-            res = run_log(
-                log,
-                cfg,
-                init=init,
-                grid=grid,
-                on_scan=on_scan,
-                on_start=on_start,
-            )
+            try:
+                res = run_log(
+                    log,
+                    cfg,
+                    init=init,
+                    grid=grid,
+                    on_scan=on_scan,
+                    on_start=on_start,
+                )
+            except ArgumentError as exc:
+                # The initial pose is checked against the map as the run starts: say which
+                # option it came from.
+                flag = {"pose": "--pose", "cov": "--pose-std"}.get(exc.field or "")
+                if flag is None or args.pose is None:
+                    raise
+                given = " ".join(
+                    f"{v:g}" for v in (args.pose if flag == "--pose" else args.pose_std)
+                )
+                raise ConfigError(f"{flag} {given}: {exc}") from None
     except BaseException:
         if recorder is not None:
             recorder.abort()
         raise
-    recorded = recorder.close() if recorder is not None else None
-    out = Path(args.out)
-    write_tum(out, res.times, res.estimates)
-    csv = res.write_csv(
-        out.with_name(out.stem + (".estimates" if out.suffix == ".csv" else "") + ".csv")
-    )
-    plotted = None
-    if args.plot is not None:
-        from sievemcl.viz.plots import plot_run
+    plotted = recorded = None
+    with all_or_none():  # every output, or none of them
+        recorded = recorder.close() if recorder is not None else None
+        write_tum(out, res.times, res.estimates)
+        if csv_path is not None:
+            res.write_csv(csv_path)
+        if args.plot is not None:
+            from sievemcl.viz.plots import plot_run
 
-        colour = {"fit": res.fit, "converged": None}[args.plot_colour]
-        plotted = plot_run(
-            args.plot,
-            used_grid,
-            res.estimates,
-            score=colour,
-            converged=res.converged,
-            truth=res.truth,
-            alternative=res.alternative,
-            title=f"sievemcl localize: {'/'.join(Path(args.log).parts[-2:])}",
-        )
+            colour = {"fit": res.fit, "converged": None}[args.plot_colour]
+            plotted = plot_run(
+                args.plot,
+                used_grid,
+                res.estimates,
+                score=colour,
+                converged=res.converged,
+                truth=res.truth,
+                alternative=res.alternative,
+                title=f"sievemcl localize: {'/'.join(Path(args.log).parts[-2:])}",
+            )
+    csv = (
+        csv_path
+        if csv_path is not None
+        else f"not written (--out is {targets['--out'].describe()}: nothing goes beside it)"
+    )
     n = len(res.times)
     s = res.summary()
     if not args.quiet:
@@ -328,6 +363,12 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--format", choices=FORMATS, default="auto", help="log format (default: auto)")
     p.add_argument("--map", help="map_server .yaml or BeeSoft .dat[.gz] map (else the log's)")
     p.add_argument("--params", help="amcl / nav2 parameter file (YAML)")
+    p.add_argument(
+        "--params-node",
+        metavar="NAME",
+        help="the node whose section of --params to read (default: amcl; with a namespace, "
+        "robot1/amcl, to pick one of several)",
+    )
     p.add_argument(
         "--set", action="append", metavar="KEY=VALUE", help="override one parameter (repeatable)"
     )

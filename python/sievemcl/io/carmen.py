@@ -71,13 +71,14 @@ from sievemcl.errors import ConfigError, LogError
 from sievemcl.io.log import (
     RecordedLog,
     ScanGeometry,
+    TextLines,
     check_finite,
+    check_first,
     check_ranges,
     geometries_note,
     log_name,
     mounting_pose,
     parse_floats,
-    read_text_lines,
     stack_scans,
 )
 from sievemcl.se2 import compose, inverse
@@ -108,6 +109,7 @@ _NEW_HEAD = (
 _NEW_POSE = ("laser_x", "laser_y", "laser_theta", "robot_x", "robot_y", "robot_theta")
 _NEW_TAIL = ("tv", "rv", "forward_safety_dist", "side_safety_dist", "turn_axis")
 _ODOM = ("x", "y", "theta", "tv", "rv", "accel")
+_BOM_NOTE = "the file starts with a UTF-8 byte-order mark, skipped (its first line is read)"
 
 
 def guess_laser_geometry(num_readings: int) -> tuple[float, float]:
@@ -243,16 +245,41 @@ def _parse_new(tok: list[str], where: str, ref: int | None, ref_line: int) -> tu
     tail = parse_floats(tok[start + 6 : need], _NEW_TAIL, where)
     del tail
     extra, ipc = _trailer(tok, need, "turn_axis", ref, ref_line, where)
-    # start_angle, angular_resolution, maximum_range, num_readings: one geometry per log.
-    geometry = (float(head[1]), float(head[3]), float(head[4]), float(n))
+    # start_angle, angular_resolution, maximum_range, num_readings, field_of_view: one geometry
+    # per log.
+    geometry = (float(head[1]), float(head[3]), float(head[4]), float(n), float(head[2]))
     return _Line(0, ranges, pose[:3], pose[3:], ipc, geometry), extra
 
 
 _GEOMETRY_FIELDS = {
-    "ROBOTLASER1": ("start_angle", "angular_resolution", "maximum_range", "num_readings"),
+    "ROBOTLASER1": (
+        "start_angle",
+        "angular_resolution",
+        "maximum_range",
+        "num_readings",
+        "field_of_view",
+    ),
     "FLASER": ("num_readings",),
     "RLASER": ("num_readings",),
 }
+
+
+def _check_sweep(geometry: tuple[float, ...], where: str) -> None:
+    """A ROBOTLASER1 line's angles, as a consumer of a scan must check them: ``num_readings −
+    1`` steps of ``angular_resolution`` span ``field_of_view`` within one step (some drivers
+    count the end beam apart), so that a wrong resolution is not read as another scan (issue
+    28)."""
+    _, res, _, n, fov = geometry
+    if n < 2:
+        return
+    span = (n - 1) * abs(res)
+    if abs(span - abs(fov)) > abs(res) * (1.0 + 1e-6) + 1e-6:
+        raise LogError(
+            f"{where}: field `field_of_view` is {fov:.6g} rad, but (num_readings − 1)·"
+            f"angular_resolution = {int(n) - 1} × {res:.6g} = {span:.6g} rad: the scan's angles "
+            f"disagree; an angular_resolution of {fov / (n - 1):.6g} rad would fit (or pass "
+            "angle_increment)"
+        )
 
 
 def _pose_arg(value: Any, name: str) -> tuple[float, float, float]:
@@ -280,6 +307,52 @@ def _param_float(params: dict[str, tuple[str, int]], key: str, src: str) -> floa
     return v
 
 
+class _Laser:
+    """The lines of one laser message type, parsed as they are read."""
+
+    def __init__(self, kind: str, wanted: bool) -> None:
+        self.kind = kind
+        #: Whether its lines are parsed (else only counted, for messages).
+        self.wanted = wanted
+        self.parse = _parse_new if kind == "ROBOTLASER1" else _parse_old
+        self.parsed: list[_Line] = []
+        #: Lines of this type seen (parsed or not).
+        self.count = 0
+        #: The trailer field count of the first line, and that line.
+        self.ref: int | None = None
+        self.ref_line = 0
+        #: The first error in these lines: raised if this type is the one read.
+        self.error: LogError | None = None
+
+    def add(self, lineno: int, tok: list[str], src: str) -> None:
+        self.count += 1
+        if self.error is not None or not self.wanted:
+            return
+        where = f"{src}: line {lineno}"
+        try:
+            rec, extra = self.parse(tok, where, self.ref, self.ref_line)
+        except LogError as exc:
+            self.error = exc
+            return
+        rec.lineno = lineno
+        if self.ref is None:
+            self.ref, self.ref_line = extra, lineno
+        elif rec.geometry != self.parsed[0].geometry and self.kind != "ROBOTLASER1":
+            fields = _GEOMETRY_FIELDS[self.kind]
+            k = int(np.flatnonzero(np.array(rec.geometry) != np.array(self.parsed[0].geometry))[0])
+            got, want = rec.geometry[k], self.parsed[0].geometry[k]
+            if fields[k].startswith("num"):
+                got_s, want_s = str(int(got)), str(int(want))
+            else:
+                got_s, want_s = repr(got), repr(want)
+            self.error = LogError(
+                f"{where}: field `{fields[k]}`: {got_s}, but line {self.ref_line} has {want_s} "
+                "(one log must keep one scan geometry)"
+            )
+            return
+        self.parsed.append(rec)
+
+
 def read_carmen(
     path: str | os.PathLike[str],
     *,
@@ -292,6 +365,7 @@ def read_carmen(
     truth: str | None = None,
     period: float = 0.1,
     name: str | None = None,
+    first: int | None = None,
 ) -> RecordedLog:
     """Reads the scans of one laser of a CARMEN log (plain or gzip) as a :class:`RecordedLog`.
 
@@ -302,8 +376,11 @@ def read_carmen(
     geometry (default: the line's, or :func:`guess_laser_geometry`). ``base_from_laser``
     (x m, y m, yaw rad): overrides the mounting pose. ``truth``: None (no ground truth) or
     ``"laser_pose"``. ``period`` [s] > 0: scan period used when the log has no time stamps.
-    ``name``: defaults to the file name without its suffixes. The module doc says exactly how
-    each field is interpreted.
+    ``name``: defaults to the file name without its suffixes. ``first``: read only the first
+    ``first`` scans (None: all): the file is read, and decompressed, no further than they go;
+    with ``laser="auto"`` the type read is then the best one seen by then, and ``PARAM`` and
+    ``ODOM`` lines after it are not seen. The module doc says exactly how each field is
+    interpreted.
 
     Raises :class:`sievemcl.LogError` naming the file, line and field on bad input, and
     :class:`sievemcl.ConfigError` on a bad argument.
@@ -321,8 +398,11 @@ def read_carmen(
         raise ConfigError(f"period: expected a finite number of seconds > 0, got {period!r}")
     bfl_arg = None if base_from_laser is None else _pose_arg(base_from_laser, "base_from_laser")
 
-    lines = read_text_lines(src)
-    by_type: dict[str, list[tuple[int, list[str]]]] = {m: [] for m in LASER_MESSAGES}
+    check_first(first, src)
+    lines = TextLines(src)
+    # Each laser type is parsed as its lines come (a line's tokens are not kept: a big log held
+    # as tokens took 15 times its size); an error is kept and raised if that type is read.
+    by_type = {m: _Laser(m, wanted=laser in ("auto", m)) for m in LASER_MESSAGES}
     odom_lines: list[tuple[int, list[str]]] = []
     params: dict[str, tuple[str, int]] = {}
     for lineno, line in enumerate(lines, start=1):
@@ -331,7 +411,13 @@ def read_carmen(
             continue
         kind = tok[0]
         if kind in by_type:
-            by_type[kind].append((lineno, tok))
+            state = by_type[kind]
+            state.add(lineno, tok, src)
+            if first is not None:
+                # Done once the best laser type seen has its `first` scans (or has failed).
+                best = next(m for m in by_type.values() if m.count and m.wanted)
+                if best.error is not None or len(best.parsed) >= first:
+                    break
         elif kind == "ODOM":
             odom_lines.append((lineno, tok))
         elif kind == "PARAM":
@@ -340,40 +426,20 @@ def read_carmen(
             params.setdefault(tok[1], (tok[2], lineno))
 
     if laser == "auto":
-        found = [m for m in LASER_MESSAGES if by_type[m]]
+        found = [m for m in LASER_MESSAGES if by_type[m].count]
         if not found:
             raise LogError(f"{src}: no laser lines ({', '.join(LASER_MESSAGES)}) in the log")
         laser = found[0]
-    rows = by_type[laser]
-    if not rows:
-        others = ", ".join(f"{m} ×{len(v)}" for m, v in by_type.items() if v) or "none"
+    chosen = by_type[laser]
+    if not chosen.count:
+        others = ", ".join(f"{m} ×{v.count}" for m, v in by_type.items() if v.count) or "none"
         raise LogError(f"{src}: no {laser} lines in the log (laser lines found: {others})")
+    if chosen.error is not None:
+        raise chosen.error
+    parsed = chosen.parsed[:first]
+    ref = chosen.ref
 
-    parse = _parse_new if laser == "ROBOTLASER1" else _parse_old
-    parsed: list[_Line] = []
-    ref: int | None = None
-    ref_line = 0
-    for lineno, tok in rows:
-        where = f"{src}: line {lineno}"
-        rec, extra = parse(tok, where, ref, ref_line)
-        rec.lineno = lineno
-        if ref is None:
-            ref, ref_line = extra, lineno
-        elif rec.geometry != parsed[0].geometry and laser != "ROBOTLASER1":
-            fields = _GEOMETRY_FIELDS[laser]
-            k = int(np.flatnonzero(np.array(rec.geometry) != np.array(parsed[0].geometry))[0])
-            got, want = rec.geometry[k], parsed[0].geometry[k]
-            if fields[k].startswith("num"):
-                got_s, want_s = str(int(got)), str(int(want))
-            else:
-                got_s, want_s = repr(got), repr(want)
-            raise LogError(
-                f"{where}: field `{fields[k]}`: {got_s}, but line {ref_line} has {want_s} "
-                "(one log must keep one scan geometry)"
-            )
-        parsed.append(rec)
-
-    notes: list[str] = []
+    notes: list[str] = [_BOM_NOTE] if lines.bom else []
     lines_of = np.array([r.lineno for r in parsed], dtype=np.int64)
     # ROBOTLASER1 lines carry their geometry: each line keeps its own.
     distinct = list(dict.fromkeys(r.geometry for r in parsed))
@@ -386,10 +452,15 @@ def read_carmen(
                 f"ROBOTLASER1 lines have {len(distinct)}"
             )
         where_of = {g: k for k, g in enumerate(distinct)}
+        first_line = {}
+        for r in parsed:
+            first_line.setdefault(r.geometry, r.lineno)
+        for g in distinct:
+            _check_sweep(g, f"{src}: line {first_line[g]}")
         lo = float(range_min)
         geometries = [
             ScanGeometry(a, inc, lo, g_max if range_max is None else float(range_max), int(n))
-            for a, inc, g_max, n in distinct
+            for a, inc, g_max, n, _fov in distinct
         ]
         ranges, scan_geometries, geometry_index = stack_scans(
             [r.ranges for r in parsed], [where_of[r.geometry] for r in parsed], geometries
@@ -404,6 +475,8 @@ def read_carmen(
     # Geometry.
     if laser == "ROBOTLASER1":
         g_angle_min, g_inc, g_max = parsed[0].geometry[:3]
+        if angle_increment is None:
+            _check_sweep(parsed[0].geometry, f"{src}: line {lines_of[0]}")
         notes.append(f"scan geometry from the ROBOTLASER1 lines ({n_beams} beams)")
     else:
         if n_beams < 2 and angle_increment is None:
@@ -479,8 +552,6 @@ def read_carmen(
     odom_times, odom_stream = _odometry(odom_lines, src)
 
     return RecordedLog(
-        scan_geometries=scan_geometries,
-        geometry_index=geometry_index,
         ranges=ranges,
         times=times,
         odom_poses=odom,
@@ -496,6 +567,8 @@ def read_carmen(
         odom_stream=odom_stream,
         times_synthesized=synthesized,
         notes=tuple(notes),
+        scan_geometries=scan_geometries,
+        geometry_index=geometry_index,
         meta={
             "laser_message": laser,
             "params": {k: v for k, (v, _) in params.items()},

@@ -22,9 +22,10 @@ from typing import IO, Any
 import numpy as np
 import numpy.typing as npt
 
-from sievemcl.errors import ConfigError, LogError
+from sievemcl._format import number
+from sievemcl.errors import ArgumentError, ConfigError, LogError
 from sievemcl.files import atomic_write
-from sievemcl.io.log import parse_floats, read_text_lines
+from sievemcl.io.log import TextLines, parse_floats
 from sievemcl.se2 import quaternion_from_yaw, yaw_from_quaternion
 
 __all__ = ["HEADER", "read_tum", "write_tum"]
@@ -76,6 +77,8 @@ def write_tum(path: str | os.PathLike[str], times: npt.ArrayLike, poses: npt.Arr
         atomic_write(p, write)
     except OSError as exc:
         raise LogError(f"{p}: cannot write: {exc.strerror or exc}") from None
+    except ArgumentError as exc:  # a path no output may be written to (sievemcl.files)
+        raise LogError(f"cannot write: {exc}") from None
     return p
 
 
@@ -94,7 +97,7 @@ def read_tum(
         raise ConfigError(f"quaternion_tol: expected a number >= 0, got {quaternion_tol!r}")
     rows: list[npt.NDArray[np.float64]] = []
     linenos: list[int] = []
-    for lineno, line in enumerate(read_text_lines(src), start=1):
+    for lineno, line in enumerate(TextLines(src, what="trajectory"), start=1):
         tok = line.split()
         if not tok or tok[0].startswith("#"):
             continue
@@ -117,7 +120,7 @@ def read_tum(
         if rows and v[0] < rows[-1][0]:
             raise LogError(
                 f"{where}: field `timestamp`: {tok[0]} is before the previous pose's "
-                f"{rows[-1][0]!r} (line {linenos[-1]}); times must not decrease"
+                f"{number(rows[-1][0])} (line {linenos[-1]}); times must not decrease"
             )
         rows.append(v)
         linenos.append(lineno)

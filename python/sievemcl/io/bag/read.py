@@ -61,9 +61,18 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from sievemcl._format import seconds
 from sievemcl.errors import LogError
+from sievemcl.files import MAX_TEXT_FILE_BYTES, input_file
 from sievemcl.io.bag._compat import open_reader
-from sievemcl.io.log import RecordedLog, ScanGeometry, geometries_note, log_name, stack_scans
+from sievemcl.io.log import (
+    RecordedLog,
+    ScanGeometry,
+    check_first,
+    geometries_note,
+    log_name,
+    stack_scans,
+)
 from sievemcl.se2 import interpolate, yaw_from_quaternion
 
 __all__ = ["read_bag", "LASER_SCAN", "ODOMETRY", "POSE_TYPES", "TF_TYPES"]
@@ -88,6 +97,7 @@ _DEFAULT_BASE = "base_link"
 _STATIC_TOL = 1e-9
 # Tilt of the laser's z axis from base_link's beyond which the 2D projection gets a note [rad].
 _TILT_NOTE_RAD = 0.02
+_GEOMETRY = ("angle_min", "angle_increment", "range_min", "range_max")
 
 
 def _install_hint() -> str:
@@ -110,16 +120,17 @@ class _Stream:
 
 @dataclass
 class _Scans:
-    """The scans: stamps and record times [ns], (M,) float32 ranges, the first's geometry."""
+    """The scans: stamps and record times [ns], (M,) float32 ranges, the first's geometry
+    (angle_min, angle_increment, range_min, range_max, beams, angle_max)."""
 
     stamps: list[int] = field(default_factory=list)
     record: list[int] = field(default_factory=list)
     ranges: list[npt.NDArray[np.float32]] = field(default_factory=list)
-    geometry: tuple[float, float, float, float, int] | None = None
-    frame_id: str = ""
+    geometry: tuple[float, float, float, float, int, float] | None = None
     #: Every distinct geometry, in order of first appearance, and each scan's index into it.
-    geometries: list[tuple[float, float, float, float, int]] = field(default_factory=list)
+    geometries: list[tuple[float, float, float, float, int, float]] = field(default_factory=list)
     geometry_of: list[int] = field(default_factory=list)
+    frame_id: str = ""
 
 
 @dataclass
@@ -222,8 +233,12 @@ def _read_contents(
     odom_topic: str | None,
     truth_topic: str | None,
     want_tf: bool,
+    first: int | None = None,
 ) -> _Contents:
-    """One pass over the bag; every value taken out of rosbags' messages as plain numbers."""
+    """One pass over the bag; every value taken out of rosbags' messages as plain numbers.
+    With ``first``, the pass stops once it has that many scans and the odometry and truth
+    streams have reached the last of them (in header stamp and record time): what their
+    interpolation needs."""
     src = str(bag)
     topics = {t: info.msgtype for t, info in reader.topics.items() if info.msgtype is not None}
     scan_t, _ = _choose(src, topics, scan_topic, (LASER_SCAN,), "scan", required=True)
@@ -251,7 +266,20 @@ def _read_contents(
     odom = _Stream() if odom_t else None
     truth = _Stream() if truth_t else None
     edges: dict[tuple[str, str], _Edge] = {}
+
+    def enough() -> bool:
+        if first is None or len(scans.stamps) < first:
+            return False
+        stamp, rec = scans.stamps[first - 1], scans.record[first - 1]
+        return all(
+            s.stamps and s.stamps[-1] >= stamp and s.record[-1] >= rec
+            for s in (odom, truth)
+            if s is not None
+        )
+
     for conn, t_ns, raw in reader.messages(connections=conns):
+        if enough():
+            break
         msg = reader.deserialize(raw, conn.msgtype)
         rec = int(t_ns)
         topic = conn.topic
@@ -263,11 +291,15 @@ def _read_contents(
                 float(msg.range_min),
                 float(msg.range_max),
                 len(msg.ranges),
+                float(msg.angle_max),
             )
             if scans.geometry is None:
+                _check_geometry(geometry, f"{src}: topic {scan_t}: scan message {i}")
                 scans.geometry = geometry
                 scans.frame_id = _frame(msg.header.frame_id)
             if geometry not in scans.geometries:
+                if scans.geometries:
+                    _check_geometry(geometry, f"{src}: topic {scan_t}: scan message {i}")
                 scans.geometries.append(geometry)
             scans.geometry_of.append(scans.geometries.index(geometry))
             scans.stamps.append(_nanoseconds(msg.header.stamp))
@@ -325,6 +357,58 @@ def _read_contents(
     )
 
 
+def _check_geometry(g: tuple[float, float, float, float, int, float], where: str) -> None:
+    """The first scan's geometry, as a LaserScan consumer must check it: finite numbers, and
+    ``angle_min + (n − 1)·angle_increment`` at ``angle_max`` within one increment (some
+    drivers count the end beam apart), so that a reversed sweep or a wrong increment is not
+    read as another scan."""
+    angle_min, inc, range_min, range_max, n, angle_max = g
+    for name, v in zip(
+        (*_GEOMETRY, "angle_max"), (angle_min, inc, range_min, range_max, angle_max), strict=True
+    ):
+        if not math.isfinite(v):
+            raise LogError(f"{where}: field `{name}` is {v}; expected a finite number")
+    end = angle_min + (n - 1) * inc
+    if abs(end - angle_max) > abs(inc) * (1.0 + 1e-6) + 1e-6:
+        fit = (
+            f"; an angle_increment of {(angle_max - angle_min) / (n - 1):.6g} rad would fit"
+            if n > 1
+            else ""
+        )
+        raise LogError(
+            f"{where}: field `angle_max` is {angle_max:.6g} rad, but angle_min + (n − 1)·"
+            f"angle_increment = {angle_min:.6g} + {n - 1} × {inc:.6g} = {end:.6g} rad ({n} "
+            f"beams): the scan's angles disagree{fit}"
+        )
+
+
+#: An odometry (or truth) stream's gap is a hole when longer than this [s] and than
+#: :data:`_HOLE_FACTOR` times its median interval: no motion is interpolated across it.
+_HOLE_MIN_S = 1.0
+_HOLE_FACTOR = 10.0
+
+
+def _holes(t_ns: npt.NDArray[np.int64]) -> list[tuple[int, int]]:
+    """The holes of a stream of (sorted) stamps: ``(start, end)`` [ns] of each gap longer
+    than :data:`_HOLE_MIN_S` and :data:`_HOLE_FACTOR` median intervals."""
+    if t_ns.size < 2:
+        return []
+    dt = np.diff(t_ns)
+    limit = max(_HOLE_MIN_S * 1e9, _HOLE_FACTOR * float(np.median(dt)))
+    return [(int(t_ns[i]), int(t_ns[i + 1])) for i in np.flatnonzero(dt > limit)]
+
+
+def _in_holes(times: npt.NDArray[np.int64], holes: list[tuple[int, int]]) -> npt.NDArray[np.bool_]:
+    inside = np.zeros(times.shape, dtype=bool)
+    for a, b in holes:
+        inside |= (times > a) & (times < b)
+    return inside
+
+
+def _hole_words(holes: list[tuple[int, int]]) -> str:
+    return ", ".join(f"{(b - a) * 1e-9:.1f} s ({a * 1e-9:.3f}..{b * 1e-9:.3f} s)" for a, b in holes)
+
+
 # --- interpolation and tf ---------------------------------------------------------------------
 
 
@@ -344,7 +428,7 @@ def _stream_arrays(
 
 
 def _span(t_ns: npt.NDArray[np.int64]) -> str:
-    return f"{t_ns[0] * 1e-9:.3f}..{t_ns[-1] * 1e-9:.3f} s"
+    return f"{seconds(t_ns[0] * 1e-9)}..{seconds(t_ns[-1] * 1e-9)} s"
 
 
 def _lookup(
@@ -391,6 +475,7 @@ def read_bag(
     base_from_laser: tuple[float, float, float] | None = None,
     tf: bool = True,
     name: str | None = None,
+    first: int | None = None,
 ) -> RecordedLog:
     """Reads a ROS 1 ``.bag`` file or a ROS 2 bag folder into a :class:`~sievemcl.io.RecordedLog`.
 
@@ -401,16 +486,21 @@ def read_bag(
     ``map_from_base`` (default: no ground truth). ``base_from_laser``: the laser's mounting pose
     in the base frame (x m, y m, yaw rad); default: from the bag's static transforms when
     ``tf`` is true, else (0, 0, 0). ``name``: the log's name (default: the file or folder name
-    without ``.bag``). The conventions are in the module docstring.
+    without ``.bag``). ``first``: only the first ``first`` scans in the bag's order (None:
+    all), the bag read no further than they and their odometry and truth need. The
+    conventions are in the module docstring.
 
     Raises :class:`sievemcl.LogError` naming the bag: missing, truncated or corrupt, no or
-    several LaserScan topics, an unknown or mistyped topic, no scan inside the odometry's time
-    span, or rosbags not installed.
+    several LaserScan topics, an unknown or mistyped topic, no
+    scan inside the odometry's time span, or rosbags not installed.
     """
     bag = Path(path)
     src = str(bag)
-    if not bag.exists():
-        raise LogError(f"{src}: file not found")
+    check_first(first, src)
+    if bag.is_dir():
+        _check_bag_folder(bag)
+    else:
+        input_file(bag, LogError, "bag")  # missing, a FIFO, a device: refused here
     try:
         reader = open_reader(bag)
     except ImportError:
@@ -420,14 +510,36 @@ def read_bag(
     want_tf = tf and base_from_laser is None
     try:
         with reader:
-            contents = _read_contents(bag, reader, scan_topic, odom_topic, truth_topic, want_tf)
+            contents = _read_contents(
+                bag, reader, scan_topic, odom_topic, truth_topic, want_tf, first
+            )
     except LogError:
         raise
     except Exception as exc:  # AssertionError, struct.error, sqlite3 errors, ReaderError, ...
         raise LogError(
             f"{src}: cannot read the bag (truncated or corrupt?): {type(exc).__name__}: {exc}"
         ) from exc
-    return _assemble(bag, contents, base_from_laser, tf, name)
+    return _assemble(bag, contents, base_from_laser, tf, name, first)
+
+
+def _check_bag_folder(bag: Path) -> None:
+    """A ROS 2 bag folder's files (``metadata.yaml``, the storage files) must be regular files,
+    the metadata at most :data:`~sievemcl.files.MAX_TEXT_FILE_BYTES`: rosbags reads the
+    metadata whole, so a ``metadata.yaml`` linking to ``/dev/zero`` read until memory ran out,
+    as a map YAML did (issue 28, 13)."""
+    try:
+        entries = sorted(bag.iterdir())
+    except OSError as exc:
+        raise LogError(f"{bag}: cannot read the bag folder: {exc.strerror or exc}") from None
+    for p in entries:
+        if not p.is_dir():
+            input_file(p, LogError, f"file of the ROS 2 bag {bag}")
+    meta = bag / "metadata.yaml"
+    if meta.is_file() and meta.stat().st_size > MAX_TEXT_FILE_BYTES:
+        raise LogError(
+            f"{meta}: larger than {MAX_TEXT_FILE_BYTES} bytes, the most a bag's metadata may be "
+            "(it is read whole)"
+        )
 
 
 def _assemble(
@@ -436,6 +548,7 @@ def _assemble(
     base_from_laser: tuple[float, float, float] | None,
     tf: bool,
     name: str | None,
+    first: int | None = None,
 ) -> RecordedLog:
     src = str(bag)
     notes: list[str] = []
@@ -448,7 +561,10 @@ def _assemble(
     if not times.any():
         times = np.array(scans.record, dtype=np.int64)
         notes.append(f"{c.scan_topic}: every header stamp is 0; used the bag's record times")
-    geometries = [ScanGeometry(*g) for g in scans.geometries]
+    if first is not None and len(times) > first:  # the pass stops after the scan it needs
+        times = times[:first]
+        scans.ranges = scans.ranges[:first]
+    geometries = [ScanGeometry(*g[:5]) for g in scans.geometries]
     ranges, scan_geometries, geometry_index = stack_scans(
         scans.ranges, scans.geometry_of, geometries
     )
@@ -479,12 +595,27 @@ def _assemble(
                 f"({_span(odom_t)})"
             )
             times, ranges, index = times[inside], ranges[inside], index[inside]
+        # A hole in the odometry has no motion to interpolate: its scans are dropped, and the
+        # filter takes the motion across it in one step, as from a robot whose odometry stopped.
+        odom_holes = _holes(odom_t)
+        if odom_holes:
+            hole = _in_holes(times, odom_holes)
+            notes.append(
+                f"{c.odom_topic} has {len(odom_holes)} hole(s) with no message: "
+                f"{_hole_words(odom_holes)}; dropped the {int(hole.sum())} scans inside, whose "
+                "motion is not known (not interpolated: the filter sees the motion across "
+                "each hole as one step)"
+            )
+            if hole.all():
+                raise LogError(f"{src}: every scan lies in a hole of {c.odom_topic}")
+            times, ranges, index = times[~hole], ranges[~hole], index[~hole]
         odom_poses = interpolate(odom_t, odom_p, times)
         base_frame = c.odom.child_frame_id or _DEFAULT_BASE
     else:
         if c.odom is not None:
             raise LogError(f"{src}: topic {c.odom_topic} has no messages")
         odom_t, odom_p = np.zeros(0, dtype=np.int64), np.zeros((0, 3))
+        odom_holes = []
         odom_poses = np.zeros((len(times), 3))
         base_frame = _DEFAULT_BASE
         notes.append("no odometry topic in the bag: odom_poses are all zero (a stationary robot)")
@@ -494,7 +625,13 @@ def _assemble(
         if not c.truth.poses:
             raise LogError(f"{src}: topic {c.truth_topic} has no messages")
         tt, tp = _stream_arrays(c.truth, notes, c.truth_topic or "truth")
-        ok = (times >= tt[0]) & (times <= tt[-1])
+        truth_holes = _holes(tt)
+        ok = (times >= tt[0]) & (times <= tt[-1]) & ~_in_holes(times, truth_holes)
+        if truth_holes:
+            notes.append(
+                f"{c.truth_topic} has {len(truth_holes)} hole(s) with no message: "
+                f"{_hole_words(truth_holes)}; the scans inside have no ground truth (NaN)"
+            )
         true_poses[ok] = interpolate(tt, tp, times[ok])
         if not ok.all():
             notes.append(
@@ -528,11 +665,8 @@ def _assemble(
                     f"{base_frame!r}'s plane; base_from_laser is its 2D projection"
                 )
 
-    angle_min, angle_increment, range_min, range_max, _ = scans.geometry
+    angle_min, angle_increment, range_min, range_max, _, _ = scans.geometry
     return RecordedLog(
-        scan_geometries=scan_geometries,
-        # `index`: each kept scan's message number, after sorting and dropping.
-        geometry_index=geometry_index[index] if scan_geometries else geometry_index,
         ranges=ranges,
         times=np.asarray(times * 1e-9, dtype=np.float64),
         odom_poses=odom_poses,
@@ -547,6 +681,9 @@ def _assemble(
         odom_times=np.asarray(odom_t * 1e-9, dtype=np.float64),
         odom_stream=odom_p,
         notes=tuple(notes),
+        scan_geometries=scan_geometries,
+        # `index`: each kept scan's message number, after sorting and dropping.
+        geometry_index=geometry_index[index] if scan_geometries else geometry_index,
         meta={
             "ros_version": c.ros_version,
             "topics": dict(c.topics),
@@ -556,5 +693,6 @@ def _assemble(
             "laser_frame": laser_frame,
             "base_frame": base_frame,
             "bag_index": index,
+            "odom_gaps": [(a * 1e-9, b * 1e-9) for a, b in odom_holes],
         },
     )
