@@ -161,13 +161,14 @@ def robotlaser(
     t: float,
     start: float = -1.0,
     res: float = 1.0,
+    fov: float = 2.0,
 ) -> str:
     x, y, th = robot
     bx, by, byaw = bfl
     lx = x + math.cos(th) * bx - math.sin(th) * by
     ly = y + math.sin(th) * bx + math.cos(th) * by
     return (
-        f"ROBOTLASER1 0 {start} 2.0 {res} 5.0 0.01 0 3 1.5 2.5 5.0 2 0.1 0.2 "
+        f"ROBOTLASER1 0 {start} {fov} {res} 5.0 0.01 0 3 1.5 2.5 5.0 2 0.1 0.2 "
         f"{lx!r} {ly!r} {th + byaw!r} {x!r} {y!r} {th!r} 0.3 0.0 0.5 0.3 1000000 {t} host {t}\n"
     )
 
@@ -207,7 +208,7 @@ def test_robotlaser1_varying_offset_needs_base_from_laser(tmp_path: Path) -> Non
 def test_robotlaser1_lines_keep_their_own_geometry(tmp_path: Path) -> None:
     text = (
         robotlaser((0, 0, 0), (0, 0, 0), 1.0)
-        + robotlaser((0, 0, 0), (0, 0, 0), 2.0, res=0.5, start=-0.5)
+        + robotlaser((0, 0, 0), (0, 0, 0), 2.0, res=0.5, start=-0.5, fov=1.0)
         + robotlaser((0, 0, 0), (0, 0, 0), 3.0)
     )
     log = read_carmen(write(tmp_path, text))
@@ -227,7 +228,7 @@ def test_robotlaser1_angles_must_agree_with_the_field_of_view(tmp_path: Path) ->
     """A neighbour of issue 28, 9 (a bag's angle_max): 3 readings 0.5 rad apart span 1 rad, not
     the lines' field of view of 2 rad. Refused, naming the line and the field, unless the
     caller gives the increment; one step less is a driver's end beam counted apart, and is
-    read. A later line with another field of view is refused as any change of geometry."""
+    read. A later line of another field of view is checked as the first."""
     zero = (0.0, 0.0, 0.0)
     p = write(tmp_path, robotlaser(zero, zero, 1.0, res=0.5) + robotlaser(zero, zero, 2.0, res=0.5))
     with pytest.raises(LogError, match=r"line 1: field `field_of_view` is 2 rad, but .* = 1 rad"):
@@ -235,11 +236,13 @@ def test_robotlaser1_angles_must_agree_with_the_field_of_view(tmp_path: Path) ->
     np.testing.assert_allclose(read_carmen(p, angle_increment=0.5).angles, [-1.0, -0.5, 0.0])
     for res in (2.0 / 3.0, 1.0):  # 2 steps span 4/3 rad (one step short of 2 rad), 2 rad
         assert len(read_carmen(write(tmp_path, robotlaser(zero, zero, 1.0, res=res)))) == 1
-    wider = robotlaser(zero, zero, 2.0).replace(
-        "ROBOTLASER1 0 -1.0 2.0 ", "ROBOTLASER1 0 -1.0 3.0 "
-    )
-    with pytest.raises(LogError, match=r"line 2: field `field_of_view`: 3.0, but line 1 has 2.0"):
-        read_carmen(write(tmp_path, robotlaser(zero, zero, 1.0) + wider))
+    # A later line of another geometry is read as its own (issue 24, point 5), and checked as
+    # the first: one step more (the end beam counted apart) is read, more is refused.
+    wider = robotlaser(zero, zero, 2.0, fov=3.0)
+    assert len(read_carmen(write(tmp_path, robotlaser(zero, zero, 1.0) + wider))) == 2
+    widest = robotlaser(zero, zero, 2.0, fov=5.0)
+    with pytest.raises(LogError, match=r"line 2: field `field_of_view` is 5 rad"):
+        read_carmen(write(tmp_path, robotlaser(zero, zero, 1.0) + widest))
 
 
 def test_robotlaser1_truncated(tmp_path: Path) -> None:
