@@ -95,15 +95,33 @@ fn cddt_and_pcddt_hold_at_most_their_bound() {
         for policy in POLICIES {
             let bound = CddtCaster::predicted_bytes(&g, policy, bins).unwrap();
             let max_range = rng.random_range(0.1..30.0);
-            let c = CddtCaster::new(&g, max_range, policy, bins, u64::MAX).unwrap();
-            let p = PcddtCaster::new(&g, max_range, policy, bins, u64::MAX).unwrap();
+            let c = CddtCaster::new(
+                &g,
+                &RayCastConfig::new(RayCastMethod::Cddt, max_range, policy)
+                    .with_table(bins, u64::MAX),
+                None,
+            )
+            .unwrap();
+            let p = PcddtCaster::new(
+                &g,
+                &RayCastConfig::new(RayCastMethod::Pcddt, max_range, policy)
+                    .with_table(bins, u64::MAX),
+                None,
+            )
+            .unwrap();
             let what = format!("trial {trial} {bins} bins {policy:?}");
             assert!(c.memory_bytes() <= bound, "{what}: cddt {} > {bound}", c.memory_bytes());
             let cells = (g.width() * g.height()) as u64;
             assert!(p.memory_bytes() <= bound + cells, "{what}: pcddt {}", p.memory_bytes());
             assert!(p.intervals() <= c.intervals(), "{what}");
             // Refused before allocating one byte under the bound.
-            let err = CddtCaster::new(&g, max_range, policy, bins, bound - 1).unwrap_err();
+            let err = CddtCaster::new(
+                &g,
+                &RayCastConfig::new(RayCastMethod::Cddt, max_range, policy)
+                    .with_table(bins, bound - 1),
+                None,
+            )
+            .unwrap_err();
             assert!(matches!(err, sievemcl::Error::TableTooLarge { .. }), "{what}: {err}");
         }
     }
@@ -135,8 +153,20 @@ fn pcddt_answers_as_cddt_from_free_cells_and_prunes_what_they_cannot_see() {
         for policy in POLICIES {
             let bins = [90, 37, 2][grid_no % 3];
             let max_range = [50.0, 0.4, 2.0][grid_no % 3];
-            let c = CddtCaster::new(g, max_range, policy, bins, u64::MAX).unwrap();
-            let p = PcddtCaster::new(g, max_range, policy, bins, u64::MAX).unwrap();
+            let c = CddtCaster::new(
+                g,
+                &RayCastConfig::new(RayCastMethod::Cddt, max_range, policy)
+                    .with_table(bins, u64::MAX),
+                None,
+            )
+            .unwrap();
+            let p = PcddtCaster::new(
+                g,
+                &RayCastConfig::new(RayCastMethod::Pcddt, max_range, policy)
+                    .with_table(bins, u64::MAX),
+                None,
+            )
+            .unwrap();
             let w = g.width();
             for (i, &v) in g.data().iter().enumerate() {
                 let free = OccupancyGrid::classify(v) == CellClass::Free;

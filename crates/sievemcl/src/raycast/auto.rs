@@ -59,22 +59,13 @@
 //! they are 7–10× faster. `pcddt` goes before `cddt`: the same queries on at most the same
 //! intervals (a tie on these maps, where amcl's policy leaves nothing to prune).
 
-use std::f64::consts::{FRAC_1_SQRT_2, PI, SQRT_2};
+use std::f64::consts::{PI, SQRT_2};
 
 use super::mask::check_max_range;
-use super::{CddtCaster, LutCaster, RayCastConfig, RayCastMethod};
+use super::registry::{self, CasterEntry, RANKING};
+use super::{Bins, RayCastConfig, RayCastMethod};
 use crate::error::{Error, Result};
 use crate::map::OccupancyGrid;
-
-/// The concrete methods fastest first (per ray, particle-major, from the benches; module docs).
-pub const RANKING: &[RayCastMethod] = &[
-    RayCastMethod::Lut,
-    RayCastMethod::Pcddt,
-    RayCastMethod::Cddt,
-    RayCastMethod::Bresenham,
-    RayCastMethod::Raymarch,
-    RayCastMethod::Exact,
-];
 
 /// Most heading bins `auto` considers (more are refused as needing too many).
 const MAX_AUTO_BINS: usize = 1 << 16;
@@ -112,33 +103,21 @@ pub struct Plan {
 }
 
 /// The documented displacement bound [cells] of `method` with `theta_bins` bins over ranges
-/// up to `range_cells` (module docs; `Auto` has none and returns infinity).
+/// up to `range_cells` (module docs; each method's [`Method::error_bound_cells`]; `Auto` has
+/// none and returns infinity).
+///
+/// [`Method::error_bound_cells`]: super::Method::error_bound_cells
 pub fn error_bound_cells(method: RayCastMethod, theta_bins: usize, range_cells: f64) -> f64 {
-    let heading = |bins: usize| range_cells * (PI / bins.max(1) as f64).sin();
-    match method {
-        RayCastMethod::Exact | RayCastMethod::Raymarch => 0.0,
-        RayCastMethod::Bresenham => SQRT_2,
-        RayCastMethod::Lut => FRAC_1_SQRT_2 + heading(theta_bins),
-        RayCastMethod::Cddt | RayCastMethod::Pcddt => 0.5 + heading(theta_bins),
-        RayCastMethod::Auto => f64::INFINITY,
-    }
+    registry::entry(method)
+        .map_or(f64::INFINITY, |e| (e.error_bound_cells)(theta_bins, range_cells))
 }
 
-/// The origin displacement part of a discretised method's bound [cells].
-fn origin_shift(method: RayCastMethod) -> f64 {
-    error_bound_cells(method, usize::MAX, 0.0)
-}
-
-/// The fewest bins, at least `min_bins` (even when `even`), that make `method` admissible, or
-/// `None` when none do.
-fn bins_for(
-    method: RayCastMethod,
-    range_cells: f64,
-    max_error: f64,
-    min_bins: usize,
-) -> Option<usize> {
-    let even = method != RayCastMethod::Lut;
-    let slack = max_error - origin_shift(method);
+/// The fewest bins, at least `min_bins` (even when the method wants them even), that make the
+/// table method `e` admissible, or `None` when none do.
+fn bins_for(e: &CasterEntry, range_cells: f64, max_error: f64, min_bins: usize) -> Option<usize> {
+    let even = e.bins == Bins::Even;
+    // The origin displacement part of its bound.
+    let slack = max_error - (e.error_bound_cells)(usize::MAX, 0.0);
     if slack <= 0.0 {
         return None;
     }
@@ -152,34 +131,13 @@ fn bins_for(
         bins += 1;
     }
     // Rounding of asin: step up until the bound holds.
-    while error_bound_cells(method, bins, range_cells) > max_error {
+    while (e.error_bound_cells)(bins, range_cells) > max_error {
         bins += if even { 2 } else { 1 };
         if bins > MAX_AUTO_BINS {
             return None;
         }
     }
     Some(bins)
-}
-
-/// Predicted bytes of `method` on `grid` with `theta_bins` bins, `None` on overflow.
-fn predicted_bytes(
-    method: RayCastMethod,
-    grid: &OccupancyGrid,
-    config: &RayCastConfig,
-    theta_bins: usize,
-) -> Option<u64> {
-    let padded = (grid.width() as u64 + 2).checked_mul(grid.height() as u64 + 2)?;
-    match method {
-        RayCastMethod::Exact | RayCastMethod::Bresenham => Some(padded),
-        // Mask plus the f32 free radius of every padded cell.
-        RayCastMethod::Raymarch => padded.checked_mul(5),
-        RayCastMethod::Lut => LutCaster::memory_bytes_for(grid, theta_bins),
-        RayCastMethod::Cddt => CddtCaster::predicted_bytes(grid, config.policy, theta_bins),
-        // The CDDT bound plus one origin class byte per cell.
-        RayCastMethod::Pcddt => CddtCaster::predicted_bytes(grid, config.policy, theta_bins)?
-            .checked_add(grid.width() as u64 * grid.height() as u64),
-        RayCastMethod::Auto => None,
-    }
 }
 
 fn mib(bytes: u64) -> String {
@@ -207,8 +165,9 @@ pub fn choose(grid: &OccupancyGrid, config: &RayCastConfig, rule: &AutoRule) -> 
         mib(budget)
     )];
     for &method in RANKING {
+        let Some(e) = registry::entry(method) else { continue };
         let bins = if method.is_precomputed() {
-            match bins_for(method, range_cells, tau, config.theta_bins) {
+            match bins_for(e, range_cells, tau, config.theta_bins) {
                 Some(b) => b,
                 None => {
                     notes.push(format!("{method} rejected (no bin count meets the bound)"));
@@ -216,27 +175,22 @@ pub fn choose(grid: &OccupancyGrid, config: &RayCastConfig, rule: &AutoRule) -> 
                 }
             }
         } else {
-            if error_bound_cells(method, 0, range_cells) > tau {
-                notes.push(format!(
-                    "{method} rejected (error {:.2} cells)",
-                    error_bound_cells(method, 0, range_cells)
-                ));
+            let error = (e.error_bound_cells)(0, range_cells);
+            if error > tau {
+                notes.push(format!("{method} rejected (error {error:.2} cells)"));
                 continue;
             }
             config.theta_bins
         };
-        if method == RayCastMethod::Lut {
-            // The LUT's own limit on its range quantum (lut.rs).
-            let quantum = range_cells / f64::from(u16::MAX - 1);
-            if quantum > 0.5 {
-                notes.push(format!("lut rejected (range quantum {quantum:.2} cells)"));
-                continue;
-            }
+        if let Some(why) = (e.refuse_range)(range_cells) {
+            notes.push(format!("{method} rejected ({why})"));
+            continue;
         }
-        let bytes = predicted_bytes(method, grid, config, bins).unwrap_or(u64::MAX);
+        let bytes = (e.predicted_bytes)(grid, config.policy, bins).unwrap_or(u64::MAX);
         let binned =
             if method.is_precomputed() { format!("{bins} θ bins, ") } else { String::new() };
-        if bytes > budget && method != RayCastMethod::Exact {
+        // The last of the ranking is the last resort (exact: one byte per cell).
+        if bytes > budget && Some(&method) != RANKING.last() {
             notes.push(format!("{method} rejected ({binned}{} predicted)", mib(bytes)));
             continue;
         }
@@ -256,6 +210,10 @@ pub fn choose(grid: &OccupancyGrid, config: &RayCastConfig, rule: &AutoRule) -> 
 mod tests {
     use super::*;
 
+    fn e(method: RayCastMethod) -> &'static CasterEntry {
+        registry::entry(method).unwrap()
+    }
+
     #[test]
     fn bins_for_meets_the_bound_with_the_fewest_bins() {
         for (method, r) in [
@@ -264,7 +222,7 @@ mod tests {
             (RayCastMethod::Pcddt, 400.0),
             (RayCastMethod::Lut, 3.0),
         ] {
-            let b = bins_for(method, r, SQRT_2, 1).unwrap();
+            let b = bins_for(e(method), r, SQRT_2, 1).unwrap();
             assert!(error_bound_cells(method, b, r) <= SQRT_2, "{method} {r}");
             let step = if method == RayCastMethod::Lut { 1 } else { 2 };
             if b > step {
@@ -272,11 +230,11 @@ mod tests {
             }
         }
         // 12 m at 0.05 m: the figures quoted in the module docs.
-        assert_eq!(bins_for(RayCastMethod::Lut, 240.0, SQRT_2, 360), Some(1067));
-        assert_eq!(bins_for(RayCastMethod::Cddt, 240.0, SQRT_2, 360), Some(826));
+        assert_eq!(bins_for(e(RayCastMethod::Lut), 240.0, SQRT_2, 360), Some(1067));
+        assert_eq!(bins_for(e(RayCastMethod::Cddt), 240.0, SQRT_2, 360), Some(826));
         // The configured bins are a floor; a bound below the origin shift admits nothing.
-        assert_eq!(bins_for(RayCastMethod::Cddt, 1.0, SQRT_2, 360), Some(360));
-        assert_eq!(bins_for(RayCastMethod::Lut, 10.0, 0.7, 1), None);
-        assert!(bins_for(RayCastMethod::Cddt, 1e9, SQRT_2, 1).is_none());
+        assert_eq!(bins_for(e(RayCastMethod::Cddt), 1.0, SQRT_2, 360), Some(360));
+        assert_eq!(bins_for(e(RayCastMethod::Lut), 10.0, 0.7, 1), None);
+        assert!(bins_for(e(RayCastMethod::Cddt), 1e9, SQRT_2, 1).is_none());
     }
 }

@@ -21,8 +21,8 @@
 //! it enters, the distance still measured from the origin cell's centre.
 
 use super::exact::{start, Start};
-use super::mask::{GridRays, BLOCKED, FREE};
-use super::{ObstaclePolicy, RayCaster};
+use super::mask::{mask_bytes, GridRays, BLOCKED, FREE};
+use super::{Bins, Method, ObstaclePolicy, Progress, RayCastConfig, RayCaster};
 use crate::error::Result;
 use crate::map::OccupancyGrid;
 
@@ -108,6 +108,25 @@ impl BresenhamCaster {
         let (ec, er) = ((hc - col0) as f64, (hr - row0) as f64);
         let d = (ec * ec + er * er).sqrt() * r.resolution;
         (d.min(r.max_range) as f32, visited)
+    }
+}
+
+impl Method for BresenhamCaster {
+    const NAME: &'static str = "bresenham";
+    const BINS: Bins = Bins::None;
+
+    /// √2: the line joins the origin cell's centre to the end cell's centre (√2/2 each).
+    fn error_bound_cells(_theta_bins: usize, _range_cells: f64) -> f64 {
+        std::f64::consts::SQRT_2
+    }
+    fn predicted_bytes(grid: &OccupancyGrid, _: ObstaclePolicy, _: usize) -> Option<u64> {
+        mask_bytes(grid)
+    }
+    fn build(grid: &OccupancyGrid, c: &RayCastConfig, _: Option<Progress<'_>>) -> Result<Self> {
+        BresenhamCaster::new(grid, c.max_range, c.policy)
+    }
+    fn memory_bytes(&self) -> u64 {
+        BresenhamCaster::memory_bytes(self)
     }
 }
 

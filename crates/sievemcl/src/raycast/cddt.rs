@@ -64,7 +64,9 @@ use rayon::prelude::*;
 
 use super::exact::trace;
 use super::mask::{GridRays, BLOCKED};
-use super::{ObstaclePolicy, Progress, RayCaster};
+use super::{
+    heading_displacement_cells, Bins, Method, ObstaclePolicy, Progress, RayCastConfig, RayCaster,
+};
 use crate::error::{Error, Result};
 use crate::map::OccupancyGrid;
 use crate::par;
@@ -169,19 +171,17 @@ impl Lanes {
         (o as f64 + 0.5) * (std::f64::consts::TAU / theta_bins as f64)
     }
 
-    /// Validates and builds (in parallel over orientations; `progress(done, total)` once per
-    /// orientation), refusing before allocating when the bound exceeds the budget.
-    #[allow(clippy::too_many_arguments)]
+    /// Validates and builds as `config` says (in parallel over orientations; `progress(done,
+    /// total)` once per orientation), refusing before allocating when the bound exceeds the
+    /// budget; `method` names the caster in that error.
     pub fn build(
         method: &str,
         grid: &OccupancyGrid,
-        max_range: f64,
-        policy: ObstaclePolicy,
-        theta_bins: usize,
-        memory_budget_bytes: u64,
+        config: &RayCastConfig,
         progress: Option<Progress<'_>>,
         finish: Option<Finish<'_>>,
     ) -> Result<Lanes> {
+        let RayCastConfig { max_range, policy, theta_bins, memory_budget_bytes, .. } = *config;
         let rays = GridRays::new(grid, max_range, policy)?;
         if theta_bins == 0 {
             return Err(Error::config("theta_bins", "must be ≥ 1, got 0"));
@@ -527,42 +527,19 @@ pub struct CddtCaster {
 }
 
 impl CddtCaster {
-    /// Builds the CDDT on `grid` (in parallel), returning at most `max_range` [m] (finite and
-    /// positive), with `theta_bins` ≥ 1 heading bins over 2π. Refused with
-    /// [`Error::TableTooLarge`] before allocating when [`CddtCaster::predicted_bytes`] exceeds
-    /// `memory_budget_bytes`.
+    /// Builds the CDDT on `grid` (in parallel) as `config` says (its `method` is not read):
+    /// returning at most `max_range` [m] (finite and positive), with `theta_bins` ≥ 1 heading
+    /// bins over 2π. Refused with [`Error::TableTooLarge`] before allocating when
+    /// [`CddtCaster::predicted_bytes`] exceeds `memory_budget_bytes`. `progress(done, total)`
+    /// is called once per orientation (`total` orientations: `theta_bins / 2`, or `theta_bins`
+    /// when odd), from the rayon workers (possibly several threads at once, out of order; the
+    /// last call has `done == total`).
     pub fn new(
         grid: &OccupancyGrid,
-        max_range: f64,
-        policy: ObstaclePolicy,
-        theta_bins: usize,
-        memory_budget_bytes: u64,
-    ) -> Result<Self> {
-        Self::with_progress(grid, max_range, policy, theta_bins, memory_budget_bytes, None)
-    }
-
-    /// [`CddtCaster::new`], reporting `progress(done, total)` once per orientation (`total`
-    /// orientations: `theta_bins / 2`, or `theta_bins` when odd), from the rayon workers
-    /// (possibly several threads at once, out of order; the last call has `done == total`).
-    pub fn with_progress(
-        grid: &OccupancyGrid,
-        max_range: f64,
-        policy: ObstaclePolicy,
-        theta_bins: usize,
-        memory_budget_bytes: u64,
+        config: &RayCastConfig,
         progress: Option<Progress<'_>>,
     ) -> Result<Self> {
-        let lanes = Lanes::build(
-            "cddt",
-            grid,
-            max_range,
-            policy,
-            theta_bins,
-            memory_budget_bytes,
-            progress,
-            None,
-        )?;
-        Ok(CddtCaster { lanes })
+        Ok(CddtCaster { lanes: Lanes::build("cddt", grid, config, progress, None)? })
     }
 
     /// The upper bound on [`CddtCaster::memory_bytes`] for `grid`, `policy` and `theta_bins`
@@ -590,6 +567,31 @@ impl CddtCaster {
     /// Number of obstacle intervals stored, over all lanes.
     pub fn intervals(&self) -> usize {
         self.lanes.intervals()
+    }
+}
+
+impl Method for CddtCaster {
+    const NAME: &'static str = "cddt";
+    const BINS: Bins = Bins::Even;
+
+    /// ½ + r·sin(π/bins): the origin moved across the ray to the lane centre, the heading to
+    /// the bin centre.
+    fn error_bound_cells(theta_bins: usize, range_cells: f64) -> f64 {
+        0.5 + heading_displacement_cells(theta_bins, range_cells)
+    }
+    /// The proven upper bound, [`CddtCaster::predicted_bytes`].
+    fn predicted_bytes(grid: &OccupancyGrid, policy: ObstaclePolicy, bins: usize) -> Option<u64> {
+        CddtCaster::predicted_bytes(grid, policy, bins)
+    }
+    fn build(
+        grid: &OccupancyGrid,
+        config: &RayCastConfig,
+        progress: Option<Progress<'_>>,
+    ) -> Result<Self> {
+        CddtCaster::new(grid, config, progress)
+    }
+    fn memory_bytes(&self) -> u64 {
+        CddtCaster::memory_bytes(self)
     }
 }
 

@@ -7,8 +7,8 @@
 //! line belongs to the cells above / to the right of it, and a ray passing exactly through a
 //! cell corner steps diagonally (it does not touch the two cells that share only that corner).
 
-use super::mask::{GridRays, BLOCKED, FREE};
-use super::{ObstaclePolicy, RayCaster};
+use super::mask::{mask_bytes, GridRays, BLOCKED, FREE};
+use super::{Bins, Method, ObstaclePolicy, Progress, RayCastConfig, RayCaster};
 use crate::error::Result;
 use crate::map::OccupancyGrid;
 
@@ -38,6 +38,25 @@ impl ExactCaster {
     /// Bytes held: the obstacle mask of the padded grid, one per cell.
     pub fn memory_bytes(&self) -> u64 {
         self.rays.mask.len() as u64
+    }
+}
+
+impl Method for ExactCaster {
+    const NAME: &'static str = "exact";
+    const BINS: Bins = Bins::None;
+
+    /// Exact by construction.
+    fn error_bound_cells(_theta_bins: usize, _range_cells: f64) -> f64 {
+        0.0
+    }
+    fn predicted_bytes(grid: &OccupancyGrid, _: ObstaclePolicy, _: usize) -> Option<u64> {
+        mask_bytes(grid)
+    }
+    fn build(grid: &OccupancyGrid, c: &RayCastConfig, _: Option<Progress<'_>>) -> Result<Self> {
+        ExactCaster::new(grid, c.max_range, c.policy)
+    }
+    fn memory_bytes(&self) -> u64 {
+        ExactCaster::memory_bytes(self)
     }
 }
 

@@ -53,7 +53,9 @@ use rayon::prelude::*;
 
 use super::exact::trace;
 use super::mask::{GridRays, BLOCKED, FREE};
-use super::{ObstaclePolicy, Progress, RayCaster};
+use super::{
+    heading_displacement_cells, Bins, Method, ObstaclePolicy, Progress, RayCastConfig, RayCaster,
+};
 use crate::error::{Error, Result};
 use crate::map::{CellClass, OccupancyGrid};
 use crate::par;
@@ -121,32 +123,20 @@ impl LutCaster {
             .checked_add(padded)
     }
 
-    /// Builds the table on `grid` (in parallel), returning at most `max_range` [m] (finite and
-    /// positive), with `theta_bins` ≥ 1 heading bins over 2π. Refused with
-    /// [`Error::TableTooLarge`] before allocating when it exceeds `memory_budget_bytes`, and
-    /// with [`Error::Config`] on `max_range` when the range quantum would exceed half a cell.
+    /// Builds the table on `grid` (in parallel) as `config` says (its `method` is not read):
+    /// returning at most `max_range` [m] (finite and positive), with `theta_bins` ≥ 1 heading
+    /// bins over 2π. Refused with [`Error::TableTooLarge`] before allocating when it exceeds
+    /// `memory_budget_bytes`, and with [`Error::Config`] on `max_range` when the range quantum
+    /// would exceed half a cell. `progress(done, total)` is called after each band of 64 rows,
+    /// `done` the rows built so far out of `total` = the grid height (from the rayon workers,
+    /// so possibly from several threads at once and out of order; the last call has
+    /// `done == total`).
     pub fn new(
         grid: &OccupancyGrid,
-        max_range: f64,
-        policy: ObstaclePolicy,
-        theta_bins: usize,
-        memory_budget_bytes: u64,
-    ) -> Result<Self> {
-        Self::with_progress(grid, max_range, policy, theta_bins, memory_budget_bytes, None)
-    }
-
-    /// [`LutCaster::new`], reporting progress: `progress(done, total)` after each band of 64
-    /// rows, `done` the rows built so far out of `total` = the grid height (from the rayon
-    /// workers, so possibly from several threads at once and out of order; the last call has
-    /// `done == total`).
-    pub fn with_progress(
-        grid: &OccupancyGrid,
-        max_range: f64,
-        policy: ObstaclePolicy,
-        theta_bins: usize,
-        memory_budget_bytes: u64,
+        config: &RayCastConfig,
         progress: Option<Progress<'_>>,
     ) -> Result<Self> {
+        let RayCastConfig { max_range, policy, theta_bins, memory_budget_bytes, .. } = *config;
         let rays = GridRays::new(grid, max_range, policy)?;
         if theta_bins == 0 {
             return Err(Error::config("theta_bins", "must be ≥ 1, got 0"));
@@ -432,6 +422,36 @@ impl LutCaster {
         let (dx, dy) = self.rays.direction(theta);
         let t = trace(&self.rays, gx, gy, dx, dy);
         self.rays.to_range(t)
+    }
+}
+
+impl Method for LutCaster {
+    const NAME: &'static str = "lut";
+    const BINS: Bins = Bins::Any;
+
+    /// √2/2 + r·sin(π/bins): the origin snapped to the cell centre, the heading to the bin
+    /// centre.
+    fn error_bound_cells(theta_bins: usize, range_cells: f64) -> f64 {
+        std::f64::consts::FRAC_1_SQRT_2 + heading_displacement_cells(theta_bins, range_cells)
+    }
+    /// Exact: [`LutCaster::memory_bytes_for`].
+    fn predicted_bytes(grid: &OccupancyGrid, _: ObstaclePolicy, theta_bins: usize) -> Option<u64> {
+        LutCaster::memory_bytes_for(grid, theta_bins)
+    }
+    /// Its range quantum over half a cell ([`LutCaster::new`] refuses it).
+    fn refuse_range(range_cells: f64) -> Option<String> {
+        let quantum = range_cells / f64::from(MAX_CODE);
+        (quantum > MAX_QUANTUM_CELLS).then(|| format!("range quantum {quantum:.2} cells"))
+    }
+    fn build(
+        grid: &OccupancyGrid,
+        config: &RayCastConfig,
+        progress: Option<Progress<'_>>,
+    ) -> Result<Self> {
+        LutCaster::new(grid, config, progress)
+    }
+    fn memory_bytes(&self) -> u64 {
+        LutCaster::memory_bytes(self)
     }
 }
 
@@ -752,6 +772,7 @@ fn walk(
 mod tests {
     use super::*;
     use crate::geometry::Pose2;
+    use crate::raycast::RayCastMethod;
 
     #[test]
     fn table_equals_exact_traversal_from_every_centre() {
@@ -774,7 +795,12 @@ mod tests {
             ObstaclePolicy { unknown_is_obstacle: false, off_map_is_obstacle: false },
         ] {
             let bins = 37;
-            let lut = LutCaster::new(&g, 8.0, policy, bins, u64::MAX).unwrap();
+            let lut = LutCaster::new(
+                &g,
+                &RayCastConfig::new(RayCastMethod::Lut, 8.0, policy).with_table(bins, u64::MAX),
+                None,
+            )
+            .unwrap();
             let rays = GridRays::new(&g, 8.0, policy).unwrap();
             for row in 0..h {
                 for col in 0..w {
@@ -805,7 +831,13 @@ mod tests {
             g.set(i, h - 1, 100).unwrap();
             g.set(i, (i * 7) % h, 100).unwrap();
         }
-        let lut = LutCaster::new(&g, 5.0, ObstaclePolicy::default(), 360, u64::MAX).unwrap();
+        let lut = LutCaster::new(
+            &g,
+            &RayCastConfig::new(RayCastMethod::Lut, 5.0, ObstaclePolicy::default())
+                .with_table(360, u64::MAX),
+            None,
+        )
+        .unwrap();
         let mut s = 3u64;
         let mut next = move || {
             s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);

@@ -39,6 +39,12 @@ pub(crate) struct GridRays {
     pub max_range_cells: f64,
 }
 
+/// Bytes of the obstacle mask of `grid`: one per cell of the grid padded by one cell on every
+/// side; `None` on overflow.
+pub(crate) fn mask_bytes(grid: &OccupancyGrid) -> Option<u64> {
+    (grid.width() as u64 + 2).checked_mul(grid.height() as u64 + 2)
+}
+
 /// Validates a `max_range` argument [m]: finite and > 0.
 pub(crate) fn check_max_range(max_range: f64) -> Result<()> {
     if max_range.is_finite() && max_range > 0.0 {

@@ -37,6 +37,11 @@
 //! [`RayCastMethod::Auto`] ([`choose`]); [`Caster::build_with`] adds a progress callback for
 //! the table builds and the rule of `auto`. Every built [`Caster`] says what it is and why
 //! ([`Caster::choice`]: method, bins, memory, build time, reason).
+//!
+//! The methods are the rows of one table, [`registry`]: each caster's file implements
+//! [`Method`] (its name, heading bins, accuracy bound, memory estimate and builder), and its
+//! row gives its [`RayCastMethod`] variant and its rank for `auto`. A new caster is one file
+//! and one row there.
 
 mod auto;
 mod batch;
@@ -48,8 +53,9 @@ mod mask;
 mod params;
 mod pcddt;
 mod raymarch;
+pub mod registry;
 
-pub use auto::{choose, error_bound_cells, AutoRule, Plan, RANKING};
+pub use auto::{choose, error_bound_cells, AutoRule, Plan};
 pub use batch::cast_batch;
 pub use bresenham::BresenhamCaster;
 pub use cddt::CddtCaster;
@@ -58,9 +64,10 @@ pub use lut::LutCaster;
 pub use params::RayCastParams;
 pub use pcddt::PcddtCaster;
 pub use raymarch::RaymarchCaster;
+pub use registry::{CasterKind, RayCastMethod, RANKING};
 
+use std::f64::consts::PI;
 use std::fmt;
-use std::str::FromStr;
 use std::sync::Arc;
 use std::time::Instant;
 
@@ -111,91 +118,60 @@ pub trait RayCaster: Send + Sync {
     }
 }
 
-/// The ray casting methods, by name (`"exact"`, ...; see [`FromStr`]).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-#[non_exhaustive]
-pub enum RayCastMethod {
-    /// Exact grid traversal ([`ExactCaster`]), `"exact"`.
-    Exact,
-    /// amcl's integer Bresenham line ([`BresenhamCaster`]), `"bresenham"`.
-    Bresenham,
-    /// Sphere tracing on a distance field, exact ([`RaymarchCaster`]), `"raymarch"`.
-    Raymarch,
-    /// Giant lookup table with heading bins ([`LutCaster`]), `"lut"`.
-    Lut,
-    /// Compressed directional distance transform ([`CddtCaster`]), `"cddt"`.
-    Cddt,
-    /// Pruned CDDT ([`PcddtCaster`]), `"pcddt"`.
-    Pcddt,
-    /// Not a method: [`Caster::build`] picks the fastest one that fits the memory budget and
-    /// whose error bound holds ([`choose`], the rule in `auto.rs`), `"auto"`.
-    Auto,
+/// How a method uses heading bins ([`RayCastConfig::theta_bins`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Bins {
+    /// None: the method casts the ray itself (its [`RayCaster::cast`] counts as one ray).
+    None,
+    /// Any number: a precomputed table per heading bin (its cast is a query).
+    Any,
+    /// An even number: a precomputed table whose opposite bins share one orientation (the
+    /// CDDTs' lanes).
+    Even,
 }
 
-impl RayCastMethod {
-    /// Every concrete method (not [`RayCastMethod::Auto`]), in documentation order: what a
-    /// built [`Caster`] can be.
-    pub const ALL: &'static [RayCastMethod] = &[
-        RayCastMethod::Exact,
-        RayCastMethod::Bresenham,
-        RayCastMethod::Raymarch,
-        RayCastMethod::Lut,
-        RayCastMethod::Cddt,
-        RayCastMethod::Pcddt,
-    ];
+/// What a caster tells the registry ([`registry`]): its name, how it uses heading bins, its
+/// accuracy bound and memory for `auto`, and how to build it from a [`RayCastConfig`].
+pub trait Method: RayCaster + fmt::Debug + Clone + Sized {
+    /// The `raycast_method` name.
+    const NAME: &'static str;
+    /// How it uses heading bins.
+    const BINS: Bins;
 
-    /// Every name [`FromStr`] accepts: the concrete methods, then `"auto"`.
-    pub const NAMES: &'static [&'static str] =
-        &["exact", "bresenham", "raymarch", "lut", "cddt", "pcddt", "auto"];
+    /// The documented worst-case displacement [cells] of the ray it casts from the true ray,
+    /// with `theta_bins` bins, over ranges up to `range_cells` (`auto.rs` explains the rule).
+    fn error_bound_cells(theta_bins: usize, range_cells: f64) -> f64;
 
-    /// The method's name as accepted by [`FromStr`].
-    pub fn name(self) -> &'static str {
-        match self {
-            RayCastMethod::Exact => "exact",
-            RayCastMethod::Bresenham => "bresenham",
-            RayCastMethod::Raymarch => "raymarch",
-            RayCastMethod::Lut => "lut",
-            RayCastMethod::Cddt => "cddt",
-            RayCastMethod::Pcddt => "pcddt",
-            RayCastMethod::Auto => "auto",
-        }
+    /// The bytes it would hold on `grid` with `policy` and `theta_bins` bins, exactly or as an
+    /// upper bound (what `auto` checks against the budget); `None` on overflow.
+    fn predicted_bytes(
+        grid: &OccupancyGrid,
+        policy: ObstaclePolicy,
+        theta_bins: usize,
+    ) -> Option<u64>;
+
+    /// Why `auto` cannot take it at ranges up to `range_cells` whatever its bound and memory
+    /// (the LUT's range quantum), or `None`.
+    fn refuse_range(_range_cells: f64) -> Option<String> {
+        None
     }
 
-    /// Whether the method precomputes a table (its [`RayCaster::cast`] is a query, counted as
-    /// one ray cast). `Auto` is not a method and returns false: ask the built caster's
-    /// [`Caster::method`].
-    pub fn is_precomputed(self) -> bool {
-        matches!(self, RayCastMethod::Lut | RayCastMethod::Cddt | RayCastMethod::Pcddt)
-    }
+    /// Builds it on `grid` as `config` says (its `method` is not read), with `progress` for a
+    /// table build.
+    fn build(
+        grid: &OccupancyGrid,
+        config: &RayCastConfig,
+        progress: Option<Progress<'_>>,
+    ) -> Result<Self>;
+
+    /// The bytes it holds: its tables and the obstacle mask.
+    fn memory_bytes(&self) -> u64;
 }
 
-impl fmt::Display for RayCastMethod {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-impl FromStr for RayCastMethod {
-    type Err = Error;
-
-    /// Parses a method name (case-sensitive, one of [`RayCastMethod::NAMES`]); an unknown name
-    /// is an [`Error::Config`] on `method` listing the valid names.
-    fn from_str(s: &str) -> Result<Self> {
-        RayCastMethod::ALL
-            .iter()
-            .copied()
-            .chain([RayCastMethod::Auto])
-            .find(|m| m.name() == s)
-            .ok_or_else(|| {
-                Error::config(
-                    "method",
-                    format!(
-                        "unknown ray casting method {s:?}; expected one of {}",
-                        RayCastMethod::NAMES.join(", ")
-                    ),
-                )
-            })
-    }
+/// `r·sin(π/bins)` [cells]: how far a ray of `range_cells` moves when its heading moves to the
+/// centre of its bin, the heading part of a table method's bound.
+pub(crate) fn heading_displacement_cells(theta_bins: usize, range_cells: f64) -> f64 {
+    range_cells * (PI / theta_bins.max(1) as f64).sin()
 }
 
 /// Everything needed to build a caster of any method ([`Caster::build`]).
@@ -231,6 +207,12 @@ impl RayCastConfig {
             theta_bins: Self::DEFAULT_THETA_BINS,
             memory_budget_bytes: Self::DEFAULT_MEMORY_BUDGET_BYTES,
         }
+    }
+
+    /// The same configuration with `theta_bins` heading bins and a table budget of
+    /// `memory_budget_bytes`.
+    pub fn with_table(self, theta_bins: usize, memory_budget_bytes: u64) -> Self {
+        RayCastConfig { theta_bins, memory_budget_bytes, ..self }
     }
 }
 
@@ -289,38 +271,6 @@ impl fmt::Display for CasterChoice {
     }
 }
 
-/// The concrete caster inside a [`Caster`].
-#[derive(Debug, Clone)]
-#[non_exhaustive]
-pub enum CasterKind {
-    /// See [`ExactCaster`].
-    Exact(ExactCaster),
-    /// See [`BresenhamCaster`].
-    Bresenham(BresenhamCaster),
-    /// See [`RaymarchCaster`].
-    Raymarch(RaymarchCaster),
-    /// See [`LutCaster`].
-    Lut(LutCaster),
-    /// See [`CddtCaster`].
-    Cddt(CddtCaster),
-    /// See [`PcddtCaster`].
-    Pcddt(PcddtCaster),
-}
-
-/// `match` over the variants of [`CasterKind`], binding the concrete caster.
-macro_rules! dispatch {
-    ($kind:expr, $c:ident => $e:expr) => {
-        match $kind {
-            CasterKind::Exact($c) => $e,
-            CasterKind::Bresenham($c) => $e,
-            CasterKind::Raymarch($c) => $e,
-            CasterKind::Lut($c) => $e,
-            CasterKind::Cddt($c) => $e,
-            CasterKind::Pcddt($c) => $e,
-        }
-    };
-}
-
 /// A caster of any method, dispatched statically (one `match` per call, or per pose in
 /// [`RayCaster::cast_pose`]), with the record of its choice. Build it by name with
 /// [`Caster::build`].
@@ -353,51 +303,15 @@ impl Caster {
         } else {
             (*config, "configured".to_string())
         };
+        let entry = registry::entry(config.method)
+            .ok_or_else(|| Error::config("method", "auto resolved to auto (a bug)"))?;
+        let kind = (entry.build)(grid, &config, options.progress)?;
         let c = &config;
-        let p = options.progress;
-        let kind = match c.method {
-            RayCastMethod::Exact => {
-                CasterKind::Exact(ExactCaster::new(grid, c.max_range, c.policy)?)
-            }
-            RayCastMethod::Bresenham => {
-                CasterKind::Bresenham(BresenhamCaster::new(grid, c.max_range, c.policy)?)
-            }
-            RayCastMethod::Raymarch => {
-                CasterKind::Raymarch(RaymarchCaster::new(grid, c.max_range, c.policy)?)
-            }
-            RayCastMethod::Lut => CasterKind::Lut(LutCaster::with_progress(
-                grid,
-                c.max_range,
-                c.policy,
-                c.theta_bins,
-                c.memory_budget_bytes,
-                p,
-            )?),
-            RayCastMethod::Cddt => CasterKind::Cddt(CddtCaster::with_progress(
-                grid,
-                c.max_range,
-                c.policy,
-                c.theta_bins,
-                c.memory_budget_bytes,
-                p,
-            )?),
-            RayCastMethod::Pcddt => CasterKind::Pcddt(PcddtCaster::with_progress(
-                grid,
-                c.max_range,
-                c.policy,
-                c.theta_bins,
-                c.memory_budget_bytes,
-                p,
-            )?),
-            RayCastMethod::Auto => {
-                return Err(Error::config("method", "auto resolved to auto (a bug)"))
-            }
-        };
         let choice = CasterChoice {
             method: c.method,
             requested,
             theta_bins: if c.method.is_precomputed() { c.theta_bins } else { 0 },
-            table_bytes: dispatch!(&kind, k => k.memory_bytes()),
+            table_bytes: kind.memory_bytes(),
             build_seconds: t0.elapsed().as_secs_f64(),
             reason,
         };
@@ -428,15 +342,15 @@ impl Caster {
 impl RayCaster for Caster {
     #[inline]
     fn cast(&self, x: f64, y: f64, theta: f64) -> f32 {
-        dispatch!(&self.kind, c => c.cast(x, y, theta))
+        self.kind.cast(x, y, theta)
     }
 
     fn max_range(&self) -> f64 {
-        dispatch!(&self.kind, c => c.max_range())
+        self.kind.max_range()
     }
 
     fn cast_pose(&self, x: f64, y: f64, yaw: f64, angles: &[f64], out: &mut [f32]) {
-        dispatch!(&self.kind, c => c.cast_pose(x, y, yaw, angles, out))
+        self.kind.cast_pose(x, y, yaw, angles, out)
     }
 }
 

@@ -34,7 +34,7 @@
 
 use super::cddt::{Edges, Finish, Lanes, Orientation, Run};
 use super::mask::{GridRays, BLOCKED};
-use super::{ObstaclePolicy, Progress, RayCaster};
+use super::{Bins, CddtCaster, Method, ObstaclePolicy, Progress, RayCastConfig, RayCaster};
 use crate::error::Result;
 use crate::map::{CellClass, OccupancyGrid};
 
@@ -57,30 +57,18 @@ pub struct PcddtCaster {
 }
 
 impl PcddtCaster {
-    /// Builds the PCDDT on `grid` (in parallel), returning at most `max_range` [m] (finite and
-    /// positive), with `theta_bins` ≥ 1 heading bins over 2π. Refused with
-    /// [`crate::Error::TableTooLarge`] before allocating when the CDDT bound
-    /// ([`super::CddtCaster::predicted_bytes`]) exceeds `memory_budget_bytes`.
+    /// Builds the PCDDT on `grid` (in parallel) as `config` says (its `method` is not read):
+    /// returning at most `max_range` [m] (finite and positive), with `theta_bins` ≥ 1 heading
+    /// bins over 2π. Refused with [`crate::Error::TableTooLarge`] before allocating when the
+    /// CDDT bound ([`super::CddtCaster::predicted_bytes`]) exceeds `memory_budget_bytes`.
+    /// `progress(done, total)` is called once per orientation, as by
+    /// [`super::CddtCaster::new`].
     pub fn new(
         grid: &OccupancyGrid,
-        max_range: f64,
-        policy: ObstaclePolicy,
-        theta_bins: usize,
-        memory_budget_bytes: u64,
-    ) -> Result<Self> {
-        Self::with_progress(grid, max_range, policy, theta_bins, memory_budget_bytes, None)
-    }
-
-    /// [`PcddtCaster::new`], reporting `progress(done, total)` once per orientation, as
-    /// [`super::CddtCaster::with_progress`].
-    pub fn with_progress(
-        grid: &OccupancyGrid,
-        max_range: f64,
-        policy: ObstaclePolicy,
-        theta_bins: usize,
-        memory_budget_bytes: u64,
+        config: &RayCastConfig,
         progress: Option<Progress<'_>>,
     ) -> Result<Self> {
+        let policy = config.policy;
         let free: Vec<bool> =
             grid.data().iter().map(|&v| OccupancyGrid::classify(v) == CellClass::Free).collect();
         let (w, h) = (grid.width(), grid.height());
@@ -96,16 +84,8 @@ impl PcddtCaster {
         // line runs through free cells, whose points on the line are origins that find the
         // intervals on both sides at distance 0: nothing can be pruned, and the pass is skipped.
         let nothing_to_prune = policy.unknown_is_obstacle && policy.off_map_is_obstacle;
-        let lanes = Lanes::build(
-            "pcddt",
-            grid,
-            max_range,
-            policy,
-            theta_bins,
-            memory_budget_bytes,
-            progress,
-            (!nothing_to_prune).then_some(&finish as Finish<'_>),
-        )?;
+        let prune = (!nothing_to_prune).then_some(&finish as Finish<'_>);
+        let lanes = Lanes::build("pcddt", grid, config, progress, prune)?;
         let mut class = vec![BY_TRACE; w * h];
         for row in 0..h {
             for col in 0..w {
@@ -146,6 +126,31 @@ impl PcddtCaster {
             IN_OBSTACLE => 0.0,
             _ => l.rays.to_range(l.trace_projected(gx, gy, o, backward)),
         }
+    }
+}
+
+impl Method for PcddtCaster {
+    const NAME: &'static str = "pcddt";
+    const BINS: Bins = Bins::Even;
+
+    /// The CDDT's: the same queries on at most the same intervals.
+    fn error_bound_cells(theta_bins: usize, range_cells: f64) -> f64 {
+        <CddtCaster as Method>::error_bound_cells(theta_bins, range_cells)
+    }
+    /// The CDDT bound plus one origin class byte per cell.
+    fn predicted_bytes(grid: &OccupancyGrid, policy: ObstaclePolicy, bins: usize) -> Option<u64> {
+        CddtCaster::predicted_bytes(grid, policy, bins)?
+            .checked_add(grid.width() as u64 * grid.height() as u64)
+    }
+    fn build(
+        grid: &OccupancyGrid,
+        config: &RayCastConfig,
+        progress: Option<Progress<'_>>,
+    ) -> Result<Self> {
+        PcddtCaster::new(grid, config, progress)
+    }
+    fn memory_bytes(&self) -> u64 {
+        PcddtCaster::memory_bytes(self)
     }
 }
 

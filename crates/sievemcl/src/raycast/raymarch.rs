@@ -14,8 +14,8 @@
 //! where rays cross open space; the benches measure by how much.
 
 use super::exact::{start, Start};
-use super::mask::{GridRays, BLOCKED, FREE};
-use super::{ObstaclePolicy, RayCaster};
+use super::mask::{mask_bytes, GridRays, BLOCKED, FREE};
+use super::{Bins, Method, ObstaclePolicy, Progress, RayCastConfig, RayCaster};
 use crate::error::Result;
 use crate::map::{DistanceField, OccupancyGrid};
 
@@ -170,6 +170,26 @@ impl RaymarchCaster {
                 return f64::INFINITY;
             }
         }
+    }
+}
+
+impl Method for RaymarchCaster {
+    const NAME: &'static str = "raymarch";
+    const BINS: Bins = Bins::None;
+
+    /// Exact by construction.
+    fn error_bound_cells(_theta_bins: usize, _range_cells: f64) -> f64 {
+        0.0
+    }
+    /// The mask plus the f32 free radius of every padded cell.
+    fn predicted_bytes(grid: &OccupancyGrid, _: ObstaclePolicy, _: usize) -> Option<u64> {
+        mask_bytes(grid)?.checked_mul(5)
+    }
+    fn build(grid: &OccupancyGrid, c: &RayCastConfig, _: Option<Progress<'_>>) -> Result<Self> {
+        RaymarchCaster::new(grid, c.max_range, c.policy)
+    }
+    fn memory_bytes(&self) -> u64 {
+        RaymarchCaster::memory_bytes(self)
     }
 }
 
