@@ -1,10 +1,10 @@
 //! Conversions between Python values and core types; every failure is an `ArgumentError`
 //! (through `errors::to_py`) naming the argument.
 
-use numpy::{PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
+use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::prelude::*;
-use pyo3::types::{PyBool, PyFloat, PyInt, PyString};
-use sievemcl::config::ConfigValue;
+use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
+use sievemcl::config::{ConfigValue, KeyInfo};
 use sievemcl::Pose2;
 
 use crate::errors::arg_err;
@@ -72,8 +72,49 @@ pub fn pose_arg(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Pose2> {
     }
 }
 
-/// A Python value as a configuration value (`None` for unsupported types).
+/// `data` (row-major) as a numpy array of `shape` (whose size is `data`'s length).
+pub fn array<'py, T: numpy::Element>(
+    py: Python<'py>,
+    data: Vec<T>,
+    shape: &[usize],
+) -> PyResult<Bound<'py, PyAny>> {
+    Ok(PyArray1::from_vec(py, data).reshape(shape)?.into_any())
+}
+
+/// A pose as the tuple `(x, y, yaw)`.
+pub fn pose_tuple(p: &Pose2) -> (f64, f64, f64) {
+    (p.x, p.y, p.yaw)
+}
+
+/// The keyword arguments of a call as `(name, value)` pairs.
+pub fn kwargs_pairs<'py>(
+    kwargs: Option<&Bound<'py, PyDict>>,
+) -> PyResult<Vec<(String, Bound<'py, PyAny>)>> {
+    let mut pairs = Vec::new();
+    if let Some(d) = kwargs {
+        for (k, v) in d.iter() {
+            pairs.push((k.extract::<String>()?, v));
+        }
+    }
+    Ok(pairs)
+}
+
+/// The defaults of a section's keys as a dict `{name: default}` (the keyword arguments of the
+/// call the section configures).
+pub fn defaults_dict<'py>(py: Python<'py>, rows: &[KeyInfo]) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    for r in rows {
+        d.set_item(r.key.name, from_value(py, &r.default)?)?;
+    }
+    Ok(d)
+}
+
+/// A Python value as a configuration value (`None` for unsupported types; a list or tuple of
+/// numbers is [`ConfigValue::Floats`]).
 pub fn to_value(v: &Bound<'_, PyAny>) -> Option<ConfigValue> {
+    if v.is_instance_of::<PyList>() || v.is_instance_of::<PyTuple>() {
+        return v.extract::<Vec<f64>>().ok().map(ConfigValue::Floats);
+    }
     if v.is_instance_of::<PyBool>() {
         return v.extract::<bool>().ok().map(ConfigValue::Bool);
     }
@@ -110,6 +151,8 @@ pub fn from_value(py: Python<'_>, v: &ConfigValue) -> PyResult<Py<PyAny>> {
         ConfigValue::Int(i) => i.into_pyobject(py)?.into_any().unbind(),
         ConfigValue::Float(x) => x.into_pyobject(py)?.into_any().unbind(),
         ConfigValue::Str(s) => s.into_pyobject(py)?.into_any().unbind(),
+        ConfigValue::Floats(v) => PyTuple::new(py, v)?.into_any().unbind(),
+        ConfigValue::Null => py.None(),
     })
 }
 

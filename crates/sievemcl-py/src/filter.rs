@@ -16,7 +16,7 @@ use sievemcl::filter::{
     Estimate, Mcl,
 };
 
-use crate::convert::{float_array, from_value, value_pairs};
+use crate::convert::{float_array, from_value, kwargs_pairs, value_pairs};
 use crate::errors::{arg_err, IntoPyResult};
 use crate::map::PyOccupancyGrid;
 use crate::sensor::PyLaserScan;
@@ -81,18 +81,6 @@ impl PyConfig {
 fn warn(py: Python<'_>, msg: &str) -> PyResult<()> {
     let msg = CString::new(msg).unwrap_or_default();
     PyErr::warn(py, &py.get_type::<PyUserWarning>(), &msg, 2)
-}
-
-fn kwargs_pairs<'py>(
-    fields: Option<&Bound<'py, PyDict>>,
-) -> PyResult<Vec<(String, Bound<'py, PyAny>)>> {
-    let mut pairs = Vec::new();
-    if let Some(d) = fields {
-        for (k, v) in d.iter() {
-            pairs.push((k.extract::<String>()?, v));
-        }
-    }
-    Ok(pairs)
 }
 
 #[pymethods]

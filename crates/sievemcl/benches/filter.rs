@@ -21,7 +21,7 @@ use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Through
 use rand::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
 use sievemcl::filter::{Config, ConfigValue, Mcl, ParticleSet, ResampleParams, Resampler};
-use sievemcl::sim::{simulate, LaserConfig, Path, SimConfig, World};
+use sievemcl::sim::{simulate, Path, SimConfig, World};
 use sievemcl::Pose2;
 
 struct Setup {
@@ -33,9 +33,11 @@ struct Setup {
 fn setup() -> Setup {
     let world = World::builtin("paper-static").expect("built-in world");
     let path = Path::builtin("figure8", &world).expect("built-in path");
-    let laser =
-        LaserConfig { fov: 2.0 * std::f64::consts::PI, beams: 360, ..LaserConfig::default() };
-    let cfg = SimConfig { laser, ..SimConfig::default() };
+    let cfg = SimConfig {
+        laser_fov: 2.0 * std::f64::consts::PI,
+        laser_beams: 360,
+        ..SimConfig::default()
+    };
     let log = simulate(&world, &path, &cfg, 1.0, 1).expect("simulation");
     Setup {
         map: Arc::new(log.map.clone()),
@@ -102,9 +104,11 @@ fn tracking_config(threads: i64) -> Config {
 fn update_lf_tracking(c: &mut Criterion) {
     let world = World::builtin("paper-static").expect("built-in world");
     let path = Path::builtin("figure8", &world).expect("built-in path");
-    let laser =
-        LaserConfig { fov: 2.0 * std::f64::consts::PI, beams: 360, ..LaserConfig::default() };
-    let cfg = SimConfig { laser, ..SimConfig::default() };
+    let cfg = SimConfig {
+        laser_fov: 2.0 * std::f64::consts::PI,
+        laser_beams: 360,
+        ..SimConfig::default()
+    };
     let log = simulate(&world, &path, &cfg, 20.0, 1).expect("simulation");
     let map = Arc::new(log.map.clone());
     let scans: Vec<_> = (0..log.len()).map(|i| log.scan(i).expect("scan")).collect();

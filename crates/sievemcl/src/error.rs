@@ -35,10 +35,12 @@ pub enum Error {
         reason: String,
     },
     /// A simulator world description is invalid.
-    #[error("invalid world{}: `{field}`: {reason}", object.map(|i| format!(" object {i}")).unwrap_or_default())]
+    #[error("invalid world{}: field `{field}`: {reason}", world_object(*object, *kind))]
     World {
         /// Index of the offending object in the world's object list, if any.
         object: Option<usize>,
+        /// The object's type (`circle`, `wall`, …), when known.
+        kind: Option<&'static str>,
         /// The offending field.
         field: String,
         /// What is wrong with it.
@@ -107,6 +109,28 @@ impl Error {
             other => other,
         }
     }
+    /// A configuration error raised under a canonical key, reported under the spelling the user
+    /// gave for it in `given` (`(as given, canonical)` pairs), if any ([`Error::spelled`]).
+    pub fn respelled(self, given: &[(String, &str)]) -> Self {
+        let found = match &self {
+            Error::Config { key, .. } => given.iter().find(|(_, c)| c == key),
+            _ => None,
+        };
+        match found {
+            Some((g, c)) => self.clone().spelled(g, c),
+            None => self,
+        }
+    }
+
+    /// [`Error::World`] on `field` of object `object` (of no known type), or of the world.
+    pub fn world(
+        object: Option<usize>,
+        field: impl Into<String>,
+        reason: impl Into<String>,
+    ) -> Self {
+        Error::World { object, kind: None, field: field.into(), reason: reason.into() }
+    }
+
     /// Shorthand for [`Error::Scan`].
     pub fn scan(field: impl Into<String>, reason: impl Into<String>) -> Self {
         Error::Scan { field: field.into(), reason: reason.into() }
@@ -114,6 +138,15 @@ impl Error {
     /// Shorthand for [`Error::InvalidArgument`].
     pub fn arg(name: impl Into<String>, reason: impl Into<String>) -> Self {
         Error::InvalidArgument { name: name.into(), reason: reason.into() }
+    }
+}
+
+/// ` object 3 (circle)`, ` object 3` or nothing: where in a world an error is.
+fn world_object(object: Option<usize>, kind: Option<&str>) -> String {
+    match (object, kind) {
+        (Some(i), Some(k)) => format!(" object {i} ({k})"),
+        (Some(i), None) => format!(" object {i}"),
+        (None, _) => String::new(),
     }
 }
 

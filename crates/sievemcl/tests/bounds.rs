@@ -11,9 +11,7 @@ use sievemcl::geometry::Pose2;
 use sievemcl::map::OccupancyGrid;
 use sievemcl::motion::MAX_NOISE;
 use sievemcl::sensor::LaserScan;
-use sievemcl::sim::{
-    map_from_log, simulate, LaserConfig, MappingConfig, Path, SimConfig, World, MAX_LOG_BYTES,
-};
+use sievemcl::sim::{map_from_log, simulate, MappingConfig, Path, SimConfig, World, MAX_LOG_BYTES};
 use sievemcl::Error;
 
 fn room() -> OccupancyGrid {
@@ -110,10 +108,9 @@ fn the_simulated_log_is_bounded_before_it_is_allocated() {
     assert_eq!(config_key(&e), "duration", "{e}");
     assert!(e.to_string().contains("bytes") && e.to_string().contains(&MAX_LOG_BYTES.to_string()));
     // Beams per scan are bounded on their own (4 MiB a scan).
-    let laser = LaserConfig { beams: 1 << 30, ..LaserConfig::default() };
-    let cfg = SimConfig { laser, ..SimConfig::default() };
+    let cfg = SimConfig { laser_beams: 1 << 30, ..SimConfig::default() };
     let e = simulate(&world, &path, &cfg, 1.0, 1).unwrap_err();
-    assert_eq!(config_key(&e), "laser.beams", "{e}");
+    assert_eq!(config_key(&e), "laser_beams", "{e}");
     // A small log whose integration would run for hours: control steps are bounded too.
     let cfg = SimConfig { control_rate: 1e7, ..SimConfig::default() };
     let e = simulate(&world, &path, &cfg, 1e4, 1).unwrap_err();
@@ -132,9 +129,12 @@ fn the_slam_map_walk_ends_at_the_grid() {
     // the walk along each beam took 1e301 steps. It now stops past the grid's farthest corner.
     let (world, path) = static_world();
     // Half the beams drop out and report range_max: those are the walks that never ended.
-    let laser =
-        LaserConfig { range_max: 1e300, beams: 31, p_dropout: 0.5, ..LaserConfig::default() };
-    let cfg = SimConfig { laser, ..SimConfig::default() };
+    let cfg = SimConfig {
+        laser_range_max: 1e300,
+        laser_beams: 31,
+        laser_p_dropout: 0.5,
+        ..SimConfig::default()
+    };
     let log = simulate(&world, &path, &cfg, 1.0, 3).unwrap();
     let far = MappingConfig { max_range_free: 1e300, ..MappingConfig::default() };
     let near = MappingConfig { max_range_free: 1e3, ..MappingConfig::default() };

@@ -11,7 +11,7 @@ use std::sync::Arc;
 
 use sievemcl::filter::{Config, ConfigValue, Estimate, Mcl};
 use sievemcl::geometry::{angle_diff, Pose2};
-use sievemcl::sim::{simulate, Kidnap, Object, Path, SimConfig, SimLog, World};
+use sievemcl::sim::{simulate, Object, Path, SimConfig, SimLog, World};
 
 /// The paper's room with five more modeled objects near the walls, clear of the figure-8: a
 /// richer map, in which a kidnapped filter's wrong hypothesis explains the scans clearly worse
@@ -164,7 +164,8 @@ fn kidnapped_log() -> (SimLog, usize) {
     let from = plain.true_poses[k];
     let to = *ahead.true_poses[k..].iter().find(|p| p.distance(&from) >= 5.0).unwrap();
     let cfg = SimConfig {
-        kidnap: Some(Kidnap { time: plain.times[k], pose: to }),
+        kidnap_time: Some(plain.times[k]),
+        kidnap_pose: Some(to),
         ..SimConfig::default()
     };
     let log = run_log_with("paper-furnished", "figure8", 32.0, 5, &cfg);

@@ -3,19 +3,12 @@
 
 use sievemcl::geometry::angle_diff;
 use sievemcl::sensor::BeamStatus;
-use sievemcl::sim::{
-    simulate, LaserConfig, Motion, MotionMode, Object, OdometryNoise, Path, PathMode, SimConfig,
-    World,
-};
+use sievemcl::sim::{simulate, Motion, MotionMode, Object, Path, PathMode, SimConfig, World};
 use sievemcl::{Error, Pose2};
 
 /// Noise-free configuration: the robot's true motion is what the controller commands.
 fn quiet() -> SimConfig {
-    SimConfig {
-        odometry: OdometryNoise::default(),
-        laser: LaserConfig { sigma: 0.0, ..LaserConfig::default() },
-        ..SimConfig::default()
-    }
+    SimConfig { odom_alphas: [0.0; 4], laser_sigma: 0.0, ..SimConfig::default() }
 }
 
 /// Largest distance from the ground truth at every odometry sample to the path.
@@ -250,10 +243,7 @@ fn odometry_noise_has_the_diff_model_spread() {
     let world =
         World::new("line", vec![Object::rectangle((-5.0, 0.0), (0.5, 0.5), 0.0, true)]).unwrap();
     let path = Path::waypoints(vec![(0.0, 0.0), (200.0, 0.0)], PathMode::Once).unwrap();
-    let cfg = SimConfig {
-        odometry: OdometryNoise { alpha1: 0.0, alpha2: 0.01, alpha3: 0.04, alpha4: 0.0 },
-        ..quiet()
-    };
+    let cfg = SimConfig { odom_alphas: [0.0, 0.01, 0.04, 0.0], ..quiet() };
     let log = simulate(&world, &path, &cfg, 100.0, 9).unwrap();
     let mut dtrans = Vec::new();
     let mut dyaw = Vec::new();
@@ -303,13 +293,10 @@ fn laser_noise_models() {
     assert!((sd / 0.01 - 1.0).abs() < 0.05, "σ = {sd} over {} beams", res.len());
     // Dropouts and short readings at 10% each: counts within 5 σ of binomial expectations.
     let cfg = SimConfig {
-        laser: LaserConfig {
-            p_dropout: 0.1,
-            p_short: 0.1,
-            lambda_short: 1.0,
-            sigma: 0.0,
-            ..LaserConfig::default()
-        },
+        laser_p_dropout: 0.1,
+        laser_p_short: 0.1,
+        laser_lambda_short: 1.0,
+        laser_sigma: 0.0,
         ..quiet()
     };
     let log = simulate(&world, &path, &cfg, 10.0, 5).unwrap();
@@ -340,10 +327,7 @@ fn laser_noise_models() {
 fn same_seed_same_log_bit_for_bit() {
     let world = World::builtin("paper-moving").unwrap();
     let path = Path::builtin("c-shape", &world).unwrap();
-    let cfg = SimConfig {
-        laser: LaserConfig { p_dropout: 0.05, p_short: 0.05, ..LaserConfig::default() },
-        ..SimConfig::default()
-    };
+    let cfg = SimConfig { laser_p_dropout: 0.05, laser_p_short: 0.05, ..SimConfig::default() };
     let a = simulate(&world, &path, &cfg, 30.0, 1234).unwrap();
     let b = simulate(&world, &path, &cfg, 30.0, 1234).unwrap();
     assert_eq!(a, b);

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from sievemcl import _core
-from sievemcl.errors import ConfigError
 from sievemcl.maps import OccupancyGrid
 from sievemcl.sim.run import SimLog
 from sievemcl.sim.world import _as_grid
@@ -29,11 +28,5 @@ def slam_map(log: SimLog, seed: int = 0, **mapping: float) -> OccupancyGrid:
     ``max_range_free`` [m] (max-range beams mark free space up to it; 0 ignores them).
     Seeded: the same seed gives the same map.
     """
-    unknown = sorted(set(mapping) - set(MAPPING_DEFAULTS))
-    if unknown:
-        raise ConfigError(
-            f"invalid configuration `{unknown[0]}`: unknown key; expected one of "
-            f"{sorted(MAPPING_DEFAULTS)}"
-        )
     full = {**MAPPING_DEFAULTS, **mapping}
     return _as_grid(_core.map_from_log(log._core, int(seed), **full))

@@ -120,12 +120,6 @@ def simulate(
     Raises :class:`sievemcl.ConfigError` naming a bad key, :class:`sievemcl.WorldError` for a bad
     world or a collision (naming the object and the time).
     """
-    unknown = sorted(set(config) - set(CONFIG_DEFAULTS))
-    if unknown:
-        raise ConfigError(
-            f"invalid configuration `{unknown[0]}`: unknown key; expected one of "
-            f"{sorted(CONFIG_DEFAULTS)}"
-        )
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed < 2**64:
         raise ConfigError(
             f"invalid configuration `seed`: expected an integer in [0, 2^64), got {seed!r}"

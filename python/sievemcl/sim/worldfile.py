@@ -1,4 +1,4 @@
-"""World files (YAML): parsing with clear errors, and writing.
+"""World files (YAML): reading (the checks are the core's, with clear errors) and writing.
 
 A world file is a mapping::
 
@@ -38,207 +38,38 @@ left out for a moving circle or rectangle (it is then the first waypoint).
 
 from __future__ import annotations
 
-import math
 import os
 from pathlib import Path
 from typing import Any
 
+from sievemcl import _core
 from sievemcl.errors import WorldError
 from sievemcl.files import write_text
 
 __all__ = ["parse_world", "dump_world", "read_world_file", "write_world_file"]
 
-_TOP_KEYS = {"name", "base_map", "interior_point", "home", "objects"}
-_SHAPE_KEYS = {
-    "rectangle": {"center", "size", "yaw"},
-    "circle": {"center", "radius"},
-    "polygon": {"points"},
-    "wall": {"points", "thickness"},
-    "person": {"radius", "waypoints", "speed", "mode", "start_offset"},
-}
-_COMMON_KEYS = {"type", "modeled", "motion", "name"}
-_MOTION_KEYS = {"waypoints", "speed", "mode", "start_offset"}
-_MODES = ("back-and-forth", "loop")
-
-
-class _Where:
-    """Builds error messages that name the file, the object index and the field."""
-
-    def __init__(self, source: str, index: int | None = None, kind: str | None = None) -> None:
-        self.source = source
-        self.index = index
-        self.kind = kind
-
-    def error(self, field: str, why: str) -> WorldError:
-        where = self.source
-        if self.index is not None:
-            where += f": object {self.index}" + (f" ({self.kind})" if self.kind else "")
-        return WorldError(f"{where}: field `{field}`: {why}")
-
-
-def _number(
-    w: _Where, field: str, v: Any, *, positive: bool = False, nonneg: bool = False
-) -> float:
-    if isinstance(v, bool) or not isinstance(v, (int, float)):
-        raise w.error(field, f"expected a number, got {v!r}")
-    x = float(v)
-    if not math.isfinite(x):
-        raise w.error(field, f"must be finite, got {v!r}")
-    if positive and x <= 0:
-        raise w.error(field, f"must be > 0, got {v!r}")
-    if nonneg and x < 0:
-        raise w.error(field, f"must be >= 0, got {v!r}")
-    return x
-
-
-def _point(w: _Where, field: str, v: Any, n: int = 2) -> list[float]:
-    if not isinstance(v, (list, tuple)) or len(v) != n:
-        raise w.error(field, f"expected a list of {n} numbers, got {v!r}")
-    return [_number(w, field, x) for x in v]
-
-
-def _points(w: _Where, field: str, v: Any, at_least: int) -> list[list[float]]:
-    if not isinstance(v, (list, tuple)):
-        raise w.error(field, f"expected a list of [x, y] points, got {v!r}")
-    if len(v) < at_least:
-        raise w.error(field, f"needs at least {at_least} points, got {len(v)}")
-    return [_point(w, f"{field}[{i}]", p) for i, p in enumerate(v)]
-
-
-def _motion(w: _Where, m: Any) -> dict[str, Any]:
-    if not isinstance(m, dict):
-        raise w.error("motion", f"expected a mapping, got {m!r}")
-    unknown = set(m) - _MOTION_KEYS
-    if unknown:
-        raise w.error(
-            f"motion.{sorted(unknown)[0]}", f"unknown key; expected {sorted(_MOTION_KEYS)}"
-        )
-    if "waypoints" not in m:
-        raise w.error("motion.waypoints", "is required")
-    if "speed" not in m:
-        raise w.error("motion.speed", "is required")
-    mode = m.get("mode", "back-and-forth")
-    if mode not in _MODES:
-        raise w.error("motion.mode", f"expected one of {list(_MODES)}, got {mode!r}")
-    return {
-        "waypoints": _points(w, "motion.waypoints", m["waypoints"], 2),
-        "speed": _number(w, "motion.speed", m["speed"], nonneg=True),
-        "mode": mode,
-        "start_offset": _number(w, "motion.start_offset", m.get("start_offset", 0.0), nonneg=True),
-    }
-
-
-def _object(source: str, i: int, o: Any) -> dict[str, Any]:
-    w = _Where(source, i)
-    if not isinstance(o, dict):
-        raise w.error("type", f"an object must be a mapping, got {o!r}")
-    kind = o.get("type")
-    if kind not in _SHAPE_KEYS:
-        raise w.error("type", f"expected one of {sorted(_SHAPE_KEYS)}, got {kind!r}")
-    w.kind = kind
-    allowed = _SHAPE_KEYS[kind] | _COMMON_KEYS
-    unknown = sorted(set(o) - allowed)
-    if unknown:
-        raise w.error(unknown[0], f"unknown key for a {kind}; expected {sorted(allowed)}")
-    modeled = o.get("modeled", kind != "person")
-    if not isinstance(modeled, bool):
-        raise w.error("modeled", f"expected true or false, got {modeled!r}")
-    if kind == "person":
-        if "motion" in o:
-            raise w.error("motion", "a person takes waypoints, speed and mode directly")
-        if "waypoints" not in o:
-            raise w.error("waypoints", "is required")
-        motion = _motion(
-            w,
-            {
-                "waypoints": o["waypoints"],
-                "speed": o.get("speed", 1.0),
-                "mode": o.get("mode", "back-and-forth"),
-                "start_offset": o.get("start_offset", 0.0),
-            },
-        )
-        return {
-            "type": "circle",
-            "center": motion["waypoints"][0],
-            "radius": _number(w, "radius", o.get("radius", 0.2), positive=True),
-            "modeled": modeled,
-            "motion": motion,
-        }
-    moving = _motion(w, o["motion"]) if o.get("motion") is not None else None
-    out: dict[str, Any] = {"type": kind, "modeled": modeled, "motion": moving}
-    if kind in ("rectangle", "circle"):
-        if "center" in o:
-            out["center"] = _point(w, "center", o["center"])
-        elif moving is not None:
-            out["center"] = moving["waypoints"][0]
-        else:
-            raise w.error("center", "is required")
-    if kind == "rectangle":
-        if "size" not in o:
-            raise w.error("size", "is required")
-        out["size"] = _point(w, "size", o["size"])
-        if min(out["size"]) <= 0:
-            raise w.error("size", f"both sides must be > 0, got {o['size']!r}")
-        out["yaw"] = _number(w, "yaw", o.get("yaw", 0.0))
-    elif kind == "circle":
-        if "radius" not in o:
-            raise w.error("radius", "is required")
-        out["radius"] = _number(w, "radius", o["radius"], positive=True)
-    elif kind == "polygon":
-        if "points" not in o:
-            raise w.error("points", "is required")
-        out["points"] = _points(w, "points", o["points"], 3)
-    elif kind == "wall":
-        for key in ("points", "thickness"):
-            if key not in o:
-                raise w.error(key, "is required")
-        out["points"] = _points(w, "points", o["points"], 2)
-        out["thickness"] = _number(w, "thickness", o["thickness"], positive=True)
-    return out
-
 
 def parse_world(doc: Any, source: str, base_dir: Path | None = None) -> dict[str, Any]:
     """Validates a parsed world document; returns the plain-geometry description.
 
-    The result has keys ``name``, ``objects`` (list of dicts as ``sievemcl._core.SimWorld``
-    takes them), ``base_map`` (an absolute path or None), ``interior_point``, ``home``.
-    Errors are :class:`sievemcl.WorldError` naming ``source``, the object index and the field.
+    The checks are the core's (``sievemcl::sim::WorldSpec``). The result has keys ``name`` (the
+    file's stem when not given), ``objects`` (list of dicts as ``sievemcl._core.SimWorld`` takes
+    them), ``base_map`` (a path relative to ``base_dir``, or None), ``interior_point``,
+    ``home``. Errors are :class:`sievemcl.WorldError` naming ``source``, the object index and
+    type, and the field.
     """
-    w = _Where(source)
-    if not isinstance(doc, dict):
-        raise w.error("(top level)", f"expected a mapping, got {type(doc).__name__}")
-    unknown = sorted(set(doc) - _TOP_KEYS)
-    if unknown:
-        raise w.error(unknown[0], f"unknown key; expected {sorted(_TOP_KEYS)}")
-    objects = doc.get("objects", [])
-    if objects is None:
-        objects = []
-    if not isinstance(objects, list):
-        raise w.error("objects", f"expected a list, got {type(objects).__name__}")
-    name = doc.get("name", Path(source).stem)
-    if not isinstance(name, str) or not name:
-        raise w.error("name", f"expected a non-empty string, got {name!r}")
-    base_map = doc.get("base_map")
-    if base_map is not None:
-        if not isinstance(base_map, str):
-            raise w.error("base_map", f"expected a file path, got {base_map!r}")
-        p = Path(base_map)
+    try:
+        desc = dict(_core.parse_world(doc))
+    except WorldError as exc:
+        raise WorldError(f"{source}: {exc}") from None
+    if desc["name"] is None:
+        desc["name"] = Path(source).stem
+    if desc["base_map"] is not None:
+        p = Path(desc["base_map"])
         if not p.is_absolute() and base_dir is not None:
             p = base_dir / p
-        base_map = str(p)
-    if not objects and base_map is None:
-        raise w.error("objects", "a world needs objects or a base_map")
-    interior = doc.get("interior_point")
-    home = doc.get("home")
-    return {
-        "name": name,
-        "objects": [_object(source, i, o) for i, o in enumerate(objects)],
-        "base_map": base_map,
-        "interior_point": None
-        if interior is None
-        else tuple(_point(w, "interior_point", interior)),
-        "home": None if home is None else tuple(_point(w, "home", home, 3)),
-    }
+        desc["base_map"] = str(p)
+    return desc
 
 
 def read_world_file(path: str | os.PathLike[str]) -> dict[str, Any]:

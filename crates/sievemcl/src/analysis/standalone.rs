@@ -5,7 +5,7 @@
 
 use std::sync::{Arc, Mutex};
 
-use crate::config::{nearest, normalise, ConfigValue, KeyInfo, Values};
+use crate::config::{values_of, ConfigValue, KeyInfo, Values};
 use crate::error::{Error, Result};
 use crate::geometry::{Pose2, PoseSlice};
 use crate::map::OccupancyGrid;
@@ -114,40 +114,10 @@ impl StandaloneModel {
         K: AsRef<str>,
     {
         let entry = registry::find(name)?;
-        let rows = rows(entry);
-        let mut values = Values::default();
-        let mut given: Vec<(String, String)> = Vec::new();
-        for (key, value) in pairs {
-            let key = key.as_ref();
-            let row = rows.iter().copied().find(|r| r.key.matches(key)).ok_or_else(|| {
-                let names: Vec<&str> = rows.iter().map(|r| r.key.name).collect();
-                let spellings = rows
-                    .iter()
-                    .flat_map(|r| std::iter::once(r.key.name).chain(r.key.aliases.iter().copied()));
-                let hint = nearest(key, spellings)
-                    .map(|n| format!("; did you mean `{n}`?"))
-                    .unwrap_or_default();
-                Error::config(
-                    key,
-                    format!(
-                        "not a parameter of the {} model ({}){hint}",
-                        entry.name,
-                        names.join(", ")
-                    ),
-                )
-            })?;
-            let v = normalise(row, &value).map_err(|e| e.spelled(key, row.key.name))?;
-            values.insert(row.key.name, v);
-            given.push((key.to_string(), row.key.name.to_string()));
-        }
-        entry.validate(&values).map_err(|e| match &e {
-            // Cross-field errors name the key as the user spelled it.
-            Error::Config { key: k, .. } => match given.iter().find(|(_, c)| c == k) {
-                Some((g, c)) => e.clone().spelled(g, c),
-                None => e,
-            },
-            _ => e,
-        })?;
+        let of = format!("the {} model", entry.name);
+        let (values, given) = values_of(&rows(entry), pairs, &of)?;
+        // Cross-field errors name the key as the user spelled it.
+        entry.validate(&values).map_err(|e| e.respelled(&given))?;
         let mut c = <CombineParams as crate::config::Section>::from_values(&values)?;
         if values.get("combine").is_none() {
             c.combine = STANDALONE_COMBINE;

@@ -22,6 +22,6 @@ mod value;
 
 pub use key::{Choices, Group, Key, Limit, Ros1};
 pub use row::{KeyInfo, KeysFn};
-pub use section::{join_doc, keys_of, no_check, Section};
-pub use store::{nearest, normalise, Schema, Values};
+pub use section::{join_doc, keys_of, no_check, section_from_pairs, Section};
+pub use store::{nearest, normalise, values_of, GivenValues, Schema, Values};
 pub use value::{ConfigType, ConfigValue, NamedEnum};

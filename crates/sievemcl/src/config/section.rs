@@ -1,7 +1,7 @@
 //! Sections of the configuration: typed parameter structs that own their keys.
 
 use super::row::KeyInfo;
-use super::store::Values;
+use super::store::{values_of, Values};
 use super::value::ConfigValue;
 use crate::error::Result;
 
@@ -33,6 +33,20 @@ pub fn keys_of<S: Section>() -> &'static [KeyInfo] {
 /// Joins doc-comment lines into one paragraph.
 pub fn join_doc(lines: &[&str]) -> String {
     lines.iter().map(|l| l.trim()).filter(|l| !l.is_empty()).collect::<Vec<_>>().join(" ")
+}
+
+/// A section from `(key, value)` pairs (any spelling of its keys; unset keys take its defaults),
+/// validated; errors name a key as it was given. `of` says what an unknown key is not a
+/// parameter of ([`values_of`]).
+pub fn section_from_pairs<S, I, K>(pairs: I, of: &str) -> Result<S>
+where
+    S: Section,
+    I: IntoIterator<Item = (K, ConfigValue)>,
+    K: AsRef<str>,
+{
+    let rows: Vec<&'static KeyInfo> = S::keys().iter().collect();
+    let (values, given) = values_of(&rows, pairs, of)?;
+    S::from_values(&values).map_err(|e| e.respelled(&given))
 }
 
 /// A section without cross-field constraints.

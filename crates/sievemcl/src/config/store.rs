@@ -168,8 +168,59 @@ pub fn normalise(row: &KeyInfo, value: &ConfigValue) -> Result<ConfigValue> {
                     ))
                 }
             },
+            ConfigValue::Floats(d) => {
+                let bad = || {
+                    Error::config_value(
+                        key.name,
+                        format!("expected a list of {} numbers, got {value}", d.len()),
+                        value.to_string(),
+                    )
+                };
+                match value {
+                    ConfigValue::Floats(v) if v.len() == d.len() => {
+                        v.iter().try_for_each(|&x| key.check_number(x))?;
+                        value.clone()
+                    }
+                    _ => return Err(bad()),
+                }
+            }
+            // An optional parameter: the section that reads it checks its type.
+            ConfigValue::Null => value.clone(),
         })
     }
+}
+
+/// What [`values_of`] returns: the values set, and each key as given with its canonical name.
+pub type GivenValues = (Values, Vec<(String, &'static str)>);
+
+/// The values of `pairs` (any spelling of a key of `rows`), each checked against its row and
+/// normalised, by canonical name; and each key as given with its canonical name, for errors
+/// raised later under the canonical name ([`Error::respelled`]). An unknown key is an error
+/// naming it, what it is not a parameter of (`of`: `"the beam model"`), the keys and the nearest.
+pub fn values_of<I, K>(rows: &[&'static KeyInfo], pairs: I, of: &str) -> Result<GivenValues>
+where
+    I: IntoIterator<Item = (K, ConfigValue)>,
+    K: AsRef<str>,
+{
+    let mut values = Values::default();
+    let mut given: Vec<(String, &'static str)> = Vec::new();
+    for (key, value) in pairs {
+        let key = key.as_ref();
+        let row = rows.iter().copied().find(|r| r.key.matches(key)).ok_or_else(|| {
+            let names: Vec<&str> = rows.iter().map(|r| r.key.name).collect();
+            let spellings = rows
+                .iter()
+                .flat_map(|r| std::iter::once(r.key.name).chain(r.key.aliases.iter().copied()));
+            let hint = nearest(key, spellings)
+                .map(|n| format!("; did you mean `{n}`?"))
+                .unwrap_or_default();
+            Error::config(key, format!("not a parameter of {of} ({}){hint}", names.join(", ")))
+        })?;
+        let v = normalise(row, &value).map_err(|e| e.spelled(key, row.key.name))?;
+        values.insert(row.key.name, v);
+        given.push((key.to_string(), row.key.name));
+    }
+    Ok((values, given))
 }
 
 /// The candidate closest to `name` by edit distance, if within a third of its length (at least

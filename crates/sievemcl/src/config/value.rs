@@ -16,6 +16,10 @@ pub enum ConfigValue {
     Float(f64),
     /// A string.
     Str(String),
+    /// A list of numbers (a pose, a set of coefficients).
+    Floats(Vec<f64>),
+    /// No value: what an optional parameter is by default.
+    Null,
 }
 
 impl fmt::Display for ConfigValue {
@@ -25,6 +29,11 @@ impl fmt::Display for ConfigValue {
             ConfigValue::Int(i) => write!(f, "{i}"),
             ConfigValue::Float(x) => write!(f, "{x}"),
             ConfigValue::Str(s) => write!(f, "{s:?}"),
+            ConfigValue::Floats(v) => {
+                let items: Vec<String> = v.iter().map(|x| x.to_string()).collect();
+                write!(f, "[{}]", items.join(", "))
+            }
+            ConfigValue::Null => f.write_str("none"),
         }
     }
 }
@@ -90,6 +99,8 @@ fn kind(v: &ConfigValue) -> &'static str {
         ConfigValue::Int(_) => "an integer",
         ConfigValue::Float(_) => "a number",
         ConfigValue::Str(_) => "a string",
+        ConfigValue::Floats(_) => "a list of numbers",
+        ConfigValue::Null => "no value",
     }
 }
 
@@ -137,7 +148,7 @@ fn integer(key: &Key, v: &ConfigValue) -> Result<i128> {
             Ok(i) => Ok(i),
             Err(_) => s.trim().parse::<f64>().map_err(|_| bad()).and_then(from_f64),
         },
-        ConfigValue::Bool(_) => Err(bad()),
+        ConfigValue::Bool(_) | ConfigValue::Floats(_) | ConfigValue::Null => Err(bad()),
     }
 }
 
@@ -203,6 +214,43 @@ impl ConfigType for String {
     }
 }
 
+impl<const N: usize> ConfigType for [f64; N] {
+    /// `N` numbers, each checked against the key's range.
+    fn from_value(key: &Key, v: &ConfigValue) -> Result<Self> {
+        match v {
+            ConfigValue::Floats(xs) if xs.len() == N => {
+                let mut out = [0.0; N];
+                for (o, &x) in out.iter_mut().zip(xs) {
+                    key.check_number(x)?;
+                    *o = x;
+                }
+                Ok(out)
+            }
+            other => Err(Error::config_value(
+                key.name,
+                format!("expected a list of {N} numbers, got {} {other}", kind(other)),
+                other.to_string(),
+            )),
+        }
+    }
+    fn to_value(&self) -> ConfigValue {
+        ConfigValue::Floats(self.to_vec())
+    }
+}
+
+impl<T: ConfigType> ConfigType for Option<T> {
+    /// No value ([`ConfigValue::Null`]) or a value of `T`.
+    fn from_value(key: &Key, v: &ConfigValue) -> Result<Self> {
+        match v {
+            ConfigValue::Null => Ok(None),
+            v => T::from_value(key, v).map(Some),
+        }
+    }
+    fn to_value(&self) -> ConfigValue {
+        self.as_ref().map_or(ConfigValue::Null, T::to_value)
+    }
+}
+
 /// An enumeration whose variants are parameter values with names (canonical name first, then
 /// accepted aliases). Implement it and [`ConfigType`] comes with [`impl_config_enum!`].
 pub trait NamedEnum: Sized + Copy + PartialEq + 'static {
@@ -222,6 +270,14 @@ pub trait NamedEnum: Sized + Copy + PartialEq + 'static {
     /// Canonical names, for messages and docs.
     fn names() -> Vec<&'static str> {
         Self::VARIANTS.iter().map(|(_, n)| n[0]).collect()
+    }
+
+    /// The variant named `s`, or an [`Error::Config`] on `key` listing the names.
+    fn parse(key: &str, s: &str) -> Result<Self> {
+        Self::from_name(s).ok_or_else(|| {
+            let names: Vec<String> = Self::names().iter().map(|n| format!("'{n}'")).collect();
+            Error::config(key, format!("expected one of {}, got {s:?}", names.join(", ")))
+        })
     }
 
     /// Every variant's `(canonical name, aliases)`: what [`Key::choices`] takes.

@@ -68,6 +68,24 @@ impl WorldAt<'_> {
         Ok(self.cast(x, y, theta, max_range))
     }
 
+    /// [`ray`](Self::ray) from every point `(x[k], y[k])` along `theta[k]` [rad]: the range
+    /// [m], NaN where nothing is hit within `max_range` (finite, > 0). Errors: slices of unequal
+    /// length or a bad `max_range` ([`Error::InvalidArgument`]), an origin inside an object.
+    pub fn rays(&self, x: &[f64], y: &[f64], theta: &[f64], max_range: f64) -> Result<Vec<f64>> {
+        if x.len() != y.len() || x.len() != theta.len() {
+            return Err(Error::arg("x, y, theta", "must have the same length"));
+        }
+        if !(max_range.is_finite() && max_range > 0.0) {
+            return Err(Error::arg(
+                "max_range",
+                format!("must be finite and > 0, got {max_range}"),
+            ));
+        }
+        (0..x.len())
+            .map(|k| Ok(self.ray(x[k], y[k], theta[k], max_range)?.unwrap_or(f64::NAN)))
+            .collect()
+    }
+
     /// The object the point lies inside, if any.
     pub fn occupant(&self, x: f64, y: f64) -> Option<Occupant> {
         for (i, s) in &self.world.static_solids {
@@ -164,15 +182,15 @@ impl WorldAt<'_> {
 
 pub(crate) fn inside_error(o: Occupant, x: f64, y: f64) -> Error {
     match o {
-        Occupant::Object(i) => Error::World {
-            object: Some(i),
-            field: "shape".into(),
-            reason: format!("the point ({x:.3}, {y:.3}) lies inside this object"),
-        },
-        Occupant::BaseGrid => Error::World {
-            object: None,
-            field: "base_map".into(),
-            reason: format!("the point ({x:.3}, {y:.3}) lies inside an occupied cell"),
-        },
+        Occupant::Object(i) => Error::world(
+            Some(i),
+            "shape",
+            format!("the point ({x:.3}, {y:.3}) lies inside this object"),
+        ),
+        Occupant::BaseGrid => Error::world(
+            None,
+            "base_map",
+            format!("the point ({x:.3}, {y:.3}) lies inside an occupied cell"),
+        ),
     }
 }

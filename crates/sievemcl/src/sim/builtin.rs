@@ -59,14 +59,14 @@ impl World {
                 0.2,
             )),
             _ => {
-                return Err(Error::World {
-                    object: None,
-                    field: "name".into(),
-                    reason: format!(
+                return Err(Error::world(
+                    None,
+                    "name",
+                    format!(
                         "unknown built-in world `{name}`; expected one of {:?}",
                         World::BUILTIN
                     ),
-                })
+                ))
             }
         }
         World::new(name, objects)?.with_interior_point((5.0, 3.5))?.with_home(Pose2::new(

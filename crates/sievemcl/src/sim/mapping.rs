@@ -17,78 +17,42 @@ use rand::Rng;
 use rand_distr::StandardNormal;
 
 use super::{stream_rng, SimLog};
-use crate::error::{Error, Result};
+use crate::config::{Key, Section};
+use crate::error::Result;
 use crate::geometry::Pose2;
 use crate::map::OccupancyGrid;
 
 /// Stream id of the mapping pose errors (distinct from the simulator's odometry and laser).
 const STREAM_MAPPING: u64 = 3;
 
-/// Settings of [`map_from_log`].
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct MappingConfig {
-    /// Stationary std-dev of the registration error per axis [m], ≥ 0.
-    pub translation_error: f64,
-    /// Stationary std-dev of the heading registration error [rad], ≥ 0.
-    pub rotation_error: f64,
-    /// Distance over which the error decorrelates [m], > 0.
-    pub correlation_length: f64,
-    /// White per-scan jitter added on top, per axis [m], ≥ 0.
-    pub jitter_translation: f64,
-    /// White per-scan heading jitter [rad], ≥ 0.
-    pub jitter_rotation: f64,
-    /// A visited cell is occupied when hits / visits exceeds this, in (0, 1) (gmapping's
-    /// `occ_thresh`, 0.25).
-    pub occupied_threshold: f64,
-    /// Beams at max range mark free space up to this distance [m], ≥ 0 (gmapping's `maxUrange`
-    /// role; 0 ignores max-range beams).
-    pub max_range_free: f64,
-}
-
-impl Default for MappingConfig {
-    /// A well-converged SLAM map of a small room: 2 cm and 0.5° registration error decorrelating
-    /// over 2 m, 1 cm and 0.2° jitter.
-    fn default() -> Self {
-        MappingConfig {
-            translation_error: 0.02,
-            rotation_error: 0.5_f64.to_radians(),
-            correlation_length: 2.0,
-            jitter_translation: 0.01,
-            jitter_rotation: 0.2_f64.to_radians(),
-            occupied_threshold: 0.25,
-            max_range_free: 0.0,
-        }
-    }
-}
-
-impl MappingConfig {
-    /// Checks every field's range, naming the field.
-    pub fn validate(&self) -> Result<()> {
-        let nonneg = [
-            ("translation_error", self.translation_error),
-            ("rotation_error", self.rotation_error),
-            ("jitter_translation", self.jitter_translation),
-            ("jitter_rotation", self.jitter_rotation),
-            ("max_range_free", self.max_range_free),
-        ];
-        for (k, v) in nonneg {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(Error::config(k, format!("must be finite and >= 0, got {v}")));
-            }
-        }
-        if !(self.correlation_length.is_finite() && self.correlation_length > 0.0) {
-            return Err(Error::config(
-                "correlation_length",
-                format!("must be finite and > 0, got {}", self.correlation_length),
-            ));
-        }
-        if !(self.occupied_threshold > 0.0 && self.occupied_threshold < 1.0) {
-            return Err(Error::config(
-                "occupied_threshold",
-                format!("must be in (0, 1), got {}", self.occupied_threshold),
-            ));
-        }
-        Ok(())
+crate::params! {
+    /// Settings of [`map_from_log`]: the keyword arguments of Python's `sievemcl.sim.slam_map`.
+    /// The defaults, a well-converged SLAM map of a small room: 2 cm and 0.5° registration
+    /// error decorrelating over 2 m, 1 cm and 0.2° jitter.
+    #[derive(Copy)]
+    pub struct MappingConfig {
+        check = crate::config::no_check;
+        /// Stationary std-dev of the registration error per axis.
+        translation_error: f64 = 0.02
+            => Key::new("translation_error").unit("m").at_least(0.0),
+        /// Stationary std-dev of the heading registration error.
+        rotation_error: f64 = 0.5_f64.to_radians()
+            => Key::new("rotation_error").unit("rad").at_least(0.0),
+        /// Distance over which the error decorrelates.
+        correlation_length: f64 = 2.0
+            => Key::new("correlation_length").unit("m").above(0.0),
+        /// White per-scan jitter added on top, per axis.
+        jitter_translation: f64 = 0.01
+            => Key::new("jitter_translation").unit("m").at_least(0.0),
+        /// White per-scan heading jitter.
+        jitter_rotation: f64 = 0.2_f64.to_radians()
+            => Key::new("jitter_rotation").unit("rad").at_least(0.0),
+        /// A visited cell is occupied when hits / visits exceeds this (gmapping's `occ_thresh`,
+        /// 0.25).
+        occupied_threshold: f64 = 0.25 => Key::new("occupied_threshold").open(0.0, 1.0),
+        /// Beams at max range mark free space up to this distance (gmapping's `maxUrange`
+        /// role; 0 ignores max-range beams).
+        max_range_free: f64 = 0.0 => Key::new("max_range_free").unit("m").at_least(0.0),
     }
 }
 
@@ -200,6 +164,7 @@ fn farthest_corner(grid: &OccupancyGrid, x: f64, y: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::error::Error;
     use crate::sim::{simulate, Path, SimConfig, World};
 
     fn log() -> SimLog {

@@ -43,6 +43,8 @@
 
 mod at;
 mod builtin;
+mod config;
+mod doc;
 mod index;
 mod mapping;
 mod object;
@@ -54,6 +56,8 @@ mod squares;
 mod world;
 
 pub use at::{Occupant, WorldAt};
+pub use config::{Kidnap, SimConfig};
+pub use doc::{Doc, WorldSpec};
 pub use mapping::{map_from_log, MappingConfig};
 pub use object::{Motion, MotionMode, Object};
 pub use path::{Path, PathMode};
@@ -69,127 +73,6 @@ use crate::geometry::Pose2;
 use crate::map::OccupancyGrid;
 use crate::sensor::LaserScan;
 use path::{Controller, ControllerConfig};
-
-/// Settings of a simulation run (the world and the path are given separately).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct SimConfig {
-    /// Forward speed along the path [m/s], > 0 (the paper: 1 m/s).
-    pub speed: f64,
-    /// Largest turn rate [rad/s], > 0 (in-place turns use it).
-    pub max_angular_speed: f64,
-    /// Pure-pursuit lookahead [m], > 0.
-    pub lookahead: f64,
-    /// Integration and control rate [Hz], > 0.
-    pub control_rate: f64,
-    /// Odometry rate [Hz], > 0; `control_rate / odom_rate` must be a whole number.
-    pub odom_rate: f64,
-    /// Scan rate [Hz], > 0; `odom_rate / scan_rate` must be a whole number.
-    pub scan_rate: f64,
-    /// Odometry error model.
-    pub odometry: OdometryNoise,
-    /// The laser.
-    pub laser: LaserConfig,
-    /// Radius of the robot's footprint disc [m], ≥ 0: no object may come closer to `base_link`.
-    pub robot_radius: f64,
-    /// Cell side of the localizer's map [m], > 0 (the paper: 0.05 m).
-    pub map_resolution: f64,
-    /// A kidnapping: the robot carried to another pose mid-run, unseen by the odometry.
-    /// Default none.
-    pub kidnap: Option<Kidnap>,
-}
-
-/// The kidnapped-robot problem (Engelson and McDermott 1992): at `time` the robot is lifted and
-/// put down at `pose`, and the odometry does not show it (its increments go on from the new pose
-/// as if nothing had happened; `odom_poses` stay continuous while `true_poses` jump). The
-/// controller then picks up the path at its closest point to `pose` (searched over the whole
-/// path), so put the robot down on or near the path, heading along it.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Kidnap {
-    /// Time of the teleport [s], finite, > 0: the first odometry sample at or after it is taken
-    /// at `pose`.
-    pub time: f64,
-    /// Where the robot is put down, `map_from_base`, finite.
-    pub pose: Pose2,
-}
-
-impl Default for SimConfig {
-    /// 1 m/s, 1.5 rad/s, lookahead 0.4 m, control at 100 Hz, odometry and scans at 10 Hz (as
-    /// Stage's default 100 ms step), α = (0.005, 0.001, 0.005, 0.001) (about 0.6 m drift over 20 m
-    /// on the figure-8), the default laser, a 0.2 m footprint, 0.05 m map.
-    fn default() -> Self {
-        SimConfig {
-            speed: 1.0,
-            max_angular_speed: 1.5,
-            lookahead: 0.4,
-            control_rate: 100.0,
-            odom_rate: 10.0,
-            scan_rate: 10.0,
-            odometry: OdometryNoise { alpha1: 0.005, alpha2: 0.001, alpha3: 0.005, alpha4: 0.001 },
-            laser: LaserConfig::default(),
-            robot_radius: 0.2,
-            map_resolution: 0.05,
-            kidnap: None,
-        }
-    }
-}
-
-/// A whole number ratio `a / b`, or an error naming `key`.
-fn whole_ratio(a: f64, b: f64, key: &str, what: &str) -> Result<usize> {
-    let r = a / b;
-    let n = r.round();
-    if n < 1.0 || (r - n).abs() > 1e-9 * r.max(1.0) {
-        return Err(Error::config(
-            key,
-            format!("{what} must be a whole multiple of it, got ratio {r}"),
-        ));
-    }
-    Ok(n as usize)
-}
-
-impl SimConfig {
-    /// Validates every field; returns (control steps per odometry sample, odometry samples per
-    /// scan).
-    pub fn validate(&self) -> Result<(usize, usize)> {
-        for (k, v) in [
-            ("speed", self.speed),
-            ("max_angular_speed", self.max_angular_speed),
-            ("lookahead", self.lookahead),
-            ("control_rate", self.control_rate),
-            ("odom_rate", self.odom_rate),
-            ("scan_rate", self.scan_rate),
-            ("map_resolution", self.map_resolution),
-        ] {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(Error::config(k, format!("must be finite and > 0, got {v}")));
-            }
-        }
-        if !(self.robot_radius.is_finite() && self.robot_radius >= 0.0) {
-            return Err(Error::config(
-                "robot_radius",
-                format!("must be finite and >= 0, got {}", self.robot_radius),
-            ));
-        }
-        if let Some(k) = &self.kidnap {
-            if !(k.time.is_finite() && k.time > 0.0) {
-                return Err(Error::config(
-                    "kidnap_time",
-                    format!("must be finite and > 0 [s], got {}", k.time),
-                ));
-            }
-            if !k.pose.is_finite() {
-                return Err(Error::config(
-                    "kidnap_pose",
-                    format!("must be finite, got {:?}", k.pose),
-                ));
-            }
-        }
-        self.odometry.validate()?;
-        self.laser.validate()?;
-        let per_odom = whole_ratio(self.control_rate, self.odom_rate, "odom_rate", "control_rate")?;
-        let per_scan = whole_ratio(self.odom_rate, self.scan_rate, "scan_rate", "odom_rate")?;
-        Ok((per_odom, per_scan))
-    }
-}
 
 /// The record of one run. Per-scan arrays have one entry per scan, in time order.
 #[derive(Debug, Clone, PartialEq)]
@@ -291,7 +174,7 @@ fn log_size(
     let odoms = (scans - 1.0) * per_scan as f64 + 1.0;
     // Per scan: ranges (f32), time, odometry and true poses, object positions; per odometry
     // sample: time, odometry and true poses.
-    let per_scan_bytes = 4.0 * config.laser.beams as f64 + 8.0 + 48.0 + 16.0 * n_obj as f64;
+    let per_scan_bytes = 4.0 * config.laser_beams as f64 + 8.0 + 48.0 + 16.0 * n_obj as f64;
     let bytes = scans * per_scan_bytes + odoms * 56.0;
     if bytes.is_nan() || bytes > MAX_LOG_BYTES as f64 {
         return Err(Error::config_value(
@@ -300,7 +183,7 @@ fn log_size(
                 "{duration} s at {} Hz is {scans:.0} scans of {} beams, a log of {bytes:.3e} \
                  bytes; at most {MAX_LOG_BYTES} bytes (shorten the run or lower scan_rate, \
                  odom_rate or laser_beams)",
-                config.scan_rate, config.laser.beams
+                config.scan_rate, config.laser_beams
             ),
             duration.to_string(),
         ));
@@ -333,11 +216,13 @@ pub fn simulate(
     duration: f64,
     seed: u64,
 ) -> Result<SimLog> {
-    let (per_odom, per_scan) = config.validate()?;
+    crate::config::Section::validate(config)?;
+    let (per_odom, per_scan) = config.steps()?;
     if !(duration.is_finite() && duration >= 0.0) {
         return Err(Error::arg("duration", format!("must be finite and >= 0, got {duration}")));
     }
-    let beams = config.laser.beams;
+    let (laser, odometry) = (config.laser(), config.odometry());
+    let beams = laser.beams;
     let n_obj = world.objects().len();
     let (n_scans, n_odom) = log_size(config, duration, per_odom, per_scan, n_obj)?;
     let map = world.rasterize(config.map_resolution)?;
@@ -349,7 +234,7 @@ pub fn simulate(
         odom_poses: Vec::with_capacity(n_scans),
         ranges: vec![0.0; n_scans * beams],
         beams,
-        laser: config.laser,
+        laser,
         odom_times: Vec::with_capacity(n_odom),
         odom_stream: Vec::with_capacity(n_odom),
         true_stream: Vec::with_capacity(n_odom),
@@ -367,12 +252,12 @@ pub fn simulate(
     let mut pose = path.start_pose();
     let mut odom = Pose2::IDENTITY;
     let mut last_odom_true = pose;
-    let mut kidnap = config.kidnap;
+    let mut kidnap = config.kidnap();
     for k in 0..n_odom {
         // Time from the integer count, not by accumulation, so times are exact multiples.
         let t = k as f64 / config.odom_rate;
         if k > 0 {
-            let inc = config.odometry.perturb(&last_odom_true, &pose, &mut odom_rng);
+            let inc = odometry.perturb(&last_odom_true, &pose, &mut odom_rng);
             odom = odom.compose(&inc);
             last_odom_true = pose;
         }
@@ -392,8 +277,9 @@ pub fn simulate(
             if let Some((o, d)) = at.intrusion(pose.x, pose.y, config.robot_radius) {
                 let err = at::inside_error(o, pose.x, pose.y);
                 return Err(match err {
-                    Error::World { object, field, .. } => Error::World {
+                    Error::World { object, kind, field, .. } => Error::World {
                         object,
+                        kind,
                         field,
                         reason: format!(
                             "the robot at t = {t:.2} s, ({:.3}, {:.3}), is {d:.3} m from it, closer \
@@ -404,8 +290,8 @@ pub fn simulate(
                     other => other,
                 });
             }
-            let map_from_laser = pose.compose(&config.laser.base_from_laser);
-            config.laser.scan(
+            let map_from_laser = pose.compose(&laser.base_from_laser);
+            laser.scan(
                 &at,
                 &map_from_laser,
                 &mut laser_rng,
@@ -437,15 +323,5 @@ mod tests {
         assert!((p.x - 1.0).abs() < 1e-12 && (p.y - 1.0).abs() < 1e-12, "{p:?}");
         let q = integrate(&Pose2::new(0.0, 0.0, 0.0), 2.0, 0.0, 0.5);
         assert!((q.x - 1.0).abs() < 1e-15 && q.y == 0.0);
-    }
-
-    #[test]
-    fn rate_ratios_are_checked() {
-        let cfg = SimConfig { odom_rate: 30.0, ..SimConfig::default() };
-        let e = cfg.validate().unwrap_err();
-        assert!(matches!(e, Error::Config { ref key, .. } if key == "odom_rate"), "{e}");
-        let cfg = SimConfig { scan_rate: 4.0, ..SimConfig::default() };
-        assert!(matches!(cfg.validate(), Err(Error::Config { ref key, .. }) if key == "scan_rate"));
-        assert_eq!(SimConfig::default().validate().unwrap(), (10, 1));
     }
 }

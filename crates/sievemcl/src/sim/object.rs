@@ -35,16 +35,19 @@ pub struct Motion {
 }
 
 impl Motion {
-    pub(super) fn validate(&self, object: usize) -> Result<()> {
+    /// Checks the motion of object `object` (a `kind`, for the messages); errors name the field
+    /// as `motion.<field>`.
+    pub(super) fn validate(&self, object: usize, kind: Option<&'static str>) -> Result<()> {
         let err = |field: &str, reason: String| Error::World {
             object: Some(object),
+            kind,
             field: format!("motion.{field}"),
             reason,
         };
         if self.waypoints.len() < 2 {
             return Err(err(
                 "waypoints",
-                format!("at least 2 points needed, got {}", self.waypoints.len()),
+                format!("needs at least 2 points, got {}", self.waypoints.len()),
             ));
         }
         if let Some((i, p)) =
@@ -126,6 +129,15 @@ pub struct Object {
 }
 
 impl Object {
+    /// Checks object `index` of a world: its shape, then its motion; errors name the field.
+    pub fn validate(&self, index: usize) -> Result<()> {
+        self.shape.validate(index)?;
+        match &self.motion {
+            Some(m) => m.validate(index, Some(self.shape.kind())),
+            None => Ok(()),
+        }
+    }
+
     /// A stationary object.
     pub fn fixed(shape: Shape, modeled: bool) -> Object {
         Object { shape, modeled, motion: None }

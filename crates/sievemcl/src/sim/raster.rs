@@ -46,10 +46,8 @@ impl World {
                 (g.origin(), w.max(1), h.max(1))
             }
             None => {
-                let bb = self.modeled_bbox().ok_or_else(|| Error::World {
-                    object: None,
-                    field: "objects".into(),
-                    reason: "no modeled object to draw a map from".into(),
+                let bb = self.modeled_bbox().ok_or_else(|| {
+                    Error::world(None, "objects", "no modeled object to draw a map from")
                 })?;
                 let margin = 0.25;
                 let x0 = ((bb.0 - margin) / resolution).floor() * resolution;

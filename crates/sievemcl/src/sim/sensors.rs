@@ -4,11 +4,11 @@ use rand::Rng;
 use rand_distr::StandardNormal;
 
 use super::at::WorldAt;
-use crate::error::{Error, Result};
 use crate::geometry::{angle_diff, Pose2};
 
-/// A simulated planar laser scanner. Defaults are those of Stage's `sicklaser` model (180°,
-/// 181 beams, 0–8 m) with σ = 0.01 m range noise and no dropouts or spurious readings.
+/// A simulated planar laser scanner, as the `laser_*` keys of [`SimConfig`](super::SimConfig)
+/// set it (where its defaults and checks are: Stage's `sicklaser`, 180°, 181 beams, 0–8 m, with
+/// σ = 0.01 m range noise and no dropouts or spurious readings).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LaserConfig {
     /// Field of view [rad], in (0, 2π]; beams span `[−fov/2, +fov/2]` in the laser frame.
@@ -32,81 +32,10 @@ pub struct LaserConfig {
     pub lambda_short: f64,
 }
 
-impl Default for LaserConfig {
-    fn default() -> Self {
-        LaserConfig {
-            fov: std::f64::consts::PI,
-            beams: 181,
-            range_min: 0.0,
-            range_max: 8.0,
-            base_from_laser: Pose2::new(0.1, 0.0, 0.0),
-            sigma: 0.01,
-            p_dropout: 0.0,
-            p_short: 0.0,
-            lambda_short: 0.1,
-        }
-    }
-}
-
 impl LaserConfig {
     /// Most beams a simulated scan may have (2²⁰, 4 MiB a scan): a hundred times a real
     /// scanner's count, and a bound on the memory one scan sizes.
     pub const MAX_BEAMS: usize = 1 << 20;
-
-    /// Validates every field (errors name it as `laser.<field>`).
-    pub fn validate(&self) -> Result<()> {
-        let e = |k: &str, r: String| Error::config(format!("laser.{k}"), r);
-        if !(self.fov.is_finite() && self.fov > 0.0 && self.fov <= std::f64::consts::TAU + 1e-12) {
-            return Err(e("fov", format!("must be in (0, 2π] rad, got {}", self.fov)));
-        }
-        if self.beams == 0 || self.beams > Self::MAX_BEAMS {
-            return Err(e(
-                "beams",
-                format!(
-                    "must be in [1, {}], got {} ({} bytes a scan)",
-                    Self::MAX_BEAMS,
-                    self.beams,
-                    self.beams as u128 * 4
-                ),
-            ));
-        }
-        if !(self.range_min.is_finite() && self.range_min >= 0.0) {
-            return Err(e("range_min", format!("must be finite and >= 0, got {}", self.range_min)));
-        }
-        if !(self.range_max.is_finite() && self.range_max > self.range_min) {
-            return Err(e(
-                "range_max",
-                format!(
-                    "must be finite and > range_min ({}), got {}",
-                    self.range_min, self.range_max
-                ),
-            ));
-        }
-        if !self.base_from_laser.is_finite() {
-            return Err(e(
-                "base_from_laser",
-                format!("must be finite, got {:?}", self.base_from_laser),
-            ));
-        }
-        if !(self.sigma.is_finite() && self.sigma >= 0.0) {
-            return Err(e("sigma", format!("must be finite and >= 0, got {}", self.sigma)));
-        }
-        for (k, p) in [("p_dropout", self.p_dropout), ("p_short", self.p_short)] {
-            if !(0.0..=1.0).contains(&p) {
-                return Err(e(k, format!("must be in [0, 1], got {p}")));
-            }
-        }
-        if self.p_dropout + self.p_short > 1.0 {
-            return Err(e("p_short", "p_dropout + p_short must be <= 1".into()));
-        }
-        if !(self.lambda_short.is_finite() && self.lambda_short > 0.0) {
-            return Err(e(
-                "lambda_short",
-                format!("must be finite and > 0, got {}", self.lambda_short),
-            ));
-        }
-        Ok(())
-    }
 
     /// Angle of beam 0 in the laser frame [rad].
     pub fn angle_min(&self) -> f64 {
@@ -191,19 +120,6 @@ pub struct OdometryNoise {
 }
 
 impl OdometryNoise {
-    /// Validates the alphas (errors name `odom_alphaN`).
-    pub fn validate(&self) -> Result<()> {
-        for (i, a) in [self.alpha1, self.alpha2, self.alpha3, self.alpha4].iter().enumerate() {
-            if !(a.is_finite() && (0.0..=crate::motion::MAX_NOISE).contains(a)) {
-                return Err(Error::config(
-                    format!("odom_alpha{}", i + 1),
-                    format!("must be in [0, 10⁶], got {a}"),
-                ));
-            }
-        }
-        Ok(())
-    }
-
     /// The noisy odometry increment (in the frame of the previous pose) for the true motion from
     /// `prev` to `curr` (both map-frame poses).
     pub(crate) fn perturb<R: Rng>(&self, prev: &Pose2, curr: &Pose2, rng: &mut R) -> Pose2 {

@@ -47,7 +47,26 @@ pub enum Shape {
     },
 }
 
+/// Why `x`, not finite and > 0, is refused.
+fn positive(x: f64) -> String {
+    if x.is_finite() {
+        format!("must be > 0, got {x}")
+    } else {
+        format!("must be finite, got {x}")
+    }
+}
+
 impl Shape {
+    /// The shape's `type` in a world file: `rectangle`, `circle`, `polygon` or `wall`.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Shape::Rectangle { .. } => "rectangle",
+            Shape::Circle { .. } => "circle",
+            Shape::Polygon { .. } => "polygon",
+            Shape::Wall { .. } => "wall",
+        }
+    }
+
     /// The shape's reference point [m]: the centre of a rectangle or circle, the vertex mean of a
     /// polygon or wall. Object positions in a [`super::SimLog`] are this point.
     pub fn reference_point(&self) -> (f64, f64) {
@@ -65,6 +84,7 @@ impl Shape {
     pub(crate) fn validate(&self, object: usize) -> Result<()> {
         let err = |field: &str, reason: String| Error::World {
             object: Some(object),
+            kind: Some(self.kind()),
             field: field.to_string(),
             reason,
         };
@@ -74,11 +94,11 @@ impl Shape {
                 if !finite_pt(center) {
                     return Err(err("center", format!("must be finite, got {center:?}")));
                 }
-                if !(size.0.is_finite() && size.1.is_finite() && size.0 > 0.0 && size.1 > 0.0) {
-                    return Err(err(
-                        "size",
-                        format!("both sides must be finite and > 0, got {size:?}"),
-                    ));
+                if !(size.0.is_finite() && size.1.is_finite()) {
+                    return Err(err("size", format!("must be finite, got {size:?}")));
+                }
+                if !(size.0 > 0.0 && size.1 > 0.0) {
+                    return Err(err("size", format!("both sides must be > 0, got {size:?}")));
                 }
                 if !yaw.is_finite() {
                     return Err(err("yaw", format!("must be finite, got {yaw}")));
@@ -89,14 +109,14 @@ impl Shape {
                     return Err(err("center", format!("must be finite, got {center:?}")));
                 }
                 if !(radius.is_finite() && *radius > 0.0) {
-                    return Err(err("radius", format!("must be finite and > 0, got {radius}")));
+                    return Err(err("radius", positive(*radius)));
                 }
             }
             Shape::Polygon { points } => {
                 if points.len() < 3 {
                     return Err(err(
                         "points",
-                        format!("a polygon needs at least 3 points, got {}", points.len()),
+                        format!("needs at least 3 points, got {}", points.len()),
                     ));
                 }
                 if let Some((i, p)) = points.iter().enumerate().find(|(_, p)| !finite_pt(p)) {
@@ -116,7 +136,7 @@ impl Shape {
                 if points.len() < 2 {
                     return Err(err(
                         "points",
-                        format!("a wall needs at least 2 points, got {}", points.len()),
+                        format!("needs at least 2 points, got {}", points.len()),
                     ));
                 }
                 if let Some((i, p)) = points.iter().enumerate().find(|(_, p)| !finite_pt(p)) {
@@ -129,10 +149,7 @@ impl Shape {
                     ));
                 }
                 if !(thickness.is_finite() && *thickness > 0.0) {
-                    return Err(err(
-                        "thickness",
-                        format!("must be finite and > 0, got {thickness}"),
-                    ));
+                    return Err(err("thickness", positive(*thickness)));
                 }
             }
         }

@@ -68,7 +68,7 @@ impl World {
         let mut static_solids = Vec::new();
         let mut moving = Vec::new();
         for (i, o) in objects.iter().enumerate() {
-            o.shape.validate(i)?;
+            o.validate(i)?;
             let solids = o.shape.solids();
             match &o.motion {
                 None => {
@@ -77,8 +77,7 @@ impl World {
                         static_solids.push((i, s));
                     }
                 }
-                Some(m) => {
-                    m.validate(i)?;
+                Some(_) => {
                     let (cx, cy) = o.shape.reference_point();
                     let r = solids
                         .iter()
@@ -112,26 +111,14 @@ impl World {
     /// Sets a free point [m] inside the part of the world the robot drives in: rasterisation marks
     /// free cells not 4-connected to it as unknown (−1), as a SLAM map would leave them.
     pub fn with_interior_point(mut self, point: (f64, f64)) -> Result<World> {
-        if !(point.0.is_finite() && point.1.is_finite()) {
-            return Err(Error::World {
-                object: None,
-                field: "interior_point".into(),
-                reason: format!("must be finite, got {point:?}"),
-            });
-        }
+        check_interior_point(Some(point))?;
         self.interior_point = Some(point);
         Ok(self)
     }
 
     /// Sets the pose where the `static` path stands.
     pub fn with_home(mut self, home: Pose2) -> Result<World> {
-        if !home.is_finite() {
-            return Err(Error::World {
-                object: None,
-                field: "home".into(),
-                reason: format!("must be finite, got {home:?}"),
-            });
-        }
+        check_home(Some(home))?;
         self.home = Some(home);
         Ok(self)
     }
@@ -166,6 +153,26 @@ impl World {
     /// for them only).
     pub fn is_paper_room(&self) -> bool {
         self.name.starts_with("paper-")
+    }
+}
+
+/// Checks a world's interior point: finite.
+pub(super) fn check_interior_point(point: Option<(f64, f64)>) -> Result<()> {
+    match point {
+        Some(p) if !(p.0.is_finite() && p.1.is_finite()) => {
+            Err(Error::world(None, "interior_point", format!("must be finite, got {p:?}")))
+        }
+        _ => Ok(()),
+    }
+}
+
+/// Checks a world's home pose: finite.
+pub(super) fn check_home(home: Option<Pose2>) -> Result<()> {
+    match home {
+        Some(h) if !h.is_finite() => {
+            Err(Error::world(None, "home", format!("must be finite, got {h:?}")))
+        }
+        _ => Ok(()),
     }
 }
 
