@@ -4,7 +4,7 @@
 
 import os
 from collections.abc import Sequence
-from typing import final
+from typing import Any, final
 
 import numpy as np
 import numpy.typing as npt
@@ -94,10 +94,10 @@ class ObservationModel:
         poses: npt.ArrayLike,
         scan: LaserScan,
         select: _Select = None,
-        d: float = 0.7,
+        d: float = ...,
         max_beams: int | None = None,
         weights: npt.ArrayLike | None = None,
-        gamma: float = 0.99,
+        gamma: float = ...,
         raycaster: str | RayCaster | None = None,
         converged: bool = True,
     ) -> npt.NDArray[np.float64]: ...
@@ -107,10 +107,10 @@ class ObservationModel:
         poses: npt.ArrayLike,
         scan: LaserScan,
         select: _Select = None,
-        d: float = 0.7,
+        d: float = ...,
         max_beams: int | None = None,
         weights: npt.ArrayLike | None = None,
-        gamma: float = 0.99,
+        gamma: float = ...,
         raycaster: str | RayCaster | None = None,
         converged: bool = True,
     ) -> tuple[npt.NDArray[np.float64], int]: ...
@@ -120,7 +120,7 @@ class ObservationModel:
         poses: npt.ArrayLike,
         scan: LaserScan,
         select: _Select = None,
-        d: float = 0.7,
+        d: float = ...,
         max_beams: int | None = None,
         converged: bool = True,
         raycaster: str | RayCaster | None = None,
@@ -129,7 +129,7 @@ class ObservationModel:
 def select_beams(
     scan: LaserScan,
     method: str = "sieve",
-    d: float = 0.7,
+    d: float = ...,
     max_beams: int | None = None,
     keep_max_range: bool = False,
 ) -> npt.NDArray[np.int64]: ...
@@ -339,36 +339,8 @@ class SimPath:
 
 @final
 class SimLog:
-    @property
-    def times(self) -> npt.NDArray[np.float64]: ...
-    @property
-    def true_poses(self) -> npt.NDArray[np.float64]: ...
-    @property
-    def odom_poses(self) -> npt.NDArray[np.float64]: ...
-    @property
-    def ranges(self) -> npt.NDArray[np.float32]: ...
-    @property
-    def odom_times(self) -> npt.NDArray[np.float64]: ...
-    @property
-    def odom_stream(self) -> npt.NDArray[np.float64]: ...
-    @property
-    def true_stream(self) -> npt.NDArray[np.float64]: ...
-    @property
-    def object_positions(self) -> npt.NDArray[np.float64]: ...
-    @property
-    def map(self) -> OccupancyGrid: ...
-    @property
-    def angle_min(self) -> float: ...
-    @property
-    def angle_increment(self) -> float: ...
-    @property
-    def range_min(self) -> float: ...
-    @property
-    def range_max(self) -> float: ...
-    @property
-    def base_from_laser(self) -> tuple[float, float, float]: ...
+    def record(self) -> dict[str, Any]: ...
     def scan(self, i: int) -> LaserScan: ...
-    def __len__(self) -> int: ...
 
 def simulate(
     world: SimWorld,

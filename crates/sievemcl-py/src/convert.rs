@@ -2,9 +2,11 @@
 //! (through `errors::to_py`) naming the argument.
 
 use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
+use pyo3::exceptions::PyAttributeError;
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
 use sievemcl::config::{ConfigValue, KeyInfo};
+use sievemcl::sim::Doc;
 use sievemcl::Pose2;
 
 use crate::errors::arg_err;
@@ -14,6 +16,30 @@ pub fn float_array<'py>(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<Bound<'
     let np = obj.py().import("numpy")?;
     np.call_method1("ascontiguousarray", (obj, "float64"))
         .map_err(|e| arg_err(name, format!("expected real numbers: {e}")))
+}
+
+/// `obj` as a numpy array of `dims` dimensions (named `shape` in errors) whose values are of a
+/// dtype kind among `kinds` (`"fiu"`; named `values`), converted to `dtype`; `fail` makes the
+/// error of a bad array from its reason.
+pub fn numeric_array<'py>(
+    obj: &Bound<'py, PyAny>,
+    (dims, shape): (usize, &str),
+    (kinds, values): (&str, &str),
+    dtype: &str,
+    fail: impl Fn(String) -> PyErr,
+) -> PyResult<Bound<'py, PyAny>> {
+    let np = obj.py().import("numpy")?;
+    let arr = np.call_method1("asarray", (obj,)).map_err(|e| fail(e.to_string()))?;
+    let nd = ndim(&arr)?;
+    if nd != dims {
+        return Err(fail(format!("expected {shape}, got {nd} dimensions")));
+    }
+    let kind: String = arr.getattr("dtype")?.getattr("kind")?.extract()?;
+    if !kinds.contains(kind.as_str()) {
+        let dt = arr.getattr("dtype")?.str()?.to_string();
+        return Err(fail(format!("expected {values}, got dtype {dt}")));
+    }
+    arr.call_method1("astype", (dtype,))
 }
 
 fn ndim(arr: &Bound<'_, PyAny>) -> PyResult<usize> {
@@ -28,18 +54,11 @@ pub fn poses_soa(
     one_ok: bool,
 ) -> PyResult<(Vec<f64>, Vec<f64>, Vec<f64>)> {
     let arr = float_array(obj, name)?;
-    let nd = ndim(&arr)?;
-    let arr = if nd == 1 && one_ok { arr.call_method1("reshape", ((1, -1),))? } else { arr };
-    let shape_err = |got: String| {
+    let arr =
+        if one_ok && ndim(&arr)? == 1 { arr.call_method1("reshape", ((1, -1),))? } else { arr };
+    let a = rows_of(&arr, 3, |got| {
         arg_err(name, format!("must be an (N, 3) array [x m, y m, yaw rad], got {got}"))
-    };
-    if ndim(&arr)? != 2 {
-        return Err(shape_err(format!("{nd} dimensions")));
-    }
-    let a: PyReadonlyArray2<'_, f64> = arr.extract()?;
-    if a.shape()[1] != 3 {
-        return Err(shape_err(format!("shape {:?}", a.shape())));
-    }
+    })?;
     let v = a.as_array();
     if let Some(i) = v.rows().into_iter().position(|r| r.iter().any(|x| !x.is_finite())) {
         return Err(arg_err(name, format!("row {i} is not finite: {:?}", v.row(i).to_vec())));
@@ -48,19 +67,41 @@ pub fn poses_soa(
     Ok((col(0), col(1), col(2)))
 }
 
+/// `arr`, a float64 array, as an (N, `cols`) one; `fail` makes the error from what it is
+/// instead (`"3 dimensions"`, `"shape [4, 2]"`).
+pub fn rows_of<'py>(
+    arr: &Bound<'py, PyAny>,
+    cols: usize,
+    fail: impl Fn(String) -> PyErr,
+) -> PyResult<PyReadonlyArray2<'py, f64>> {
+    let nd = ndim(arr)?;
+    if nd != 2 {
+        return Err(fail(format!("{nd} dimensions")));
+    }
+    let a: PyReadonlyArray2<'py, f64> = arr.extract()?;
+    if a.shape()[1] != cols {
+        return Err(fail(format!("shape {:?}", a.shape())));
+    }
+    Ok(a)
+}
+
 /// `(M,)` finite numbers.
 pub fn finite_vector(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec<f64>> {
+    let v = float_vector(obj, name)?;
+    if let Some(k) = v.iter().position(|x| !x.is_finite()) {
+        return Err(arg_err(name, format!("element {k} is not finite: {}", v[k])));
+    }
+    Ok(v)
+}
+
+/// `(M,)` numbers.
+pub fn float_vector(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec<f64>> {
     let arr = float_array(obj, name)?;
     let nd = ndim(&arr)?;
     if nd != 1 {
         return Err(arg_err(name, format!("must be a 1-D array, got {nd} dimensions")));
     }
-    let a: PyReadonlyArray1<'_, f64> = arr.extract()?;
-    let v = a.as_slice()?.to_vec();
-    if let Some(k) = v.iter().position(|x| !x.is_finite()) {
-        return Err(arg_err(name, format!("element {k} is not finite: {}", v[k])));
-    }
-    Ok(v)
+    Ok(arr.extract::<PyReadonlyArray1<'_, f64>>()?.as_slice()?.to_vec())
 }
 
 /// A pose from any 3-sequence of numbers, naming the argument on failure.
@@ -90,58 +131,85 @@ pub fn pose_tuple(p: &Pose2) -> (f64, f64, f64) {
 pub fn kwargs_pairs<'py>(
     kwargs: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<Vec<(String, Bound<'py, PyAny>)>> {
-    let mut pairs = Vec::new();
-    if let Some(d) = kwargs {
-        for (k, v) in d.iter() {
-            pairs.push((k.extract::<String>()?, v));
-        }
+    kwargs.map_or(Ok(Vec::new()), |d| d.iter().map(|(k, v)| Ok((k.extract()?, v))).collect())
+}
+
+/// `(key, value)` pairs as a dict.
+pub fn values_dict<'py, K: AsRef<str>>(
+    py: Python<'py>,
+    values: impl IntoIterator<Item = (K, ConfigValue)>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    for (k, v) in values {
+        d.set_item(k.as_ref(), from_value(py, &v)?)?;
     }
-    Ok(pairs)
+    Ok(d)
 }
 
 /// The defaults of a section's keys as a dict `{name: default}` (the keyword arguments of the
 /// call the section configures).
 pub fn defaults_dict<'py>(py: Python<'py>, rows: &[KeyInfo]) -> PyResult<Bound<'py, PyDict>> {
-    let d = PyDict::new(py);
-    for r in rows {
-        d.set_item(r.key.name, from_value(py, &r.default)?)?;
-    }
-    Ok(d)
+    values_dict(py, rows.iter().map(|r| (r.key.name, r.default.clone())))
+}
+
+/// A Python value as a document (YAML's kinds; tuples are lists, other values their `repr`).
+pub fn doc_of(v: &Bound<'_, PyAny>) -> PyResult<Doc> {
+    let other = || Ok(Doc::Other(v.repr()?.to_string()));
+    Ok(if v.is_none() {
+        Doc::Null
+    } else if v.is_instance_of::<PyBool>() {
+        Doc::Bool(v.extract()?)
+    } else if v.is_instance_of::<PyInt>() {
+        return v.extract().map(Doc::Int).or_else(|_| other());
+    } else if v.is_instance_of::<PyFloat>() {
+        Doc::Float(v.extract()?)
+    } else if v.is_instance_of::<PyString>() {
+        Doc::Str(v.extract()?)
+    } else if let Ok(d) = v.cast::<PyDict>() {
+        let mut items = Vec::new();
+        for (k, x) in d.iter() {
+            let Ok(k) = k.extract::<String>() else { return other() };
+            items.push((k, doc_of(&x)?));
+        }
+        Doc::Map(items)
+    } else if v.is_instance_of::<PyList>() || v.is_instance_of::<PyTuple>() {
+        Doc::List(v.try_iter()?.map(|x| doc_of(&x?)).collect::<PyResult<_>>()?)
+    } else {
+        return other();
+    })
 }
 
 /// A Python value as a configuration value (`None` for unsupported types; a list or tuple of
 /// numbers is [`ConfigValue::Floats`]).
 pub fn to_value(v: &Bound<'_, PyAny>) -> Option<ConfigValue> {
-    if v.is_instance_of::<PyList>() || v.is_instance_of::<PyTuple>() {
-        return v.extract::<Vec<f64>>().ok().map(ConfigValue::Floats);
-    }
-    if v.is_instance_of::<PyBool>() {
-        return v.extract::<bool>().ok().map(ConfigValue::Bool);
-    }
-    if v.is_instance_of::<PyInt>() {
+    Some(match doc_of(v).ok()? {
+        Doc::Bool(b) => ConfigValue::Bool(b),
+        Doc::Int(i) => ConfigValue::Int(i),
+        Doc::Float(x) => ConfigValue::Float(x),
+        Doc::Str(s) => ConfigValue::Str(s),
+        Doc::List(_) => ConfigValue::Floats(v.extract().ok()?),
         // Past i64 (a seed up to 2^64 − 1, or a count far out of range): its decimal text,
         // which the core reads as an integer and checks against the key's range.
-        return match v.extract::<i64>() {
-            Ok(i) => Some(ConfigValue::Int(i)),
-            Err(_) => v.str().ok().map(|s| ConfigValue::Str(s.to_string())),
-        };
-    }
-    if v.is_instance_of::<PyFloat>() {
-        return v.extract::<f64>().ok().map(ConfigValue::Float);
-    }
-    if v.is_instance_of::<PyString>() {
-        return v.extract::<String>().ok().map(ConfigValue::Str);
-    }
-    // numpy scalars and other numbers.
-    if let Ok(b) = v.extract::<bool>() {
-        if v.get_type().name().is_ok_and(|n| n.to_string().contains("bool")) {
-            return Some(ConfigValue::Bool(b));
+        Doc::Other(s) if v.is_instance_of::<PyInt>() => ConfigValue::Str(s),
+        // numpy scalars and other numbers.
+        _ if v.get_type().name().is_ok_and(|n| n.to_string().contains("bool")) => {
+            ConfigValue::Bool(v.extract().ok()?)
         }
-    }
-    if let Ok(i) = v.extract::<i64>() {
-        return Some(ConfigValue::Int(i));
-    }
-    v.extract::<f64>().ok().map(ConfigValue::Float)
+        _ => v
+            .extract()
+            .map(ConfigValue::Int)
+            .or_else(|_| v.extract().map(ConfigValue::Float))
+            .ok()?,
+    })
+}
+
+/// A parameter's `value` as an attribute's; an `AttributeError` saying `missing` without one.
+pub fn param_attr(
+    py: Python<'_>,
+    value: Option<ConfigValue>,
+    missing: impl FnOnce() -> String,
+) -> PyResult<Py<PyAny>> {
+    from_value(py, &value.ok_or_else(|| PyAttributeError::new_err(missing()))?)
 }
 
 /// A configuration value as a Python value.
@@ -164,7 +232,6 @@ pub fn value_pairs(
     source: Option<&str>,
     known: impl Fn(&str) -> bool,
 ) -> PyResult<Vec<(String, ConfigValue)>> {
-    let at = source.map(|s| format!(" in {s}")).unwrap_or_default();
     pairs
         .into_iter()
         .map(|(k, v)| match to_value(&v) {
@@ -172,10 +239,9 @@ pub fn value_pairs(
             Some(c) => Ok((k, c)),
             None => {
                 let tn = v.get_type().name().map(|n| n.to_string()).unwrap_or_default();
-                Err(crate::errors::to_py(sievemcl::Error::config(
-                    k.as_str(),
-                    format!("unsupported value of type {tn}{at}"),
-                )))
+                let e =
+                    sievemcl::Error::config(k.as_str(), format!("unsupported value of type {tn}"));
+                Err(crate::errors::to_py(e.in_source(source)))
             }
         })
         .collect()

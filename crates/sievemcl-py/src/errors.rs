@@ -7,6 +7,7 @@
 //! over the memory budget; also a `ConfigError` on `key`).
 
 use pyo3::prelude::*;
+use pyo3::IntoPyObjectExt;
 use sievemcl::Error;
 
 pyo3::import_exception!(sievemcl.errors, SievemclError);
@@ -21,29 +22,26 @@ pub fn to_py(err: Error) -> PyErr {
     let msg = err.to_string();
     Python::attach(|py| {
         let (e, attrs): (PyErr, Vec<(&str, Py<PyAny>)>) = match err {
-            Error::Map { field, .. } => (MapError::new_err(msg), vec![("field", s(py, field))]),
+            Error::Map { field, .. } => (MapError::new_err(msg), vec![("field", any(py, field))]),
             Error::Config { key, value, .. } => {
-                (ConfigError::new_err(msg), vec![("key", s(py, key)), ("value", opt(py, value))])
+                (ConfigError::new_err(msg), vec![("key", any(py, key)), ("value", any(py, value))])
             }
-            Error::Scan { field, .. } => (ScanError::new_err(msg), vec![("field", s(py, field))]),
+            Error::Scan { field, .. } => (ScanError::new_err(msg), vec![("field", any(py, field))]),
             Error::World { object, field, .. } => (
                 WorldError::new_err(msg),
-                vec![
-                    ("field", s(py, field)),
-                    ("object", object.map_or_else(|| py.None(), |i| int(py, i as u64))),
-                ],
+                vec![("field", any(py, field)), ("object", any(py, object))],
             ),
             Error::TableTooLarge { needed_bytes, budget_bytes, .. } => (
                 ConfigError::new_err(msg),
                 vec![
-                    ("key", s(py, "raycast_method".to_string())),
+                    ("key", any(py, "raycast_method")),
                     ("value", py.None()),
-                    ("needed_bytes", int(py, needed_bytes)),
-                    ("budget_bytes", int(py, budget_bytes)),
+                    ("needed_bytes", any(py, needed_bytes)),
+                    ("budget_bytes", any(py, budget_bytes)),
                 ],
             ),
             Error::InvalidArgument { name, .. } => {
-                (ArgumentError::new_err(msg), vec![("field", s(py, name))])
+                (ArgumentError::new_err(msg), vec![("field", any(py, name))])
             }
             // `Error` is non-exhaustive for downstream crates only; keep a safe default anyway.
             #[allow(unreachable_patterns)]
@@ -58,16 +56,9 @@ pub fn to_py(err: Error) -> PyErr {
     })
 }
 
-fn s(py: Python<'_>, v: String) -> Py<PyAny> {
-    v.into_pyobject(py).map(|o| o.into_any().unbind()).unwrap_or_else(|_| py.None())
-}
-
-fn opt(py: Python<'_>, v: Option<String>) -> Py<PyAny> {
-    v.map_or_else(|| py.None(), |v| s(py, v))
-}
-
-fn int(py: Python<'_>, v: u64) -> Py<PyAny> {
-    v.into_pyobject(py).map(|o| o.into_any().unbind()).unwrap_or_else(|_| py.None())
+/// `v` as a Python value (a string, an int, `None` for `None`).
+fn any<'py>(py: Python<'py>, v: impl IntoPyObjectExt<'py>) -> Py<PyAny> {
+    v.into_py_any(py).unwrap_or_else(|_| py.None())
 }
 
 /// An [`Error::InvalidArgument`] for argument `name` as a Python `ArgumentError`.

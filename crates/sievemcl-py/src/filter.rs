@@ -7,16 +7,19 @@
 use std::ffi::CString;
 use std::sync::{Arc, Mutex, MutexGuard};
 
-use numpy::{PyArray1, PyArray2};
-use pyo3::exceptions::{PyAttributeError, PyUserWarning};
+use numpy::PyArray1;
+use pyo3::exceptions::PyUserWarning;
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{IntoPyDict, PyDict};
 use sievemcl::filter::{
     canonical_key, kld_sample_bound as core_kld_sample_bound, BuildProgress, Config, ConfigReport,
     Estimate, Mcl,
 };
+use sievemcl::raycast::CasterChoice;
 
-use crate::convert::{float_array, from_value, kwargs_pairs, value_pairs};
+use crate::convert::{
+    array, float_array, from_value, kwargs_pairs, param_attr, pose_tuple, value_pairs, values_dict,
+};
 use crate::errors::{arg_err, IntoPyResult};
 use crate::map::PyOccupancyGrid;
 use crate::sensor::PyLaserScan;
@@ -25,9 +28,7 @@ use crate::sensor::PyLaserScan;
 #[pyclass(name = "Config", module = "sievemcl._core", frozen)]
 pub struct PyConfig {
     pub inner: Config,
-    unknown: Vec<String>,
-    ignored: Vec<String>,
-    warnings: Vec<String>,
+    report: ConfigReport,
     source: Option<String>,
 }
 
@@ -42,39 +43,21 @@ impl PyConfig {
     ) -> PyResult<Self> {
         let values = value_pairs(pairs, source.as_deref(), |k| canonical_key(k).is_some())?;
         let at = source.as_deref().map(|s| format!(" in {s}")).unwrap_or_default();
-        let (inner, report): (Config, ConfigReport) = base
-            .merged(values, strict)
-            .map_err(|e| match e {
-                sievemcl::Error::Config { key, reason, value } => {
-                    sievemcl::Error::Config { key, reason: format!("{reason}{at}"), value }
-                }
-                other => other,
-            })
-            .py()?;
+        let (inner, report): (Config, ConfigReport) =
+            base.merged(values, strict).map_err(|e| e.in_source(source.as_deref())).py()?;
         if !report.unknown_keys.is_empty() {
-            warn(
-                py,
-                &format!(
-                    "sievemcl.Config: unknown parameter(s){at}, ignored: {}",
-                    report.unknown_keys.join(", ")
-                ),
-            )?;
+            let unknown = report.unknown_keys.join(", ");
+            warn(py, &format!("sievemcl.Config: unknown parameter(s){at}, ignored: {unknown}"))?;
         }
         for w in &report.warnings {
             warn(py, &format!("sievemcl.Config{at}: {w}"))?;
         }
-        Ok(PyConfig {
-            inner,
-            unknown: report.unknown_keys,
-            ignored: report.ignored_keys,
-            warnings: report.warnings,
-            source,
-        })
+        Ok(PyConfig { inner, report, source })
     }
 
     pub fn of(inner: Config) -> Self {
-        let warnings = inner.warnings();
-        PyConfig { inner, unknown: vec![], ignored: vec![], warnings, source: None }
+        let report = ConfigReport { warnings: inner.warnings(), ..ConfigReport::default() };
+        PyConfig { inner, report, source: None }
     }
 }
 
@@ -83,8 +66,19 @@ fn warn(py: Python<'_>, msg: &str) -> PyResult<()> {
     PyErr::warn(py, &py.get_type::<PyUserWarning>(), &msg, 2)
 }
 
-#[pymethods]
-impl PyConfig {
+pymethods_with_getters! {
+    #[pymethods]
+    PyConfig |s, py| {
+        /// Keys that were given but are not parameters (in input order).
+        unknown_keys: Vec<String> = s.report.unknown_keys.clone();
+        /// ROS plumbing keys (frames, topics, initial pose, …) that were given and ignored.
+        ignored_keys: Vec<String> = s.report.ignored_keys.clone();
+        /// Values that sievemcl uses differently from amcl, one line each (also warned).
+        warnings: Vec<String> = s.report.warnings.clone();
+        /// The file this config was read from, if any.
+        source: Option<String> = s.source.clone();
+    }
+
     /// `Config(**fields)`: keyword names are nav2_amcl's parameter names (ROS 1 spellings such
     /// as `laser_z_hit`, `odom_alpha1`, `kld_err` are accepted too). A misspelt name is a
     /// `ConfigError` naming the nearest valid key; invalid values raise `ConfigError`.
@@ -115,35 +109,7 @@ impl PyConfig {
 
     /// Every parameter (canonical nav2 names) with the value in effect.
     fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let d = PyDict::new(py);
-        for (k, v) in self.inner.entries() {
-            d.set_item(k, from_value(py, &v)?)?;
-        }
-        Ok(d)
-    }
-
-    /// Keys that were given but are not parameters (in input order).
-    #[getter]
-    fn unknown_keys(&self) -> Vec<String> {
-        self.unknown.clone()
-    }
-
-    /// ROS plumbing keys (frames, topics, initial pose, …) that were given and ignored.
-    #[getter]
-    fn ignored_keys(&self) -> Vec<String> {
-        self.ignored.clone()
-    }
-
-    /// Values that sievemcl uses differently from amcl, one line each (also warned).
-    #[getter]
-    fn warnings(&self) -> Vec<String> {
-        self.warnings.clone()
-    }
-
-    /// The file this config was read from, if any.
-    #[getter]
-    fn source(&self) -> Option<String> {
-        self.source.clone()
+        values_dict(py, self.inner.entries())
     }
 
     /// The table of every key: name, aliases, ROS 1 name, unit, default, valid values, doc,
@@ -174,33 +140,16 @@ impl PyConfig {
     }
 
     fn __getattr__(&self, py: Python<'_>, name: &str) -> PyResult<Py<PyAny>> {
-        match self.inner.get(name) {
-            Some(v) => from_value(py, &v),
-            None => {
-                Err(PyAttributeError::new_err(format!("'Config' object has no attribute '{name}'")))
-            }
-        }
+        param_attr(py, self.inner.get(name), || {
+            format!("'Config' object has no attribute '{name}'")
+        })
     }
 
-    fn __dir__(&self) -> Vec<String> {
-        let mut v: Vec<String> =
-            self.inner.entries().into_iter().map(|(k, _)| k.to_string()).collect();
-        v.extend(
-            [
-                "unknown_keys",
-                "ignored_keys",
-                "warnings",
-                "source",
-                "to_dict",
-                "replace",
-                "from_yaml",
-                "from_pairs",
-                "describe",
-                "markdown",
-            ]
-            .map(String::from),
-        );
-        v
+    /// The class's names and every parameter.
+    fn __dir__(slf: &Bound<'_, Self>) -> PyResult<Vec<String>> {
+        let mut names: Vec<String> = slf.get_type().dir()?.extract()?;
+        names.extend(slf.get().inner.entries().into_iter().map(|(k, _)| k.to_string()));
+        Ok(names)
     }
 
     fn __eq__(&self, other: &Bound<'_, PyAny>) -> bool {
@@ -213,14 +162,12 @@ impl PyConfig {
 
     fn __repr__(&self) -> String {
         let d = Config::default();
-        let changed: Vec<String> = self
-            .inner
-            .entries()
-            .into_iter()
-            .filter(|(k, v)| d.get(k).as_ref() != Some(v))
-            .map(|(k, v)| format!("{k}={v}"))
-            .collect();
-        format!("Config({})", changed.join(", "))
+        let changed =
+            self.inner.entries().into_iter().filter(|(k, v)| d.get(k).as_ref() != Some(v));
+        format!(
+            "Config({})",
+            changed.map(|(k, v)| format!("{k}={v}")).collect::<Vec<_>>().join(", ")
+        )
     }
 }
 
@@ -230,97 +177,44 @@ pub struct PyEstimate {
     inner: Estimate,
 }
 
-fn cov_array<'py>(py: Python<'py>, c: &[[f64; 3]; 3]) -> Bound<'py, PyArray2<f64>> {
-    let v: Vec<Vec<f64>> = c.iter().map(|r| r.to_vec()).collect();
-    // A 3×3 nested Vec is always rectangular.
-    PyArray2::from_vec2(py, &v).unwrap_or_else(|_| PyArray2::zeros(py, [3, 3], false))
-}
+pymethods_with_getters! {
+    #[pymethods]
+    PyEstimate |s, py| {
+        /// Mean (x [m], y [m], yaw [rad]) of the highest-weight cluster, in the map frame.
+        pose: (f64, f64, f64) = pose_tuple(&s.inner.pose);
+        /// (3, 3) float64 covariance of that cluster (x, y [m]; yaw [rad], circular).
+        covariance: PyResult<Bound<'py, PyAny>> = array(py, s.inner.covariance.concat(), &[3, 3]);
+        /// Weighted mean (x, y, yaw) of all particles (circular mean for yaw).
+        mean: (f64, f64, f64) = pose_tuple(&s.inner.mean);
+        /// False when the update was gated by update_min_d / update_min_a.
+        updated: bool = s.inner.updated;
+        /// Whether the particles were resampled.
+        resampled: bool = s.inner.resampled;
+        /// Whether every likelihood underflowed and the weights fell back to uniform.
+        uniform_fallback: bool = s.inner.uniform_fallback;
+        /// Number of particles after the update.
+        n_particles: usize = s.inner.n_particles;
+        /// Whether the filter has converged.
+        converged: bool = s.inner.converged;
+        /// Effective sample size after weighting, before resampling.
+        ess: f64 = s.inner.ess;
+        /// Ray casts made in this update.
+        rays_cast: u64 = s.inner.rays_cast;
+        /// Beams the observation model evaluated.
+        beams_used: usize = s.inner.beams_used;
+        /// Random particles injected by recovery.
+        injected: usize = s.inner.injected;
+        /// Number of particle clusters.
+        n_clusters: usize = s.inner.n_clusters;
+        /// Share of the weight in the best cluster.
+        cluster_weight: f64 = s.inner.cluster_weight;
+        /// Histogram bins counted by KLD-sampling (0 without KLD resampling).
+        kld_bins: usize = s.inner.kld_bins;
+        /// Fit of the scan at `pose`: the share of its valid end points within 0.2 m (at least
+        /// one map cell) of the map's surfaces, in [0, 1]; NaN when the scan has no valid reading.
+        fit: f64 = s.inner.fit;
+    }
 
-#[pymethods]
-impl PyEstimate {
-    /// Mean (x [m], y [m], yaw [rad]) of the highest-weight cluster, in the map frame.
-    #[getter]
-    fn pose(&self) -> (f64, f64, f64) {
-        let p = self.inner.pose;
-        (p.x, p.y, p.yaw)
-    }
-    /// (3, 3) float64 covariance of that cluster (x, y [m]; yaw [rad], circular).
-    #[getter]
-    fn covariance<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        cov_array(py, &self.inner.covariance)
-    }
-    /// Weighted mean (x, y, yaw) of all particles (circular mean for yaw).
-    #[getter]
-    fn mean(&self) -> (f64, f64, f64) {
-        let p = self.inner.mean;
-        (p.x, p.y, p.yaw)
-    }
-    /// False when the update was gated by update_min_d / update_min_a.
-    #[getter]
-    fn updated(&self) -> bool {
-        self.inner.updated
-    }
-    /// Whether the particles were resampled.
-    #[getter]
-    fn resampled(&self) -> bool {
-        self.inner.resampled
-    }
-    /// Whether every likelihood underflowed and the weights fell back to uniform.
-    #[getter]
-    fn uniform_fallback(&self) -> bool {
-        self.inner.uniform_fallback
-    }
-    /// Number of particles after the update.
-    #[getter]
-    fn n_particles(&self) -> usize {
-        self.inner.n_particles
-    }
-    /// Whether the filter has converged.
-    #[getter]
-    fn converged(&self) -> bool {
-        self.inner.converged
-    }
-    /// Effective sample size after weighting, before resampling.
-    #[getter]
-    fn ess(&self) -> f64 {
-        self.inner.ess
-    }
-    /// Ray casts made in this update.
-    #[getter]
-    fn rays_cast(&self) -> u64 {
-        self.inner.rays_cast
-    }
-    /// Beams the observation model evaluated.
-    #[getter]
-    fn beams_used(&self) -> usize {
-        self.inner.beams_used
-    }
-    /// Random particles injected by recovery.
-    #[getter]
-    fn injected(&self) -> usize {
-        self.inner.injected
-    }
-    /// Number of particle clusters.
-    #[getter]
-    fn n_clusters(&self) -> usize {
-        self.inner.n_clusters
-    }
-    /// Share of the weight in the best cluster.
-    #[getter]
-    fn cluster_weight(&self) -> f64 {
-        self.inner.cluster_weight
-    }
-    /// Histogram bins counted by KLD-sampling (0 without KLD resampling).
-    #[getter]
-    fn kld_bins(&self) -> usize {
-        self.inner.kld_bins
-    }
-    /// Fit of the scan at `pose`: the share of its valid end points within 0.2 m (at least one
-    /// map cell) of the map's surfaces, in [0, 1]; NaN when the scan has no valid reading.
-    #[getter]
-    fn fit(&self) -> f64 {
-        self.inner.fit
-    }
     fn __repr__(&self) -> String {
         let e = &self.inner;
         format!(
@@ -350,25 +244,73 @@ impl PyLocalizer {
     }
 }
 
-fn cov3(cov: &Bound<'_, PyAny>) -> PyResult<[[f64; 3]; 3]> {
-    let arr = float_array(cov, "cov")?;
-    let a: numpy::PyReadonlyArray2<'_, f64> =
-        arr.extract().map_err(|_| arg_err("cov", "expected a (3, 3) array of numbers"))?;
-    let v = a.as_array();
-    if v.shape() != [3, 3] {
-        return Err(arg_err("cov", format!("expected shape (3, 3), got {:?}", v.shape())));
-    }
-    let mut c = [[0.0; 3]; 3];
-    for (i, row) in c.iter_mut().enumerate() {
-        for (j, x) in row.iter_mut().enumerate() {
-            *x = v[[i, j]];
-        }
-    }
-    Ok(c)
+/// A ray caster's choice as a dict (`Localizer.raycaster_choice`).
+fn choice_dict(py: Python<'_>, c: CasterChoice) -> PyResult<Bound<'_, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("method", c.method.name())?;
+    d.set_item("requested", c.requested.name())?;
+    d.set_item("theta_bins", c.theta_bins)?;
+    d.set_item("table_bytes", c.table_bytes)?;
+    d.set_item("build_seconds", c.build_seconds)?;
+    d.set_item("reason", c.reason)?;
+    Ok(d)
 }
 
-#[pymethods]
-impl PyLocalizer {
+/// A (3, 3) matrix of numbers.
+fn cov3(cov: &Bound<'_, PyAny>) -> PyResult<[[f64; 3]; 3]> {
+    let arr = float_array(cov, "cov")?;
+    let shape: Vec<usize> = arr.getattr("shape")?.extract()?;
+    if shape != [3, 3] {
+        return Err(arg_err("cov", format!("expected shape (3, 3), got {shape:?}")));
+    }
+    arr.call_method0("tolist")?.extract()
+}
+
+pymethods_with_getters! {
+    #[pymethods]
+    PyLocalizer |s, py| {
+        /// `(done, total)` of the current or last ray-casting table build (units: table rows or
+        /// orientations); `(0, 0)` before any.
+        build_progress: (u64, u64) = s.progress.get();
+        /// The ray caster in use and why, one line (`pcddt (826 θ bins, 190.2 MiB, built in
+        /// 0.84 s): auto: …`); None until one is built (models without ray casting never build
+        /// one).
+        raycaster: Option<String> = py.detach(|| s.lock().caster_choice().map(|c| c.to_string()));
+        /// The current estimate.
+        estimate: PyEstimate = PyEstimate { inner: py.detach(|| s.lock().estimate()) };
+        /// Ray casts made since construction.
+        rays_cast: u64 = py.detach(|| s.lock().rays_cast());
+        /// Number of particles.
+        n_particles: usize = py.detach(|| s.lock().particles().len());
+        /// The configuration in use.
+        config: PyConfig = PyConfig::of(py.detach(|| s.lock().config().clone()));
+        /// The ray caster's choice as a dict: `method`, `requested`, `theta_bins`,
+        /// `table_bytes`, `build_seconds`, `reason`; None until one is built.
+        raycaster_choice: PyResult<Option<Bound<'py, PyDict>>> = {
+            let choice = py.detach(|| s.lock().caster_choice().cloned());
+            choice.map(|c| choice_dict(py, c)).transpose()
+        };
+        /// What the observation model has learnt from the scans, `{name: value}`: with the
+        /// default likelihood field (`likelihood_field_surface_band: auto`), once the filter has
+        /// converged, `likelihood_field_surface_band_m`, the depth [m] behind an obstacle's face
+        /// that the map's surfaces were measured at. Empty before that and for other models.
+        learnt: PyResult<Bound<'py, PyDict>> =
+            py.detach(|| s.lock().model_learnt()).into_py_dict(py);
+        /// Particle poses, (N, 3) float64 [x m, y m, yaw rad] in the map frame (a copy).
+        particles: PyResult<Bound<'py, PyAny>> = {
+            let flat: Vec<f64> = py.detach(|| {
+                let m = s.lock();
+                let p = m.particles();
+                (0..p.len()).flat_map(|i| [p.x()[i], p.y()[i], p.yaw()[i]]).collect()
+            });
+            let n = flat.len() / 3;
+            array(py, flat, &[n, 3])
+        };
+        /// Normalised particle weights, (N,) float64 (a copy).
+        weights: Bound<'py, PyArray1<f64>> =
+            PyArray1::from_vec(py, py.detach(|| s.lock().particles().weights().to_vec()));
+    }
+
     /// `Localizer(grid, config=None)`: a filter on `grid` (an `OccupancyGrid`); the particles
     /// start uniform over the free cells.
     #[new]
@@ -410,50 +352,6 @@ impl PyLocalizer {
         py.detach(|| self.lock().prepare(range_max)).py()
     }
 
-    /// `(done, total)` of the current or last ray-casting table build (units: table rows or
-    /// orientations); `(0, 0)` before any.
-    #[getter]
-    fn build_progress(&self) -> (u64, u64) {
-        self.progress.get()
-    }
-
-    /// The ray caster in use and why, one line (`pcddt (826 θ bins, 190.2 MiB, built in
-    /// 0.84 s): auto: …`); None until one is built (models without ray casting never build
-    /// one).
-    #[getter]
-    fn raycaster(&self, py: Python<'_>) -> Option<String> {
-        py.detach(|| self.lock().caster_choice().map(|c| c.to_string()))
-    }
-
-    /// The ray caster's choice as a dict: `method`, `requested`, `theta_bins`, `table_bytes`,
-    /// `build_seconds`, `reason`; None until one is built.
-    #[getter]
-    fn raycaster_choice<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
-        let Some(c) = py.detach(|| self.lock().caster_choice().cloned()) else { return Ok(None) };
-        let d = PyDict::new(py);
-        d.set_item("method", c.method.name())?;
-        d.set_item("requested", c.requested.name())?;
-        d.set_item("theta_bins", c.theta_bins)?;
-        d.set_item("table_bytes", c.table_bytes)?;
-        d.set_item("build_seconds", c.build_seconds)?;
-        d.set_item("reason", c.reason)?;
-        Ok(Some(d))
-    }
-
-    /// What the observation model has learnt from the scans, `{name: value}`: with the default
-    /// likelihood field (`likelihood_field_surface_band: auto`), once the filter has
-    /// converged, `likelihood_field_surface_band_m`, the depth [m] behind an obstacle's face
-    /// that the map's surfaces were measured at. Empty before that and for other models.
-    #[getter]
-    fn learnt<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let learnt = py.detach(|| self.lock().model_learnt());
-        let d = PyDict::new(py);
-        for (k, v) in learnt {
-            d.set_item(k, v)?;
-        }
-        Ok(d)
-    }
-
     /// Makes the next update run whatever the motion.
     fn force_update(&self, py: Python<'_>) {
         py.detach(|| self.lock().force_update());
@@ -469,79 +367,17 @@ impl PyLocalizer {
     ) -> PyResult<PyEstimate> {
         let odom = crate::convert::pose_arg(odom_pose, "odom_pose")?;
         let s = &scan.inner;
-        let inner = py.detach(|| self.lock().update(odom, s)).py()?;
-        Ok(PyEstimate { inner })
-    }
-
-    /// The current estimate.
-    #[getter]
-    fn estimate(&self, py: Python<'_>) -> PyEstimate {
-        PyEstimate { inner: py.detach(|| self.lock().estimate()) }
-    }
-
-    /// Particle poses, (N, 3) float64 [x m, y m, yaw rad] in the map frame (a copy).
-    #[getter]
-    fn particles<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        let flat = py.detach(|| {
-            let m = self.lock();
-            let p = m.particles();
-            let mut flat = Vec::with_capacity(3 * p.len());
-            for i in 0..p.len() {
-                flat.extend_from_slice(&[p.x()[i], p.y()[i], p.yaw()[i]]);
-            }
-            flat
-        });
-        let n = flat.len() / 3;
-        let arr = numpy::ndarray::Array2::from_shape_vec((n, 3), flat)
-            .unwrap_or_else(|_| numpy::ndarray::Array2::zeros((0, 3)));
-        PyArray2::from_owned_array(py, arr)
-    }
-
-    /// Normalised particle weights, (N,) float64 (a copy).
-    #[getter]
-    fn weights<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        let w = py.detach(|| self.lock().particles().weights().to_vec());
-        PyArray1::from_vec(py, w)
-    }
-
-    /// Ray casts made since construction.
-    #[getter]
-    fn rays_cast(&self, py: Python<'_>) -> u64 {
-        py.detach(|| self.lock().rays_cast())
-    }
-
-    /// Number of particles.
-    #[getter]
-    fn n_particles(&self, py: Python<'_>) -> usize {
-        py.detach(|| self.lock().particles().len())
-    }
-
-    /// The configuration in use.
-    #[getter]
-    fn config(&self, py: Python<'_>) -> PyConfig {
-        PyConfig::of(py.detach(|| self.lock().config().clone()))
+        Ok(PyEstimate { inner: py.detach(|| self.lock().update(odom, s)).py()? })
     }
 
     fn __repr__(&self, py: Python<'_>) -> String {
-        let (n, r) = py.detach(|| {
-            let m = self.lock();
-            (m.particles().len(), m.rays_cast())
-        });
-        format!("Localizer(n_particles={n}, rays_cast={r})")
+        format!("Localizer(n_particles={}, rays_cast={})", self.n_particles(py), self.rays_cast(py))
     }
 }
 
 /// Fox's KLD-sampling bound: the particles needed for `bins` occupied histogram bins, KL
 /// error `err` in (0, 1) and upper standard-normal quantile `z` > 0 (ceiling).
 #[pyfunction]
-fn kld_sample_bound(bins: usize, err: f64, z: f64) -> PyResult<usize> {
+pub fn kld_sample_bound(bins: usize, err: f64, z: f64) -> PyResult<usize> {
     core_kld_sample_bound(bins, err, z).py()
-}
-
-pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
-    m.add_class::<PyConfig>()?;
-    m.add_class::<PyEstimate>()?;
-    m.add_class::<PyLocalizer>()?;
-    m.add_function(wrap_pyfunction!(kld_sample_bound, m)?)?;
-    Ok(())
 }

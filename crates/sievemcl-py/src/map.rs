@@ -2,10 +2,11 @@
 
 use std::sync::Arc;
 
-use numpy::{PyArray2, PyReadonlyArray2};
+use numpy::PyReadonlyArray2;
 use pyo3::prelude::*;
 use sievemcl::{Error, OccupancyGrid, Pose2};
 
+use crate::convert::{array, numeric_array, pose_tuple};
 use crate::errors::{to_py, IntoPyResult};
 
 /// An occupancy grid (`nav_msgs/OccupancyGrid` layout). The Python class
@@ -15,8 +16,22 @@ pub struct PyOccupancyGrid {
     pub inner: Arc<OccupancyGrid>,
 }
 
-#[pymethods]
-impl PyOccupancyGrid {
+pymethods_with_getters! {
+    #[pymethods]
+    PyOccupancyGrid |s, py| {
+        /// Cell side [m].
+        resolution: f64 = s.inner.resolution();
+        /// Number of columns.
+        width: usize = s.inner.width();
+        /// Number of rows.
+        height: usize = s.inner.height();
+        /// Cell values, (height, width) int8, row 0 at the bottom (a copy).
+        data: PyResult<Bound<'py, PyAny>> =
+            array(py, s.inner.data().to_vec(), &[s.inner.height(), s.inner.width()]);
+        /// Map pose (x, y, yaw) of the lower-left corner of cell (0, 0).
+        origin: (f64, f64, f64) = pose_tuple(&s.inner.origin());
+    }
+
     /// `data`: (height, width) int8, row 0 at the bottom; `resolution` [m]; `origin` the map pose
     /// (x, y, yaw) of the lower-left corner of cell (0, 0).
     #[new]
@@ -40,41 +55,6 @@ impl PyOccupancyGrid {
         Ok(PyOccupancyGrid { inner: Arc::new(grid) })
     }
 
-    /// Cell values, (height, width) int8, row 0 at the bottom (a copy).
-    #[getter]
-    fn data<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<i8>>> {
-        let g = &self.inner;
-        let arr =
-            numpy::ndarray::Array2::from_shape_vec((g.height(), g.width()), g.data().to_vec())
-                .map_err(|e| pyo3::exceptions::PyRuntimeError::new_err(e.to_string()))?;
-        Ok(PyArray2::from_owned_array(py, arr))
-    }
-
-    /// Cell side [m].
-    #[getter]
-    fn resolution(&self) -> f64 {
-        self.inner.resolution()
-    }
-
-    /// Map pose (x, y, yaw) of the lower-left corner of cell (0, 0).
-    #[getter]
-    fn origin(&self) -> (f64, f64, f64) {
-        let o = self.inner.origin();
-        (o.x, o.y, o.yaw)
-    }
-
-    /// Number of columns.
-    #[getter]
-    fn width(&self) -> usize {
-        self.inner.width()
-    }
-
-    /// Number of rows.
-    #[getter]
-    fn height(&self) -> usize {
-        self.inner.height()
-    }
-
     /// Counts of (free, occupied, unknown) cells.
     fn class_counts(&self) -> (usize, usize, usize) {
         self.inner.class_counts()
@@ -95,8 +75,7 @@ impl PyOccupancyGrid {
     }
 
     fn __repr__(&self) -> String {
-        let g = &self.inner;
-        let o = g.origin();
+        let (g, o) = (&self.inner, self.inner.origin());
         format!(
             "OccupancyGrid(width={}, height={}, resolution={}, origin=({}, {}, {}))",
             g.width(),
@@ -116,28 +95,14 @@ fn int8_grid<'py>(data: &Bound<'py, PyAny>) -> PyResult<PyReadonlyArray2<'py, i8
         return Ok(a);
     }
     let fail = |why: String| to_py(Error::map("data", why));
-    let np = data.py().import("numpy")?;
-    let arr = np.call_method1("asarray", (data,)).map_err(|e| fail(e.to_string()))?;
-    let ndim: usize = arr.getattr("ndim")?.extract()?;
-    if ndim != 2 {
-        return Err(fail(format!("expected a (height, width) array, got {ndim} dimensions")));
-    }
-    let kind: String = arr.getattr("dtype")?.getattr("kind")?.extract()?;
-    if !matches!(kind.as_str(), "i" | "u") {
-        let dtype = arr.getattr("dtype")?.str()?.to_string();
-        return Err(fail(format!("expected integer cell values (int8), got dtype {dtype}")));
-    }
-    if arr.getattr("size")?.extract::<usize>()? > 0 {
-        let lo: i64 = arr.call_method0("min")?.extract()?;
-        let hi: i64 = arr.call_method0("max")?.extract()?;
+    let shape = (2, "a (height, width) array");
+    let wide = numeric_array(data, shape, ("iu", "integer cell values (int8)"), "int64", fail)?;
+    if wide.getattr("size")?.extract::<usize>()? > 0 {
+        let lo: i64 = wide.call_method0("min")?.extract()?;
+        let hi: i64 = wide.call_method0("max")?.extract()?;
         if lo < -1 || hi > 100 {
             return Err(fail(format!("cell values must be in -1..=100, got {lo}..={hi}")));
         }
     }
-    Ok(arr.call_method1("astype", ("int8",))?.extract()?)
-}
-
-pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
-    m.add_class::<PyOccupancyGrid>()?;
-    Ok(())
+    Ok(wide.call_method1("astype", ("int8",))?.extract()?)
 }

@@ -10,80 +10,45 @@ use std::sync::Arc;
 
 use numpy::PyArray1;
 use pyo3::prelude::*;
-use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
+use pyo3::types::{IntoPyDict, PyDict, PyList};
+use pyo3::IntoPyObjectExt;
 use sievemcl::config::{section_from_pairs, NamedEnum, Section};
 use sievemcl::sim::{
     map_from_log as core_map_from_log, simulate as core_simulate, Doc, MappingConfig, Object, Path,
     PathMode, SimConfig, SimLog, World, WorldSpec,
 };
-use sievemcl::{Error, Pose2};
+use sievemcl::Pose2;
 
-use crate::convert::{array, defaults_dict, kwargs_pairs, pose_tuple, value_pairs};
-use crate::errors::{to_py, IntoPyResult};
+use crate::convert::{
+    array, defaults_dict, doc_of, float_array, kwargs_pairs, pose_tuple, rows_of, value_pairs,
+};
+use crate::errors::{arg_err, IntoPyResult};
 use crate::map::PyOccupancyGrid;
 use crate::sensor::PyLaserScan;
 
-/// A Python value as a document (YAML's kinds; tuples are lists, other values their `repr`).
-fn doc_of(v: &Bound<'_, PyAny>) -> PyResult<Doc> {
-    let other = || Ok(Doc::Other(v.repr()?.to_string()));
-    Ok(if v.is_none() {
-        Doc::Null
-    } else if v.is_instance_of::<PyBool>() {
-        Doc::Bool(v.extract()?)
-    } else if v.is_instance_of::<PyInt>() {
-        return v.extract().map(Doc::Int).or_else(|_| other());
-    } else if v.is_instance_of::<PyFloat>() {
-        Doc::Float(v.extract()?)
-    } else if v.is_instance_of::<PyString>() {
-        Doc::Str(v.extract()?)
-    } else if let Ok(d) = v.cast::<PyDict>() {
-        let mut items = Vec::new();
-        for (k, x) in d.iter() {
-            let Ok(k) = k.extract::<String>() else { return other() };
-            items.push((k, doc_of(&x)?));
-        }
-        Doc::Map(items)
-    } else if v.is_instance_of::<PyList>() || v.is_instance_of::<PyTuple>() {
-        Doc::List(v.try_iter()?.map(|x| doc_of(&x?)).collect::<PyResult<_>>()?)
-    } else {
-        return other();
-    })
-}
-
 /// A document as Python values (lists and dicts).
 fn py_of(py: Python<'_>, d: &Doc) -> PyResult<Py<PyAny>> {
-    Ok(match d {
-        Doc::Null => py.None(),
-        Doc::Bool(b) => PyBool::new(py, *b).to_owned().into_any().unbind(),
-        Doc::Int(i) => i.into_pyobject(py)?.into_any().unbind(),
-        Doc::Float(x) => x.into_pyobject(py)?.into_any().unbind(),
-        Doc::Str(s) | Doc::Other(s) => s.into_pyobject(py)?.into_any().unbind(),
+    match d {
+        Doc::Null => Ok(py.None()),
+        Doc::Bool(b) => b.into_py_any(py),
+        Doc::Int(i) => i.into_py_any(py),
+        Doc::Float(x) => x.into_py_any(py),
+        Doc::Str(s) | Doc::Other(s) => s.into_py_any(py),
         Doc::List(v) => {
-            PyList::new(py, v.iter().map(|x| py_of(py, x)).collect::<PyResult<Vec<_>>>()?)?
-                .into_any()
-                .unbind()
+            v.iter().map(|x| py_of(py, x)).collect::<PyResult<Vec<_>>>()?.into_py_any(py)
         }
         Doc::Map(m) => {
-            let out = PyDict::new(py);
-            for (k, v) in m {
-                out.set_item(k, py_of(py, v)?)?;
-            }
-            out.into_any().unbind()
+            let items = m.iter().map(|(k, v)| Ok((k, py_of(py, v)?))).collect::<PyResult<Vec<_>>>();
+            items?.into_py_dict(py)?.into_py_any(py)
         }
-    })
+    }
 }
 
 /// An (N, 2) float64 array of points [m] from any array-like; `what` names it in errors.
 fn points_arg(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec<(f64, f64)>> {
-    let np = obj.py().import("numpy")?;
-    let arr = np.call_method1("asarray", (obj, "float64")).map_err(|e| {
-        to_py(Error::arg(what, format!("expected an (N, 2) array of numbers: {e}")))
+    let a = rows_of(&float_array(obj, what)?, 2, |got| {
+        arg_err(what, format!("expected an (N, 2) array, got {got}"))
     })?;
-    let shape: Vec<usize> = arr.getattr("shape")?.extract()?;
-    if shape.len() != 2 || shape[1] != 2 {
-        return Err(to_py(Error::arg(what, format!("expected shape (N, 2), got {shape:?}"))));
-    }
-    let a: numpy::PyReadonlyArray2<'_, f64> = arr.extract()?;
     Ok(a.as_array().rows().into_iter().map(|r| (r[0], r[1])).collect())
 }
 
@@ -102,7 +67,7 @@ fn points_array<'py>(py: Python<'py>, p: &[(f64, f64)]) -> PyResult<Bound<'py, P
 /// path as written, or None), `interior_point`, `home`. A bad document is a `WorldError`
 /// naming the object, its type and the field.
 #[pyfunction]
-fn parse_world<'py>(py: Python<'py>, doc: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyDict>> {
+pub fn parse_world<'py>(py: Python<'py>, doc: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyDict>> {
     let spec = WorldSpec::from_doc(&doc_of(doc)?).py()?;
     let out = PyDict::new(py);
     out.set_item("name", spec.name)?;
@@ -122,8 +87,20 @@ pub struct PySimWorld {
     pub inner: Arc<World>,
 }
 
-#[pymethods]
-impl PySimWorld {
+pymethods_with_getters! {
+    #[pymethods]
+    PySimWorld |s, py| {
+        /// The world's name.
+        name: String = s.inner.name().to_string();
+        /// Free point (x, y) [m] whose 4-connected free region stays free in the raster.
+        interior_point: Option<(f64, f64)> = s.inner.interior_point();
+        /// Pose (x, y, yaw) of the `static` path.
+        home: Option<(f64, f64, f64)> = s.inner.home().as_ref().map(pose_tuple);
+        /// The base occupancy grid (for a world built from one).
+        base_map: Option<PyOccupancyGrid> =
+            s.inner.base_grid().map(|g| PyOccupancyGrid { inner: g.clone() });
+    }
+
     /// `objects`: list of dicts, one per object, as in a world file (`type` 'rectangle' with
     /// `center`, `size`, `yaw`; 'circle' with `center`, `radius`; 'polygon' with `points`;
     /// 'wall' with `points`, `thickness`; 'person' with `waypoints`, `speed`, `mode`;
@@ -168,33 +145,9 @@ impl PySimWorld {
         World::BUILTIN.to_vec()
     }
 
-    /// The world's name.
-    #[getter]
-    fn name(&self) -> String {
-        self.inner.name().to_string()
-    }
-
     /// The objects as dicts (the form the constructor takes).
     fn objects(&self, py: Python<'_>) -> PyResult<Vec<Py<PyAny>>> {
         self.inner.objects().iter().map(|o| py_of(py, &o.to_doc())).collect()
-    }
-
-    /// Free point (x, y) [m] whose 4-connected free region stays free in the raster.
-    #[getter]
-    fn interior_point(&self) -> Option<(f64, f64)> {
-        self.inner.interior_point()
-    }
-
-    /// Pose (x, y, yaw) of the `static` path.
-    #[getter]
-    fn home(&self) -> Option<(f64, f64, f64)> {
-        self.inner.home().as_ref().map(pose_tuple)
-    }
-
-    /// The base occupancy grid (for a world built from one).
-    #[getter]
-    fn base_map(&self) -> Option<PyOccupancyGrid> {
-        self.inner.base_grid().map(|g| PyOccupancyGrid { inner: g.clone() })
     }
 
     /// The modeled geometry rasterised at `resolution` [m]: cell centre inside ⇒ occupied.
@@ -226,15 +179,6 @@ impl PySimWorld {
     fn object_positions<'py>(&self, py: Python<'py>, t: f64) -> PyResult<Bound<'py, PyAny>> {
         points_array(py, &self.inner.at(t).object_positions())
     }
-
-    fn __repr__(&self) -> String {
-        format!(
-            "SimWorld(name={:?}, objects={}, base_map={})",
-            self.inner.name(),
-            self.inner.objects().len(),
-            self.inner.base_grid().is_some()
-        )
-    }
 }
 
 /// A path for the simulated robot: a polyline (once, loop or back-and-forth) or a fixed pose.
@@ -243,8 +187,20 @@ pub struct PySimPath {
     pub inner: Path,
 }
 
-#[pymethods]
-impl PySimPath {
+pymethods_with_getters! {
+    #[pymethods]
+    PySimPath |s, py| {
+        /// The polyline, (N, 2) float64 [m] (a loop repeats its first point; empty when
+        /// stationary).
+        points: PyResult<Bound<'py, PyAny>> = points_array(py, s.inner.points());
+        /// 'once', 'loop', 'back-and-forth', or 'static'.
+        mode: &'static str = s.inner.mode().map_or("static", |m| m.name());
+        /// Start pose (x, y, yaw).
+        start_pose: (f64, f64, f64) = pose_tuple(&s.inner.start_pose());
+        /// Polyline length [m].
+        length: f64 = s.inner.length();
+    }
+
     /// A built-in path for `world`: 'figure8', 'c-shape' (the paper's room) or 'static'.
     #[staticmethod]
     fn builtin(name: &str, world: &PySimWorld) -> PyResult<Self> {
@@ -272,30 +228,6 @@ impl PySimPath {
         Ok(PySimPath { inner: Path::stationary(Pose2::new(pose.0, pose.1, pose.2)).py()? })
     }
 
-    /// The polyline, (N, 2) float64 [m] (a loop repeats its first point; empty when stationary).
-    #[getter]
-    fn points<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        points_array(py, self.inner.points())
-    }
-
-    /// 'once', 'loop', 'back-and-forth', or 'static'.
-    #[getter]
-    fn mode(&self) -> &'static str {
-        self.inner.mode().map_or("static", |m| m.name())
-    }
-
-    /// Start pose (x, y, yaw).
-    #[getter]
-    fn start_pose(&self) -> (f64, f64, f64) {
-        pose_tuple(&self.inner.start_pose())
-    }
-
-    /// Polyline length [m].
-    #[getter]
-    fn length(&self) -> f64 {
-        self.inner.length()
-    }
-
     /// Distances [m] from points `xy` (N, 2) to the path, (N,) float64.
     fn distance_to<'py>(
         &self,
@@ -306,8 +238,8 @@ impl PySimPath {
         Ok(PyArray1::from_vec(py, xy.iter().map(|p| self.inner.distance_to(p.0, p.1)).collect()))
     }
 
-    fn __repr__(&self) -> String {
-        format!("SimPath(mode={:?}, length={:.3})", self.mode(), self.inner.length())
+    fn __repr__(&self, py: Python<'_>) -> String {
+        format!("SimPath(mode={:?}, length={:.3})", self.mode(py), self.inner.length())
     }
 }
 
@@ -319,77 +251,30 @@ pub struct PySimLog {
 
 #[pymethods]
 impl PySimLog {
-    /// Scan times [s], (T,) float64.
-    #[getter]
-    fn times<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        PyArray1::from_slice(py, &self.inner.times)
-    }
-    /// Ground truth map_from_base at each scan, (T, 3) float64 [x m, y m, yaw rad], map frame.
-    #[getter]
-    fn true_poses<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        poses_array(py, &self.inner.true_poses)
-    }
-    /// Odometry odom_from_base at each scan, (T, 3) float64, odom frame (identity at t = 0).
-    #[getter]
-    fn odom_poses<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        poses_array(py, &self.inner.odom_poses)
-    }
-    /// Ranges [m], (T, M) float32.
-    #[getter]
-    fn ranges<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        array(py, self.inner.ranges.clone(), &[self.inner.len(), self.inner.beams])
-    }
-    /// Odometry sample times [s], (K,) float64 (a superset of `times`).
-    #[getter]
-    fn odom_times<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        PyArray1::from_slice(py, &self.inner.odom_times)
-    }
-    /// odom_from_base at every odometry sample, (K, 3) float64.
-    #[getter]
-    fn odom_stream<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        poses_array(py, &self.inner.odom_stream)
-    }
-    /// Ground truth map_from_base at every odometry sample, (K, 3) float64.
-    #[getter]
-    fn true_stream<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        poses_array(py, &self.inner.true_stream)
-    }
-    /// Reference point of every world object at each scan, (T, N, 2) float64 [m], map frame.
-    #[getter]
-    fn object_positions<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        let (t, n) = (self.inner.len(), self.inner.objects);
-        let flat: Vec<f64> = self.inner.object_positions.iter().flat_map(|p| [p.0, p.1]).collect();
-        array(py, flat, &[t, n, 2])
-    }
-    /// The localizer's map (the modeled geometry rasterised).
-    #[getter]
-    fn map(&self) -> PyOccupancyGrid {
-        PyOccupancyGrid { inner: Arc::new(self.inner.map.clone()) }
-    }
-    /// Angle of beam 0 in the laser frame [rad].
-    #[getter]
-    fn angle_min(&self) -> f64 {
-        self.inner.laser.angle_min()
-    }
-    /// Angle step [rad].
-    #[getter]
-    fn angle_increment(&self) -> f64 {
-        self.inner.laser.angle_increment()
-    }
-    /// Shortest valid reading [m].
-    #[getter]
-    fn range_min(&self) -> f64 {
-        self.inner.laser.range_min
-    }
-    /// Max-range reading [m].
-    #[getter]
-    fn range_max(&self) -> f64 {
-        self.inner.laser.range_max
-    }
-    /// The laser's pose (x, y, yaw) in base_link.
-    #[getter]
-    fn base_from_laser(&self) -> (f64, f64, f64) {
-        pose_tuple(&self.inner.laser.base_from_laser)
+    /// The record as a dict of arrays: per scan (T), `times` (T,) [s], `true_poses` (T, 3)
+    /// ground truth map_from_base [x m, y m, yaw rad], `odom_poses` (T, 3) odom_from_base
+    /// (identity at t = 0), `ranges` (T, M) float32 [m], `object_positions` (T, N, 2) [m]; per
+    /// odometry sample (K), `odom_times`, `odom_stream`, `true_stream`; the scans' `angle_min`,
+    /// `angle_increment` [rad], `range_min`, `range_max` [m], `base_from_laser` (x, y, yaw);
+    /// `map`, the localizer's map (the modeled geometry rasterised).
+    fn record<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let (l, d) = (&self.inner, PyDict::new(py));
+        let objects: Vec<f64> = l.object_positions.iter().flat_map(|p| [p.0, p.1]).collect();
+        d.set_item("times", PyArray1::from_slice(py, &l.times))?;
+        d.set_item("true_poses", poses_array(py, &l.true_poses)?)?;
+        d.set_item("odom_poses", poses_array(py, &l.odom_poses)?)?;
+        d.set_item("ranges", array(py, l.ranges.clone(), &[l.len(), l.beams])?)?;
+        d.set_item("object_positions", array(py, objects, &[l.len(), l.objects, 2])?)?;
+        d.set_item("odom_times", PyArray1::from_slice(py, &l.odom_times))?;
+        d.set_item("odom_stream", poses_array(py, &l.odom_stream)?)?;
+        d.set_item("true_stream", poses_array(py, &l.true_stream)?)?;
+        d.set_item("angle_min", l.laser.angle_min())?;
+        d.set_item("angle_increment", l.laser.angle_increment())?;
+        d.set_item("range_min", l.laser.range_min)?;
+        d.set_item("range_max", l.laser.range_max)?;
+        d.set_item("base_from_laser", pose_tuple(&l.laser.base_from_laser))?;
+        d.set_item("map", PyOccupancyGrid { inner: Arc::new(l.map.clone()) })?;
+        Ok(d)
     }
     /// Scan `i` as a LaserScan.
     fn scan(&self, i: isize) -> PyResult<PyLaserScan> {
@@ -402,13 +287,6 @@ impl PySimLog {
         }
         Ok(PyLaserScan { inner: self.inner.scan(k as usize).py()? })
     }
-    fn __len__(&self) -> usize {
-        self.inner.len()
-    }
-    fn __repr__(&self) -> String {
-        let l = &self.inner;
-        format!("SimLog(scans={}, beams={}, objects={})", l.len(), l.beams, l.objects)
-    }
 }
 
 /// The keyword arguments `config` (None values left out: the default) as a section of the
@@ -420,7 +298,7 @@ fn section_of<S: Section>(config: Option<&Bound<'_, PyDict>>, of: &str) -> PyRes
 
 /// The simulator's default configuration as the keyword arguments of `simulate`.
 #[pyfunction]
-fn sim_config_defaults(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
+pub fn sim_config_defaults(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
     defaults_dict(py, SimConfig::keys())
 }
 
@@ -428,7 +306,7 @@ fn sim_config_defaults(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
 /// (see `sievemcl.sim.simulate` for units; defaults: `sim_config_defaults()`).
 #[pyfunction]
 #[pyo3(signature = (world, path, duration, seed = 0, **config))]
-fn simulate(
+pub fn simulate(
     py: Python<'_>,
     world: &PySimWorld,
     path: &PySimPath,
@@ -444,7 +322,7 @@ fn simulate(
 
 /// The default `MappingConfig` as the keyword arguments of `map_from_log`.
 #[pyfunction]
-fn mapping_config_defaults(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
+pub fn mapping_config_defaults(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
     defaults_dict(py, MappingConfig::keys())
 }
 
@@ -453,7 +331,7 @@ fn mapping_config_defaults(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
 /// key (angles [rad], lengths [m]; defaults: `mapping_config_defaults()`).
 #[pyfunction]
 #[pyo3(signature = (log, seed, **config))]
-fn map_from_log(
+pub fn map_from_log(
     py: Python<'_>,
     log: &PySimLog,
     seed: u64,
@@ -463,16 +341,4 @@ fn map_from_log(
     let log = log.inner.clone();
     let grid = py.detach(move || core_map_from_log(&log, &cfg, seed)).py()?;
     Ok(PyOccupancyGrid { inner: Arc::new(grid) })
-}
-
-pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
-    m.add_function(wrap_pyfunction!(map_from_log, m)?)?;
-    m.add_function(wrap_pyfunction!(parse_world, m)?)?;
-    m.add_class::<PySimWorld>()?;
-    m.add_class::<PySimPath>()?;
-    m.add_class::<PySimLog>()?;
-    m.add_function(wrap_pyfunction!(simulate, m)?)?;
-    m.add_function(wrap_pyfunction!(sim_config_defaults, m)?)?;
-    m.add_function(wrap_pyfunction!(mapping_config_defaults, m)?)?;
-    Ok(())
 }

@@ -109,6 +109,16 @@ impl Error {
             other => other,
         }
     }
+    /// The same error with ` in {source}` (a file) after a configuration error's reason, when a
+    /// source is given.
+    pub fn in_source(self, source: Option<&str>) -> Self {
+        match (self, source) {
+            (Error::Config { key, reason, value }, Some(s)) => {
+                Error::Config { key, reason: format!("{reason} in {s}"), value }
+            }
+            (other, _) => other,
+        }
+    }
     /// A configuration error raised under a canonical key, reported under the spelling the user
     /// gave for it in `given` (`(as given, canonical)` pairs), if any ([`Error::spelled`]).
     pub fn respelled(self, given: &[(String, &str)]) -> Self {

@@ -47,20 +47,21 @@ class SimLog:
         self.config = config
         self.seed = seed
         self.duration = duration
-        self.times = _ro(core.times)
-        self.true_poses = _ro(core.true_poses)
-        self.odom_poses = _ro(core.odom_poses)
-        self.ranges = _ro(core.ranges)
-        self.odom_times = _ro(core.odom_times)
-        self.odom_stream = _ro(core.odom_stream)
-        self.true_stream = _ro(core.true_stream)
-        self.object_positions = _ro(core.object_positions)
-        self.angle_min: float = core.angle_min
-        self.angle_increment: float = core.angle_increment
-        self.range_min: float = core.range_min
-        self.range_max: float = core.range_max
-        self.base_from_laser: tuple[float, float, float] = core.base_from_laser
-        self.map = _as_grid(core.map)
+        rec = core.record()
+        self.times = _ro(rec["times"])
+        self.true_poses = _ro(rec["true_poses"])
+        self.odom_poses = _ro(rec["odom_poses"])
+        self.ranges = _ro(rec["ranges"])
+        self.odom_times = _ro(rec["odom_times"])
+        self.odom_stream = _ro(rec["odom_stream"])
+        self.true_stream = _ro(rec["true_stream"])
+        self.object_positions = _ro(rec["object_positions"])
+        self.angle_min: float = rec["angle_min"]
+        self.angle_increment: float = rec["angle_increment"]
+        self.range_min: float = rec["range_min"]
+        self.range_max: float = rec["range_max"]
+        self.base_from_laser: tuple[float, float, float] = rec["base_from_laser"]
+        self.map = _as_grid(rec["map"])
 
     def __len__(self) -> int:
         return len(self.times)

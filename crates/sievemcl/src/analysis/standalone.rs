@@ -5,6 +5,7 @@
 
 use std::sync::{Arc, Mutex};
 
+use super::peaks::{peak_ratio, PeakAnalysis};
 use crate::config::{values_of, ConfigValue, KeyInfo, Values};
 use crate::error::{Error, Result};
 use crate::geometry::{Pose2, PoseSlice};
@@ -14,7 +15,7 @@ use crate::raycast::{
 };
 use crate::sensor::registry;
 use crate::sensor::{
-    weigh, Combine, CombineParams, CombineRule, LaserScan, ModelContext, ModelEntry,
+    weigh, BeamSelection, Combine, CombineParams, CombineRule, LaserScan, ModelContext, ModelEntry,
     ObservationModel, SelectionParams, Selector, SelectorKind, UpdateContext,
 };
 
@@ -55,6 +56,18 @@ impl Default for CasterSpec {
     }
 }
 
+impl From<RayCastConfig> for CasterSpec {
+    /// The spec of a caster's configuration (its range aside).
+    fn from(c: RayCastConfig) -> Self {
+        CasterSpec {
+            method: c.method,
+            policy: c.policy,
+            theta_bins: c.theta_bins,
+            memory_budget_bytes: c.memory_budget_bytes,
+        }
+    }
+}
+
 impl CasterSpec {
     /// The default spec with another method.
     pub fn of(method: RayCastMethod) -> Self {
@@ -69,6 +82,16 @@ impl CasterSpec {
             ..RayCastConfig::new(self.method, max_range, self.policy)
         }
     }
+
+    /// The caster for `scans`: to the longest of their `range_max`.
+    pub fn caster_for(&self, grid: &OccupancyGrid, scans: &[LaserScan]) -> Result<Caster> {
+        Caster::build(grid, &self.config(longest_range(scans)))
+    }
+}
+
+/// The longest `range_max` of `scans` [m] (0 for none).
+fn longest_range(scans: &[LaserScan]) -> f64 {
+    scans.iter().map(|s| s.range_max()).fold(0.0, f64::max)
 }
 
 /// A built model and the caster it was built with, if any.
@@ -191,10 +214,38 @@ impl StandaloneModel {
         Ok((model, caster))
     }
 
+    /// The paper's Fig. 3 analysis ([`peak_ratio`]) of `scans` at the candidate `poses` with
+    /// the sieve at each distance of `d` [m], in order: the model built for `grid` with rays
+    /// cast as `spec` says, to the scans' longest range.
+    pub fn peak_ratios(
+        &self,
+        grid: &Arc<OccupancyGrid>,
+        scans: &[LaserScan],
+        poses: &[Pose2],
+        d: &[f64],
+        min_separation: f64,
+        spec: &CasterSpec,
+    ) -> Result<Vec<PeakAnalysis>> {
+        let (model, _) = self.model_for(grid, spec, longest_range(scans), false)?;
+        d.iter()
+            .map(|&d| {
+                let sieve = BeamSelection::sieve(d)?;
+                peak_ratio(model.as_ref(), scans, poses, &sieve, min_separation)
+            })
+            .collect()
+    }
+
     /// The beam selector named `name` (`all`, `stride`, `stride_ceil`, `sieve`, `stride_sieve`,
     /// `sieve_cap`, `distance_filter`) with its parameters, for this model (the distance filter's
-    /// σ is the model's `sigma_hit`).
-    pub fn selector(&self, name: &str, d: f64, max_beams: usize, gamma: f64) -> Result<Selector> {
+    /// σ is the model's `sigma_hit`; `max_beams` defaults to the key table's).
+    pub fn selector(
+        &self,
+        name: &str,
+        d: f64,
+        max_beams: Option<usize>,
+        gamma: f64,
+    ) -> Result<Selector> {
+        let max_beams = max_beams.unwrap_or(SelectionParams::default().max_beams);
         let key = <SelectionParams as crate::config::Section>::keys()[0].key;
         let kind: SelectorKind =
             crate::config::ConfigType::from_value(&key, &ConfigValue::from(name))?;

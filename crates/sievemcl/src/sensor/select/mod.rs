@@ -133,16 +133,18 @@ impl BeamSelection {
 
     /// The selected beams (ascending indices), valid beams only.
     pub fn select(&self, scan: &LaserScan) -> Vec<usize> {
-        self.select_filtered(scan, false)
+        self.select_keeping(scan, false)
     }
 
     /// The selected beams (ascending indices), valid and max-range beams where the selector
     /// passes them (`All` and `Stride` do; the sieve never accepts a max-range reading).
     pub fn select_with_max_range(&self, scan: &LaserScan) -> Vec<usize> {
-        self.select_filtered(scan, true)
+        self.select_keeping(scan, true)
     }
 
-    fn select_filtered(&self, scan: &LaserScan, keep_max_range: bool) -> Vec<usize> {
+    /// [`select_with_max_range`](Self::select_with_max_range) when `keep_max_range`, else
+    /// [`select`](Self::select).
+    pub fn select_keeping(&self, scan: &LaserScan, keep_max_range: bool) -> Vec<usize> {
         let all: Vec<usize> = (0..scan.len()).collect();
         let mut out = self.apply(scan, &all);
         let status = scan.status();
@@ -268,6 +270,15 @@ impl Selector {
         })
     }
 
+    /// The beams listed in `indices` (checked against the scan when selecting); a negative
+    /// index is an error naming `select`.
+    pub fn indices(indices: &[i64]) -> Result<Self> {
+        let idx = indices.iter().map(|&k| {
+            usize::try_from(k).map_err(|_| Error::arg("select", format!("beam index {k} < 0")))
+        });
+        Ok(Selector::Indices(idx.collect::<Result<_>>()?))
+    }
+
     /// Whether selecting needs a ray caster (the distance filter).
     pub fn needs_caster(&self) -> bool {
         matches!(self, Selector::DistanceFilter(_))
@@ -294,13 +305,7 @@ impl Selector {
         weights: &[f64],
         caster: Option<&Arc<dyn RayCaster>>,
     ) -> Result<(Vec<usize>, u64)> {
-        let pick = |s: &BeamSelection| {
-            if keep_max_range {
-                s.select_with_max_range(scan)
-            } else {
-                s.select(scan)
-            }
-        };
+        let pick = |s: &BeamSelection| s.select_keeping(scan, keep_max_range);
         match self {
             Selector::Beams(s) => Ok((pick(s), 0)),
             Selector::Indices(idx) => {
