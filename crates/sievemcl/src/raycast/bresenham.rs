@@ -125,17 +125,11 @@ impl Method for BresenhamCaster {
     fn build(grid: &OccupancyGrid, c: &RayCastConfig, _: Option<Progress<'_>>) -> Result<Self> {
         BresenhamCaster::new(grid, c.max_range, c.policy)
     }
-    fn memory_bytes(&self) -> u64 {
-        BresenhamCaster::memory_bytes(self)
-    }
 }
 
 impl RayCaster for BresenhamCaster {
     #[inline]
-    fn cast(&self, x: f64, y: f64, theta: f64) -> f32 {
-        if !(x.is_finite() && y.is_finite() && theta.is_finite()) {
-            return f32::NAN;
-        }
+    fn cast_finite(&self, x: f64, y: f64, theta: f64) -> f32 {
         self.trace(x, y, theta).0
     }
 

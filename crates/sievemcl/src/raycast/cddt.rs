@@ -583,24 +583,14 @@ impl Method for CddtCaster {
     fn predicted_bytes(grid: &OccupancyGrid, policy: ObstaclePolicy, bins: usize) -> Option<u64> {
         CddtCaster::predicted_bytes(grid, policy, bins)
     }
-    fn build(
-        grid: &OccupancyGrid,
-        config: &RayCastConfig,
-        progress: Option<Progress<'_>>,
-    ) -> Result<Self> {
-        CddtCaster::new(grid, config, progress)
-    }
-    fn memory_bytes(&self) -> u64 {
-        CddtCaster::memory_bytes(self)
+    fn build(grid: &OccupancyGrid, c: &RayCastConfig, p: Option<Progress<'_>>) -> Result<Self> {
+        CddtCaster::new(grid, c, p)
     }
 }
 
 impl RayCaster for CddtCaster {
     #[inline]
-    fn cast(&self, x: f64, y: f64, theta: f64) -> f32 {
-        if !(x.is_finite() && y.is_finite() && theta.is_finite()) {
-            return f32::NAN;
-        }
+    fn cast_finite(&self, x: f64, y: f64, theta: f64) -> f32 {
         let l = &self.lanes;
         let (gx, gy) = l.rays.to_grid(x, y);
         if !l.rays.inside(gx, gy) {

@@ -443,24 +443,14 @@ impl Method for LutCaster {
         let quantum = range_cells / f64::from(MAX_CODE);
         (quantum > MAX_QUANTUM_CELLS).then(|| format!("range quantum {quantum:.2} cells"))
     }
-    fn build(
-        grid: &OccupancyGrid,
-        config: &RayCastConfig,
-        progress: Option<Progress<'_>>,
-    ) -> Result<Self> {
-        LutCaster::new(grid, config, progress)
-    }
-    fn memory_bytes(&self) -> u64 {
-        LutCaster::memory_bytes(self)
+    fn build(grid: &OccupancyGrid, c: &RayCastConfig, p: Option<Progress<'_>>) -> Result<Self> {
+        LutCaster::new(grid, c, p)
     }
 }
 
 impl RayCaster for LutCaster {
     #[inline]
-    fn cast(&self, x: f64, y: f64, theta: f64) -> f32 {
-        if !(x.is_finite() && y.is_finite() && theta.is_finite()) {
-            return f32::NAN;
-        }
+    fn cast_finite(&self, x: f64, y: f64, theta: f64) -> f32 {
         let (gx, gy) = self.rays.to_grid(x, y);
         if !self.rays.inside(gx, gy) {
             return self.cast_off_grid(gx, gy, theta);

@@ -101,8 +101,20 @@ impl Default for ObstaclePolicy {
 /// to share between threads. See the module docs for the range semantics.
 pub trait RayCaster: Send + Sync {
     /// Range [m] from the map-frame point `(x, y)` [m] along the map-frame heading `theta` [rad]
-    /// to the first obstacle, in `[0, max_range]`; `max_range` when nothing is hit.
-    fn cast(&self, x: f64, y: f64, theta: f64) -> f32;
+    /// to the first obstacle, in `[0, max_range]`; `max_range` when nothing is hit; NaN when a
+    /// coordinate is not finite.
+    #[inline]
+    fn cast(&self, x: f64, y: f64, theta: f64) -> f32 {
+        if x.is_finite() && y.is_finite() && theta.is_finite() {
+            self.cast_finite(x, y, theta)
+        } else {
+            f32::NAN
+        }
+    }
+
+    /// [`cast`](Self::cast) from a finite point along a finite heading: what a method
+    /// implements.
+    fn cast_finite(&self, x: f64, y: f64, theta: f64) -> f32;
 
     /// The largest range this caster returns [m].
     fn max_range(&self) -> f64;
@@ -157,15 +169,13 @@ pub trait Method: RayCaster + fmt::Debug + Clone + Sized {
     }
 
     /// Builds it on `grid` as `config` says (its `method` is not read), with `progress` for a
-    /// table build.
+    /// table build. What it then holds, its tables and the obstacle mask, is its inherent
+    /// `memory_bytes`.
     fn build(
         grid: &OccupancyGrid,
         config: &RayCastConfig,
         progress: Option<Progress<'_>>,
     ) -> Result<Self>;
-
-    /// The bytes it holds: its tables and the obstacle mask.
-    fn memory_bytes(&self) -> u64;
 }
 
 /// `r·sin(π/bins)` [cells]: how far a ray of `range_cells` moves when its heading moves to the
@@ -341,8 +351,8 @@ impl Caster {
 
 impl RayCaster for Caster {
     #[inline]
-    fn cast(&self, x: f64, y: f64, theta: f64) -> f32 {
-        self.kind.cast(x, y, theta)
+    fn cast_finite(&self, x: f64, y: f64, theta: f64) -> f32 {
+        self.kind.cast_finite(x, y, theta)
     }
 
     fn max_range(&self) -> f64 {

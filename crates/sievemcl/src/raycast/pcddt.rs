@@ -57,12 +57,9 @@ pub struct PcddtCaster {
 }
 
 impl PcddtCaster {
-    /// Builds the PCDDT on `grid` (in parallel) as `config` says (its `method` is not read):
-    /// returning at most `max_range` [m] (finite and positive), with `theta_bins` ≥ 1 heading
-    /// bins over 2π. Refused with [`crate::Error::TableTooLarge`] before allocating when the
-    /// CDDT bound ([`super::CddtCaster::predicted_bytes`]) exceeds `memory_budget_bytes`.
-    /// `progress(done, total)` is called once per orientation, as by
-    /// [`super::CddtCaster::new`].
+    /// Builds the PCDDT on `grid` as [`CddtCaster::new`](super::CddtCaster::new) builds the
+    /// CDDT: the same configuration and progress calls, refused over the same bound (the
+    /// CDDT's [`predicted_bytes`](super::CddtCaster::predicted_bytes)).
     pub fn new(
         grid: &OccupancyGrid,
         config: &RayCastConfig,
@@ -142,24 +139,14 @@ impl Method for PcddtCaster {
         CddtCaster::predicted_bytes(grid, policy, bins)?
             .checked_add(grid.width() as u64 * grid.height() as u64)
     }
-    fn build(
-        grid: &OccupancyGrid,
-        config: &RayCastConfig,
-        progress: Option<Progress<'_>>,
-    ) -> Result<Self> {
-        PcddtCaster::new(grid, config, progress)
-    }
-    fn memory_bytes(&self) -> u64 {
-        PcddtCaster::memory_bytes(self)
+    fn build(grid: &OccupancyGrid, c: &RayCastConfig, p: Option<Progress<'_>>) -> Result<Self> {
+        PcddtCaster::new(grid, c, p)
     }
 }
 
 impl RayCaster for PcddtCaster {
     #[inline]
-    fn cast(&self, x: f64, y: f64, theta: f64) -> f32 {
-        if !(x.is_finite() && y.is_finite() && theta.is_finite()) {
-            return f32::NAN;
-        }
+    fn cast_finite(&self, x: f64, y: f64, theta: f64) -> f32 {
         let l = &self.lanes;
         let (gx, gy) = l.rays.to_grid(x, y);
         if !l.rays.inside(gx, gy) {

@@ -188,17 +188,11 @@ impl Method for RaymarchCaster {
     fn build(grid: &OccupancyGrid, c: &RayCastConfig, _: Option<Progress<'_>>) -> Result<Self> {
         RaymarchCaster::new(grid, c.max_range, c.policy)
     }
-    fn memory_bytes(&self) -> u64 {
-        RaymarchCaster::memory_bytes(self)
-    }
 }
 
 impl RayCaster for RaymarchCaster {
     #[inline]
-    fn cast(&self, x: f64, y: f64, theta: f64) -> f32 {
-        if !(x.is_finite() && y.is_finite() && theta.is_finite()) {
-            return f32::NAN;
-        }
+    fn cast_finite(&self, x: f64, y: f64, theta: f64) -> f32 {
         let (gx, gy) = self.rays.to_grid(x, y);
         let (dx, dy) = self.rays.direction(theta);
         let t = self.trace(gx, gy, dx, dy);

@@ -2,8 +2,9 @@
 //! names `raycast_method` accepts), [`CasterKind`] (a built caster, dispatched statically),
 //! [`Caster::build`](super::Caster::build) and `auto`'s [`RANKING`] all come.
 //!
-//! Adding a caster: write `raycast/<name>.rs` with the caster (implementing [`RayCaster`]) and
-//! its [`Method`]: name, heading bins, accuracy bound, memory estimate and builder. Declare the
+//! Adding a caster: write `raycast/<name>.rs` with the caster (implementing [`RayCaster`], and
+//! a `memory_bytes(&self) -> u64` of what it holds) and its [`Method`]: name, heading bins,
+//! accuracy bound, memory estimate and builder. Declare the
 //! module in `raycast/mod.rs`, and add its row to the table at the end of this file: the
 //! [`RayCastMethod`] variant, the type, and its rank for `auto` (lower ranks are tried first,
 //! ties in the table's order; spaced by ten so that a new method goes between two; measure it
@@ -109,11 +110,11 @@ macro_rules! casters {
         }
 
         impl CasterKind {
-            /// [`RayCaster::cast`] of the concrete caster.
+            /// [`RayCaster::cast_finite`] of the concrete caster.
             #[inline]
-            pub(crate) fn cast(&self, x: f64, y: f64, theta: f64) -> f32 {
+            pub(crate) fn cast_finite(&self, x: f64, y: f64, theta: f64) -> f32 {
                 match self {
-                    $( CasterKind::$variant(c) => c.cast(x, y, theta), )*
+                    $( CasterKind::$variant(c) => c.cast_finite(x, y, theta), )*
                 }
             }
 
@@ -138,10 +139,10 @@ macro_rules! casters {
                 }
             }
 
-            /// [`Method::memory_bytes`] of the concrete caster.
+            /// The bytes the concrete caster holds (its `memory_bytes`).
             pub fn memory_bytes(&self) -> u64 {
                 match self {
-                    $( CasterKind::$variant(c) => Method::memory_bytes(c), )*
+                    $( CasterKind::$variant(c) => c.memory_bytes(), )*
                 }
             }
         }
