@@ -46,9 +46,8 @@ def test_beam_model_closed_form() -> None:
     #   p = 0.7 η_hit(1.5) e^{−40.5}/(0.5√(2π)) + 0.1 ≈ 0.1.
     # Beam 2: NaN, not evaluated.
     scan = LaserScan([5.0, np.inf, np.nan], 0.0, math.pi / 2, 0.0, 6.0)
-    model = BeamModel(
-        z_hit=0.7, z_short=0.1, z_max=0.1, z_rand=0.1, sigma_hit=0.5, lambda_short=0.5
-    )
+    mixture = dict(z_hit=0.7, z_short=0.1, z_max=0.1, z_rand=0.1, sigma_hit=0.5, lambda_short=0.5)
+    model = BeamModel(**mixture)
     p0 = (
         0.7 * math.exp(-0.5) * INV_SQRT_2PI / 0.5 / PHI_1
         + 0.1 * 0.5 * math.exp(-2.5) / (1 - math.exp(-2.75))
@@ -66,42 +65,16 @@ def test_beam_model_closed_form() -> None:
     ll, rays = model.log_likelihood_with_rays(grid, poses, scan)
     assert rays == 2  # the NaN beam costs no cast
     assert ll[0] == pytest.approx(math.log(p0) + math.log(p1), rel=2e-4)
-    exact = BeamModel(
-        z_hit=0.7,
-        z_short=0.1,
-        z_max=0.1,
-        z_rand=0.1,
-        sigma_hit=0.5,
-        lambda_short=0.5,
-        exact_normaliser=True,
-    )
+    exact = BeamModel(**mixture, exact_normaliser=True)
     assert exact.log_likelihood(grid, poses, scan)[0] == pytest.approx(
         math.log(p0) + math.log(p1), rel=1e-12
     )
-    amcl = BeamModel(
-        z_hit=0.7,
-        z_short=0.1,
-        z_max=0.1,
-        z_rand=0.1,
-        sigma_hit=0.5,
-        lambda_short=0.5,
-        combine="amcl",
-        exact_normaliser=True,
-    )
+    amcl = BeamModel(**mixture, combine="amcl", exact_normaliser=True)
     # amcl's rule: ln(1 + p0³ + p1³).
     assert amcl.log_likelihood(grid, poses, scan)[0] == pytest.approx(
         math.log(1 + p0**3 + p1**3), rel=1e-12
     )
-    tempered = BeamModel(
-        z_hit=0.7,
-        z_short=0.1,
-        z_max=0.1,
-        z_rand=0.1,
-        sigma_hit=0.5,
-        lambda_short=0.5,
-        temper=0.5,
-        exact_normaliser=True,
-    )
+    tempered = BeamModel(**mixture, temper=0.5, exact_normaliser=True)
     assert tempered.log_likelihood(grid, poses, scan)[0] == pytest.approx(
         0.5 * (math.log(p0) + math.log(p1)), rel=1e-12
     )

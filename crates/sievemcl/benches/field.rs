@@ -13,10 +13,14 @@
 //! 384 MB; cell-centre: 4 bytes per cell plus the transform's f64 scratch, 576 MB), and for
 //! `first_scan_table` the term table (surface: 4 bytes × 4 samples per cell, 768 MB).
 
+#[path = "../tests/raycast_support/mod.rs"]
+mod raycast_support;
+
 use std::f64::consts::PI;
 use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion, SamplingMode};
+use raycast_support::process_cpu_seconds;
 use sievemcl::config::NamedEnum;
 use sievemcl::sensor::{
     Combine, FieldDistance, LaserScan, LikelihoodField, LikelihoodFieldParams, ObservationModel,
@@ -87,17 +91,6 @@ fn floor_plan() -> OccupancyGrid {
         r += room_h;
     }
     OccupancyGrid::new(w, h, RES, Pose2::IDENTITY, data).unwrap_or_else(|e| panic!("{e}"))
-}
-
-/// CPU time [s] of this process so far (user + system, all threads), from /proc/self/stat;
-/// `None` where that file is missing (non-Linux).
-fn process_cpu_seconds() -> Option<f64> {
-    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
-    // Fields after the parenthesised command name; utime and stime are fields 14 and 15.
-    let rest = &stat[stat.rfind(')')? + 2..];
-    let f: Vec<&str> = rest.split_whitespace().collect();
-    let ticks: f64 = f.get(11)?.parse::<f64>().ok()? + f.get(12)?.parse::<f64>().ok()?;
-    Some(ticks / 100.0) // USER_HZ is 100 on Linux
 }
 
 fn bench_build(c: &mut Criterion) {

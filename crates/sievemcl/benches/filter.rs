@@ -30,7 +30,9 @@ struct Setup {
     truth: Pose2,
 }
 
-fn setup() -> Setup {
+/// `duration` [s] of the figure-8 in the paper's static room, a 360-beam full-turn laser,
+/// seed 1.
+fn figure8(duration: f64) -> sievemcl::sim::SimLog {
     let world = World::builtin("paper-static").expect("built-in world");
     let path = Path::builtin("figure8", &world).expect("built-in path");
     let cfg = SimConfig {
@@ -38,7 +40,11 @@ fn setup() -> Setup {
         laser_beams: 360,
         ..SimConfig::default()
     };
-    let log = simulate(&world, &path, &cfg, 1.0, 1).expect("simulation");
+    simulate(&world, &path, &cfg, duration, 1).expect("simulation")
+}
+
+fn setup() -> Setup {
+    let log = figure8(1.0);
     Setup {
         map: Arc::new(log.map.clone()),
         scan: log.scan(5).expect("scan"),
@@ -102,14 +108,7 @@ fn tracking_config(threads: i64) -> Config {
 }
 
 fn update_lf_tracking(c: &mut Criterion) {
-    let world = World::builtin("paper-static").expect("built-in world");
-    let path = Path::builtin("figure8", &world).expect("built-in path");
-    let cfg = SimConfig {
-        laser_fov: 2.0 * std::f64::consts::PI,
-        laser_beams: 360,
-        ..SimConfig::default()
-    };
-    let log = simulate(&world, &path, &cfg, 20.0, 1).expect("simulation");
+    let log = figure8(20.0);
     let map = Arc::new(log.map.clone());
     let scans: Vec<_> = (0..log.len()).map(|i| log.scan(i).expect("scan")).collect();
     let n = scans.len();

@@ -10,12 +10,16 @@
 //! `Throughput::Elements(N·M)`: criterion's "elem/s" inverts to ns per beam·particle.
 //! Every measurement runs in a one-thread rayon pool ("on one core").
 
+#[path = "../tests/raycast_support/mod.rs"]
+mod raycast_support;
+
 use std::f64::consts::PI;
 use std::hint::black_box;
 use std::path::PathBuf;
 use std::sync::Arc;
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
+use raycast_support::process_cpu_seconds;
 use sievemcl::config::NamedEnum;
 use sievemcl::map::DistanceField;
 use sievemcl::raycast::{Caster, ObstaclePolicy, RayCastConfig, RayCastMethod, RayCaster};
@@ -162,17 +166,6 @@ fn setup() -> Setup {
     }
 }
 
-/// CPU time [s] of this process so far (user + system, all threads), from /proc/self/stat;
-/// `None` where that file is missing (non-Linux).
-fn process_cpu_seconds() -> Option<f64> {
-    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
-    // Fields after the parenthesised command name; utime and stime are fields 14 and 15.
-    let rest = &stat[stat.rfind(')')? + 2..];
-    let f: Vec<&str> = rest.split_whitespace().collect();
-    let ticks: f64 = f.get(11)?.parse::<f64>().ok()? + f.get(12)?.parse::<f64>().ok()?;
-    Some(ticks / 100.0) // USER_HZ is 100 on Linux
-}
-
 /// CPU ns per element of `run` (which processes `elems` elements): repeats it for at least
 /// 2 s of CPU time so that the 10 ms tick resolution costs under 1 %. On a machine shared with
 /// other builds, CPU time is a steadier figure than criterion's wall-clock time.
@@ -230,16 +223,15 @@ fn bench_models(c: &mut Criterion) {
     // The surface field (the default) beside amcl's cell-centre field, the baseline, in one
     // group: `likelihood_field/{surface,cell_centre}/{product,amcl}/{spread,clustered}/N`.
     let distances = [FieldDistance::Surface, FieldDistance::CellCentre];
+    let field = |distance, combine| {
+        let p = LikelihoodFieldParams::default();
+        LikelihoodField::with_distance(&s.grid, p, distance, combine)
+            .unwrap_or_else(|e| panic!("{e}"))
+    };
     let mut g = c.benchmark_group("likelihood_field");
     for distance in distances {
         for combine in [Combine::PRODUCT, Combine::AmclCubicSum] {
-            let lf = LikelihoodField::with_distance(
-                &s.grid,
-                LikelihoodFieldParams::default(),
-                distance,
-                combine,
-            )
-            .unwrap_or_else(|e| panic!("{e}"));
+            let lf = field(distance, combine);
             let name = if combine == Combine::PRODUCT { "product" } else { "amcl" };
             for (spread, x, y, yaw) in
                 [("spread", &s.x, &s.y, &s.yaw), ("clustered", &s.cx, &s.cy, &s.cyaw)]
@@ -263,13 +255,7 @@ fn bench_models(c: &mut Criterion) {
     g.finish();
     for distance in distances {
         for combine in [Combine::PRODUCT, Combine::AmclCubicSum] {
-            let lf = LikelihoodField::with_distance(
-                &s.grid,
-                LikelihoodFieldParams::default(),
-                distance,
-                combine,
-            )
-            .unwrap_or_else(|e| panic!("{e}"));
+            let lf = field(distance, combine);
             let name = format!(
                 "{}/{}",
                 distance.name(),

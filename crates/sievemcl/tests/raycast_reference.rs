@@ -21,7 +21,7 @@ use std::f64::consts::{FRAC_PI_2, FRAC_PI_4, PI, TAU};
 
 use rand::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
-use raycast_support::{blocks, lane_rays, reference_range, shared_maps};
+use raycast_support::{blocks, lane_rays, random_cells, reference_range, shared_maps, window};
 use sievemcl::map::OccupancyGrid;
 use sievemcl::raycast::{
     cast_batch, Caster, ObstaclePolicy, RayCastConfig, RayCastMethod, RayCaster,
@@ -68,19 +68,7 @@ fn random_grid(rng: &mut Xoshiro256PlusPlus, rotated: bool) -> OccupancyGrid {
     let origin = Pose2::new(rng.random_range(-5.0..5.0), rng.random_range(-5.0..5.0), yaw);
     let occ = rng.random_range(0.0..0.3);
     let unk = rng.random_range(0.0..0.1);
-    let data = (0..w * h)
-        .map(|_| {
-            let u: f64 = rng.random();
-            if u < occ {
-                100
-            } else if u < occ + unk {
-                -1
-            } else {
-                0
-            }
-        })
-        .collect();
-    OccupancyGrid::new(w, h, res, origin, data).unwrap()
+    OccupancyGrid::new(w, h, res, origin, random_cells(rng, w * h, occ, unk)).unwrap()
 }
 
 /// A random map point in the grid's box widened by 20 % on every side.
@@ -394,19 +382,6 @@ fn method_names_round_trip_and_unknown_names_are_config_errors() {
     assert!(err.to_string().contains("exact"), "{err}");
 }
 
-/// The `size × size` window of `g` centred on cell `(col, row)` (clamped to the grid), with the
-/// origin moved so that its cells keep their map positions.
-fn crop(g: &OccupancyGrid, col: usize, row: usize, size: usize) -> OccupancyGrid {
-    let (w, h) = (size.min(g.width()), size.min(g.height()));
-    let c0 = col.saturating_sub(w / 2).min(g.width() - w);
-    let r0 = row.saturating_sub(h / 2).min(g.height() - h);
-    let data: Vec<i8> = (r0..r0 + h)
-        .flat_map(|r| g.data()[r * g.width() + c0..r * g.width() + c0 + w].to_vec())
-        .collect();
-    let (x, y) = g.grid_to_world(c0 as f64, r0 as f64);
-    OccupancyGrid::new(w, h, g.resolution(), Pose2::new(x, y, g.origin().yaw), data).unwrap()
-}
-
 #[test]
 fn real_maps_match_the_reference() {
     let maps = shared_maps();
@@ -422,7 +397,7 @@ fn real_maps_match_the_reference() {
         // cell: their builds on the whole map are too slow for a debug-build test (the bench
         // builds them whole).
         let mid = free[free.len() / 2];
-        let window = crop(g, mid % g.width(), mid / g.width(), 160);
+        let window = window(g, mid % g.width(), mid / g.width(), 160, 160);
         for &method in RayCastMethod::ALL {
             let g = if method.is_precomputed() { &window } else { g };
             let free = g.free_cells();

@@ -10,7 +10,9 @@ use std::time::Instant;
 
 use rand::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
-use raycast_support::{blocks, lane_rays, process_cpu_seconds, reference_range, shared_map};
+use raycast_support::{
+    blocks, lane_rays, process_cpu_seconds, random_cells, reference_range, shared_map,
+};
 use sievemcl::map::{CellClass, OccupancyGrid};
 use sievemcl::raycast::{
     BuildOptions, Caster, CasterKind, CddtCaster, LutCaster, ObstaclePolicy, PcddtCaster,
@@ -31,18 +33,7 @@ fn random_grid(rng: &mut Xoshiro256PlusPlus) -> OccupancyGrid {
     let (w, h) = (rng.random_range(1..60usize), rng.random_range(1..60usize));
     let occ = rng.random_range(0.0..0.4);
     let unk = rng.random_range(0.0..0.3);
-    let data = (0..w * h)
-        .map(|_| {
-            let u: f64 = rng.random();
-            if u < occ {
-                100
-            } else if u < occ + unk {
-                -1
-            } else {
-                0
-            }
-        })
-        .collect();
+    let data = random_cells(rng, w * h, occ, unk);
     let origin = Pose2::new(rng.random_range(-3.0..3.0), 1.0, rng.random_range(-3.0..3.0));
     OccupancyGrid::new(w, h, rng.random_range(0.02..0.3), origin, data).unwrap()
 }

@@ -23,6 +23,16 @@ if TYPE_CHECKING:
 MISSING_MATPLOTLIB = "figures need matplotlib: pip install 'sievemcl[plot]' (or pass --no-figures)"
 
 
+# The series of a sweep figure: (key of a summary row, line style, colour, legend label).
+_SWEEP_SERIES = (
+    ("norm_trans_err", "o-", "tab:blue", "translation error"),
+    ("norm_rot_err", "s-", "tab:red", "rotation error"),
+    ("norm_computation", "^-", "goldenrod", "computation (ray casts)"),
+    ("norm_trans_err_tracked", "o--", "tab:cyan", "translation error, localized scans"),
+    ("lost_frac", "x:", "black", "share of scans lost (absolute)"),
+)
+
+
 def require_matplotlib() -> None:
     """Raises :class:`sievemcl.SievemclError` (with :data:`MISSING_MATPLOTLIB`) unless matplotlib
     imports: checked before a sweep starts, so that a missing extra costs no run."""
@@ -61,37 +71,8 @@ def write_figures(
             )
             d = [s["d"] for s in rows]
             fig, ax = plt.subplots(figsize=(6.0, 3.6), dpi=120)
-            ax.plot(
-                d,
-                [s["norm_trans_err"] for s in rows],
-                "o-",
-                color="tab:blue",
-                label="translation error",
-            )
-            ax.plot(
-                d, [s["norm_rot_err"] for s in rows], "s-", color="tab:red", label="rotation error"
-            )
-            ax.plot(
-                d,
-                [s["norm_computation"] for s in rows],
-                "^-",
-                color="goldenrod",
-                label="computation (ray casts)",
-            )
-            ax.plot(
-                d,
-                [s["norm_trans_err_tracked"] for s in rows],
-                "o--",
-                color="tab:cyan",
-                label="translation error, localized scans",
-            )
-            ax.plot(
-                d,
-                [s["lost_frac"] for s in rows],
-                "x:",
-                color="black",
-                label="share of scans lost (absolute)",
-            )
+            for key, style, color, label in _SWEEP_SERIES:
+                ax.plot(d, [s[key] for s in rows], style, color=color, label=label)
             ax.axhline(1.0, color="grey", lw=0.8, ls=":")
             ax.set_xlabel("sieve distance d [m]")
             ax.set_ylabel("normalised to d = 0")

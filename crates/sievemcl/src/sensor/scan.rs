@@ -175,6 +175,16 @@ impl LaserScan {
     pub fn status(&self) -> &[BeamStatus] {
         &self.status
     }
+    /// Whether beam `k` is a beam of the scan with a valid reading.
+    #[inline]
+    pub fn is_valid(&self, k: usize) -> bool {
+        self.status.get(k) == Some(&BeamStatus::Valid)
+    }
+    /// The beams of `beams` with a valid reading, in their order (indices past the scan left
+    /// out).
+    pub fn valid_beams(&self, beams: &[usize]) -> Vec<usize> {
+        beams.iter().copied().filter(|&k| self.is_valid(k)).collect()
+    }
     /// Angle of beam `k` in the laser frame [rad] (not normalised).
     #[inline]
     pub fn beam_angle(&self, k: usize) -> f64 {

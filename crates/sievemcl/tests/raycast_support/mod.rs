@@ -230,7 +230,12 @@ pub fn shared_map(name: &str) -> Option<OccupancyGrid> {
 pub fn crop_around_median_free(g: &OccupancyGrid, w: usize, h: usize) -> OccupancyGrid {
     let free = g.free_cells();
     let mid = free.get(free.len() / 2).copied().unwrap_or(0);
-    let (col, row) = (mid % g.width(), mid / g.width());
+    window(g, mid % g.width(), mid / g.width(), w, h)
+}
+
+/// The `w × h` window of `g` centred on cell `(col, row)` (clamped to the grid), with the
+/// origin moved so that its cells keep their map positions.
+pub fn window(g: &OccupancyGrid, col: usize, row: usize, w: usize, h: usize) -> OccupancyGrid {
     let (w, h) = (w.min(g.width()), h.min(g.height()));
     let c0 = col.saturating_sub(w / 2).min(g.width() - w);
     let r0 = row.saturating_sub(h / 2).min(g.height() - h);
@@ -240,6 +245,23 @@ pub fn crop_around_median_free(g: &OccupancyGrid, w: usize, h: usize) -> Occupan
     let (x, y) = g.grid_to_world(c0 as f64, r0 as f64);
     OccupancyGrid::new(w, h, g.resolution(), Pose2::new(x, y, g.origin().yaw), data)
         .expect("valid window")
+}
+
+/// `n` random cell values: occupied (100) with probability `occupied`, unknown (−1) with
+/// probability `unknown`, else free (0); one draw from `rng` per cell.
+pub fn random_cells(rng: &mut impl rand::Rng, n: usize, occupied: f64, unknown: f64) -> Vec<i8> {
+    (0..n)
+        .map(|_| {
+            let u: f64 = rng.random();
+            if u < occupied {
+                100
+            } else if u < occupied + unknown {
+                -1
+            } else {
+                0
+            }
+        })
+        .collect()
 }
 
 /// The map_server maps of the shared data folder, `(name, grid)`, loaded in trinary mode; empty

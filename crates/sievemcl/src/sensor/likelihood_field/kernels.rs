@@ -5,7 +5,7 @@
 use super::field::Field;
 use crate::geometry::{Pose2, PoseSlice};
 use crate::sensor::combine::POSE_BLOCK;
-use crate::sensor::{BeamStatus, LaserScan};
+use crate::sensor::LaserScan;
 
 /// Per-beam end points of one scan in the laser frame, in cells (the conditioning phase).
 pub(super) struct Endpoints {
@@ -15,11 +15,10 @@ pub(super) struct Endpoints {
 
 /// End points in grid units of the valid beams among `beams`.
 pub(super) fn endpoints(scan: &LaserScan, beams: &[usize], resolution: f64) -> Endpoints {
-    let status = scan.status();
     let inv = 1.0 / resolution;
     let (ex, ey) = beams
         .iter()
-        .filter(|&&k| k < scan.len() && status[k] == BeamStatus::Valid)
+        .filter(|&&k| scan.is_valid(k))
         .map(|&k| {
             let (x, y) = scan.endpoint_in_laser(k);
             (x * inv, y * inv)

@@ -438,12 +438,7 @@ impl LikelihoodField {
         converged: bool,
     ) -> FieldConditioned<'a> {
         let (terms, _) = self.terms(scan.range_max(), self.band(converged));
-        let status = scan.status();
-        let used: Vec<usize> = beams
-            .iter()
-            .copied()
-            .filter(|&k| k < scan.len() && status[k] == BeamStatus::Valid)
-            .collect();
+        let used = scan.valid_beams(beams);
         let table_bytes = std::mem::size_of_val(terms.shared().as_slice());
         FieldConditioned {
             field: &self.field,

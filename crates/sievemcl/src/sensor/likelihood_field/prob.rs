@@ -15,7 +15,7 @@ use crate::sensor::combine::CombineRule;
 use crate::sensor::entry::ModelEntry;
 use crate::sensor::model::{weigh, ConditionedModel, ObservationModel, UpdateContext};
 use crate::sensor::select::SelectorKind;
-use crate::sensor::{BeamStatus, Combine, LaserScan, CHUNK};
+use crate::sensor::{Combine, LaserScan, CHUNK};
 
 crate::params! {
     /// amcl's beam skipping (ROS keys and defaults), used by `likelihood_field_prob`.
@@ -121,12 +121,7 @@ impl LikelihoodFieldProb {
         poses: PoseSlice<'_>,
         converged: bool,
     ) -> Vec<usize> {
-        let status = scan.status();
-        let valid: Vec<usize> = beams
-            .iter()
-            .copied()
-            .filter(|&k| k < scan.len() && status[k] == BeamStatus::Valid)
-            .collect();
+        let valid = scan.valid_beams(beams);
         if !(self.params.skip.do_beamskip && converged) || poses.is_empty() {
             return valid;
         }

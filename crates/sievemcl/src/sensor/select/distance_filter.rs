@@ -105,8 +105,7 @@ impl<C: RayCaster + ?Sized> DistanceFilter<C> {
             return Err(Error::arg("weights", "must be >= 0, finite, with a positive sum"));
         }
         let status = scan.status();
-        let tested: Vec<usize> =
-            candidates.iter().copied().filter(|&k| status[k] == BeamStatus::Valid).collect();
+        let tested = scan.valid_beams(candidates);
         let z_max = scan.range_max();
         let inv_sigma = 1.0 / self.params.sigma;
         let blf = scan.base_from_laser();

@@ -8,7 +8,7 @@ use crate::sensor::{BeamStatus, LaserScan};
 pub(super) fn sieve(scan: &LaserScan, candidates: &[usize], d: f64) -> Vec<usize> {
     let status = scan.status();
     if d == 0.0 {
-        return candidates.iter().copied().filter(|&k| status[k] == BeamStatus::Valid).collect();
+        return scan.valid_beams(candidates);
     }
     let d2 = d * d;
     let mut out = Vec::with_capacity(candidates.len());
