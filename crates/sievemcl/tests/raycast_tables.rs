@@ -10,7 +10,9 @@ use std::time::Instant;
 
 use rand::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
-use raycast_support::{blocks, lane_rays, process_cpu_seconds, reference_range, shared_map};
+use raycast_support::{
+    blocks, lane_rays, process_cpu_seconds, random_cells, reference_range, shared_map,
+};
 use sievemcl::map::{CellClass, OccupancyGrid};
 use sievemcl::raycast::{
     BuildOptions, Caster, CasterKind, CddtCaster, LutCaster, ObstaclePolicy, PcddtCaster,
@@ -31,18 +33,7 @@ fn random_grid(rng: &mut Xoshiro256PlusPlus) -> OccupancyGrid {
     let (w, h) = (rng.random_range(1..60usize), rng.random_range(1..60usize));
     let occ = rng.random_range(0.0..0.4);
     let unk = rng.random_range(0.0..0.3);
-    let data = (0..w * h)
-        .map(|_| {
-            let u: f64 = rng.random();
-            if u < occ {
-                100
-            } else if u < occ + unk {
-                -1
-            } else {
-                0
-            }
-        })
-        .collect();
+    let data = random_cells(rng, w * h, occ, unk);
     let origin = Pose2::new(rng.random_range(-3.0..3.0), 1.0, rng.random_range(-3.0..3.0));
     OccupancyGrid::new(w, h, rng.random_range(0.02..0.3), origin, data).unwrap()
 }
@@ -95,15 +86,33 @@ fn cddt_and_pcddt_hold_at_most_their_bound() {
         for policy in POLICIES {
             let bound = CddtCaster::predicted_bytes(&g, policy, bins).unwrap();
             let max_range = rng.random_range(0.1..30.0);
-            let c = CddtCaster::new(&g, max_range, policy, bins, u64::MAX).unwrap();
-            let p = PcddtCaster::new(&g, max_range, policy, bins, u64::MAX).unwrap();
+            let c = CddtCaster::new(
+                &g,
+                &RayCastConfig::new(RayCastMethod::Cddt, max_range, policy)
+                    .with_table(bins, u64::MAX),
+                None,
+            )
+            .unwrap();
+            let p = PcddtCaster::new(
+                &g,
+                &RayCastConfig::new(RayCastMethod::Pcddt, max_range, policy)
+                    .with_table(bins, u64::MAX),
+                None,
+            )
+            .unwrap();
             let what = format!("trial {trial} {bins} bins {policy:?}");
             assert!(c.memory_bytes() <= bound, "{what}: cddt {} > {bound}", c.memory_bytes());
             let cells = (g.width() * g.height()) as u64;
             assert!(p.memory_bytes() <= bound + cells, "{what}: pcddt {}", p.memory_bytes());
             assert!(p.intervals() <= c.intervals(), "{what}");
             // Refused before allocating one byte under the bound.
-            let err = CddtCaster::new(&g, max_range, policy, bins, bound - 1).unwrap_err();
+            let err = CddtCaster::new(
+                &g,
+                &RayCastConfig::new(RayCastMethod::Cddt, max_range, policy)
+                    .with_table(bins, bound - 1),
+                None,
+            )
+            .unwrap_err();
             assert!(matches!(err, sievemcl::Error::TableTooLarge { .. }), "{what}: {err}");
         }
     }
@@ -135,8 +144,20 @@ fn pcddt_answers_as_cddt_from_free_cells_and_prunes_what_they_cannot_see() {
         for policy in POLICIES {
             let bins = [90, 37, 2][grid_no % 3];
             let max_range = [50.0, 0.4, 2.0][grid_no % 3];
-            let c = CddtCaster::new(g, max_range, policy, bins, u64::MAX).unwrap();
-            let p = PcddtCaster::new(g, max_range, policy, bins, u64::MAX).unwrap();
+            let c = CddtCaster::new(
+                g,
+                &RayCastConfig::new(RayCastMethod::Cddt, max_range, policy)
+                    .with_table(bins, u64::MAX),
+                None,
+            )
+            .unwrap();
+            let p = PcddtCaster::new(
+                g,
+                &RayCastConfig::new(RayCastMethod::Pcddt, max_range, policy)
+                    .with_table(bins, u64::MAX),
+                None,
+            )
+            .unwrap();
             let w = g.width();
             for (i, &v) in g.data().iter().enumerate() {
                 let free = OccupancyGrid::classify(v) == CellClass::Free;

@@ -21,8 +21,8 @@
 //! it enters, the distance still measured from the origin cell's centre.
 
 use super::exact::{start, Start};
-use super::mask::{GridRays, BLOCKED, FREE};
-use super::{ObstaclePolicy, RayCaster};
+use super::mask::{mask_bytes, GridRays, BLOCKED, FREE};
+use super::{Bins, Method, ObstaclePolicy, Progress, RayCastConfig, RayCaster};
 use crate::error::Result;
 use crate::map::OccupancyGrid;
 
@@ -111,12 +111,25 @@ impl BresenhamCaster {
     }
 }
 
+impl Method for BresenhamCaster {
+    const NAME: &'static str = "bresenham";
+    const BINS: Bins = Bins::None;
+
+    /// √2: the line joins the origin cell's centre to the end cell's centre (√2/2 each).
+    fn error_bound_cells(_theta_bins: usize, _range_cells: f64) -> f64 {
+        std::f64::consts::SQRT_2
+    }
+    fn predicted_bytes(grid: &OccupancyGrid, _: ObstaclePolicy, _: usize) -> Option<u64> {
+        mask_bytes(grid)
+    }
+    fn build(grid: &OccupancyGrid, c: &RayCastConfig, _: Option<Progress<'_>>) -> Result<Self> {
+        BresenhamCaster::new(grid, c.max_range, c.policy)
+    }
+}
+
 impl RayCaster for BresenhamCaster {
     #[inline]
-    fn cast(&self, x: f64, y: f64, theta: f64) -> f32 {
-        if !(x.is_finite() && y.is_finite() && theta.is_finite()) {
-            return f32::NAN;
-        }
+    fn cast_finite(&self, x: f64, y: f64, theta: f64) -> f32 {
         self.trace(x, y, theta).0
     }
 

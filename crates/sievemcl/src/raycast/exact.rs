@@ -7,8 +7,8 @@
 //! line belongs to the cells above / to the right of it, and a ray passing exactly through a
 //! cell corner steps diagonally (it does not touch the two cells that share only that corner).
 
-use super::mask::{GridRays, BLOCKED, FREE};
-use super::{ObstaclePolicy, RayCaster};
+use super::mask::{mask_bytes, GridRays, BLOCKED, FREE};
+use super::{Bins, Method, ObstaclePolicy, Progress, RayCastConfig, RayCaster};
 use crate::error::Result;
 use crate::map::OccupancyGrid;
 
@@ -41,12 +41,25 @@ impl ExactCaster {
     }
 }
 
+impl Method for ExactCaster {
+    const NAME: &'static str = "exact";
+    const BINS: Bins = Bins::None;
+
+    /// Exact by construction.
+    fn error_bound_cells(_theta_bins: usize, _range_cells: f64) -> f64 {
+        0.0
+    }
+    fn predicted_bytes(grid: &OccupancyGrid, _: ObstaclePolicy, _: usize) -> Option<u64> {
+        mask_bytes(grid)
+    }
+    fn build(grid: &OccupancyGrid, c: &RayCastConfig, _: Option<Progress<'_>>) -> Result<Self> {
+        ExactCaster::new(grid, c.max_range, c.policy)
+    }
+}
+
 impl RayCaster for ExactCaster {
     #[inline]
-    fn cast(&self, x: f64, y: f64, theta: f64) -> f32 {
-        if !(x.is_finite() && y.is_finite() && theta.is_finite()) {
-            return f32::NAN;
-        }
+    fn cast_finite(&self, x: f64, y: f64, theta: f64) -> f32 {
         let (gx, gy) = self.rays.to_grid(x, y);
         let (dx, dy) = self.rays.direction(theta);
         let t = trace(&self.rays, gx, gy, dx, dy);

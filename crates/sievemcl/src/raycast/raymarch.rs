@@ -14,8 +14,8 @@
 //! where rays cross open space; the benches measure by how much.
 
 use super::exact::{start, Start};
-use super::mask::{GridRays, BLOCKED, FREE};
-use super::{ObstaclePolicy, RayCaster};
+use super::mask::{mask_bytes, GridRays, BLOCKED, FREE};
+use super::{Bins, Method, ObstaclePolicy, Progress, RayCastConfig, RayCaster};
 use crate::error::Result;
 use crate::map::{DistanceField, OccupancyGrid};
 
@@ -173,12 +173,26 @@ impl RaymarchCaster {
     }
 }
 
+impl Method for RaymarchCaster {
+    const NAME: &'static str = "raymarch";
+    const BINS: Bins = Bins::None;
+
+    /// Exact by construction.
+    fn error_bound_cells(_theta_bins: usize, _range_cells: f64) -> f64 {
+        0.0
+    }
+    /// The mask plus the f32 free radius of every padded cell.
+    fn predicted_bytes(grid: &OccupancyGrid, _: ObstaclePolicy, _: usize) -> Option<u64> {
+        mask_bytes(grid)?.checked_mul(5)
+    }
+    fn build(grid: &OccupancyGrid, c: &RayCastConfig, _: Option<Progress<'_>>) -> Result<Self> {
+        RaymarchCaster::new(grid, c.max_range, c.policy)
+    }
+}
+
 impl RayCaster for RaymarchCaster {
     #[inline]
-    fn cast(&self, x: f64, y: f64, theta: f64) -> f32 {
-        if !(x.is_finite() && y.is_finite() && theta.is_finite()) {
-            return f32::NAN;
-        }
+    fn cast_finite(&self, x: f64, y: f64, theta: f64) -> f32 {
         let (gx, gy) = self.rays.to_grid(x, y);
         let (dx, dy) = self.rays.direction(theta);
         let t = self.trace(gx, gy, dx, dy);
