@@ -1012,7 +1012,7 @@ def cases_world() -> list[tuple[bytes, bool]]:
 
 def cases_bag() -> list[tuple[bytes, bool]]:
     """ROS 1 bags written here: scan angles that disagree with angle_max, a NaN geometry, and
-    a 4 s hole in the odometry (read, with a note, the scans inside dropped)."""
+    a 7 s hole in the odometry (read, with a note, the scans inside dropped)."""
     return _bag_cases(1)
 
 
@@ -1034,7 +1034,7 @@ def _bag_cases(ros: int) -> list[tuple[bytes, bool]]:
     return [
         (_case_bag(ros, half, inc, -half), True),  # angle_min +π/2, angle_max −π/2, inc > 0
         (_case_bag(ros, math.nan, inc, half), True),  # "is nan, the first scan's is nan"
-        (_case_bag(ros, -half, inc, half, hole=(2.0, 6.0)), False),
+        (_case_bag(ros, -half, inc, half, hole=(2.0, 9.0), duration=12.0), False),
     ]
 
 
@@ -1044,8 +1044,9 @@ def _case_bag(
     inc: float,
     angle_max: float,
     hole: tuple[float, float] | None = None,
+    duration: float = 8.0,
 ) -> bytes:
-    """A bag of 8 s, /scan (31 beams) and /odom at 10 Hz, no odometry inside ``hole``: a ROS 1
+    """A bag of ``duration`` s, /scan (31 beams) and /odom at 10 Hz, no odometry inside ``hole``: a ROS 1
     file, or a ROS 2 folder in mcap storage as one input (:func:`bag2_input`)."""
     from rosbags.typesys import Stores, get_typestore
 
@@ -1106,7 +1107,7 @@ def _case_bag(
         with writer as w:
             c_scan = w.add_connection("/scan", scan_t, typestore=ts)
             c_odom = w.add_connection("/odom", odom_t, typestore=ts)
-            for k in range(80):
+            for k in range(int(round(10 * duration))):
                 t = 0.1 * k
                 ns = t0 * 10**9 + int(round(t * 1e9))
                 if hole is None or not hole[0] < t < hole[1]:

@@ -201,4 +201,7 @@ def test_a_reader_that_goes_away_mid_run_is_one_line(run_dir: Path) -> None:
     p.wait(timeout=120)
     assert p.returncode == 2, err
     lines = err.strip().splitlines()
-    assert len(lines) == 1 and "broken pipe" in lines[0], err
+    # A broken pipe while writing, or, when the reader is gone before the output is opened
+    # (a loaded machine), the refusal to write into a closed pipe: one line either way.
+    assert len(lines) == 1, err
+    assert "broken pipe" in lines[0] or "reader has closed it" in lines[0], err

@@ -669,6 +669,24 @@ def test_a_hole_in_the_odometry_is_said_and_not_interpolated(tmp_path: Path) -> 
         b.scan(0.1 * k)
         b.odom(0.1 * k + (0.04 if k % 7 == 0 else 0.0), (0.0, 0.0, 0.0))
     assert not [n for n in read_bag(b.write(tmp_path / "c")).notes if "hole" in n]
+    # Gaps of a few seconds, as the SLAM benchmark's intel log has 268 of (1-3 s), are
+    # interpolated as tf would: dropping their scans lost 2 % of that log.
+    b = Bag()
+    for k in range(300):
+        b.scan(0.1 * k)
+        if k % 40 >= 30:  # 3 s without odometry every 4 s
+            continue
+        b.odom(0.1 * k, (0.01 * k, 0.0, 0.0))
+    short = read_bag(b.write(tmp_path / "d"))
+    assert len(short) == 300 and not [n for n in short.notes if "hole" in n], short.notes
+    # Many holes: the note lists five and counts the rest.
+    b = Bag()
+    for k in range(1200):
+        b.scan(0.1 * k)
+        if k % 100 < 30:  # 3 s of odometry, then 7 s without: 11 holes between stamps
+            b.odom(0.1 * k, (0.0, 0.0, 0.0))
+    notes = [n for n in read_bag(b.write(tmp_path / "e")).notes if "hole" in n]
+    assert len(notes) == 1 and notes[0].count(" s (") == 5 and "and 6 more" in notes[0], notes
 
 
 def test_the_filter_survives_a_hole_in_the_odometry(tmp_path: Path) -> None:

@@ -383,9 +383,15 @@ def _check_geometry(g: tuple[float, float, float, float, int, float], where: str
 
 
 #: An odometry (or truth) stream's gap is a hole when longer than this [s] and than
-#: :data:`_HOLE_FACTOR` times its median interval: no motion is interpolated across it.
-_HOLE_MIN_S = 1.0
+#: :data:`_HOLE_FACTOR` times its median interval: no motion is interpolated across it. Gaps of
+#: a few seconds are common in logs of a 10 Hz odometry (the SLAM benchmark's intel log has
+#: 268 of 1-3 s), and interpolating across them is what a bag player's tf does: dropping their
+#: scans lost 2 % of that log. A gap of tens of seconds (the robot pushed, a driver restarted)
+#: is not motion anyone measured.
+_HOLE_MIN_S = 5.0
 _HOLE_FACTOR = 10.0
+#: At most this many holes are listed in a note (the rest counted).
+_HOLES_LISTED = 5
 
 
 def _holes(t_ns: npt.NDArray[np.int64]) -> list[tuple[int, int]]:
@@ -406,7 +412,9 @@ def _in_holes(times: npt.NDArray[np.int64], holes: list[tuple[int, int]]) -> npt
 
 
 def _hole_words(holes: list[tuple[int, int]]) -> str:
-    return ", ".join(f"{(b - a) * 1e-9:.1f} s ({a * 1e-9:.3f}..{b * 1e-9:.3f} s)" for a, b in holes)
+    words = [f"{(b - a) * 1e-9:.1f} s ({a * 1e-9:.3f}..{b * 1e-9:.3f} s)" for a, b in holes]
+    more = len(words) - _HOLES_LISTED
+    return ", ".join(words[:_HOLES_LISTED]) + (f" and {more} more" if more > 0 else "")
 
 
 # --- interpolation and tf ---------------------------------------------------------------------
