@@ -1046,8 +1046,8 @@ def _case_bag(
     hole: tuple[float, float] | None = None,
     duration: float = 8.0,
 ) -> bytes:
-    """A bag of ``duration`` s, /scan (31 beams) and /odom at 10 Hz, no odometry inside ``hole``: a ROS 1
-    file, or a ROS 2 folder in mcap storage as one input (:func:`bag2_input`)."""
+    """A bag of ``duration`` s, /scan (31 beams) and /odom at 10 Hz, no odometry inside
+    ``hole``: a ROS 1 file, or a ROS 2 folder in mcap storage as one input (:func:`bag2_input`)."""
     from rosbags.typesys import Stores, get_typestore
 
     ts = get_typestore(Stores.ROS1_NOETIC if ros == 1 else Stores.ROS2_HUMBLE)
