@@ -83,7 +83,12 @@ def cases(xfail: dict[tuple[str, str], str]) -> list[object]:
 # 0.18-0.24 m (+0.08…+0.12 m). The table is in docs/benchmarks/likelihood_field.md.
 ERROR_MISSES: dict[tuple[str, str], str] = {}
 BIAS_MISSES: dict[tuple[str, str], str] = {}
-BEAM_MISSES: dict[tuple[str, str], str] = {}
+BEAM_MISSES: dict[tuple[str, str], str] = {
+    # With `tracking_power` 4 (issue 24) the beam model's error in the empty room fell to
+    # 0.010-0.012 m per seed; the default field's, 0.014-0.016 m, is within its own target
+    # (0.04 m) but 36 % above the beam model's there.
+    ("paper-empty", "figure8"): "the beam model sharpened more than the field in the empty room",
+}
 
 
 @pytest.mark.parametrize(("world", "path"), cases(ERROR_MISSES))

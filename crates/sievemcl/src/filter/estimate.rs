@@ -5,6 +5,7 @@ use rayon::prelude::*;
 
 use super::kld::{bin_key, pack_bin, unpack_bin, BinTable, YAW_BINS};
 use super::modes::{group_clusters, Hypotheses, MAX_HYPOTHESES, NO_MODE};
+pub use super::modes::{PoseStats, ALTERNATIVE_MIN_DISTANCE};
 use super::particles::{ParticleSet, Reweight, ReweightScales, REWEIGHT_CHUNK};
 use crate::geometry::{angle_diff, Pose2};
 use crate::par;
@@ -33,24 +34,6 @@ pub const CONVERGED_MIN_FIT: f64 = 0.6;
 /// puts at most one chance in a hundred on a place more than 1 m away.
 pub const CONVERGED_MAX_RIVAL_WEIGHT: f64 = 0.01;
 
-/// Weighted statistics of a set of particles.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct PoseStats {
-    /// Mean pose: weighted mean of x and y [m], circular weighted mean of yaw [rad].
-    pub mean: Pose2,
-    /// Covariance of (x [m], y [m], yaw [rad]), row-major. The yaw variance is the circular
-    /// variance `−2 ln R̄` (`R̄` the weighted mean resultant length; exact for a wrapped normal);
-    /// the cross terms use the wrapped yaw residuals `angle_diff(yaw, mean.yaw)`.
-    pub covariance: [[f64; 3]; 3],
-    /// Sum of the normalised weights of these particles, in [0, 1].
-    pub weight: f64,
-    /// Number of particles.
-    pub count: usize,
-}
-
-/// Clusters whose mean lies farther than this from the best cluster's mean [m] are distinct
-/// hypotheses for [`ClusterEstimate::alternative`] (the `converged` target's "more than 1 m off").
-pub const ALTERNATIVE_MIN_DISTANCE: f64 = 1.0;
 
 /// A distinct hypothesis of the particle set: a cluster other than the best one.
 #[derive(Debug, Clone, Copy, PartialEq)]

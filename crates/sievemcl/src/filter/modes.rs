@@ -16,8 +16,26 @@
 //! hypothesis keeps exactly its probability mass (importance resampling with a proposal) and only
 //! the scans' evidence moves it. Below that weight a hypothesis is sampled as usual and dies out.
 
-use super::estimate::{PoseStats, ALTERNATIVE_MIN_DISTANCE};
 use crate::geometry::Pose2;
+
+/// Weighted statistics of a set of particles.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PoseStats {
+    /// Mean pose: weighted mean of x and y [m], circular weighted mean of yaw [rad].
+    pub mean: Pose2,
+    /// Covariance of (x [m], y [m], yaw [rad]), row-major. The yaw variance is the circular
+    /// variance `−2 ln R̄` (`R̄` the weighted mean resultant length; exact for a wrapped normal);
+    /// the cross terms use the wrapped yaw residuals `angle_diff(yaw, mean.yaw)`.
+    pub covariance: [[f64; 3]; 3],
+    /// Sum of the normalised weights of these particles, in [0, 1].
+    pub weight: f64,
+    /// Number of particles.
+    pub count: usize,
+}
+
+/// Clusters whose means lie farther apart than this [m] are distinct hypotheses (the estimate's
+/// `alternative`, the `converged` target's "more than 1 m off").
+pub const ALTERNATIVE_MIN_DISTANCE: f64 = 1.0;
 
 /// Most hypotheses an estimate reports and resampling keeps alive [-].
 pub const MAX_HYPOTHESES: usize = 4;
