@@ -688,13 +688,19 @@ fn finish(
     let (x, y, w) = (set.x(), set.y(), set.weights());
     // Per chunk: per cluster Σw, count, Σw·x, Σw·y, Σw·cos, Σw·sin, and its first particle.
     let starts: Vec<usize> = (0..n).step_by(PAR_CHUNK).collect();
-    let parts: Vec<(Vec<[f64; 6]>, Vec<usize>)> = par::collect(starts.par_iter().map(|&s0| {
-        let mut acc = vec![[0.0; 6]; nc];
-        let mut firsts = vec![usize::MAX; nc];
-        for i in s0..(s0 + PAR_CHUNK).min(n) {
-            let c = cluster_of(i) as usize;
+    // Only the clusters a chunk holds (a dense row per chunk and cluster took 35 s for 390 000
+    // clusters on a map of 5 m cells); in index order within the chunk, then chunk by chunk.
+    let parts: Vec<Vec<(u32, [f64; 6], usize)>> = par::collect(starts.par_iter().map(|&s0| {
+        let mut members: Vec<(u32, usize)> =
+            (s0..(s0 + PAR_CHUNK).min(n)).map(|i| (cluster_of(i), i)).collect();
+        members.sort_unstable();
+        let mut sums: Vec<(u32, [f64; 6], usize)> = Vec::new();
+        for &(c, i) in &members {
+            if sums.last().is_none_or(|l| l.0 != c) {
+                sums.push((c, [0.0; 6], i));
+            }
+            let Some((_, a, _)) = sums.last_mut() else { continue };
             let (si, ci) = (sin[i], cos[i]);
-            let a = &mut acc[c];
             let wi = w[i];
             a[0] += wi;
             a[1] += 1.0;
@@ -702,16 +708,15 @@ fn finish(
             a[3] += wi * y[i];
             a[4] += wi * ci;
             a[5] += wi * si;
-            firsts[c] = firsts[c].min(i);
         }
-        (acc, firsts)
+        sums
     }));
     let mut acc = vec![[0.0; 6]; nc];
     let mut firsts = vec![usize::MAX; nc];
-    for (pa, pf) in &parts {
-        for c in 0..nc {
-            add_sums(&mut acc[c], &pa[c]);
-            firsts[c] = firsts[c].min(pf[c]);
+    for part in &parts {
+        for (c, sums, first) in part {
+            add_sums(&mut acc[*c as usize], sums);
+            firsts[*c as usize] = firsts[*c as usize].min(*first);
         }
     }
     // Numbered by first particle.
