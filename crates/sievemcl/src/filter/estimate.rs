@@ -34,7 +34,6 @@ pub const CONVERGED_MIN_FIT: f64 = 0.6;
 /// puts at most one chance in a hundred on a place more than 1 m away.
 pub const CONVERGED_MAX_RIVAL_WEIGHT: f64 = 0.01;
 
-
 /// A distinct hypothesis of the particle set: a cluster other than the best one.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Alternative {
