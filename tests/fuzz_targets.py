@@ -359,9 +359,9 @@ def localize_on(grid: sievemcl.OccupancyGrid, steps: list[tuple[Any, Any]], **cf
     still answers with a finite estimate).
 
     The global start takes at most :data:`GLOBAL_PARTICLES` particles: by default it takes 200
-    per m² of free space, up to 500 000 (20 000 on the shared maps), and on a map of 5 m cells
-    (a mutation of issue 28's duplicate ``resolution``) the first estimate of 500 000 scattered
-    particles took 36 s: the estimator's cost (reported apart), not the reader's."""
+    per m² of free space, up to 500 000 (20 000 on the shared maps), which costs 0.4 s on a
+    map of 5 m cells (a mutation of issue 28's duplicate ``resolution``; 36 s before the
+    estimator summed only the clusters each chunk holds): too slow for a fuzz example."""
     loc, err = guarded(
         lambda: sievemcl.Localizer(
             grid, small_config(**{"global_max_particles": GLOBAL_PARTICLES, **cfg})
