@@ -2,7 +2,7 @@
 //! KLD-sampling's count, and augmented-MCL recovery injection.
 
 use super::kld::{bin_key, kld_bound_unchecked, BinTable};
-use super::modes::ModeShares;
+use super::modes::{ModeShares, NO_MODE};
 use super::particles::ParticleSet;
 use crate::geometry::Pose2;
 use rand::{Rng, RngCore};
@@ -289,7 +289,8 @@ impl Resampler {
         set.swap_poses(&mut self.nx, &mut self.ny, &mut self.nyaw);
         if let Some((shares, labels)) = modes {
             let drawn = self.idx.iter().map(|&i| 1.0 / shares.factor(labels[i]));
-            set.set_relative_weights(drawn.chain(std::iter::repeat_n(1.0, injected)));
+            let unboosted = 1.0 / shares.factor(NO_MODE);
+            set.set_relative_weights(drawn.chain(std::iter::repeat_n(unboosted, injected)));
         }
         ResampleOutcome { n_particles: n, injected, bins }
     }
@@ -407,5 +408,29 @@ mod tests {
         let o = Resampler::new().resample(&mut set, &params, 0.25, |_| far, None, &mut rng);
         assert!((o.injected as f64 - 1000.0).abs() < 137.0, "{o:?}");
         assert_eq!(set.x().iter().filter(|&&x| x == 50.0).count(), o.injected);
+    }
+
+    #[test]
+    fn a_small_hypothesis_keeps_its_floor_of_particles_and_its_mass() {
+        // 2000 particles at x = 0 and 10 at x = 10 holding 0.5 % of the weight: plain
+        // resampling draws about 10 of them; kept alive, it draws 2 % of the set and each
+        // drawn particle weighs a quarter, so its mass stays 0.5 %.
+        let n = 2010;
+        let x: Vec<f64> = (0..n).map(|i| if i < 2000 { 0.0 } else { 10.0 }).collect();
+        let mut set = ParticleSet::from_poses(&x, &vec![0.0; n], &vec![0.0; n]);
+        let ll: Vec<f64> =
+            (0..n).map(|i| if i < 2000 { 0.0 } else { (0.005 / 0.995 * 200.0f64).ln() }).collect();
+        set.reweight(&ll);
+        let labels: Vec<u8> = (0..n).map(|i| u8::from(i >= 2000)).collect();
+        let shares = ModeShares::new(&[0.995, 0.005]).unwrap();
+        let params = ResampleParams { min_particles: 2000, max_particles: 2000, err: 0.05, z: 3.0 };
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(3);
+        let mut r = Resampler::new();
+        r.resample(&mut set, &params, 0.0, |_| Pose2::IDENTITY, Some((&shares, &labels)), &mut rng);
+        let far: Vec<usize> = (0..set.len()).filter(|&i| set.x()[i] == 10.0).collect();
+        assert!((far.len() as i64 - 40).abs() <= 1, "{}", far.len());
+        let mass: f64 = far.iter().map(|&i| set.weights()[i]).sum();
+        assert!((mass - 0.005).abs() < 2e-4, "{mass}");
+        assert!((set.weights().iter().sum::<f64>() - 1.0).abs() < 1e-12);
     }
 }
