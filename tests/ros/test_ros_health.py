@@ -44,6 +44,27 @@ def test_ambiguous_is_several_clusters_none_leading() -> None:
     assert d.is_ambiguous(est(n_clusters=2, cluster_weight=0.6))
 
 
+def test_ambiguous_reads_the_hypotheses_of_a_real_estimate() -> None:
+    # The filter's own list (sievemcl.Estimate.hypotheses): clusters side by side are one
+    # hypothesis; two places each holding a fifth of the weight or more are ambiguous.
+    import sievemcl
+
+    def hyp(weight: float) -> object:
+        return SimpleNamespace(weight=weight)
+
+    assert not d.is_ambiguous(SimpleNamespace(hypotheses=[hyp(0.9), hyp(0.1)]))
+    assert d.is_ambiguous(SimpleNamespace(hypotheses=[hyp(0.7), hyp(0.3)]))
+    # A real filter's estimate carries the list the node reads.
+    data = np.zeros((70, 100), dtype=np.int8)
+    data[0, :] = data[-1, :] = data[:, 0] = data[:, -1] = 100
+    loc = sievemcl.Localizer(sievemcl.OccupancyGrid(data, resolution=0.1), sievemcl.Config(seed=1))
+    ranges = np.full(181, 2.0)
+    scan = sievemcl.LaserScan(ranges, angle_min=-math.pi / 2, angle_increment=math.pi / 180,
+                              range_min=0.05, range_max=8.0)  # fmt: skip
+    e = loc.update((0.0, 0.0, 0.0), scan)
+    assert len(e.hypotheses) >= 1 and isinstance(d.is_ambiguous(e), bool)
+
+
 @pytest.mark.parametrize(
     ("kw", "level", "words"),
     [

@@ -24,13 +24,15 @@ STUCK_AFTER = 5.0
 
 
 def is_ambiguous(est: Any) -> bool:
-    """Whether the estimate has several hypotheses, none leading: more than one cluster of
-    particles, the heaviest holding less than :data:`AMBIGUOUS_LEAD` of the weight.
-
-    Reads ``est.n_clusters`` and ``est.cluster_weight`` (the heaviest cluster's share); with
-    the estimate's list of hypotheses (``est.hypotheses``, each with ``.weight``) it becomes
-    ``sum(h.weight > 1 - AMBIGUOUS_LEAD for h in est.hypotheses) > 1``.
+    """Whether the estimate has several hypotheses, none leading: at least two distinct
+    hypotheses (``est.hypotheses``: places more than 1 m apart) each hold ``1 -``
+    :data:`AMBIGUOUS_LEAD` of the weight or more. Clusters side by side are one hypothesis. An
+    estimate without the list (a stand-in) is read by its clusters: several, the heaviest
+    holding less than :data:`AMBIGUOUS_LEAD`.
     """
+    hypotheses = getattr(est, "hypotheses", None)
+    if hypotheses is not None:
+        return sum(float(h.weight) >= 1.0 - AMBIGUOUS_LEAD for h in hypotheses) > 1
     return int(est.n_clusters) > 1 and float(est.cluster_weight) < AMBIGUOUS_LEAD
 
 
