@@ -37,6 +37,11 @@ def test_bench_runs_end_to_end(capsys: pytest.CaptureFixture[str]) -> None:
     out = capsys.readouterr().out
     rows = [line for line in out.splitlines() if line.startswith("| room")]
     assert len(rows) == 2, out
+    # The CPU and the instruction set of each kernel, as dispatched on this machine.
+    cpu = next(line for line in out.splitlines() if line.startswith("CPU: "))
+    isas = ("avx512f", "avx2", "portable")
+    for kernel in ("beam model", "likelihood field", "slice maths"):
+        assert any(f"{kernel} {isa}" in cpu for isa in isas), cpu
     beam = rows[0].split("|")
     # sievemcl and nav2_amcl both timed on the beam model, their ratio printed.
     assert float(beam[5]) > 0 and float(beam[6]) > 0 and beam[7].strip().endswith("×")

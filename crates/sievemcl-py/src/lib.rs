@@ -57,7 +57,7 @@ mod _core {
     use crate::raycast::PyRayCaster;
     #[pymodule_export]
     use crate::sensor::{
-        learn_beam_params, observation_models, peak_ratio, select_beams, PyLaserScan,
+        kernel_isas, learn_beam_params, observation_models, peak_ratio, select_beams, PyLaserScan,
         PyObservationModel,
     };
     #[pymodule_export]

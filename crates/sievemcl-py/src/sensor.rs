@@ -440,3 +440,9 @@ pub fn peak_ratio<'py>(
 pub fn observation_models() -> Vec<&'static str> {
     sievemcl::sensor::registry::MODELS.iter().map(|m| m.name).collect()
 }
+
+/// `(kernel, instruction set)` of the per-beam kernels on this CPU (runtime dispatch).
+#[pyfunction]
+pub fn kernel_isas() -> Vec<(&'static str, &'static str)> {
+    sievemcl::sensor::kernel_isas().to_vec()
+}

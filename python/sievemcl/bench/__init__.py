@@ -99,6 +99,29 @@ class Side:
         return float(np.median(self.ms)) if self.ms else math.nan
 
 
+def cpu_model() -> str:
+    """The CPU's model name (``/proc/cpuinfo``'s first ``model name``; elsewhere what
+    :func:`platform.processor` says, or ``"unknown CPU"``)."""
+    import platform
+
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8", errors="replace") as f:
+            for line in f:
+                key, sep, value = line.partition(":")
+                if sep and key.strip() == "model name" and value.strip():
+                    return value.strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown CPU"
+
+
+def machine_line() -> str:
+    """One line for a benchmark's header: the CPU, its core count and the instruction set each
+    per-beam kernel dispatches to on it (:func:`sievemcl._core.kernel_isas`)."""
+    kernels = ", ".join(f"{k} {isa}" for k, isa in _core.kernel_isas())
+    return f"CPU: {cpu_model()}, {os.cpu_count()} cores; kernels: {kernels}"
+
+
 def synthetic_room() -> OccupancyGrid:
     """A 20 × 15 m room at 0.05 m with six rectangular obstacles (no symmetry)."""
     res = 0.05
@@ -476,6 +499,7 @@ def format_table(rows: Sequence[Row]) -> str:
 
 __all__ = [
     "DEFAULT_MAPS",
+    "machine_line",
     "LF_REFERENCE",
     "PASSES",
     "TURN_UPDATES",

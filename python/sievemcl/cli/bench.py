@@ -20,7 +20,14 @@ from sievemcl.files import check_outputs, write_text
 def run(args: argparse.Namespace) -> int:
     """Runs the ``bench`` subcommand."""
     from sievemcl import __version__
-    from sievemcl.bench import DEFAULT_MAPS, LF_REFERENCE, format_table, run_bench, shared_maps_dir
+    from sievemcl.bench import (
+        DEFAULT_MAPS,
+        LF_REFERENCE,
+        format_table,
+        machine_line,
+        run_bench,
+        shared_maps_dir,
+    )
 
     check_outputs({"--json": args.json})  # before the work
     maps = args.map or (["room"] if args.quick else list(DEFAULT_MAPS))
@@ -49,6 +56,7 @@ def run(args: argparse.Namespace) -> int:
     rows = run_bench(maps, args.models, progress=say, **kw)  # type: ignore[arg-type]
     print(f"sievemcl {__version__} bench on {platform.machine()} ({platform.processor() or '?'}), "
           f"python {platform.python_version()}")  # fmt: skip
+    print(machine_line())
     print()
     print(format_table(rows))
     print(f"Likelihood-field reference: {LF_REFERENCE}.")

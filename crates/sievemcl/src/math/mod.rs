@@ -113,6 +113,18 @@ pub(crate) fn sin_cos(x: f64) -> (f64, f64) {
     (f64::from_bits(a.to_bits() ^ sign_sin), f64::from_bits(b.to_bits() ^ sign_cos))
 }
 
+/// The instruction set the slice kernels ([`sin_cos_slice`], [`ln_slice`]) run on here:
+/// `"avx2"` where the CPU has it, else `"portable"` (the dispatch of each).
+pub fn slice_isa() -> &'static str {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") {
+            return "avx2";
+        }
+    }
+    "portable"
+}
+
 /// `sin[i], cos[i] = sin_cos(x[i])` for every `i`; all three slices have one length.
 pub(crate) fn sin_cos_slice(x: &[f64], sin: &mut [f64], cos: &mut [f64]) {
     assert!(sin.len() == x.len() && cos.len() == x.len(), "sin_cos_slice: lengths differ");

@@ -66,5 +66,15 @@ pub use select::{
 
 pub use crate::geometry::PoseSlice;
 
+/// The instruction sets the per-beam kernels run on, on this CPU (runtime dispatch): the beam
+/// model's, the likelihood fields' and the slice maths' (sin/cos, ln), as `(kernel, isa)`.
+pub fn kernel_isas() -> [(&'static str, &'static str); 3] {
+    [
+        ("beam model", beam::kernel_isa()),
+        ("likelihood field", likelihood_field::kernel_isa()),
+        ("slice maths", crate::math::slice_isa()),
+    ]
+}
+
 /// Particles per parallel work item: fixed, so results do not depend on the thread count.
 pub(crate) const CHUNK: usize = 256;

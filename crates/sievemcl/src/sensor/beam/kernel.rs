@@ -43,6 +43,21 @@ pub(super) struct Kernel<'a> {
     pub lambda: f64,
 }
 
+/// The instruction set [`Kernel::eval`] dispatches to here: `"avx512f"`, `"avx2"` or
+/// `"portable"`.
+pub(crate) fn isa() -> &'static str {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            return "avx512f";
+        }
+        if std::arch::is_x86_feature_detected!("avx2") {
+            return "avx2";
+        }
+    }
+    "portable"
+}
+
 impl Kernel<'_> {
     /// `p(z_k | z*_k)` for every beam: `pz[k]` from `expected[k]` (f32 as cast, NaN read as
     /// z_max) and the constants of beam `k`. All slices have the length of `b.z`.

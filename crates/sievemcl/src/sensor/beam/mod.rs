@@ -1,6 +1,7 @@
 //! The beam model: Probabilistic Robotics section 6.3 and table 6.1; paper eqs. 5-11; NOTES §2.
 
 mod kernel;
+pub(crate) use kernel::isa as kernel_isa;
 mod normaliser;
 
 use std::sync::{Arc, Mutex};
