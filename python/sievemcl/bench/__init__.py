@@ -432,7 +432,7 @@ def run_bench(
     models: Sequence[str] = ("beam", "likelihood_field"),
     *,
     particles: int = 1000,
-    lf_particles: int = 5000,
+    lf_particles: int | Sequence[int] = 5000,
     max_beams: int = 360,
     lf_beams: int = 60,
     updates: int = 20,
@@ -441,7 +441,8 @@ def run_bench(
     progress: Any = None,
 ) -> list[Row]:
     """Every (map, model) pair: sievemcl on one thread (and on two), and the peer for the beam
-    model. ``progress(msg)`` is called before each measurement."""
+    model; the likelihood fields once per count of ``lf_particles`` (e.g. ``(5000, 100000,
+    200000)``). ``progress(msg)`` is called before each measurement."""
     from sievemcl.bench.peer import available
 
     if peer and not available():
@@ -453,8 +454,10 @@ def run_bench(
         name, grid = load_map(spec)
         sc = make_scenario(name, grid, updates=updates)
         cells = f"{grid.width} × {grid.height}"
-        for model in models:
-            n, m = (particles, max_beams) if model == "beam" else (lf_particles, lf_beams)
+        counts = [lf_particles] if isinstance(lf_particles, int) else list(lf_particles)
+        runs = [(mo, particles, max_beams) if mo == "beam" else (mo, c, lf_beams)
+                for mo in models for c in ([particles] if mo == "beam" else counts)]  # fmt: skip
+        for model, n, m in runs:
             say = progress or (lambda _msg: None)
             say(f"{name} / {model}: sievemcl, 1 thread")
             row = Row(name, cells, model, n, m, run_sievemcl(sc, model, n, m, 1))

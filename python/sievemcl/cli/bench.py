@@ -88,7 +88,14 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     )
     p.add_argument("--particles", type=int, default=1000, help="beam model (default 1000)")
     p.add_argument("--beams", type=int, default=360, help="beam model max_beams (default 360)")
-    p.add_argument("--lf-particles", type=int, default=5000, help="likelihood field (5000)")
+    p.add_argument(
+        "--lf-particles",
+        type=int,
+        nargs="+",
+        default=[5000],
+        metavar="N",
+        help="likelihood fields: one row per count (default 5000; e.g. 5000 100000 200000)",
+    )
     p.add_argument("--lf-beams", type=int, default=60, help="likelihood field max_beams (60)")
     p.add_argument(
         "--updates",
