@@ -113,9 +113,10 @@ pub(crate) fn sin_cos(x: f64) -> (f64, f64) {
     (f64::from_bits(a.to_bits() ^ sign_sin), f64::from_bits(b.to_bits() ^ sign_cos))
 }
 
-/// The instruction set the slice kernels ([`sin_cos_slice`], [`ln_slice`]) run on here:
-/// `"avx2"` where the CPU has it, else `"portable"` (the dispatch of each).
-pub fn slice_isa() -> &'static str {
+/// The instruction set of the kernels that dispatch on AVX2 alone (the slice kernels
+/// [`sin_cos_slice`] and [`ln_slice`], the likelihood fields' `field_sums`): `"avx2"` where
+/// the CPU has it, else `"portable"`.
+pub fn avx2_isa() -> &'static str {
     #[cfg(target_arch = "x86_64")]
     {
         if std::arch::is_x86_feature_detected!("avx2") {

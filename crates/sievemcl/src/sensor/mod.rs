@@ -71,8 +71,8 @@ pub use crate::geometry::PoseSlice;
 pub fn kernel_isas() -> [(&'static str, &'static str); 3] {
     [
         ("beam model", beam::kernel_isa()),
-        ("likelihood field", likelihood_field::kernel_isa()),
-        ("slice maths", crate::math::slice_isa()),
+        ("likelihood field", crate::math::avx2_isa()),
+        ("slice maths", crate::math::avx2_isa()),
     ]
 }
 

@@ -214,17 +214,6 @@ impl GridPoses {
     }
 }
 
-/// The instruction set [`field_sums`] dispatches to here: `"avx2"` or `"portable"`.
-pub(crate) fn isa() -> &'static str {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx2") {
-            return "avx2";
-        }
-    }
-    "portable"
-}
-
 /// `out[i] =` [`field_sum_generic`] of every pose `i < g.len` of the block: the same bits, with
 /// the index and the term of every end point in bounds (`terms` has `w·h + 1` entries,
 /// asserted: a cell of the `w × h` grid or the sentinel `w·h`). On x86_64 with AVX2 the block

@@ -35,7 +35,6 @@ pub use band::{
 };
 use field::Field;
 pub use field::FieldDistance;
-pub(crate) use kernels::isa as kernel_isa;
 pub use kernels::PREFETCH_OVER_L2;
 use kernels::{endpoints, field_sums, BaseToGrid, Endpoints, GridPose, GridPoses, GRID_OFFSET};
 pub(crate) use prob::PROB_MODEL;
