@@ -7,8 +7,11 @@
 //! the observation model or its parameters, so it reads the same for `beam`,
 //! `likelihood_field` and `likelihood_field_prob`, and it is cheap: one table look-up per beam.
 
+use rayon::prelude::*;
+
 use crate::geometry::Pose2;
-use crate::map::{DistanceField, OccupancyGrid};
+use crate::map::{CellClass, DistanceField, OccupancyGrid};
+use crate::par;
 use crate::sensor::{BeamStatus, LaserScan};
 
 /// Distance [m] from an occupied cell's surface within which an end point counts as fitting the
@@ -19,8 +22,8 @@ use crate::sensor::{BeamStatus, LaserScan};
 /// same scale as the 0.15 m the Wean Hall reference used to score its own fit.
 pub const FIT_TOLERANCE: f64 = 0.2;
 
-/// Scores scans against one map: a distance transform of the map's occupied cells, computed once
-/// (4 bytes a cell: 2.4 MiB for Wean Hall's 800 × 800 cells).
+/// Scores scans against one map: per cell, whether an end point in it fits, computed once (1 byte
+/// a cell: 0.6 MiB for Wean Hall's 800 × 800 cells, 73 MB for a 73 M-cell campus).
 #[derive(Debug, Clone)]
 pub struct FitScorer {
     width: usize,
@@ -37,11 +40,10 @@ impl FitScorer {
     /// A scorer for `grid` (occupied cells are the surfaces; unknown cells are not).
     pub fn new(grid: &OccupancyGrid) -> Self {
         let tolerance = FIT_TOLERANCE.max(grid.resolution());
-        let df = DistanceField::new(grid, false);
         // The centre-to-centre distance overstates the distance to the occupied cell's surface
         // by up to half a cell, and the end point lies anywhere in its cell: half a cell more.
         let limit = (tolerance + 0.5 * grid.resolution()) as f32;
-        let hit = df.distances().iter().map(|&d| d <= limit).collect();
+        let hit = near_occupied(grid, limit);
         FitScorer {
             width: grid.width(),
             height: grid.height(),
@@ -86,6 +88,100 @@ impl FitScorer {
         }
         (valid > 0).then(|| hits as f64 / valid as f64)
     }
+}
+
+/// Per cell (row-major), whether its centre lies within `limit` [m] of an occupied cell's
+/// centre: exactly `DistanceField::new(grid, false)`'s distance `<= limit`, computed within the
+/// limit only. A cell is near when some occupied cell lies `dx`, `dy` cells away with
+/// `dx² + dy² <= k2`, `k2` the largest integer squared distance that the transform turns into a
+/// distance within the limit (the same f64 square root and f32 rounding). Per band of rows: the
+/// nearest occupied row in every column within `√k2` rows (a sweep down and one up), then per
+/// row whether a column within reach of the cell has one near enough (a sweep each way). Exact
+/// integers, linear in the cells, bands in parallel: the transform itself took 1.6 s of a
+/// 73 M-cell map's build and 0.9 GB of scratch.
+fn near_occupied(grid: &OccupancyGrid, limit: f32) -> Vec<bool> {
+    let res = grid.resolution();
+    let within = |k2: u64| ((k2 as f64).sqrt() * res) as f32 <= limit;
+    if !within(0) {
+        return vec![false; grid.width() * grid.height()];
+    }
+    let mut k2 = 0u64;
+    while k2 < 1 << 24 && within(k2 + 1) {
+        k2 += 1;
+    }
+    // √k2 rows and columns: the reach; beyond a few hundred cells (a limit of hundreds of
+    // cells: a map finer than a millimetre) the transform is cheaper.
+    let reach = (k2 as f64).sqrt() as usize;
+    if reach > 250 {
+        let df = DistanceField::new(grid, false);
+        return df.distances().iter().map(|&d| d <= limit).collect();
+    }
+    let (w, h) = (grid.width(), grid.height());
+    let occupied: Vec<bool> = par::collect(
+        grid.data().par_iter().map(|&v| OccupancyGrid::classify(v) == CellClass::Occupied),
+    );
+    // Half-width of the run of columns a column's nearest occupied row `dy` away reaches:
+    // the largest dx with dx² + dy² <= k2, for dy in 0..=reach.
+    let half: Vec<i64> = (0..=reach as u64)
+        .map(|dy| {
+            let mut dx = 0u64;
+            while (dx + 1) * (dx + 1) + dy * dy <= k2 {
+                dx += 1;
+            }
+            dx as i64
+        })
+        .collect();
+    let far = reach + 1;
+    let band_rows = 256usize;
+    let mut hit = vec![false; w * h];
+    par::for_each(hit.par_chunks_mut(band_rows * w).enumerate(), |(bi, out)| {
+        let (r0, r1) = (bi * band_rows, (bi * band_rows + band_rows).min(h));
+        // dy[(r - r0) * w + c]: rows from r to the nearest occupied row of column c, or `far`.
+        let mut dy = vec![far as u16; (r1 - r0) * w];
+        let mut last = vec![far as u16; w];
+        // Up the rows from `reach` below the band, counting rows since the last occupied one;
+        // then down from `reach` above it.
+        for r in r0.saturating_sub(reach)..r1 {
+            let row = &occupied[r * w..(r + 1) * w];
+            for (l, &o) in last.iter_mut().zip(row) {
+                *l = if o { 0 } else { (*l + 1).min(far as u16) };
+            }
+            if r >= r0 {
+                dy[(r - r0) * w..(r - r0 + 1) * w].copy_from_slice(&last);
+            }
+        }
+        last.fill(far as u16);
+        for r in (r0..(r1 + reach).min(h)).rev() {
+            let row = &occupied[r * w..(r + 1) * w];
+            for (l, &o) in last.iter_mut().zip(row) {
+                *l = if o { 0 } else { (*l + 1).min(far as u16) };
+            }
+            if r < r1 {
+                let d = &mut dy[(r - r0) * w..(r - r0 + 1) * w];
+                for (d, &l) in d.iter_mut().zip(&last) {
+                    *d = (*d).min(l);
+                }
+            }
+        }
+        for (d, o) in dy.chunks_exact(w).zip(out.chunks_exact_mut(w)) {
+            // Left to right: the farthest column a column at or left of c reaches; then right
+            // to left.
+            let mut ahead = -1i64;
+            for (c, (&d, o)) in d.iter().zip(o.iter_mut()).enumerate() {
+                let own = if (d as usize) <= reach { c as i64 + half[d as usize] } else { -1 };
+                ahead = ahead.max(own);
+                *o = ahead >= c as i64;
+            }
+            let mut behind = i64::MAX;
+            for (c, (&d, o)) in d.iter().zip(o.iter_mut()).enumerate().rev() {
+                let own =
+                    if (d as usize) <= reach { c as i64 - half[d as usize] } else { i64::MAX };
+                behind = behind.min(own);
+                *o |= behind <= c as i64;
+            }
+        }
+    });
+    hit
 }
 
 #[cfg(test)]
@@ -154,6 +250,33 @@ mod tests {
         // A scan of max-range readings only has no fit.
         let empty = LaserScan::new(vec![30.0; 5], 0.0, 0.1, 0.0, 30.0, Pose2::IDENTITY).unwrap();
         assert_eq!(f.fit(&empty, truth), None);
+    }
+
+    #[test]
+    fn near_occupied_equals_the_distance_transform_within_the_limit() {
+        let mut s: u64 = 99;
+        let mut next = || {
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (s >> 33) as u32
+        };
+        for trial in 0..60 {
+            let (w, h) = (1 + (next() % 70) as usize, 1 + (next() % 300) as usize);
+            let density = next() % 8;
+            let data: Vec<i8> = (0..w * h)
+                .map(|_| match next() % 100 {
+                    x if x < density => 100,
+                    x if x < density + 10 => -1,
+                    _ => 0,
+                })
+                .collect();
+            let res = [0.05, 0.1, 0.013, 1.0][trial % 4];
+            let g = OccupancyGrid::new(w, h, res, Pose2::IDENTITY, data).unwrap();
+            let df = DistanceField::new(&g, false);
+            for limit in [0.0f32, 0.02, 0.225, 0.25, 0.3, 1.5] {
+                let want: Vec<bool> = df.distances().iter().map(|&d| d <= limit).collect();
+                assert_eq!(near_occupied(&g, limit), want, "trial {trial}, {w}×{h}, {limit}");
+            }
+        }
     }
 
     #[test]

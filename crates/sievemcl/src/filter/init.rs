@@ -2,7 +2,7 @@
 
 use crate::error::{Error, Result};
 use crate::geometry::{normalize_angle, Pose2};
-use crate::map::OccupancyGrid;
+use crate::map::{CellClass, OccupancyGrid};
 use rand::Rng;
 use std::sync::Arc;
 
@@ -73,14 +73,52 @@ pub fn sample_gaussian<R: Rng + ?Sized>(
 #[derive(Debug, Clone)]
 pub struct FreeSpaceSampler {
     grid: Arc<OccupancyGrid>,
-    free: Vec<usize>,
+    free: FreeCells,
+}
+
+/// The linear indices of a grid's free cells, ascending: 4 bytes each where every cell's index
+/// fits a u32 (240 MB instead of 480 for a 73 M-cell campus), 8 above.
+#[derive(Debug, Clone)]
+enum FreeCells {
+    Narrow(Vec<u32>),
+    Wide(Vec<usize>),
+}
+
+impl FreeCells {
+    fn of(grid: &OccupancyGrid) -> Self {
+        if grid.data().len() <= u32::MAX as usize {
+            let free = grid.data().iter().enumerate();
+            FreeCells::Narrow(
+                free.filter(|(_, &v)| OccupancyGrid::classify(v) == CellClass::Free)
+                    .map(|(i, _)| i as u32)
+                    .collect(),
+            )
+        } else {
+            FreeCells::Wide(grid.free_cells())
+        }
+    }
+
+    fn len(&self) -> usize {
+        match self {
+            FreeCells::Narrow(v) => v.len(),
+            FreeCells::Wide(v) => v.len(),
+        }
+    }
+
+    #[inline]
+    fn get(&self, i: usize) -> usize {
+        match self {
+            FreeCells::Narrow(v) => v[i] as usize,
+            FreeCells::Wide(v) => v[i],
+        }
+    }
 }
 
 impl FreeSpaceSampler {
     /// A sampler over the free cells of `grid`; an error naming `map` when it has none.
     pub fn new(grid: Arc<OccupancyGrid>) -> Result<Self> {
-        let free = grid.free_cells();
-        if free.is_empty() {
+        let free = FreeCells::of(&grid);
+        if free.len() == 0 {
             return Err(Error::map("data", "the map has no free cell to place particles in"));
         }
         Ok(FreeSpaceSampler { grid, free })
@@ -92,13 +130,13 @@ impl FreeSpaceSampler {
     }
     /// Always false (construction requires a free cell).
     pub fn is_empty(&self) -> bool {
-        self.free.is_empty()
+        self.free.len() == 0
     }
 
     /// One random pose in free space.
     #[inline]
     pub fn sample<R: Rng + ?Sized>(&self, rng: &mut R) -> Pose2 {
-        let cell = self.free[rng.random_range(0..self.free.len())];
+        let cell = self.free.get(rng.random_range(0..self.free.len()));
         let w = self.grid.width();
         let (col, row) = ((cell % w) as f64, (cell / w) as f64);
         let (gx, gy) = (col + rng.random::<f64>(), row + rng.random::<f64>());
