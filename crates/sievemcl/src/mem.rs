@@ -15,6 +15,17 @@ pub(crate) fn advise_huge_pages<T>(v: &mut Vec<T>) {
     advise(spare.as_mut_ptr() as usize, std::mem::size_of_val(spare));
 }
 
+/// A table of `len` default values for huge pages. For integers and floats (default 0) `vec!`
+/// takes zeroed memory from the allocator, which a large block gets from the system as fresh
+/// pages zeroed when first touched, with no pass of its own over them; the advice comes before
+/// any is touched. Where the allocator hands back memory already touched (a small or reused
+/// block), the advice changes nothing.
+pub(crate) fn zeroed_for_huge_pages<T: Clone + Default>(len: usize) -> Vec<T> {
+    let mut v = vec![T::default(); len];
+    advise(v.as_mut_ptr() as usize, std::mem::size_of_val(v.as_slice()));
+    v
+}
+
 /// Only the whole 2 MiB extents inside `[start, start + bytes)` are advised. A no-op off Linux
 /// and under 4 MiB.
 fn advise(start: usize, bytes: usize) {

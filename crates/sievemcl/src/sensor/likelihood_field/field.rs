@@ -62,8 +62,36 @@ enum Distances {
     CellCentre(Vec<f32>),
     /// The signed distance `s` per sub-cell sample as a u16 code: `min(|s|, cap)` in the low
     /// 15 bits ([`FAR_CODE`]: the cap), [`INSIDE_BIT`] for `s < 0`; 2 bytes per sample. The
-    /// band is applied when the codes become terms, so one field serves every band.
+    /// band is applied when a code becomes a term ([`Terms::PerCode`]), so one field serves
+    /// every band. Two more entries follow the samples: the off-grid sentinel ([`FAR_CODE`],
+    /// whose term is `term(max_dist)` under every band) at `width · height`, and a zero that
+    /// lets the AVX2 kernel read the sentinel as the low half of a 32-bit word.
     Surface { codes: Vec<u16>, code: SurfaceCode },
+}
+
+/// The entries of a code term table: one per u16 code.
+pub(super) const CODES: usize = 1 << 16;
+
+/// What the kernel sums per end point, for one band and one range.
+#[derive(Debug, Clone)]
+pub(super) enum Terms {
+    /// `cell_centre`: one f32 term per sample, then `term(max_dist)` for off-grid end points
+    /// (the sentinel index `width · height`); 4 bytes per sample.
+    PerSample(Vec<f32>),
+    /// `surface`: one f32 term per code ([`CODES`] of them, 256 KiB): the kernel reads the
+    /// end point's code from the field, then its term. No table the size of the map: a field
+    /// costs its 2 bytes of code per sample and nothing more per band, and a new band or range
+    /// costs 65 536 terms instead of one per sample (bench `field`: `first_scan_table`).
+    PerCode(Vec<f32>),
+}
+
+/// The tables the kernel reads for one end point: [`Terms`] with the field's codes.
+#[derive(Clone, Copy)]
+pub(super) enum TermSource<'a> {
+    /// `terms[index]` (`width · height + 1` entries).
+    PerSample(&'a [f32]),
+    /// `terms[codes[index]]` (`codes`: `width · height + 2` entries, [`CODES`] terms).
+    PerCode { codes: &'a [u16], terms: &'a [f32] },
 }
 
 /// Sample geometry and the truncated distances shared by the likelihood field models. A sample
@@ -127,19 +155,37 @@ impl Field {
                 } else {
                     SurfaceCode::Quantised
                 };
-                let mut codes = vec![0u16; n];
-                fill_surface_samples(grid, unknown_is_obstacle, cap, &mut codes, |d2, inside| {
-                    let sign = if inside { INSIDE_BIT } else { 0 };
-                    sign | match (d2, code) {
-                        (SURFACE_BEYOND_CAP, _) => FAR_CODE,
-                        // d2 < (cap / lattice_step)² < 32766: fits, below FAR_CODE.
-                        (_, SurfaceCode::Exact { .. }) => d2 as u16,
-                        (_, SurfaceCode::Quantised) => {
-                            let d = (d2 as f64).sqrt() * lattice_step;
-                            (d / cap * far).round().min(far) as u16
-                        }
+                // The magnitude code of a squared lattice distance below the cap. Tabulated for
+                // the d2 below (cap / lattice_step)² that the transform passes, when that is at
+                // most a megabyte: a square root and a rounding per sample were a third of the
+                // build of a 73 M-cell map.
+                let code_of = |d2: u64| match code {
+                    // d2 < (cap / lattice_step)² < 32766: fits, below FAR_CODE.
+                    SurfaceCode::Exact { .. } => d2 as u16,
+                    SurfaceCode::Quantised => {
+                        let d = (d2 as f64).sqrt() * lattice_step;
+                        (d / cap * far).round().min(far) as u16
                     }
-                });
+                };
+                let below_cap = (cap / lattice_step).powi(2).ceil();
+                let mut codes: Vec<u16> = crate::mem::zeroed_for_huge_pages(n + 2);
+                let samples = &mut codes[..n];
+                if below_cap <= (1u64 << 19) as f64 {
+                    // The d2 passed are below `below_cap`; BEYOND_CAP reads the entry after.
+                    let last = below_cap as usize;
+                    let mut table: Vec<u16> = (0..last as u64).map(code_of).collect();
+                    table.push(FAR_CODE);
+                    fill_surface_samples(grid, unknown_is_obstacle, cap, samples, |d2, inside| {
+                        let sign = if inside { INSIDE_BIT } else { 0 };
+                        sign | table[(d2.min(last as u64)) as usize]
+                    });
+                } else {
+                    fill_surface_samples(grid, unknown_is_obstacle, cap, samples, |d2, inside| {
+                        let sign = if inside { INSIDE_BIT } else { 0 };
+                        sign | if d2 == SURFACE_BEYOND_CAP { FAR_CODE } else { code_of(d2) }
+                    });
+                }
+                codes[n] = FAR_CODE;
                 (
                     grid.width() * k,
                     grid.height() * k,
@@ -210,26 +256,70 @@ impl Field {
         }
     }
 
-    /// One f32 term per sample, `term(distance)` under `band`, then `term(max_dist)` for
-    /// off-grid end points (the sentinel index `width · height`).
-    pub(super) fn terms(&self, term: impl Fn(f64) -> f32 + Sync, band: Band) -> Vec<f32> {
-        // Sized up front: pushing the sentinel onto a full Vec would double a table that can
-        // take most of a gigabyte.
-        let mut out = Vec::with_capacity(self.width * self.height + 1);
-        crate::mem::advise_huge_pages(&mut out);
+    /// The terms of `term(distance)` under `band`: per sample for `cell_centre`, then
+    /// `term(max_dist)` for off-grid end points (the sentinel index `width · height`); for
+    /// `surface` per sample too (its codes looked up once) when that table takes at most
+    /// `per_sample_max_bytes`, per code otherwise ([`Terms`]).
+    pub(super) fn terms(
+        &self,
+        term: impl Fn(f64) -> f32 + Sync,
+        band: Band,
+        per_sample_max_bytes: usize,
+    ) -> Terms {
+        let per_sample = |values: &mut dyn FnMut(&mut Vec<f32>)| {
+            // Sized up front: pushing the sentinel onto a full Vec would double the table.
+            let mut out = Vec::with_capacity(self.width * self.height + 1);
+            crate::mem::advise_huge_pages(&mut out);
+            values(&mut out);
+            out.push(term(self.max_dist));
+            Terms::PerSample(out)
+        };
         match &self.dist {
             Distances::CellCentre(d) => {
-                par::extend(&mut out, d.par_iter().map(|&d| term(d as f64)))
+                per_sample(&mut |out| par::extend(out, d.par_iter().map(|&d| term(d as f64))))
             }
             Distances::Surface { codes, code } => {
-                // 65536 distinct codes: tabulate the term once, then look it up.
                 let lut: Vec<f32> =
-                    (0..=u16::MAX).map(|c| term(self.decode(c, *code, band))).collect();
-                par::extend(&mut out, codes.par_iter().map(|&c| lut[c as usize]));
+                    (0..CODES).map(|c| term(self.decode(c as u16, *code, band))).collect();
+                let n = self.width * self.height;
+                if (n + 1) * std::mem::size_of::<f32>() > per_sample_max_bytes {
+                    return Terms::PerCode(lut);
+                }
+                per_sample(&mut |out| {
+                    par::extend(out, codes[..n].par_iter().map(|&c| lut[c as usize]))
+                })
             }
         }
-        out.push(term(self.max_dist));
-        out
+    }
+
+    /// What the kernel reads for `terms` (made by [`Self::terms`] of this field).
+    pub(super) fn source<'a>(&'a self, terms: &'a Terms) -> TermSource<'a> {
+        match (&self.dist, terms) {
+            (Distances::Surface { codes, .. }, Terms::PerCode(t)) => {
+                TermSource::PerCode { codes, terms: t }
+            }
+            // A table of codes for a field without them is not made (`terms`).
+            (_, Terms::PerSample(t) | Terms::PerCode(t)) => TermSource::PerSample(t),
+        }
+    }
+
+    /// Bytes of one [`Terms`] of this field made under `per_sample_max_bytes`.
+    pub(super) fn term_bytes(&self, per_sample_max_bytes: usize) -> usize {
+        let per_sample = (self.width * self.height + 1) * std::mem::size_of::<f32>();
+        match &self.dist {
+            Distances::Surface { .. } if per_sample > per_sample_max_bytes => {
+                CODES * std::mem::size_of::<f32>()
+            }
+            _ => per_sample,
+        }
+    }
+
+    /// Bytes of the samples' codes or distances that the kernel reads per end point.
+    pub(super) fn sample_bytes(&self) -> usize {
+        match &self.dist {
+            Distances::CellCentre(d) => std::mem::size_of_val(d.as_slice()),
+            Distances::Surface { codes, .. } => std::mem::size_of_val(codes.as_slice()),
+        }
     }
 
     /// Linear sample index of a map-frame point, `None` off the grid.

@@ -2,7 +2,7 @@
 //! laser poses, each end point's sample index and the sum of their terms. A portable definition
 //! and, on x86_64 with AVX2, a block kernel that gives the same bits.
 
-use super::field::Field;
+use super::field::{Field, TermSource, CODES};
 use crate::geometry::{Pose2, PoseSlice};
 use crate::sensor::combine::POSE_BLOCK;
 use crate::sensor::LaserScan;
@@ -152,20 +152,28 @@ fn reduce8(s: [f64; 8]) -> f64 {
     ((s[0] + s[1]) + (s[2] + s[3])) + ((s[4] + s[5]) + (s[6] + s[7]))
 }
 
-/// `Σ_j terms[idx[j]]` in f64, accumulated in eight lanes (`j mod 8`) reduced in a fixed order:
+/// `Σ_j term(idx[j])` in f64, accumulated in eight lanes (`j mod 8`) reduced in a fixed order:
 /// the portable definition of the kernel's sum ([`field_sum_avx2`] gives the same bits). Eight
 /// partial sums also break the add latency chain (bench `likelihood_field`). Every index must be
 /// in bounds.
-fn sum_terms_generic(terms: &[f32], idx: &[u32]) -> f64 {
+fn sum_terms_generic(terms: TermSource<'_>, idx: &[u32]) -> f64 {
+    match terms {
+        TermSource::PerSample(t) => sum8(idx, |k| t[k as usize]),
+        TermSource::PerCode { codes, terms } => sum8(idx, |k| terms[codes[k as usize] as usize]),
+    }
+}
+
+#[inline(always)]
+fn sum8(idx: &[u32], term: impl Fn(u32) -> f32) -> f64 {
     let mut acc = [0.0f64; 8];
     let mut blocks = idx.chunks_exact(8);
     for b in &mut blocks {
         for (a, &k) in acc.iter_mut().zip(b) {
-            *a += terms[k as usize] as f64;
+            *a += term(k) as f64;
         }
     }
     for (a, &k) in acc.iter_mut().zip(blocks.remainder()) {
-        *a += terms[k as usize] as f64;
+        *a += term(k) as f64;
     }
     reduce8(acc)
 }
@@ -179,7 +187,7 @@ fn field_sum_generic(
     g: GridPose,
     w: u32,
     h: u32,
-    terms: &[f32],
+    terms: TermSource<'_>,
     idx: &mut [u32],
 ) -> f64 {
     cell_indices_generic(e, g, w, h, w * h, idx);
@@ -229,20 +237,53 @@ pub(super) fn field_sums(
     g: &GridPoses,
     w: u32,
     h: u32,
-    terms: &[f32],
+    terms: TermSource<'_>,
     prefetch: bool,
     idx: &mut [u32],
     out: &mut [f64],
 ) {
-    let sentinel = w * h;
-    assert!(terms.len() == sentinel as usize + 1, "term table of {} entries", terms.len());
+    let sentinel = w as usize * h as usize;
+    match terms {
+        TermSource::PerSample(t) => {
+            assert!(t.len() == sentinel + 1, "term table of {} entries", t.len())
+        }
+        TermSource::PerCode { codes, terms } => assert!(
+            codes.len() == sentinel + 2 && terms.len() == CODES,
+            "{} codes and {} terms",
+            codes.len(),
+            terms.len()
+        ),
+    }
     assert!(g.len <= POSE_BLOCK && out.len() >= g.len, "a block of {} poses", g.len);
     #[cfg(target_arch = "x86_64")]
     {
         if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: AVX2 is available; `terms` has w·h + 1 entries; g.len <= POSE_BLOCK
-            // (asserted above).
-            unsafe { field_sums_avx2(e, g, w, h, terms, prefetch, out) };
+            // SAFETY: AVX2 is available; the tables' lengths are asserted above, g.len <=
+            // POSE_BLOCK.
+            unsafe {
+                match terms {
+                    TermSource::PerSample(t) => field_sums_avx2::<false>(
+                        e,
+                        g,
+                        w,
+                        h,
+                        t.as_ptr(),
+                        std::ptr::null(),
+                        prefetch,
+                        out,
+                    ),
+                    TermSource::PerCode { codes, terms } => field_sums_avx2::<true>(
+                        e,
+                        g,
+                        w,
+                        h,
+                        terms.as_ptr(),
+                        codes.as_ptr(),
+                        prefetch,
+                        out,
+                    ),
+                }
+            };
             return;
         }
     }
@@ -252,16 +293,23 @@ pub(super) fn field_sums(
     }
 }
 
+/// The block kernel. `CODED`: `terms` has [`CODES`] entries and an end point's term is
+/// `terms[codes[index]]` ([`TermSource::PerCode`]); otherwise `terms[index]` and `codes` is
+/// not read.
+///
 /// # Safety
-/// The CPU must support AVX2; `terms.len() == w·h + 1`; `g.len <= POSE_BLOCK`.
+/// The CPU must support AVX2; `g.len <= POSE_BLOCK`; `terms` holds `w·h + 1` entries, or for
+/// `CODED` [`CODES`] entries and `codes` `w·h + 2`.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn field_sums_avx2(
+#[allow(clippy::too_many_arguments)] // As field_sums, the tables as pointers.
+unsafe fn field_sums_avx2<const CODED: bool>(
     e: &Endpoints,
     g: &GridPoses,
     w: u32,
     h: u32,
-    terms: &[f32],
+    terms: *const f32,
+    codes: *const u16,
     prefetch: bool,
     out: &mut [f64],
 ) {
@@ -278,6 +326,7 @@ unsafe fn field_sums_avx2(
     let off = _mm256_set1_epi32(OFF);
     let wv = _mm256_set1_epi32(w as i32);
     let sent = _mm256_set1_epi32(sentinel as i32);
+    let low_half = _mm256_set1_epi32(0xFFFF);
     let groups = g.len.div_ceil(8);
     let (pgx, pgy, pco, psi) = (g.gx.as_ptr(), g.gy.as_ptr(), g.co.as_ptr(), g.si.as_ptr());
     // The cell indices of beam j's end point from poses k..k + 8: as `cell_index`, operation
@@ -309,6 +358,26 @@ unsafe fn field_sums_avx2(
         );
         _mm256_blendv_epi8(sent, index, inside)
     };
+    // The eight terms of eight indices (cells of the grid, < w·h, or the sentinel w·h).
+    let gather = |index: __m256i| {
+        if CODED {
+            // SAFETY: a 32-bit read at code `index` covers codes `index` and `index + 1`, both
+            // among the w·h + 2 entries; its low half is the code, < CODES = terms' length.
+            let c = _mm256_i32gather_epi32::<2>(codes as *const i32, index);
+            _mm256_i32gather_ps::<4>(terms, _mm256_and_si256(c, low_half))
+        } else {
+            // SAFETY: `terms` has w·h + 1 entries.
+            _mm256_i32gather_ps::<4>(terms, index)
+        }
+    };
+    // What the prefetch of one beam ahead reads: the codes, or the per-sample terms.
+    let first_read = |index: usize| -> *const i8 {
+        if CODED {
+            codes.add(index) as *const i8
+        } else {
+            terms.add(index) as *const i8
+        }
+    };
     // Per pose, the eight lanes of `sum_terms_generic` (beam j into lane j mod 8, in order).
     let mut acc = [[0.0f64; POSE_BLOCK]; 8];
     if !prefetch {
@@ -316,10 +385,8 @@ unsafe fn field_sums_avx2(
             let lane = acc[j & 7].as_mut_ptr();
             for q in 0..groups {
                 let k = 8 * q;
-                // SAFETY: every index is a cell of the grid (< w·h) or the sentinel w·h, and
-                // `terms` has w·h + 1 entries; k + 8 <= POSE_BLOCK, the lanes' length.
-                let v = _mm256_i32gather_ps::<4>(terms.as_ptr(), indices(j, k));
-                add_terms(lane.add(k), v);
+                // SAFETY: indices in bounds as above; k + 8 <= POSE_BLOCK, the lanes' length.
+                add_terms(lane.add(k), gather(indices(j, k)));
             }
         }
     } else {
@@ -335,8 +402,7 @@ unsafe fn field_sums_avx2(
                     _mm256_storeu_si256(buf.add(k) as *mut __m256i, indices(j, k));
                     for l in 0..8 {
                         // SAFETY: an index just computed, in bounds as above.
-                        let cell = terms.as_ptr().add(*buf.add(k + l) as usize);
-                        _mm_prefetch::<_MM_HINT_T0>(cell as *const i8);
+                        _mm_prefetch::<_MM_HINT_T0>(first_read(*buf.add(k + l) as usize));
                     }
                 }
             }
@@ -346,8 +412,7 @@ unsafe fn field_sums_avx2(
                     let k = 8 * q;
                     let index = _mm256_loadu_si256(buf.add(k) as *const __m256i);
                     // SAFETY: as above.
-                    let v = _mm256_i32gather_ps::<4>(terms.as_ptr(), index);
-                    add_terms(lane.add(k), v);
+                    add_terms(lane.add(k), gather(index));
                 }
             }
         }
@@ -386,9 +451,30 @@ mod tests {
     use super::*;
     use crate::testing::lcg;
 
-    /// Random terms for a `w × h` grid and its sentinel.
-    fn random_terms(r: &mut impl FnMut() -> f64, w: u32, h: u32) -> Vec<f32> {
-        (0..=w * h).map(|_| (r() * 20.0 - 10.0) as f32).collect()
+    /// The two kinds of tables for a `w × h` grid, the same terms in both: random terms per code,
+    /// random codes per sample (the sentinel's and the spare half-word last), and the per-sample
+    /// table they make.
+    struct Tables {
+        dense: Vec<f32>,
+        codes: Vec<u16>,
+        per_code: Vec<f32>,
+    }
+
+    impl Tables {
+        fn random(r: &mut impl FnMut() -> f64, w: u32, h: u32) -> Self {
+            let per_code: Vec<f32> = (0..CODES).map(|_| (r() * 20.0 - 10.0) as f32).collect();
+            let mut codes: Vec<u16> = (0..=w * h).map(|_| (r() * 65535.99) as u16).collect();
+            codes.push(0xFFFF);
+            let dense = codes[..=(w * h) as usize].iter().map(|&c| per_code[c as usize]).collect();
+            Tables { dense, codes, per_code }
+        }
+
+        fn sources(&self) -> [TermSource<'_>; 2] {
+            [
+                TermSource::PerSample(&self.dense),
+                TermSource::PerCode { codes: &self.codes, terms: &self.per_code },
+            ]
+        }
     }
 
     /// `len` end points around and beyond a grid of up to 40 × 30 cells, with NaN, −0.5 (floor
@@ -418,7 +504,7 @@ mod tests {
         let mut r = lcg(5);
         let (w, h) = (37u32, 23u32);
         let sentinel = w * h;
-        let terms = random_terms(&mut r, w, h);
+        let tables = Tables::random(&mut r, w, h);
         for len in [0usize, 1, 7, 8, 9, 360, 1081] {
             let e = random_endpoints(&mut r, len, true, 1e300);
             for trial in 0..40 {
@@ -428,14 +514,17 @@ mod tests {
                     GridPose { gx: r() * 40.0 + GRID_OFFSET, gy: r() * 25.0 + GRID_OFFSET, co, si };
                 let mut a = vec![0u32; len];
                 cell_indices_generic(&e, g, w, h, sentinel, &mut a);
-                let want = sum_terms_generic(&terms, &a).to_bits();
-                // The dispatched block kernel on a block of this one pose.
+                let want = sum_terms_generic(tables.sources()[0], &a).to_bits();
+                // The dispatched block kernel on a block of this one pose, with either table.
                 let mut block = GridPoses::new();
                 block.set(0, g);
                 block.len = 1;
-                for prefetch in [false, true] {
+                for (terms, prefetch) in
+                    tables.sources().into_iter().flat_map(|t| [(t, false), (t, true)])
+                {
+                    assert_eq!(sum_terms_generic(terms, &a).to_bits(), want);
                     let (mut out, mut scratch) = ([0.0], vec![0u32; len]);
-                    field_sums(&e, &block, w, h, &terms, prefetch, &mut scratch, &mut out);
+                    field_sums(&e, &block, w, h, terms, prefetch, &mut scratch, &mut out);
                     assert_eq!(out[0].to_bits(), want, "{len} end points, trial {trial}");
                 }
                 if trial >= 20 {
@@ -461,7 +550,7 @@ mod tests {
     fn block_kernel_matches_the_per_pose_sums_bit_for_bit() {
         let mut r = lcg(6);
         let (w, h) = (41u32, 29u32);
-        let terms = random_terms(&mut r, w, h);
+        let tables = Tables::random(&mut r, w, h);
         for len in [0usize, 1, 7, 8, 9, 60, 361] {
             let e = random_endpoints(&mut r, len, false, -1e300);
             for poses in [0usize, 1, 3, 8, 13, 63, POSE_BLOCK] {
@@ -483,22 +572,19 @@ mod tests {
                 block.len = poses;
                 let mut idx = vec![0u32; len];
                 let want: Vec<u64> = (0..poses)
-                    .map(|i| field_sum_generic(&e, block.at(i), w, h, &terms, &mut idx).to_bits())
+                    .map(|i| {
+                        let terms = tables.sources()[0];
+                        field_sum_generic(&e, block.at(i), w, h, terms, &mut idx).to_bits()
+                    })
                     .collect();
-                for prefetch in [false, true] {
+                for (terms, prefetch) in
+                    tables.sources().into_iter().flat_map(|t| [(t, false), (t, true)])
+                {
                     let mut out = vec![7.0; POSE_BLOCK];
-                    field_sums(&e, &block, w, h, &terms, prefetch, &mut idx, &mut out);
+                    field_sums(&e, &block, w, h, terms, prefetch, &mut idx, &mut out);
                     let got: Vec<u64> = out[..poses].iter().map(|v| v.to_bits()).collect();
                     assert_eq!(got, want, "{len} end points, {poses} poses, {prefetch}");
                     assert!(out[poses..].iter().all(|&v| v == 7.0), "wrote past the block");
-                    #[cfg(target_arch = "x86_64")]
-                    if std::arch::is_x86_feature_detected!("avx2") {
-                        let mut out = vec![7.0; POSE_BLOCK];
-                        // SAFETY: AVX2 is available; `terms` has w·h + 1 entries; a block.
-                        unsafe { field_sums_avx2(&e, &block, w, h, &terms, prefetch, &mut out) };
-                        let got: Vec<u64> = out[..poses].iter().map(|v| v.to_bits()).collect();
-                        assert_eq!(got, want, "AVX2, {len} end points, {poses} poses");
-                    }
                 }
             }
         }

@@ -33,8 +33,8 @@ pub use band::{
     SurfaceBand, AUTO_BAND_GAIN, AUTO_BAND_HYSTERESIS_CELLS, AUTO_BAND_MIN_POINTS,
     AUTO_BAND_WINDOW_SIGMAS,
 };
-use field::Field;
 pub use field::FieldDistance;
+use field::{Field, Terms};
 pub use kernels::PREFETCH_OVER_L2;
 use kernels::{endpoints, field_sums, BaseToGrid, Endpoints, GridPose, GridPoses, GRID_OFFSET};
 pub(crate) use prob::PROB_MODEL;
@@ -146,15 +146,27 @@ pub const REPLICATE_MAX_L2: usize = 1;
 struct TermTable {
     z_max: f64,
     band: Band,
-    terms: Arc<Replicated<Vec<f32>>>,
+    terms: Arc<Replicated<Terms>>,
     off_map: f32,
 }
 
 /// `surface_band: auto` keeps the term tables of a converged and of a not yet converged filter
-/// both only while together they take at most this many bytes (a map of up to 16 M cells, e.g.
-/// 200 × 80 m at 0.05 m); above, the one not in use is dropped and built again when needed
-/// (0.1–0.5 s for such a map), so memory stays at one table.
+/// both only while together they take at most this many bytes; above, the one not in use is
+/// dropped and built again when needed, so memory stays at one table. The surface field's
+/// tables are 256 KiB each (one entry per code); `cell_centre`'s, 4 bytes a cell, never come in
+/// pairs (it has no band).
 pub const TWO_TABLES_MAX_BYTES: usize = 512 << 20;
+
+/// The surface field's terms are tabulated per sample (one read per end point) while that table
+/// takes at most this many bytes (maps of up to 16 M cells), and per code above (two reads: the
+/// sample's code, then its term; [`Terms`](field::Terms)), so that a field costs 8 bytes a cell
+/// in all. Both give the same bits. Measured (`sievemcl bench`, LF 5000 × 60, one thread, AMD
+/// EPYC, 2026-12-25): per code is 19–24 % slower on room, willow and warehouse (1.62–1.71 against
+/// 1.34–1.41 ms on willow); on the 73 M-cell campus (`--map big`) tracking costs the same either
+/// way (0.91–0.98 against 0.87–1.05 ms) and a global update of 500 000 particles 25 % more
+/// (0.73–0.86 against 0.56–0.68 s), where the per-sample table would add 1.17 GB and 4 s to the
+/// first scan.
+pub const PER_SAMPLE_TERMS_MAX_BYTES: usize = 256 << 20;
 
 /// The likelihood field p(z | x, m) (Probabilistic Robotics table 6.3, ROS amcl
 /// `likelihood_field`): a valid beam's end point, projected from the laser pose, scores
@@ -164,13 +176,14 @@ pub const TWO_TABLES_MAX_BYTES: usize = 512 << 20;
 /// the map: `max_dist`). Max-range and invalid readings are skipped, as in amcl and table 6.3.
 /// No ray casting.
 ///
-/// The per-sample term (`ln p`, or `p³` for [`Combine::AmclCubicSum`]) is precomputed as f32
-/// for the scans' `range_max` and the band (rebuilt when either changes), so the per-(beam,
-/// particle) work is one affine transform, one bounds check and one load, for both distances.
-/// Memory per grid cell: `cell_centre` 8 bytes (f32 distance, f32 term); `surface` 24 bytes
-/// (4 sub-cell samples of a u16 signed distance and an f32 term), 40 with `surface_band: auto`
-/// on maps of up to 16 M cells (a second term table: the one for a filter that has not
-/// converged, and the one for a filter that has; [`TWO_TABLES_MAX_BYTES`]). A term table that
+/// The term (`ln p`, or `p³` for [`Combine::AmclCubicSum`]) is precomputed as f32 for the
+/// scans' `range_max` and the band (rebuilt when either changes), so the per-(beam, particle)
+/// work is one affine transform, one bounds check and one or two loads: `cell_centre` reads a
+/// term per cell; `surface` reads the end point's u16 code, then its term in a table of 65 536
+/// (256 KiB, per band and range, [`Terms`](field::Terms)). Memory per grid cell: `cell_centre`
+/// 8 bytes (f32 distance, f32 term; it has no band); `surface` 8 bytes (4 sub-cell samples of a
+/// u16 signed distance: 584 MB for a 73 M-cell campus), with `surface_band: auto`'s two
+/// tables (converged or not, [`TWO_TABLES_MAX_BYTES`]) of 256 KiB each. A term table that
 /// fits in a core's L2 is also copied once for each helper thread that reads it
 /// ([`REPLICATE_MAX_L2`]; at most 7 copies of at most the L2's size).
 pub struct LikelihoodField {
@@ -184,6 +197,8 @@ pub struct LikelihoodField {
     measured_band: Mutex<Option<MeasuredBand>>,
     /// [`TWO_TABLES_MAX_BYTES`] (a field so that the tests can lower it).
     two_tables_max_bytes: usize,
+    /// [`PER_SAMPLE_TERMS_MAX_BYTES`] (a field, so that tests can take either path).
+    per_sample_max_bytes: usize,
 }
 
 impl std::fmt::Debug for LikelihoodField {
@@ -233,6 +248,7 @@ impl LikelihoodField {
             tables: Mutex::new(Vec::new()),
             measured_band: Mutex::new(None),
             two_tables_max_bytes: TWO_TABLES_MAX_BYTES,
+            per_sample_max_bytes: PER_SAMPLE_TERMS_MAX_BYTES,
         })
     }
 
@@ -345,24 +361,24 @@ impl LikelihoodField {
         lock(&self.tables).len()
     }
 
-    fn terms(&self, z_max: f64, band: Band) -> (Arc<Replicated<Vec<f32>>>, f32) {
+    fn terms(&self, z_max: f64, band: Band) -> (Arc<Replicated<Terms>>, f32) {
         let mut tables = lock(&self.tables);
         if let Some(t) = tables.iter().find(|t| t.z_max == z_max && t.band == band) {
             return (Arc::clone(&t.terms), t.off_map);
         }
         // Tables for another range_max, or the other table of this kind of band, go first:
         // two tables of a big map may not fit. The other kind's table stays only while both
-        // fit in TWO_TABLES_MAX_BYTES.
-        let bytes = (self.field.width * self.field.height + 1) * std::mem::size_of::<f32>();
+        // fit in TWO_TABLES_MAX_BYTES (always, for the surface field's tables per code).
+        let bytes = self.field.term_bytes(self.per_sample_max_bytes);
         let keep_other = 2 * bytes <= self.two_tables_max_bytes;
         tables.retain(|t| {
             t.z_max == z_max && t.band.inside_free() != band.inside_free() && keep_other
         });
         let term = |d: f64| self.combine.term(self.params.likelihood(d, z_max)) as f32;
         let off_map = term(self.params.max_dist);
-        // One term per sample, then the off-map term as a sentinel read by off-grid end points.
         let replicate = bytes <= crate::mem::l2_cache_bytes() / REPLICATE_MAX_L2;
-        let terms = Arc::new(Replicated::new(self.field.terms(term, band), replicate));
+        let terms = self.field.terms(term, band, self.per_sample_max_bytes);
+        let terms = Arc::new(Replicated::new(terms, replicate));
         tables.push(TermTable { z_max, band, terms: Arc::clone(&terms), off_map });
         (terms, off_map)
     }
@@ -392,7 +408,7 @@ fn beam_likelihoods(
 struct FieldConditioned<'a> {
     field: &'a Field,
     /// The term table; each helper thread reads its own copy of a small one.
-    terms: Arc<Replicated<Vec<f32>>>,
+    terms: Arc<Replicated<Terms>>,
     /// Whether the kernel prefetches: a table of more than [`PREFETCH_OVER_L2`] L2 caches.
     prefetch: bool,
     endpoints: Endpoints,
@@ -404,7 +420,7 @@ struct FieldConditioned<'a> {
 impl ConditionedModel for FieldConditioned<'_> {
     fn log_likelihoods(&self, poses: PoseSlice<'_>, out: &mut [f64]) {
         let (field, combine) = (self.field, self.combine);
-        let terms: &[f32] = self.terms.get();
+        let terms = field.source(self.terms.get());
         let (w, h) = (field.width as u32, field.height as u32);
         // One index buffer per call (a chunk of particles), none per particle.
         let mut idx = vec![0u32; self.endpoints.ex.len()];
@@ -442,7 +458,11 @@ impl LikelihoodField {
     ) -> FieldConditioned<'a> {
         let (terms, _) = self.terms(scan.range_max(), self.band(converged));
         let used = scan.valid_beams(beams);
-        let table_bytes = std::mem::size_of_val(terms.shared().as_slice());
+        // The table that an end point's first read goes to: the per-sample terms, or the codes.
+        let table_bytes = match terms.shared() {
+            Terms::PerSample(t) => std::mem::size_of_val(t.as_slice()),
+            Terms::PerCode(_) => self.field.sample_bytes(),
+        };
         FieldConditioned {
             field: &self.field,
             prefetch: table_bytes > PREFETCH_OVER_L2 * crate::mem::l2_cache_bytes(),
@@ -558,5 +578,42 @@ mod tests {
             }
             assert!(near > 100, "too few points near obstacles: {near}");
         }
+    }
+
+    #[test]
+    fn terms_per_code_give_the_bits_of_terms_per_sample() {
+        let mut r = lcg(12);
+        let (w, h) = (80, 50);
+        let data: Vec<i8> = (0..w * h).map(|_| if r() < 0.06 { 100 } else { 0 }).collect();
+        let grid = OccupancyGrid::new(w, h, 0.05, Pose2::new(0.3, -0.2, 0.1), data).unwrap();
+        let ranges: Vec<f32> = (0..90).map(|_| (r() * 4.5) as f32).collect();
+        let scan =
+            LaserScan::new(ranges, -1.5, 0.035, 0.05, 4.0, Pose2::new(0.1, 0.0, 0.0)).unwrap();
+        let n = 700;
+        let x: Vec<f64> = (0..n).map(|_| r() * 4.0 - 0.5).collect();
+        let y: Vec<f64> = (0..n).map(|_| r() * 2.5 - 0.3).collect();
+        let yaw: Vec<f64> = (0..n).map(|_| r() * 7.0 - 3.5).collect();
+        let poses = PoseSlice { x: &x, y: &y, yaw: &yaw };
+        let beams: Vec<usize> = (0..scan.len()).collect();
+        let mut out = Vec::new();
+        for per_sample_max_bytes in [usize::MAX, 0] {
+            for distance in [FieldDistance::Surface, FieldDistance::CellCentre] {
+                let params = LikelihoodFieldParams { distance, ..LikelihoodFieldParams::default() };
+                let mut lf = LikelihoodField::new(&grid, params, Combine::AmclCubicSum).unwrap();
+                lf.per_sample_max_bytes = per_sample_max_bytes;
+                for converged in [false, true] {
+                    let c = lf.condition_beams(&scan, &beams, converged);
+                    let per_code = matches!(c.terms.shared(), Terms::PerCode(_));
+                    let coded = per_sample_max_bytes == 0 && distance == FieldDistance::Surface;
+                    assert_eq!(per_code, coded, "{distance:?}, at most {per_sample_max_bytes}");
+                    let mut ll = vec![0.0; n];
+                    c.log_likelihoods(poses, &mut ll);
+                    out.push(ll.iter().map(|v| v.to_bits()).collect::<Vec<u64>>());
+                }
+            }
+        }
+        // The same bits with either table, for both fields and both bands.
+        assert_eq!(out[..4], out[4..]);
+        assert_ne!(out[0], out[2], "the two fields should differ on this map");
     }
 }

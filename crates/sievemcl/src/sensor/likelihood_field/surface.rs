@@ -85,6 +85,8 @@
 //! Grids up to 2²⁴ cells a side and 2³² − 1 samples (1 G cells) are accepted; larger ones are an
 //! [`Error::Map`] naming `data`.
 
+use std::sync::Mutex;
+
 use rayon::prelude::*;
 
 use crate::error::{Error, Result};
@@ -466,6 +468,9 @@ fn emit_row<T>(
         }
     }
     let mut p = 0usize;
+    // The envelope as slices: their lengths and pointers stay in registers over the row.
+    let (ex, ef, en, ed) = (&env.x[..], &env.f[..], &env.num[..], &env.den[..]);
+    let sites = ex.len().min(ef.len()).min(en.len()).min(ed.len());
     for (c, ((cell_out, (&eb, &ea)), &cls)) in out
         .chunks_exact_mut(k)
         .zip(rin.edge_below.iter().zip(rin.edge_above))
@@ -477,13 +482,13 @@ fn emit_row<T>(
         for (i, o) in cell_out.iter_mut().enumerate() {
             let q = FINE * c as i64 + 2 * i as i64 + 1;
             let mut d2 = h2;
-            if !env.x.is_empty() {
+            if sites > 0 {
                 // |num| < 2⁵⁴ and q · den < 2⁵⁴ (lattice coordinates below 2²⁷): no overflow.
-                while p + 1 < env.x.len() && env.num[p + 1] < q * env.den[p + 1] {
+                while p + 1 < sites && en[p + 1] < q * ed[p + 1] {
                     p += 1;
                 }
-                let dx = q - env.x[p];
-                d2 = d2.min(dx * dx + env.f[p]);
+                let dx = q - ex[p];
+                d2 = d2.min(dx * dx + ef[p]);
             }
             let d2 = if d2 <= d2max { d2 as u64 } else { BEYOND_CAP };
             *o = conv(d2, cls == OBSTACLE);
@@ -525,24 +530,29 @@ pub(crate) fn fill<T, F>(
         // Uncapped: every sweep spans the grid; a few bands keep the cores busy.
         (h + 1, BAND_ROWS.max(h.div_ceil(8)))
     };
+    // Scratch of finished bands, taken by the next ones: a band's rows of nearest surface above
+    // are 10 MB on a 10 000-column map, and fresh ones for each of its 60 bands made the kernel
+    // zero 0.6 GB of pages. Every value read is written first in the band that reads it.
+    let spare: Mutex<Vec<BandScratch>> = Mutex::new(Vec::new());
     par::for_each(out.par_chunks_mut(band_rows * k * sw).enumerate(), |(bi, band_out)| {
         let r0 = bi * band_rows;
         let r1 = (r0 + band_rows).min(h);
         let rows = r1 - r0;
-        let mut s = RowScratch::new(w);
-        let mut env = Envelope::new(w + 1);
+        let taken = spare.lock().unwrap_or_else(|e| e.into_inner()).pop();
+        let mut scratch = taken.unwrap_or_else(|| BandScratch::new(w));
+        let BandScratch { s, env, node_above, edge_above, last_node, last_edge } = &mut scratch;
+        node_above.resize(rows * (w + 1), NONE_HI);
+        edge_above.resize(rows * w, NONE_HI);
         // Downward sweep: node row b is the upper edge of cell row b − 1.
-        let mut node_above = vec![NONE_HI; rows * (w + 1)];
-        let mut edge_above = vec![NONE_HI; rows * w];
-        let mut last_node = vec![NONE_HI; w + 1];
-        let mut last_edge = vec![NONE_HI; w];
+        last_node.fill(NONE_HI);
+        last_edge.fill(NONE_HI);
         for b in (r0 + 1..=(r1 + reach).min(h)).rev() {
             s.load(&cls, w, h, b);
-            s.record(b, &mut last_node, &mut last_edge);
+            s.record(b, last_node, last_edge);
             if b - 1 < r1 {
                 let i = b - 1 - r0;
-                node_above[i * (w + 1)..(i + 1) * (w + 1)].copy_from_slice(&last_node);
-                edge_above[i * w..(i + 1) * w].copy_from_slice(&last_edge);
+                node_above[i * (w + 1)..(i + 1) * (w + 1)].copy_from_slice(last_node);
+                edge_above[i * w..(i + 1) * w].copy_from_slice(last_edge);
             }
         }
         // Upward sweep: node row b is the lower edge of cell row b.
@@ -550,26 +560,52 @@ pub(crate) fn fill<T, F>(
         last_edge.fill(NONE_LO);
         for b in r0.saturating_sub(reach)..r1 {
             s.load(&cls, w, h, b);
-            s.record(b, &mut last_node, &mut last_edge);
+            s.record(b, last_node, last_edge);
             if b < r0 {
                 continue;
             }
             let i = b - r0;
             let rin = RowInputs {
-                node_below: &last_node,
+                node_below: last_node,
                 node_above: &node_above[i * (w + 1)..(i + 1) * (w + 1)],
                 vertical: &s.v_high,
-                edge_below: &last_edge,
+                edge_below: last_edge,
                 edge_above: &edge_above[i * w..(i + 1) * w],
                 classes: &cls[b * w..(b + 1) * w],
             };
             for sub in 0..k {
                 let jl = i * k + sub;
                 let row_out = &mut band_out[jl * sw..(jl + 1) * sw];
-                emit_row(b * k + sub, &rin, lcap, &mut env, row_out, &conv);
+                emit_row(b * k + sub, &rin, lcap, env, row_out, &conv);
             }
         }
+        spare.lock().unwrap_or_else(|e| e.into_inner()).push(scratch);
     });
+}
+
+/// One band's scratch in [`fill`].
+struct BandScratch {
+    s: RowScratch,
+    env: Envelope,
+    /// Per cell row of the band, the nearest surface node row above every node column and the
+    /// nearest horizontal face above every cell column.
+    node_above: Vec<i32>,
+    edge_above: Vec<i32>,
+    last_node: Vec<i32>,
+    last_edge: Vec<i32>,
+}
+
+impl BandScratch {
+    fn new(w: usize) -> Self {
+        BandScratch {
+            s: RowScratch::new(w),
+            env: Envelope::new(w + 1),
+            node_above: Vec::new(),
+            edge_above: Vec::new(),
+            last_node: vec![NONE_HI; w + 1],
+            last_edge: vec![NONE_HI; w],
+        }
+    }
 }
 
 #[cfg(test)]
