@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from conftest import require_module
-from sievemcl.bench import make_scenario, synthetic_room
+from sievemcl.bench import CROP_CELLS, CROP_SIDE, make_scenario, synthetic_campus, synthetic_room
 from sievemcl.cli import main
 
 
@@ -28,6 +28,21 @@ def test_the_scenario_is_a_collision_free_walk_with_exact_scans() -> None:
         assert np.asarray(g.data)[r, c] == 0
     assert a.ranges.max() <= a.range_max and a.ranges.min() > 0
     assert math.isclose(a.angles[1] - a.angles[0], 2 * math.pi / 90)
+
+
+def test_a_campus_is_walked_in_a_window_of_it() -> None:
+    # `--map big`'s plan at a size just over the crop threshold: rooms, walls, doors, boxes; the
+    # walk stays in one CROP_SIDE² window (no distance transform of the whole map).
+    g = synthetic_campus(2500, 6500)
+    assert g.width * g.height > CROP_CELLS
+    data = np.asarray(g.data)
+    assert {-1, 0, 100} <= set(np.unique(data).tolist())
+    assert 0.5 < float(np.mean(data == 0)) < 0.95
+    sc = make_scenario("big", g, beams=60, updates=15, seed=3)
+    cells = np.array([g.world_to_cell(x, y) for x, y, _ in sc.poses])
+    assert np.all(data[cells[:, 1], cells[:, 0]] == 0)
+    assert np.ptp(cells, axis=0).max() < CROP_SIDE
+    assert sc.ranges.shape == (16, 60) and 0 < sc.ranges.min() and sc.ranges.max() <= sc.range_max
 
 
 def test_bench_runs_end_to_end(capsys: pytest.CaptureFixture[str]) -> None:

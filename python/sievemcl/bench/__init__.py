@@ -137,6 +137,47 @@ def synthetic_room() -> OccupancyGrid:
     return OccupancyGrid(data, res, (0.0, 0.0, 0.0))
 
 
+#: The campus of ``--map big``: 500 m × 365 m at 0.05 m (10 000 × 7300 = 73 M cells).
+BIG_SIZE: tuple[int, int] = (10000, 7300)
+
+
+def synthetic_campus(width: int = BIG_SIZE[0], height: int = BIG_SIZE[1]) -> OccupancyGrid:
+    """A building-sized floor plan at 0.05 m (``--map big``, the big-map row of issue 26):
+    an outer wall 0.3 m thick with 2 m of unknown space around it, rooms of 10 m × 8 m behind
+    0.15 m walls with a 1.2 m door in each wall, and three boxes of 0.4-1.6 m a side in every
+    room at seeded places (the criterion bench ``field``'s plan, at the size of the issue's
+    campus map). 73 MB as int8."""
+    res = 0.05
+
+    def c(m: float) -> int:
+        return int(round(m / res))
+
+    w, h = width, height
+    d = np.full((h, w), -1, np.int8)
+    margin, outer, inner = c(2.0), c(0.3), c(0.15)
+    d[margin : h - margin, margin : w - margin] = 100
+    i0, i1, j0, j1 = margin + outer, w - margin - outer, margin + outer, h - margin - outer
+    d[j0:j1, i0:i1] = 0
+    rw, rh, door = c(10.0), c(8.0), c(1.2)
+    for x in range(i0 + rw, i1 - inner, rw):
+        d[j0:j1, x : x + inner] = 100
+        for y in range(j0, j1, rh):
+            d[y + rh // 2 : y + rh // 2 + door, x : x + inner] = 0
+    for y in range(j0 + rh, j1 - inner, rh):
+        d[y : y + inner, i0:i1] = 100
+        for x in range(i0, i1, rw):
+            d[y : y + inner, x + rw // 3 : x + rw // 3 + door] = 0
+    rng = np.random.default_rng(0x5EED)
+    for y in range(j0, j1 - rh, rh):
+        for x in range(i0, i1 - rw, rw):
+            for _ in range(3):
+                bw, bh = c(0.4 + 1.2 * rng.random()), c(0.4 + 1.2 * rng.random())
+                bx = x + c(1.0) + int(rng.random() * (rw - c(2.0) - bw))
+                by = y + c(1.0) + int(rng.random() * (rh - c(2.0) - bh))
+                d[by : by + bh, bx : bx + bw] = 100
+    return OccupancyGrid(d, res, (0.0, 0.0, 0.0))
+
+
 def shared_maps_dir() -> Path | None:
     """``$SIEVEMCL_SHARED_DATA/maps``, else ``../shared/data/maps`` from the working directory."""
     env = os.environ.get("SIEVEMCL_SHARED_DATA")
@@ -147,9 +188,12 @@ def shared_maps_dir() -> Path | None:
 
 
 def load_map(spec: str) -> tuple[str, OccupancyGrid]:
-    """``room``, the name of a shared map (``willow-full-0.05``) or a map_server YAML path."""
+    """``room``, ``big`` (:func:`synthetic_campus`), the name of a shared map
+    (``willow-full-0.05``) or a map_server YAML path."""
     if spec == "room":
         return "room", synthetic_room()
+    if spec == "big":
+        return "big", synthetic_campus()
     p = Path(spec)
     if p.suffix in (".yaml", ".yml") and p.is_file():
         return p.stem, OccupancyGrid.from_yaml(p)
@@ -157,9 +201,15 @@ def load_map(spec: str) -> tuple[str, OccupancyGrid]:
     if d is not None and (d / f"{spec}.yaml").is_file():
         return spec, OccupancyGrid.from_yaml(d / f"{spec}.yaml")
     raise ConfigError(
-        f"--map {spec!r}: not 'room', a map_server YAML file, or a map in the shared data "
+        f"--map {spec!r}: not 'room', 'big', a map_server YAML file, or a map in the shared data "
         f"({d or 'not found: set SIEVEMCL_SHARED_DATA'})"
     )
+
+
+#: Maps of more than this many cells are walked in a window of CROP_SIDE² cells
+#: (:func:`make_scenario`).
+CROP_CELLS = 16_000_000
+CROP_SIDE = 1000
 
 
 def make_scenario(
@@ -179,11 +229,27 @@ def make_scenario(
 
     rng = np.random.default_rng(seed)
     data = np.asarray(grid.data)
+    # The walk's clearance from a distance transform of the map, or on a map of more than
+    # CROP_CELLS cells (a campus) of a window around a free cell drawn at random, where the
+    # walk then stays: the transform of 73 M cells would take longer than the benchmark.
+    r0 = c0 = 0
+    if data.size > CROP_CELLS:
+        half = CROP_SIDE // 2
+        for _ in range(10000):
+            r, c = int(rng.integers(data.shape[0])), int(rng.integers(data.shape[1]))
+            if data[r, c] == 0:
+                break
+        else:
+            raise ConfigError(f"map {name}: no free cell found to walk from")
+        r0, c0 = max(0, r - half), max(0, c - half)
+        data = data[r0 : r0 + CROP_SIDE, c0 : c0 + CROP_SIDE]
     clearance = ndimage.distance_transform_edt(data == 0) * grid.resolution
     ox, oy, _ = grid.origin
+    ox, oy = ox + c0 * grid.resolution, oy + r0 * grid.resolution
 
     def clear(x: float, y: float, need: float) -> bool:
         c, r = grid.world_to_cell(x, y)
+        r, c = r - r0, c - c0
         ok = 0 <= r < data.shape[0] and 0 <= c < data.shape[1]
         return bool(ok and clearance[r, c] >= need)
 
@@ -515,6 +581,7 @@ __all__ = [
     "run_bench",
     "run_peer",
     "run_sievemcl",
+    "synthetic_campus",
     "synthetic_room",
     "time_threads",
     "walk",

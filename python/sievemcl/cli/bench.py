@@ -77,7 +77,8 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         "--map",
         action="append",
         metavar="MAP",
-        help="'room', a shared map name (turtlebot3_world, willow-full-0.05, warehouse) or a "
+        help="'room', 'big' (a 73 M-cell campus, not in the default set), a shared map name "
+        "(turtlebot3_world, willow-full-0.05, warehouse) or a "
         "map_server YAML; repeatable (default: all of them that exist)",
     )
     p.add_argument(
