@@ -79,6 +79,9 @@ def test_ambiguous_reads_the_hypotheses_of_a_real_estimate() -> None:
         ({"est": est(n_clusters=2, cluster_weight=0.5)}, d.WARN, "ambiguous"),
         ({"est": est(fit=0.1)}, d.WARN, "poor fit"),
         ({"est": est(fit=0.1), "fit_threshold": 0.0}, d.OK, "localized"),
+        # A build (a big map's tables) holds the scans back: it says so, not "none was used".
+        ({"building": 3.25, "since_used": 9.0}, d.WARN, "building the filter's tables for the map"),
+        ({"building": 0.5, "has_map": False}, d.WARN, "building"),
     ],
 )
 def test_levels_and_messages(kw: dict, level: int, words: str) -> None:
@@ -93,6 +96,8 @@ def test_values_name_what_nav2_reads() -> None:
     assert values["update time [ms]"] == "3.00" and values["update time max [ms]"] == "4.00"
     assert values["lasers"] == "front: 12, rear: 10"
     assert values["particle clouds sent"] == "3"
+    assert values["building [s]"] == "no"
+    assert dict(health(building=1.0).values)["building [s]"] == "1.0"
 
 
 def test_saved_pose_round_trip_atomic_and_nav2s_old_format(tmp_path: Path) -> None:

@@ -59,6 +59,7 @@ def health(
     fit_threshold: float,
     lasers: dict[str, int] | None = None,
     clouds_sent: int = 0,
+    building: float | None = None,
 ) -> Health:
     """The node's health.
 
@@ -68,7 +69,10 @@ def health(
     ``since_used``: seconds since a scan was last used (``None``: never); ``fit_threshold``:
     the filter's ``recovery_fit_threshold`` (a fit below it is a warning; 0: never);
     ``lasers``: the filter updates each laser (scan frame) made since activation;
-    ``clouds_sent``: the ``particle_cloud`` messages sent since then (only while subscribed).
+    ``clouds_sent``: the ``particle_cloud`` messages sent since then (only while subscribed);
+    ``building``: seconds since the filter for a new map (or new parameters) began to be built,
+    ``None`` when no build runs. While one runs, scans wait: a warning that says so, not the
+    error of scans arriving unused.
     """
     values: list[tuple[str, str]] = []
     converged = bool(est.converged) if est is not None else False
@@ -90,8 +94,11 @@ def health(
     )
     values.append(("lasers", ", ".join(f"{k}: {n}" for k, n in sorted((lasers or {}).items()))))
     values.append(("particle clouds sent", str(clouds_sent)))
+    values.append(("building [s]", f"{building:.1f}" if building is not None else "no"))
     if not active:
         return Health(STALE, "inactive", values)
+    if building is not None:
+        return Health(WARN, f"building the filter's tables for the map ({building:.1f} s)", values)
     if not has_map:
         return Health(ERROR, "no map received", values)
     if not pose_known:

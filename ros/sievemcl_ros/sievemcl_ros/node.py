@@ -271,6 +271,8 @@ class AmclNode(LifecycleNode):
         self._last_used: float | None = None  # time.monotonic()
         self._laser_updates: collections.Counter[str] = collections.Counter()
         self._clouds_sent = 0
+        #: time.monotonic() when a filter build began, None when none runs.
+        self._building_since: float | None = None
 
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.add_post_set_parameters_callback(self._after_set_parameters)
@@ -884,7 +886,13 @@ class AmclNode(LifecycleNode):
 
     def _make_filter(self, why: str) -> None:
         assert self._grid is not None
-        self._loc = Localizer(self._grid, self._filter_config)
+        # The build releases the GIL: the executor thread keeps the services, the bond and
+        # /diagnostics (which says "building") going meanwhile.
+        self._building_since = time.monotonic()
+        try:
+            self._loc = Localizer(self._grid, self._filter_config)
+        finally:
+            self._building_since = None
         self._loc_fed = False
         self._anchor = None
         self._map_to_odom = None
@@ -1236,6 +1244,7 @@ class AmclNode(LifecycleNode):
             return
         cfg = self._filter_config or self._config
         last_used = self._last_used
+        building = self._building_since
         h = diagnostics.health(
             active=self._active,
             has_map=self._grid is not None,
@@ -1248,6 +1257,7 @@ class AmclNode(LifecycleNode):
             fit_threshold=float(cfg.recovery_fit_threshold) if cfg is not None else 0.0,
             lasers=dict(self._laser_updates),
             clouds_sent=self._clouds_sent,
+            building=None if building is None else time.monotonic() - building,
         )
         status = DiagnosticStatus()
         status.level = bytes([h.level])
