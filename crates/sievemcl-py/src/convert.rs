@@ -178,6 +178,11 @@ pub fn array<'py, T: numpy::Element>(
     Ok(PyArray1::from_vec(py, data).reshape(shape)?.into_any())
 }
 
+/// Poses as an (N, 3) float64 array [x m, y m, yaw rad].
+pub fn poses_array<'py>(py: Python<'py>, poses: &[Pose2]) -> PyResult<Bound<'py, PyAny>> {
+    array(py, poses.iter().flat_map(|p| [p.x, p.y, p.yaw]).collect(), &[poses.len(), 3])
+}
+
 /// A pose as the tuple `(x, y, yaw)`.
 pub fn pose_tuple(p: &Pose2) -> (f64, f64, f64) {
     (p.x, p.y, p.yaw)

@@ -15,10 +15,10 @@ use sievemcl::filter::{
     canonical_key, kld_sample_bound as core_kld_sample_bound, BuildProgress, Config, ConfigReport,
     Estimate, Mcl, PoseStats,
 };
-use sievemcl::raycast::CasterChoice;
 
 use crate::convert::{
-    array, float_array, from_value, kwargs_pairs, param_attr, pose_tuple, value_pairs, values_dict,
+    array, float_array, from_value, kwargs_pairs, param_attr, pose_tuple, poses_array, value_pairs,
+    values_dict,
 };
 use crate::errors::{arg_err, IntoPyResult};
 use crate::gil::detach;
@@ -273,18 +273,6 @@ impl PyLocalizer {
     }
 }
 
-/// A ray caster's choice as a dict (`Localizer.raycaster_choice`).
-fn choice_dict(py: Python<'_>, c: CasterChoice) -> PyResult<Bound<'_, PyDict>> {
-    let d = PyDict::new(py);
-    d.set_item("method", c.method.name())?;
-    d.set_item("requested", c.requested.name())?;
-    d.set_item("theta_bins", c.theta_bins)?;
-    d.set_item("table_bytes", c.table_bytes)?;
-    d.set_item("build_seconds", c.build_seconds)?;
-    d.set_item("reason", c.reason)?;
-    Ok(d)
-}
-
 /// A (3, 3) matrix of numbers.
 fn cov3(cov: &Bound<'_, PyAny>) -> PyResult<[[f64; 3]; 3]> {
     let arr = float_array(cov, "cov")?;
@@ -317,7 +305,7 @@ pymethods_with_getters! {
         /// `table_bytes`, `build_seconds`, `reason`; None until one is built.
         raycaster_choice: PyResult<Option<Bound<'py, PyDict>>> = {
             let choice = detach(py, || s.lock().caster_choice().cloned());
-            choice.map(|c| choice_dict(py, c)).transpose()
+            choice.map(|c| values_dict(py, c.entries())).transpose()
         };
         /// What the observation model has learnt from the scans, `{name: value}`: with the
         /// default likelihood field (`likelihood_field_surface_band: auto`), once the filter has
@@ -326,15 +314,8 @@ pymethods_with_getters! {
         learnt: PyResult<Bound<'py, PyDict>> =
             detach(py, || s.lock().model_learnt()).into_py_dict(py);
         /// Particle poses, (N, 3) float64 [x m, y m, yaw rad] in the map frame (a copy).
-        particles: PyResult<Bound<'py, PyAny>> = {
-            let flat: Vec<f64> = detach(py, || {
-                let m = s.lock();
-                let p = m.particles();
-                (0..p.len()).flat_map(|i| [p.x()[i], p.y()[i], p.yaw()[i]]).collect()
-            });
-            let n = flat.len() / 3;
-            array(py, flat, &[n, 3])
-        };
+        particles: PyResult<Bound<'py, PyAny>> =
+            poses_array(py, &detach(py, || s.lock().particles().poses().to_poses()));
         /// Normalised particle weights, (N,) float64 (a copy).
         weights: Bound<'py, PyArray1<f64>> =
             PyArray1::from_vec(py, detach(py, || s.lock().particles().weights().to_vec()));

@@ -73,18 +73,8 @@ pymethods_with_getters! {
         theta_bins: Option<usize>,
         memory_budget_mb: Option<f64>,
     ) -> PyResult<Self> {
-        let d = RayCastParams::default();
-        let memory_budget_mb = memory_budget_mb.unwrap_or(d.raycast_memory_budget);
-        if !(memory_budget_mb.is_finite() && memory_budget_mb > 0.0) {
-            let reason = format!("must be finite and > 0, got {memory_budget_mb}");
-            return Err(sievemcl::Error::config("memory_budget_mb", reason)).py();
-        }
-        let params = RayCastParams {
-            raycast_method: method.map_or(Ok(d.raycast_method), str::parse).py()?,
-            raycast_theta_bins: theta_bins.unwrap_or(d.raycast_theta_bins),
-            raycast_memory_budget: memory_budget_mb,
-            ..d
-        };
+        let budget = memory_budget_mb;
+        let params = RayCastParams::with(method, theta_bins, budget, "memory_budget_mb").py()?;
         let policy = ObstaclePolicy { unknown_is_obstacle, off_map_is_obstacle };
         let config = RayCastConfig { policy, ..params.config(max_range) };
         let grid = grid.inner.clone();

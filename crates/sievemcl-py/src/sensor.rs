@@ -6,7 +6,7 @@ use std::sync::Arc;
 use numpy::{PyArray1, PyReadonlyArray1};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
-use sievemcl::analysis::{learn_beam_model, CasterSpec, EmOptions, PeakAnalysis, StandaloneModel};
+use sievemcl::analysis::{learn_beam_model, CasterSpec, EmOptions, StandaloneModel};
 use sievemcl::config::Section;
 use sievemcl::sensor::{
     BeamSelection, BeamStatus, LaserScan, PoseSlice, SelectionParams, Selector,
@@ -94,15 +94,7 @@ pymethods_with_getters! {
         self.inner.len()
     }
     fn __repr__(&self) -> String {
-        let s = &self.inner;
-        format!(
-            "LaserScan(beams={}, angle_min={}, angle_increment={}, range_min={}, range_max={})",
-            s.len(),
-            s.angle_min(),
-            s.angle_increment(),
-            s.range_min(),
-            s.range_max()
-        )
+        self.inner.to_string()
     }
 }
 
@@ -119,16 +111,6 @@ fn caster_spec(raycaster: Option<&Bound<'_, PyAny>>) -> PyResult<CasterSpec> {
         return Ok(rc.get().config.into());
     }
     Err(arg_err("raycaster", "must be None, a method name or a sievemcl.RayCaster"))
-}
-
-/// The sieve's `d` [m] when none is given: the core's key table's `sieve_distance`.
-fn default_d() -> f64 {
-    SelectionParams::default().sieve_distance
-}
-
-/// The distance filter's γ when none is given: `distance_filter_gamma`'s default.
-fn default_gamma() -> f64 {
-    SelectionParams::default().distance_filter_gamma
 }
 
 /// The selector `select` names (None: `"all"`) or the beam indices it lists.
@@ -149,17 +131,6 @@ fn selector(
         .extract()
         .map_err(|_| arg_err("select", "must be a selector name or a sequence of beam indices"))?;
     Selector::indices(&idx).py()
-}
-
-/// The weights (N,) of the particles, or none (uniform).
-fn weights_of(weights: Option<&Bound<'_, PyAny>>, n: usize) -> PyResult<Vec<f64>> {
-    let w = weights.filter(|w| !w.is_none()).map(|w| float_vector(w, "weights")).transpose()?;
-    match w {
-        Some(v) if v.len() != n => {
-            Err(arg_err("weights", format!("expected {n} weights, got {}", v.len())))
-        }
-        w => Ok(w.unwrap_or_default()),
-    }
 }
 
 /// An observation model of the registry with its parameters, evaluated outside the filter.
@@ -251,7 +222,7 @@ pymethods_with_getters! {
 
     /// As `log_likelihood` (whose arguments it takes), also returning the ray casts made (int;
     /// the distance filter's included).
-    #[pyo3(signature = (grid, poses, scan, select = None, d = default_d(), max_beams = None, weights = None, gamma = default_gamma(), raycaster = None, converged = true))]
+    #[pyo3(signature = (grid, poses, scan, select = None, d = SelectionParams::default().sieve_distance, max_beams = None, weights = None, gamma = SelectionParams::default().distance_filter_gamma, raycaster = None, converged = true))]
     #[allow(clippy::too_many_arguments)]
     fn log_likelihood_with_rays<'py>(
         &self,
@@ -269,7 +240,8 @@ pymethods_with_getters! {
     ) -> PyResult<(Bound<'py, PyArray1<f64>>, u64)> {
         let (x, y, yaw) = poses_soa(poses, "poses", true)?;
         let sel = selector(&self.inner, select, d, max_beams, gamma)?;
-        let w = weights_of(weights, x.len())?;
+        let w = weights.filter(|w| !w.is_none()).map(|w| float_vector(w, "weights"));
+        let w = w.transpose()?.unwrap_or_default();
         let spec = caster_spec(raycaster)?;
         let (m, g, s) = (&self.inner, &grid.inner, &scan.inner);
         let p = PoseSlice { x: &x, y: &y, yaw: &yaw };
@@ -282,7 +254,7 @@ pymethods_with_getters! {
     /// selection `select` (as in `log_likelihood`): for `likelihood_field_prob` with
     /// `do_beamskip`, what beam skipping keeps when `converged`; otherwise every evaluated beam
     /// of the selection.
-    #[pyo3(signature = (grid, poses, scan, select = None, d = default_d(), max_beams = None, converged = true, raycaster = None))]
+    #[pyo3(signature = (grid, poses, scan, select = None, d = SelectionParams::default().sieve_distance, max_beams = None, converged = true, raycaster = None))]
     #[allow(clippy::too_many_arguments)]
     fn integrated_beams<'py>(
         &self,
@@ -297,7 +269,8 @@ pymethods_with_getters! {
         raycaster: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyArray1<i64>>> {
         let (x, y, yaw) = poses_soa(poses, "poses", true)?;
-        let sel = selector(&self.inner, select, d, max_beams, default_gamma())?;
+        let gamma = SelectionParams::default().distance_filter_gamma;
+        let sel = selector(&self.inner, select, d, max_beams, gamma)?;
         let spec = caster_spec(raycaster)?;
         let (m, g, s) = (&self.inner, &grid.inner, &scan.inner);
         let p = PoseSlice { x: &x, y: &y, yaw: &yaw };
@@ -322,7 +295,7 @@ pymethods_with_getters! {
 /// beams unless `keep_max_range` (then max-range readings pass where the selector keeps them).
 /// `d` and `max_beams` default to the configuration's (`sieve_distance`, `max_beams`).
 #[pyfunction]
-#[pyo3(signature = (scan, method = "sieve", d = default_d(), max_beams = None, keep_max_range = false))]
+#[pyo3(signature = (scan, method = "sieve", d = SelectionParams::default().sieve_distance, max_beams = None, keep_max_range = false))]
 pub fn select_beams<'py>(
     py: Python<'py>,
     scan: PyRef<'_, PyLaserScan>,
@@ -348,7 +321,7 @@ fn scans_of(scans: &Bound<'_, PyAny>) -> PyResult<Vec<LaserScan>> {
 
 fn pose_list(poses: &Bound<'_, PyAny>) -> PyResult<Vec<Pose2>> {
     let (x, y, yaw) = poses_soa(poses, "poses", true)?;
-    Ok((0..x.len()).map(|i| Pose2::new(x[i], y[i], yaw[i])).collect())
+    Ok(PoseSlice { x: &x, y: &y, yaw: &yaw }.to_poses())
 }
 
 /// Learns the beam model's parameters from `scans` taken at the known base poses `poses`
@@ -370,9 +343,7 @@ pub fn learn_beam_params<'py>(
     let scans = scans_of(scans)?;
     let poses = pose_list(poses)?;
     let spec = caster_spec(raycaster)?;
-    let (g, d) = (&grid.inner, EmOptions::default());
-    let max_iterations = max_iterations.unwrap_or(d.max_iterations);
-    let options = EmOptions { max_iterations, tolerance: tolerance.unwrap_or(d.tolerance), ..d };
+    let (g, options) = (&grid.inner, EmOptions::with_limits(max_iterations, tolerance));
     let learn = || learn_beam_model(&spec.caster_for(g, &scans)?, &scans, &poses, &options);
     values_dict(py, detach(py, learn).py()?.params.values())
 }
@@ -417,21 +388,16 @@ pub fn peak_ratio<'py>(
     };
     let spec = caster_spec(raycaster)?;
     let g = &grid.inner;
-    let runs = detach(py, || m.peak_ratios(g, &scans, &poses, &ds, min_separation, &spec)).py()?;
-    let flat = |f: &dyn Fn(&PeakAnalysis) -> Vec<f64>| runs.iter().flat_map(f).collect::<Vec<_>>();
-    let index = |f: &dyn Fn(&PeakAnalysis) -> Vec<i64>| runs.iter().flat_map(f).collect::<Vec<_>>();
+    let all = detach(py, || m.peak_ratios(g, &scans, &poses, &ds, min_separation, &spec)).py()?;
     let (dn, sn, pn) = (ds.len(), scans.len(), poses.len());
     let out = PyDict::new(py);
     out.set_item("d", PyArray1::from_vec(py, ds))?;
-    out.set_item(
-        "log_likelihood",
-        array(py, flat(&|a| a.log_likelihoods.clone()), &[dn, sn, pn])?,
-    )?;
-    let first = index(&|a| a.first.iter().map(|&i| i as i64).collect());
+    out.set_item("log_likelihood", array(py, all.log_likelihoods, &[dn, sn, pn])?)?;
+    let first = all.first.iter().map(|&i| i as i64).collect();
     out.set_item("first", array(py, first, &[dn, sn])?)?;
-    let second = index(&|a| a.second.iter().map(|s| s.map_or(-1, |i| i as i64)).collect());
+    let second = all.second.iter().map(|s| s.map_or(-1, |i| i as i64)).collect();
     out.set_item("second", array(py, second, &[dn, sn])?)?;
-    out.set_item("log_ratio", array(py, flat(&|a| a.log_peak_ratio.clone()), &[dn, sn])?)?;
+    out.set_item("log_ratio", array(py, all.log_peak_ratio, &[dn, sn])?)?;
     Ok(out)
 }
 

@@ -20,7 +20,8 @@ use sievemcl::sim::{
 use sievemcl::Pose2;
 
 use crate::convert::{
-    array, defaults_dict, doc_of, float_array, kwargs_pairs, pose_tuple, rows_of, value_pairs,
+    array, defaults_dict, doc_of, float_array, kwargs_pairs, pose_tuple, poses_array, rows_of,
+    value_pairs,
 };
 use crate::errors::{arg_err, IntoPyResult};
 use crate::gil::detach;
@@ -51,11 +52,6 @@ fn points_arg(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec<(f64, f64)>> {
         arg_err(what, format!("expected an (N, 2) array, got {got}"))
     })?;
     Ok(a.as_array().rows().into_iter().map(|r| (r[0], r[1])).collect())
-}
-
-/// Poses as an (N, 3) float64 array [x m, y m, yaw rad].
-fn poses_array<'py>(py: Python<'py>, poses: &[Pose2]) -> PyResult<Bound<'py, PyAny>> {
-    array(py, poses.iter().flat_map(|p| [p.x, p.y, p.yaw]).collect(), &[poses.len(), 3])
 }
 
 /// Points as an (N, 2) float64 array [m].
@@ -120,17 +116,12 @@ pymethods_with_getters! {
             .enumerate()
             .map(|(i, o)| Object::from_doc(i, &doc_of(&o)?).py())
             .collect::<PyResult<Vec<_>>>()?;
-        let mut w = match base_map {
+        let w = match base_map {
             Some(g) => World::from_grid(name, g.inner.clone(), objs),
             None => World::new(name, objs),
-        }
-        .py()?;
-        if let Some(p) = interior_point {
-            w = w.with_interior_point(p).py()?;
-        }
-        if let Some((x, y, yaw)) = home {
-            w = w.with_home(Pose2::new(x, y, yaw)).py()?;
-        }
+        };
+        let home = home.map(|(x, y, yaw)| Pose2::new(x, y, yaw));
+        let w = w.and_then(|w| w.with_places(interior_point, home)).py()?;
         Ok(PySimWorld { inner: Arc::new(w) })
     }
 

@@ -35,6 +35,18 @@ impl Default for EmOptions {
     }
 }
 
+impl EmOptions {
+    /// The default options with the iteration cap and the tolerance given in place of theirs.
+    pub fn with_limits(max_iterations: Option<usize>, tolerance: Option<f64>) -> Self {
+        let d = EmOptions::default();
+        EmOptions {
+            max_iterations: max_iterations.unwrap_or(d.max_iterations),
+            tolerance: tolerance.unwrap_or(d.tolerance),
+            ..d
+        }
+    }
+}
+
 /// What [`learn_beam_model`] found.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EmResult {

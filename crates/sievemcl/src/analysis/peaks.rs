@@ -90,6 +90,30 @@ pub fn peak_ratio(
     })
 }
 
+impl PeakAnalysis {
+    /// The analyses of the same scans and poses under several selections, one after another:
+    /// every per-scan vector concatenated (rows (selection, scan)), the ray casts summed.
+    pub fn stacked(runs: Vec<PeakAnalysis>) -> PeakAnalysis {
+        let poses = runs.first().map_or(0, |r| r.poses);
+        let mut out = PeakAnalysis {
+            poses,
+            log_likelihoods: Vec::new(),
+            first: Vec::new(),
+            second: Vec::new(),
+            log_peak_ratio: Vec::new(),
+            rays_cast: 0,
+        };
+        for r in runs {
+            out.log_likelihoods.extend(r.log_likelihoods);
+            out.first.extend(r.first);
+            out.second.extend(r.second);
+            out.log_peak_ratio.extend(r.log_peak_ratio);
+            out.rays_cast += r.rays_cast;
+        }
+        out
+    }
+}
+
 /// Index of the largest value (NaN never wins; lowest index on ties; 0 for all-NaN).
 fn argmax(it: impl Iterator<Item = (usize, f64)>) -> usize {
     argmax_opt(it).unwrap_or(0)

@@ -15,8 +15,9 @@ use crate::raycast::{
 };
 use crate::sensor::registry;
 use crate::sensor::{
-    weigh, BeamSelection, Combine, CombineParams, CombineRule, LaserScan, ModelContext, ModelEntry,
-    ObservationModel, SelectionParams, Selector, SelectorKind, UpdateContext,
+    weigh, BeamSelection, Combine, CombineParams, CombineRule, ConditionedModel, LaserScan,
+    ModelContext, ModelEntry, ObservationModel, SelectionParams, Selector, SelectorKind,
+    UpdateContext,
 };
 
 /// The combination rule of a standalone model when none is given: the product of the paper's
@@ -215,8 +216,9 @@ impl StandaloneModel {
     }
 
     /// The paper's Fig. 3 analysis ([`peak_ratio`]) of `scans` at the candidate `poses` with
-    /// the sieve at each distance of `d` [m], in order: the model built for `grid` with rays
-    /// cast as `spec` says, to the scans' longest range.
+    /// the sieve at each distance of `d` [m], [stacked](PeakAnalysis::stacked) in that order
+    /// (rows (d, scan)): the model built for `grid` with rays cast as `spec` says, to the
+    /// scans' longest range.
     pub fn peak_ratios(
         &self,
         grid: &Arc<OccupancyGrid>,
@@ -225,14 +227,13 @@ impl StandaloneModel {
         d: &[f64],
         min_separation: f64,
         spec: &CasterSpec,
-    ) -> Result<Vec<PeakAnalysis>> {
+    ) -> Result<PeakAnalysis> {
         let (model, _) = self.model_for(grid, spec, longest_range(scans), false)?;
-        d.iter()
-            .map(|&d| {
-                let sieve = BeamSelection::sieve(d)?;
-                peak_ratio(model.as_ref(), scans, poses, &sieve, min_separation)
-            })
-            .collect()
+        let runs = d.iter().map(|&d| {
+            let sieve = BeamSelection::sieve(d)?;
+            peak_ratio(model.as_ref(), scans, poses, &sieve, min_separation)
+        });
+        Ok(PeakAnalysis::stacked(runs.collect::<Result<_>>()?))
     }
 
     /// The beam selector named `name` (`all`, `stride`, `stride_ceil`, `sieve`, `stride_sieve`,
@@ -278,7 +279,8 @@ impl StandaloneModel {
     }
 
     /// Log weights of `scan` at every pose with the beams `selector` picks, and the ray casts
-    /// made (the distance filter's included). `converged` gates beam skipping, as in amcl.
+    /// made (the distance filter's included). `weights`: the belief's, one per pose, or empty
+    /// (uniform). `converged` gates beam skipping, as in amcl.
     #[allow(clippy::too_many_arguments)]
     pub fn log_likelihoods(
         &self,
@@ -290,13 +292,16 @@ impl StandaloneModel {
         spec: &CasterSpec,
         converged: bool,
     ) -> Result<(Vec<f64>, u64)> {
-        check_poses(poses)?;
-        let (beams, mut rays) = self.select(grid, scan, selector, poses, weights, spec)?;
-        let (model, _) = self.model_for(grid, spec, scan.range_max(), selector.needs_caster())?;
+        if !weights.is_empty() && weights.len() != poses.len() {
+            let (n, got) = (poses.len(), weights.len());
+            return Err(Error::arg("weights", format!("expected {n} weights, got {got}")));
+        }
         let mut out = vec![0.0; poses.len()];
-        let c = model.condition(scan, &beams, &UpdateContext { poses, converged });
-        rays += weigh(c.as_ref(), poses, &mut out);
-        Ok((out, rays))
+        let (rays, select_rays) =
+            self.conditioned(grid, scan, poses, selector, weights, spec, converged, |c| {
+                weigh(c, poses, &mut out)
+            })?;
+        Ok((out, rays + select_rays))
     }
 
     /// The beams the model integrates for these particles: the selection, less what beam
@@ -310,11 +315,29 @@ impl StandaloneModel {
         spec: &CasterSpec,
         converged: bool,
     ) -> Result<Vec<usize>> {
+        let beams = |c: &dyn ConditionedModel| c.beams().to_vec();
+        Ok(self.conditioned(grid, scan, poses, selector, &[], spec, converged, beams)?.0)
+    }
+
+    /// `f` of the model conditioned on `scan` with the beams `selector` picks for the particles
+    /// `poses` (weighted by `weights`, or uniform), and the ray casts made to pick them.
+    #[allow(clippy::too_many_arguments)]
+    fn conditioned<T>(
+        &self,
+        grid: &Arc<OccupancyGrid>,
+        scan: &LaserScan,
+        poses: PoseSlice<'_>,
+        selector: &Selector,
+        weights: &[f64],
+        spec: &CasterSpec,
+        converged: bool,
+        f: impl FnOnce(&dyn ConditionedModel) -> T,
+    ) -> Result<(T, u64)> {
         check_poses(poses)?;
-        let (beams, _) = self.select(grid, scan, selector, poses, &[], spec)?;
-        let (model, _) = self.model_for(grid, spec, scan.range_max(), false)?;
+        let (beams, rays) = self.select(grid, scan, selector, poses, weights, spec)?;
+        let (model, _) = self.model_for(grid, spec, scan.range_max(), selector.needs_caster())?;
         let c = model.condition(scan, &beams, &UpdateContext { poses, converged });
-        Ok(c.beams().to_vec())
+        Ok((f(c.as_ref()), rays))
     }
 
     /// `p(z_k | x, m)` for every beam at one base pose (NaN for beams the model skips), exact

@@ -43,6 +43,11 @@ impl<'a> PoseSlice<'a> {
         Pose2 { x: self.x[i], y: self.y[i], yaw: self.yaw[i] }
     }
 
+    /// The poses, one by one.
+    pub fn to_poses(&self) -> Vec<Pose2> {
+        (0..self.len()).map(|i| self.get(i)).collect()
+    }
+
     /// The pose `map_from_base * base_from_laser` of pose `i` (yaw left unnormalised: only its
     /// sine and cosine are used downstream).
     #[inline(always)]

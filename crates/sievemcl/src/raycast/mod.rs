@@ -71,6 +71,7 @@ use std::fmt;
 use std::sync::Arc;
 use std::time::Instant;
 
+use crate::config::ConfigValue;
 use crate::error::{Error, Result};
 use crate::map::OccupancyGrid;
 
@@ -260,6 +261,20 @@ pub struct CasterChoice {
     pub build_seconds: f64,
     /// Why this method: `auto`'s rule and the candidates it rejected, or "configured".
     pub reason: String,
+}
+
+impl CasterChoice {
+    /// The fields as `(name, value)` pairs, in the order above (methods by name).
+    pub fn entries(&self) -> Vec<(&'static str, ConfigValue)> {
+        vec![
+            ("method", self.method.name().into()),
+            ("requested", self.requested.name().into()),
+            ("theta_bins", self.theta_bins.into()),
+            ("table_bytes", self.table_bytes.into()),
+            ("build_seconds", self.build_seconds.into()),
+            ("reason", self.reason.as_str().into()),
+        ]
+    }
 }
 
 impl fmt::Display for CasterChoice {

@@ -59,6 +59,29 @@ crate::params! {
 }
 
 impl RayCastParams {
+    /// The defaults with the method, the heading bins and the memory budget [MiB] given in
+    /// place of theirs; a budget that is not finite and > 0 is an error on `budget_key` (the
+    /// name the caller knows it by).
+    pub fn with(
+        method: Option<&str>,
+        theta_bins: Option<usize>,
+        memory_budget: Option<f64>,
+        budget_key: &str,
+    ) -> Result<Self> {
+        let d = RayCastParams::default();
+        let raycast_memory_budget = memory_budget.unwrap_or(d.raycast_memory_budget);
+        if !(raycast_memory_budget.is_finite() && raycast_memory_budget > 0.0) {
+            let reason = format!("must be finite and > 0, got {raycast_memory_budget}");
+            return Err(Error::config(budget_key, reason));
+        }
+        Ok(RayCastParams {
+            raycast_method: method.map_or(Ok(d.raycast_method), str::parse)?,
+            raycast_theta_bins: theta_bins.unwrap_or(d.raycast_theta_bins),
+            raycast_memory_budget,
+            ..d
+        })
+    }
+
     /// The caster configuration for a range [m] (amcl's obstacle policy).
     pub fn config(&self, max_range: f64) -> RayCastConfig {
         RayCastConfig {

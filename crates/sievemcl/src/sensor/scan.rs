@@ -54,6 +54,21 @@ impl std::fmt::Debug for EndpointCache {
 /// has so short a range.
 pub const MIN_RANGE_MAX: f64 = 1e-3;
 
+impl std::fmt::Display for LaserScan {
+    /// `LaserScan(beams=…, angle_min=…, angle_increment=…, range_min=…, range_max=…)`.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "LaserScan(beams={}, angle_min={}, angle_increment={}, range_min={}, range_max={})",
+            self.len(),
+            self.angle_min,
+            self.angle_increment,
+            self.range_min,
+            self.range_max
+        )
+    }
+}
+
 impl LaserScan {
     /// Validates and builds a scan.
     ///

@@ -123,6 +123,23 @@ impl World {
         Ok(self)
     }
 
+    /// [`with_interior_point`](Self::with_interior_point) and [`with_home`](Self::with_home),
+    /// each where given.
+    pub fn with_places(
+        self,
+        interior_point: Option<(f64, f64)>,
+        home: Option<Pose2>,
+    ) -> Result<World> {
+        let w = match interior_point {
+            Some(p) => self.with_interior_point(p)?,
+            None => self,
+        };
+        match home {
+            Some(h) => w.with_home(h),
+            None => Ok(w),
+        }
+    }
+
     /// The world's name.
     pub fn name(&self) -> &str {
         &self.name
