@@ -14,8 +14,12 @@
 use std::hint::black_box;
 use std::sync::Arc;
 
-use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
+use criterion::measurement::WallTime;
+use criterion::{
+    criterion_group, criterion_main, BenchmarkGroup, BenchmarkId, Criterion, Throughput,
+};
 use sievemcl::sim::{simulate, Path, SimConfig, World};
+use sievemcl::Pose2;
 
 fn simulate_60s(c: &mut Criterion) {
     let mut g = c.benchmark_group("sim/simulate_60s");
@@ -80,30 +84,34 @@ fn scan_181(c: &mut Criterion) {
         [("paper-moving", &paper), ("grid-squares", &edges), ("clutter", &clutter)]
     {
         let at = world.at(3.0);
-        g.bench_function(BenchmarkId::new("bin_index", label), |b| {
-            b.iter(|| {
-                let mut s = 0.0;
-                for p in &poses {
-                    for a in &angles {
-                        s += at.cast(p.x, p.y, p.yaw + a, 8.0).unwrap_or(8.0);
-                    }
-                }
-                black_box(s)
-            })
-        });
-        g.bench_function(BenchmarkId::new("brute_force", label), |b| {
-            b.iter(|| {
-                let mut s = 0.0;
-                for p in &poses {
-                    for a in &angles {
-                        s += at.cast_brute_force(p.x, p.y, p.yaw + a, 8.0).unwrap_or(8.0);
-                    }
-                }
-                black_box(s)
-            })
+        let id = |method| BenchmarkId::new(method, label);
+        bench_casts(&mut g, id("bin_index"), &poses, &angles, |x, y, t| at.cast(x, y, t, 8.0));
+        bench_casts(&mut g, id("brute_force"), &poses, &angles, |x, y, t| {
+            at.cast_brute_force(x, y, t, 8.0)
         });
     }
     g.finish();
+}
+
+/// Benchmarks `cast(x, y, heading)` from every pose along every angle (a miss counts 8 m).
+fn bench_casts(
+    g: &mut BenchmarkGroup<'_, WallTime>,
+    id: BenchmarkId,
+    poses: &[Pose2],
+    angles: &[f64],
+    cast: impl Fn(f64, f64, f64) -> Option<f64>,
+) {
+    g.bench_function(id, |b| {
+        b.iter(|| {
+            let mut s = 0.0;
+            for p in poses {
+                for a in angles {
+                    s += cast(p.x, p.y, p.yaw + a).unwrap_or(8.0);
+                }
+            }
+            black_box(s)
+        })
+    });
 }
 
 criterion_group!(benches, simulate_60s, scan_181);

@@ -45,6 +45,23 @@ fn config(pairs: &[(&str, ConfigValue)]) -> Config {
     c
 }
 
+/// A filter on `log`'s map with the keys `pairs`.
+fn filter_on(log: &SimLog, pairs: &[(&str, ConfigValue)]) -> Mcl {
+    Mcl::new(Arc::new(log.map.clone()), config(pairs)).unwrap()
+}
+
+/// The keys of a beam-model filter of `min..=max` particles seeded `seed`, whose beams combine
+/// by `combine`.
+fn beam_keys(min: i64, max: i64, seed: i64, combine: &str) -> Vec<(&'static str, ConfigValue)> {
+    vec![
+        ("min_particles", ConfigValue::Int(min)),
+        ("max_particles", ConfigValue::Int(max)),
+        ("seed", ConfigValue::Int(seed)),
+        ("laser_model_type", "beam".into()),
+        ("combine", combine.into()),
+    ]
+}
+
 fn errors(e: &Estimate, truth: &Pose2) -> (f64, f64) {
     (e.pose.distance(truth), angle_diff(e.pose.yaw, truth.yaw).abs())
 }
@@ -73,14 +90,7 @@ fn mean(v: &[(f64, f64)]) -> (f64, f64) {
 fn pose_tracking_holds_on_a_figure8() {
     // 25 s at 1 m/s: about 1.4 laps, an update at every scan (update_min_d 0.05 m).
     let log = run_log("paper-static", "figure8", 25.0, 7);
-    let cfg = config(&[
-        ("max_particles", ConfigValue::Int(1000)),
-        ("min_particles", ConfigValue::Int(500)),
-        ("seed", ConfigValue::Int(1)),
-        ("laser_model_type", "beam".into()),
-        ("combine", "product".into()),
-    ]);
-    let mut mcl = Mcl::new(Arc::new(log.map.clone()), cfg).unwrap();
+    let mut mcl = filter_on(&log, &beam_keys(500, 1000, 1, "product"));
     let t0 = log.true_poses[0];
     // amcl's default initial covariance: 0.5² m², 0.5² m², (π/12)² rad², around the truth.
     let a = std::f64::consts::PI / 12.0;
@@ -101,14 +111,7 @@ fn pose_tracking_holds_on_a_figure8() {
 fn global_localization_converges() {
     // The room with its two differently sized boxes has no rotational symmetry.
     let log = run_log("paper-empty", "figure8", 30.0, 11);
-    let cfg = config(&[
-        ("max_particles", ConfigValue::Int(6000)),
-        ("min_particles", ConfigValue::Int(300)),
-        ("seed", ConfigValue::Int(2)),
-        ("laser_model_type", "beam".into()),
-        ("combine", "product".into()),
-    ]);
-    let mut mcl = Mcl::new(Arc::new(log.map.clone()), cfg).unwrap();
+    let mut mcl = filter_on(&log, &beam_keys(300, 6000, 2, "product"));
     mcl.init_global().unwrap();
     let errs = drive(&mut mcl, &log, 0, log.len());
     let tail = &errs[errs.len() - 10..];
@@ -126,18 +129,14 @@ fn tracking_from_a_known_pose_keeps_it() {
     // started at the first likelihood, w_slow stayed above w_fast for hundreds of updates and
     // the injected random particles took the estimate 3.4 m away within 30 s.
     let log = run_log("paper-static", "figure8", 30.0, 1);
-    let cfg = config(&[
-        ("max_particles", ConfigValue::Int(1200)),
-        ("min_particles", ConfigValue::Int(1200)),
-        ("seed", ConfigValue::Int(1)),
-        ("laser_model_type", "beam".into()),
-        ("combine", "amcl".into()),
+    let mut keys = beam_keys(1200, 1200, 1, "amcl");
+    keys.extend([
         ("raycast_method", "bresenham".into()),
         ("laser_max_range", ConfigValue::Float(8.0)),
         ("recovery_alpha_slow", ConfigValue::Float(0.001)),
         ("recovery_alpha_fast", ConfigValue::Float(0.1)),
     ]);
-    let mut mcl = Mcl::new(Arc::new(log.map.clone()), cfg).unwrap();
+    let mut mcl = filter_on(&log, &keys);
     let cov = [[0.01, 0.0, 0.0], [0.0, 0.01, 0.0], [0.0, 0.0, 0.0025]];
     mcl.init_pose(log.true_poses[0], cov).unwrap();
     let errs = drive(&mut mcl, &log, 0, log.len());
@@ -180,7 +179,7 @@ fn kidnap(recovery: bool) -> Vec<(f64, f64, bool)> {
     if !recovery {
         pairs.push(("recovery_fit_threshold", ConfigValue::Float(0.0)));
     }
-    let mut mcl = Mcl::new(Arc::new(log.map.clone()), config(&pairs)).unwrap();
+    let mut mcl = filter_on(&log, &pairs);
     let cov = [[0.01, 0.0, 0.0], [0.0, 0.01, 0.0], [0.0, 0.0, 0.003]];
     mcl.init_pose(log.true_poses[0], cov).unwrap();
     let before = drive(&mut mcl, &log, 0, k);
@@ -224,7 +223,7 @@ fn a_recovery_reset_is_the_same_at_any_thread_count() {
     let (log, k) = kidnapped_log();
     let run = |threads: i64| {
         let pairs = [("seed", ConfigValue::Int(3)), ("threads", ConfigValue::Int(threads))];
-        let mut mcl = Mcl::new(Arc::new(log.map.clone()), config(&pairs)).unwrap();
+        let mut mcl = filter_on(&log, &pairs);
         mcl.init_pose(log.true_poses[0], [[0.01, 0.0, 0.0], [0.0, 0.01, 0.0], [0.0, 0.0, 0.003]])
             .unwrap();
         let mut injected = 0;
@@ -299,11 +298,8 @@ fn gated_updates_carry_the_estimate_forward_by_odometry() {
     let log = run_log("paper-empty", "figure8", 1.0, 3);
     let gates =
         [("update_min_d", 0.25), ("update_min_a", 0.2)].map(|(k, v)| (k, ConfigValue::Float(v)));
-    let mut mcl = Mcl::new(
-        Arc::new(log.map.clone()),
-        config(&[("seed", ConfigValue::Int(2)), gates[0].clone(), gates[1].clone()]),
-    )
-    .unwrap();
+    let mut mcl =
+        filter_on(&log, &[("seed", ConfigValue::Int(2)), gates[0].clone(), gates[1].clone()]);
     mcl.init_pose(log.true_poses[0], [[0.01, 0.0, 0.0], [0.0, 0.01, 0.0], [0.0, 0.0, 0.01]])
         .unwrap();
     let scan = log.scan(0).unwrap();
@@ -324,12 +320,14 @@ fn gated_updates_carry_the_estimate_forward_by_odometry() {
 #[test]
 fn corrupt_inputs_are_errors_not_nan() {
     let log = run_log("paper-empty", "figure8", 2.0, 3);
-    let cfg = config(&[
-        ("min_particles", ConfigValue::Int(500)),
-        ("max_particles", ConfigValue::Int(600)),
-        ("seed", ConfigValue::Int(2)),
-    ]);
-    let mut mcl = Mcl::new(Arc::new(log.map.clone()), cfg).unwrap();
+    let mut mcl = filter_on(
+        &log,
+        &[
+            ("min_particles", ConfigValue::Int(500)),
+            ("max_particles", ConfigValue::Int(600)),
+            ("seed", ConfigValue::Int(2)),
+        ],
+    );
     let cov = [[0.01, 0.0, 0.0], [0.0, 0.01, 0.0], [0.0, 0.0, 0.01]];
     // An initial pose off the map is a wrong frame or unit, not a pose to track.
     let e = mcl.init_pose(Pose2::new(1000.0, 5.0, 0.0), cov).unwrap_err();

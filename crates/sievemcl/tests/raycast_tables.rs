@@ -86,33 +86,17 @@ fn cddt_and_pcddt_hold_at_most_their_bound() {
         for policy in POLICIES {
             let bound = CddtCaster::predicted_bytes(&g, policy, bins).unwrap();
             let max_range = rng.random_range(0.1..30.0);
-            let c = CddtCaster::new(
-                &g,
-                &RayCastConfig::new(RayCastMethod::Cddt, max_range, policy)
-                    .with_table(bins, u64::MAX),
-                None,
-            )
-            .unwrap();
-            let p = PcddtCaster::new(
-                &g,
-                &RayCastConfig::new(RayCastMethod::Pcddt, max_range, policy)
-                    .with_table(bins, u64::MAX),
-                None,
-            )
-            .unwrap();
+            // The constructors do not read the method.
+            let config = RayCastConfig::new(RayCastMethod::Cddt, max_range, policy);
+            let c = CddtCaster::new(&g, &config.with_table(bins, u64::MAX), None).unwrap();
+            let p = PcddtCaster::new(&g, &config.with_table(bins, u64::MAX), None).unwrap();
             let what = format!("trial {trial} {bins} bins {policy:?}");
             assert!(c.memory_bytes() <= bound, "{what}: cddt {} > {bound}", c.memory_bytes());
             let cells = (g.width() * g.height()) as u64;
             assert!(p.memory_bytes() <= bound + cells, "{what}: pcddt {}", p.memory_bytes());
             assert!(p.intervals() <= c.intervals(), "{what}");
             // Refused before allocating one byte under the bound.
-            let err = CddtCaster::new(
-                &g,
-                &RayCastConfig::new(RayCastMethod::Cddt, max_range, policy)
-                    .with_table(bins, bound - 1),
-                None,
-            )
-            .unwrap_err();
+            let err = CddtCaster::new(&g, &config.with_table(bins, bound - 1), None).unwrap_err();
             assert!(matches!(err, sievemcl::Error::TableTooLarge { .. }), "{what}: {err}");
         }
     }

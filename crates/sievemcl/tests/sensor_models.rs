@@ -159,17 +159,23 @@ fn dot_grid() -> OccupancyGrid {
 /// amcl's centre-to-centre field, for parity (`likelihood_field_distance: cell_centre`).
 const CENTRE: FieldDistance = FieldDistance::CellCentre;
 
-#[test]
-fn likelihood_field_closed_form() {
-    // amcl parity: the cell-centre field.
-    let grid = dot_grid();
-    let params = LikelihoodFieldParams {
+/// The likelihood field the closed forms on [`dot_grid`] are worked out for: z_hit 0.6,
+/// z_rand 0.4, σ 0.5 m, distances cut at 2 m, the rest the defaults.
+fn dot_field() -> LikelihoodFieldParams {
+    LikelihoodFieldParams {
         z_hit: 0.6,
         z_rand: 0.4,
         sigma_hit: 0.5,
         max_dist: 2.0,
         ..Default::default()
-    };
+    }
+}
+
+#[test]
+fn likelihood_field_closed_form() {
+    // amcl parity: the cell-centre field.
+    let grid = dot_grid();
+    let params = dot_field();
     // range_max = z_max = 5. Laser at (0.5, 2.5) facing +x (built from a rotated base and a
     // rotated mount: base (1.5, 2.5, π/2), base_from_laser (0, 1, −π/2): the laser sits at
     // (1.5, 2.5) + R(π/2)(0, 1) = (0.5, 2.5) with yaw 0).
@@ -240,15 +246,11 @@ fn likelihood_field_surface_closed_form() {
     // its faces are x = 4, y = 2 and y = 3 (x = 5 is the grid border, no face).
     let grid = dot_grid();
     let params = LikelihoodFieldParams {
-        z_hit: 0.6,
-        z_rand: 0.4,
-        sigma_hit: 0.5,
-        max_dist: 2.0,
         distance: FieldDistance::Surface,
         // The plain surface field, whatever the filter's state (`auto` is tested in the crate).
         surface_band: SurfaceBand::Fixed,
         surface_tolerance: 0.0,
-        ..Default::default()
+        ..dot_field()
     };
     // Laser at (0.75, 2.25) facing +x (a sample centre's row); beams at 0 and π, range_max 5.
     // Beam 0, z = 3: end (3.75, 2.25), a sample centre 0.25 in front of the face x = 4:
@@ -307,13 +309,7 @@ fn likelihood_field_surface_closed_form() {
 fn likelihood_field_prob_beam_skipping() {
     // amcl parity: the cell-centre field.
     let grid = dot_grid();
-    let field = LikelihoodFieldParams {
-        z_hit: 0.6,
-        z_rand: 0.4,
-        sigma_hit: 0.5,
-        max_dist: 2.0,
-        ..Default::default()
-    };
+    let field = dot_field();
     // Laser at (0.5, 2.5) facing +x; three beams (angle step π/2): beam 0 ends at (4.5, 2.5),
     // inside the obstacle cell (distance 0 < beam_skip_distance 0.5): it agrees with the map
     // for every particle; beams 1 (end (0.5, 3.5), 2 m after truncation) and 2 (off the map)
@@ -326,6 +322,7 @@ fn likelihood_field_prob_beam_skipping() {
     let p1 = 0.6 * (-8.0f64).exp() + 0.08;
     let skip = BeamSkipParams { do_beamskip: true, ..Default::default() };
     let params = LikelihoodFieldProbParams { field, skip };
+    let with_skip = |skip| LikelihoodFieldProbParams { skip, ..params };
     let m = LikelihoodFieldProb::with_distance(&grid, params, CENTRE, Combine::PRODUCT).unwrap();
     // Fractions 1.0 > 0.3 (kept), 0, 0 (skipped); 2 skipped < 3 × 0.9 = 2.7: no fallback.
     assert_eq!(m.integrated_beams(&scan, &[0, 1, 2], poses, true), vec![0]);
@@ -336,27 +333,13 @@ fn likelihood_field_prob_beam_skipping() {
     m.log_likelihoods_converged(&scan, &[0, 1, 2], poses, false, &mut out);
     assert!(close(out[0], p0.ln() + 2.0 * p1.ln(), 1e-6));
     // Error threshold 0.5: 2 skipped >= 3 × 0.5 = 1.5: fall back to all beams.
-    let fallback = LikelihoodFieldProb::with_distance(
-        &grid,
-        LikelihoodFieldProbParams {
-            skip: BeamSkipParams { beam_skip_error_threshold: 0.5, ..skip },
-            ..params
-        },
-        CENTRE,
-        Combine::PRODUCT,
-    )
-    .unwrap();
+    let lenient = with_skip(BeamSkipParams { beam_skip_error_threshold: 0.5, ..skip });
+    let fallback =
+        LikelihoodFieldProb::with_distance(&grid, lenient, CENTRE, Combine::PRODUCT).unwrap();
     fallback.log_likelihoods(&scan, &[0, 1, 2], poses, &mut out);
     assert!(close(out[0], p0.ln() + 2.0 * p1.ln(), 1e-6));
-    let e = LikelihoodFieldProb::new(
-        &grid,
-        LikelihoodFieldProbParams {
-            skip: BeamSkipParams { beam_skip_threshold: 1.5, ..skip },
-            ..params
-        },
-        Combine::PRODUCT,
-    )
-    .unwrap_err();
+    let bad = with_skip(BeamSkipParams { beam_skip_threshold: 1.5, ..skip });
+    let e = LikelihoodFieldProb::new(&grid, bad, Combine::PRODUCT).unwrap_err();
     assert!(matches!(e, Error::Config { ref key, .. } if key == "beam_skip_threshold"));
 }
 

@@ -25,3 +25,26 @@ pub use row::{KeyInfo, KeysFn};
 pub use section::{join_doc, keys_of, no_check, section_from_pairs, Section};
 pub use store::{nearest, normalise, values_of, GivenValues, Schema, Values};
 pub use value::{ConfigType, ConfigValue, NamedEnum};
+
+use crate::error::{Error, Result};
+
+/// The row of a model registry `rows` registered as `name` or one of its aliases (`names`
+/// gives a row's name and aliases); otherwise an error on the key `key` saying that `name` is
+/// an unknown `what` and listing the names.
+pub(crate) fn find_registered<'a, T>(
+    rows: &'a [T],
+    names: impl Fn(&T) -> (&'static str, &'static [&'static str]),
+    name: &str,
+    key: &str,
+    what: &str,
+) -> Result<&'a T> {
+    let found = rows.iter().find(|r| {
+        let (n, aliases) = names(r);
+        n == name || aliases.contains(&name)
+    });
+    found.ok_or_else(|| {
+        let all: Vec<&str> = rows.iter().map(|r| names(r).0).collect();
+        let reason = format!("unknown {what} {name:?}; expected one of {}", all.join(", "));
+        Error::config_value(key, reason, name)
+    })
+}

@@ -455,16 +455,7 @@ pub(crate) fn std_normal_cdf(x: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn xorshift(seed: u64) -> impl FnMut() -> f64 {
-        let mut s = seed;
-        move || {
-            s ^= s << 13;
-            s ^= s >> 7;
-            s ^= s << 17;
-            (s >> 11) as f64 / (1u64 << 53) as f64
-        }
-    }
+    use crate::testing::xorshift;
 
     /// Distance in units in the last place between two finite values of one sign.
     fn ulps(a: f64, b: f64) -> u64 {

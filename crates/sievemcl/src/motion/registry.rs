@@ -9,7 +9,7 @@
 //! [`MotionModel`]: super::MotionModel
 
 use super::entry::MotionEntry;
-use crate::error::{Error, Result};
+use crate::error::Result;
 
 /// Every registered motion model.
 pub static MODELS: &[MotionEntry] = &[
@@ -24,12 +24,6 @@ pub static MODELS: &[MotionEntry] = &[
 /// The model registered under `name` (or an alias); an error naming `robot_model_type`
 /// otherwise.
 pub fn find(name: &str) -> Result<&'static MotionEntry> {
-    MODELS.iter().find(|m| m.name == name || m.aliases.contains(&name)).ok_or_else(|| {
-        let names: Vec<&str> = MODELS.iter().map(|m| m.name).collect();
-        Error::config_value(
-            "robot_model_type",
-            format!("unknown motion model {name:?}; expected one of {}", names.join(", ")),
-            name,
-        )
-    })
+    let names = |m: &MotionEntry| (m.name, m.aliases);
+    crate::config::find_registered(MODELS, names, name, "robot_model_type", "motion model")
 }

@@ -149,9 +149,7 @@ fn mib(bytes: u64) -> String {
 /// `max_error_cells`.
 pub fn choose(grid: &OccupancyGrid, config: &RayCastConfig, rule: &AutoRule) -> Result<Plan> {
     check_max_range(config.max_range)?;
-    if config.theta_bins == 0 {
-        return Err(Error::config("theta_bins", "must be ≥ 1, got 0"));
-    }
+    config.check_theta_bins()?;
     let tau = rule.max_error_cells;
     if !(tau.is_finite() && tau > 0.0) {
         return Err(Error::config("max_error_cells", format!("must be finite and > 0, got {tau}")));

@@ -67,7 +67,7 @@ use super::mask::{GridRays, BLOCKED};
 use super::{
     heading_displacement_cells, Bins, Method, ObstaclePolicy, Progress, RayCastConfig, RayCaster,
 };
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::map::OccupancyGrid;
 use crate::par;
 
@@ -181,20 +181,12 @@ impl Lanes {
         progress: Option<Progress<'_>>,
         finish: Option<Finish<'_>>,
     ) -> Result<Lanes> {
-        let RayCastConfig { max_range, policy, theta_bins, memory_budget_bytes, .. } = *config;
-        let rays = GridRays::new(grid, max_range, policy)?;
-        if theta_bins == 0 {
-            return Err(Error::config("theta_bins", "must be ≥ 1, got 0"));
-        }
+        let theta_bins = config.theta_bins;
+        let rays = GridRays::new(grid, config.max_range, config.policy)?;
+        config.check_theta_bins()?;
         let edges = obstacle_edges(&rays);
         let needed = bound_bytes(&rays, edges.len() as u64, theta_bins).unwrap_or(u64::MAX);
-        if needed > memory_budget_bytes {
-            return Err(Error::TableTooLarge {
-                method: method.into(),
-                needed_bytes: needed,
-                budget_bytes: memory_budget_bytes,
-            });
-        }
+        config.check_budget(method, needed)?;
         let n = Self::orientations(theta_bins);
         let done = AtomicU64::new(0);
         let orients = par::collect((0..n).into_par_iter().map(|o| {
@@ -529,11 +521,11 @@ pub struct CddtCaster {
 impl CddtCaster {
     /// Builds the CDDT on `grid` (in parallel) as `config` says (its `method` is not read):
     /// returning at most `max_range` [m] (finite and positive), with `theta_bins` ≥ 1 heading
-    /// bins over 2π. Refused with [`Error::TableTooLarge`] before allocating when
-    /// [`CddtCaster::predicted_bytes`] exceeds `memory_budget_bytes`. `progress(done, total)`
-    /// is called once per orientation (`total` orientations: `theta_bins / 2`, or `theta_bins`
-    /// when odd), from the rayon workers (possibly several threads at once, out of order; the
-    /// last call has `done == total`).
+    /// bins over 2π. Refused with [`Error::TableTooLarge`](crate::Error::TableTooLarge) before
+    /// allocating when [`CddtCaster::predicted_bytes`] exceeds `memory_budget_bytes`.
+    /// `progress(done, total)` is called once per orientation (`total` orientations:
+    /// `theta_bins / 2`, or `theta_bins` when odd), from the rayon workers (possibly several
+    /// threads at once, out of order; the last call has `done == total`).
     pub fn new(
         grid: &OccupancyGrid,
         config: &RayCastConfig,

@@ -136,11 +136,9 @@ impl LutCaster {
         config: &RayCastConfig,
         progress: Option<Progress<'_>>,
     ) -> Result<Self> {
-        let RayCastConfig { max_range, policy, theta_bins, memory_budget_bytes, .. } = *config;
+        let RayCastConfig { max_range, policy, theta_bins, .. } = *config;
         let rays = GridRays::new(grid, max_range, policy)?;
-        if theta_bins == 0 {
-            return Err(Error::config("theta_bins", "must be ≥ 1, got 0"));
-        }
+        config.check_theta_bins()?;
         let (w, h) = (rays.width, rays.height);
         let diagonal = ((w * w + h * h) as f64).sqrt();
         let cells_per_code = rays.max_range_cells.min(diagonal) / MAX_CODE as f64;
@@ -159,14 +157,7 @@ impl LutCaster {
         let mut index = Vec::new();
         let mut row_first = Vec::with_capacity(h + 1);
         let mut free = 0u64;
-        let needed = Self::table_bytes(grid, theta_bins).unwrap_or(u64::MAX);
-        if needed > memory_budget_bytes {
-            return Err(Error::TableTooLarge {
-                method: "lut".into(),
-                needed_bytes: needed,
-                budget_bytes: memory_budget_bytes,
-            });
-        }
+        config.check_budget("lut", Self::table_bytes(grid, theta_bins).unwrap_or(u64::MAX))?;
         index.reserve_exact(w * h);
         for row in 0..h {
             row_first.push(free as usize);

@@ -225,6 +225,27 @@ impl RayCastConfig {
     pub fn with_table(self, theta_bins: usize, memory_budget_bytes: u64) -> Self {
         RayCastConfig { theta_bins, memory_budget_bytes, ..self }
     }
+
+    /// Checks `theta_bins` ≥ 1, as every table method needs.
+    pub(crate) fn check_theta_bins(&self) -> Result<()> {
+        if self.theta_bins == 0 {
+            return Err(Error::config("theta_bins", "must be ≥ 1, got 0"));
+        }
+        Ok(())
+    }
+
+    /// Checks that a table of `needed` bytes fits `memory_budget_bytes`: else
+    /// [`Error::TableTooLarge`] for `method`, before anything is allocated.
+    pub(crate) fn check_budget(&self, method: &str, needed: u64) -> Result<()> {
+        if needed > self.memory_budget_bytes {
+            return Err(Error::TableTooLarge {
+                method: method.into(),
+                needed_bytes: needed,
+                budget_bytes: self.memory_budget_bytes,
+            });
+        }
+        Ok(())
+    }
 }
 
 /// Options of [`Caster::build_with`] beyond the [`RayCastConfig`].

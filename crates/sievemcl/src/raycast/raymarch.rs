@@ -104,24 +104,8 @@ impl RaymarchCaster {
         };
         let (dt_x, dt_y) = (inv_dx.abs(), inv_dy.abs());
         // Parameter of the next grid line crossed on each axis, from cell (col, row).
-        let next_x = |col: usize| {
-            if dx > 0.0 {
-                (col as f64 + 1.0 - gx) * inv_dx
-            } else if dx < 0.0 {
-                (col as f64 - gx) * inv_dx
-            } else {
-                f64::INFINITY
-            }
-        };
-        let next_y = |row: usize| {
-            if dy > 0.0 {
-                (row as f64 + 1.0 - gy) * inv_dy
-            } else if dy < 0.0 {
-                (row as f64 - gy) * inv_dy
-            } else {
-                f64::INFINITY
-            }
-        };
+        let next_x = |col: usize| next_line(col, gx, dx, inv_dx);
+        let next_y = |row: usize| next_line(row, gy, dy, inv_dy);
         let fr = &self.free_radius[..];
         let mut t_x = next_x(col);
         let mut t_y = next_y(row);
@@ -201,5 +185,19 @@ impl RayCaster for RaymarchCaster {
 
     fn max_range(&self) -> f64 {
         self.rays.max_range
+    }
+}
+
+/// Parameter `t` of the ray `g + t·d` (one axis, in cells; `inv_d = 1/d`) at the next grid
+/// line it crosses from cell `cell`: the cell's upper side when `d > 0`, its lower side when
+/// `d < 0`, never when `d = 0`.
+#[inline(always)]
+fn next_line(cell: usize, g: f64, d: f64, inv_d: f64) -> f64 {
+    if d > 0.0 {
+        (cell as f64 + 1.0 - g) * inv_d
+    } else if d < 0.0 {
+        (cell as f64 - g) * inv_d
+    } else {
+        f64::INFINITY
     }
 }

@@ -329,13 +329,7 @@ mod tests {
 
     #[test]
     fn log_product_matches_sum_of_logs() {
-        let mut s: u64 = 99;
-        let mut next = || {
-            s ^= s << 13;
-            s ^= s >> 7;
-            s ^= s << 17;
-            (s >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut next = crate::testing::xorshift(99);
         for _ in 0..100 {
             let ps: Vec<f64> = (0..360).map(|_| (next() * 700.0 - 690.0).exp()).collect();
             let mut lp = LogProduct::new();
@@ -362,13 +356,7 @@ mod tests {
 
     #[test]
     fn sum_of_logs_matches_plain_sum() {
-        let mut s: u64 = 7;
-        let mut next = || {
-            s ^= s << 13;
-            s ^= s >> 7;
-            s ^= s << 17;
-            (s >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut next = crate::testing::xorshift(7);
         for len in [0usize, 1, 7, 8, 9, 17, 360, 1081] {
             // Mostly ordinary likelihoods, some far outside [2^-100, 2^100].
             let ps: Vec<f64> = (0..len)

@@ -8,7 +8,7 @@
 //! `python/sievemcl/models.py`.
 
 use super::entry::ModelEntry;
-use crate::error::{Error, Result};
+use crate::error::Result;
 
 /// Every registered observation model. The first is not the default: `laser_model_type`'s
 /// default is in `filter::FilterParams`.
@@ -18,12 +18,6 @@ pub static MODELS: &[ModelEntry] =
 /// The model registered under `name` (or an alias); an error naming `laser_model_type` and
 /// listing the models otherwise.
 pub fn find(name: &str) -> Result<&'static ModelEntry> {
-    MODELS.iter().find(|m| m.name == name || m.aliases.contains(&name)).ok_or_else(|| {
-        let names: Vec<&str> = MODELS.iter().map(|m| m.name).collect();
-        Error::config_value(
-            "laser_model_type",
-            format!("unknown model {name:?}; expected one of {}", names.join(", ")),
-            name,
-        )
-    })
+    let names = |m: &ModelEntry| (m.name, m.aliases);
+    crate::config::find_registered(MODELS, names, name, "laser_model_type", "model")
 }

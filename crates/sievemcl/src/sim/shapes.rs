@@ -89,6 +89,17 @@ impl Shape {
             reason,
         };
         let finite_pt = |p: &(f64, f64)| p.0.is_finite() && p.1.is_finite();
+        // At least `min` points, all finite.
+        let check_points = |points: &[(f64, f64)], min: usize| {
+            if points.len() < min {
+                let got = points.len();
+                return Err(err("points", format!("needs at least {min} points, got {got}")));
+            }
+            match points.iter().enumerate().find(|(_, p)| !finite_pt(p)) {
+                Some((i, p)) => Err(err("points", format!("point {i} is not finite: {p:?}"))),
+                None => Ok(()),
+            }
+        };
         match self {
             Shape::Rectangle { center, size, yaw } => {
                 if !finite_pt(center) {
@@ -113,15 +124,7 @@ impl Shape {
                 }
             }
             Shape::Polygon { points } => {
-                if points.len() < 3 {
-                    return Err(err(
-                        "points",
-                        format!("needs at least 3 points, got {}", points.len()),
-                    ));
-                }
-                if let Some((i, p)) = points.iter().enumerate().find(|(_, p)| !finite_pt(p)) {
-                    return Err(err("points", format!("point {i} is not finite: {p:?}")));
-                }
+                check_points(points, 3)?;
                 if polygon_area(points).abs() < 1e-12 {
                     return Err(err("points", "the polygon has zero area".to_string()));
                 }
@@ -133,15 +136,7 @@ impl Shape {
                 }
             }
             Shape::Wall { points, thickness } => {
-                if points.len() < 2 {
-                    return Err(err(
-                        "points",
-                        format!("needs at least 2 points, got {}", points.len()),
-                    ));
-                }
-                if let Some((i, p)) = points.iter().enumerate().find(|(_, p)| !finite_pt(p)) {
-                    return Err(err("points", format!("point {i} is not finite: {p:?}")));
-                }
+                check_points(points, 2)?;
                 if let Some(i) = points.windows(2).position(|w| w[0] == w[1]) {
                     return Err(err(
                         "points",

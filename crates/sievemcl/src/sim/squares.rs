@@ -29,32 +29,13 @@ impl GridSquares {
         };
         // Horizontal edges on the line between rows r-1 and r, for r in 0..=h.
         for r in 0..=h {
-            let mut run: Option<i64> = None;
-            for c in 0..=w {
-                let edge = c < w && (self.occupied(c, r) != self.occupied(c, r - 1));
-                match (edge, run) {
-                    (true, None) => run = Some(c),
-                    (false, Some(c0)) => {
-                        push((c0 as f64, r as f64), (c as f64, r as f64));
-                        run = None;
-                    }
-                    _ => {}
-                }
-            }
+            let edge = |c| self.occupied(c, r) != self.occupied(c, r - 1);
+            for_each_run(w, edge, |c0, c| push((c0 as f64, r as f64), (c as f64, r as f64)));
         }
+        // Vertical edges on the line between columns c-1 and c, for c in 0..=w.
         for c in 0..=w {
-            let mut run: Option<i64> = None;
-            for r in 0..=h {
-                let edge = r < h && (self.occupied(c, r) != self.occupied(c - 1, r));
-                match (edge, run) {
-                    (true, None) => run = Some(r),
-                    (false, Some(r0)) => {
-                        push((c as f64, r0 as f64), (c as f64, r as f64));
-                        run = None;
-                    }
-                    _ => {}
-                }
-            }
+            let edge = |r| self.occupied(c, r) != self.occupied(c - 1, r);
+            for_each_run(h, edge, |r0, r| push((c as f64, r0 as f64), (c as f64, r as f64)));
         }
         out
     }
@@ -86,5 +67,20 @@ impl GridSquares {
             }
         }
         best
+    }
+}
+
+/// `emit(start, end)` for each maximal run `start..end` of `0..n` where `edge` holds.
+fn for_each_run(n: i64, edge: impl Fn(i64) -> bool, mut emit: impl FnMut(i64, i64)) {
+    let mut run: Option<i64> = None;
+    for i in 0..=n {
+        match (i < n && edge(i), run) {
+            (true, None) => run = Some(i),
+            (false, Some(i0)) => {
+                emit(i0, i);
+                run = None;
+            }
+            _ => {}
+        }
     }
 }

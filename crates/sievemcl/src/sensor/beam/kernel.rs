@@ -292,13 +292,7 @@ mod tests {
     /// A pseudo-random scan's beams and expected ranges, with the awkward cases mixed in:
     /// NaN and over-range expected ranges, z* = 0, z = z*, short readings near the sensor.
     fn case(seed: u64, m: usize, z_max: f64) -> (Beams, Vec<f32>) {
-        let mut s = seed;
-        let mut next = move || {
-            s ^= s << 13;
-            s ^= s >> 7;
-            s ^= s << 17;
-            (s >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut next = crate::testing::xorshift(seed);
         let mut b = Beams::default();
         let mut expected = Vec::new();
         for k in 0..m {
