@@ -443,32 +443,32 @@ def _file_error_names_file(err: SievemclError | None, path: Path) -> None:
         assert path.name in str(err), f"error does not name the file: {err}"
 
 
-def _run_carmen(path: Path) -> None:
-    log, err = guarded(lambda: sievemcl.io.read_carmen(path))
+def _read_checked(
+    read: Callable[[Path], Any], path: Path, check: Callable[[Any, Path], None]
+) -> Any:
+    """``read(path)`` under :func:`guarded`: an error must name the file, a result must pass
+    ``check``. Returns the result, None after an error."""
+    out, err = guarded(lambda: read(path))
     _file_error_names_file(err, path)
-    if log is not None:
-        check_log(log, path)
+    if out is not None:
+        check(out, path)
+    return out
+
+
+def _run_carmen(path: Path) -> None:
+    _read_checked(sievemcl.io.read_carmen, path, check_log)
 
 
 def _run_wean_log(path: Path) -> None:
-    log, err = guarded(lambda: sievemcl.io.read_wean_log(path))
-    _file_error_names_file(err, path)
-    if log is not None:
-        check_log(log, path)
+    _read_checked(sievemcl.io.read_wean_log, path, check_log)
 
 
 def _run_wean_map(path: Path) -> None:
-    grid, err = guarded(lambda: sievemcl.io.read_wean_map(path))
-    _file_error_names_file(err, path)
-    if grid is not None:
-        check_grid(grid, path)
+    _read_checked(sievemcl.io.read_wean_map, path, check_grid)
 
 
 def _run_read_log(path: Path) -> None:
-    log, err = guarded(lambda: sievemcl.io.read_log(path))
-    _file_error_names_file(err, path)
-    if log is not None:
-        check_log(log, path)
+    log = _read_checked(sievemcl.io.read_log, path, check_log)
     # Streamed: the first 3 scans, read no further (issue 28). When both reads give the same
     # laser's scans, the first ones are the whole read's first ones.
     part, err = guarded(lambda: sievemcl.io.read_log(path, first=3))
@@ -525,10 +525,7 @@ def _run_map_png(path: Path) -> None:
 
 
 def _run_bag(path: Path) -> None:
-    log, err = guarded(lambda: sievemcl.io.read_bag(path))
-    _file_error_names_file(err, path)
-    if log is not None:
-        check_bag_log(log, path)
+    _read_checked(sievemcl.io.read_bag, path, check_bag_log)
 
 
 def _run_tum(path: Path) -> None:

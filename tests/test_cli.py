@@ -11,7 +11,7 @@ import pytest
 
 import sievemcl
 from sievemcl.cli import build_parser, main
-from test_cli_localize import room, truth_path, write_carmen
+from test_cli_localize import room_run, truth_path
 
 
 def test_version(capsys: pytest.CaptureFixture[str]) -> None:
@@ -32,10 +32,7 @@ def test_commands_in_help_order() -> None:
 
 
 def _localize_args(tmp_path: Path) -> list[str]:
-    grid = room()
-    grid.to_yaml(tmp_path / "room.yaml")
-    log = tmp_path / "run.log"
-    write_carmen(log, grid, truth_path()[:5])
+    log = room_run(tmp_path, truth_path()[:5])
     params = tmp_path / "amcl.yaml"
     params.write_text("min_particles: 100\nbogus_key: 1\n")
     args = ["localize", str(log), "--map", str(tmp_path / "room.yaml"), "--params", str(params)]

@@ -48,14 +48,21 @@ def write_carmen(path: Path, grid: sievemcl.OccupancyGrid, poses: np.ndarray) ->
     path.write_text("\n".join(lines) + "\n")
 
 
+def room_run(tmp_path: Path, poses: np.ndarray | None = None) -> Path:
+    """Writes the room's map, ``room.yaml``, and a CARMEN log of it driven along ``poses``
+    (default: :func:`truth_path`), ``run.log``, into ``tmp_path``; returns the log."""
+    grid = room()
+    grid.to_yaml(tmp_path / "room.yaml")
+    log = tmp_path / "run.log"
+    write_carmen(log, grid, truth_path() if poses is None else poses)
+    return log
+
+
 def test_tracks_a_carmen_log_and_writes_tum(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    grid = room()
-    grid.to_yaml(tmp_path / "room.yaml")
     poses = truth_path()
-    log = tmp_path / "run.log"
-    write_carmen(log, grid, poses)
+    log = room_run(tmp_path, poses)
     assert sniff_format(log) == "carmen"
     out = tmp_path / "est.tum"
     args = ["localize", str(log), "--map", str(tmp_path / "room.yaml"), "--out", str(out)]
@@ -98,10 +105,7 @@ def test_tracks_a_carmen_log_and_writes_tum(
 
 
 def test_same_seed_same_trajectory(tmp_path: Path) -> None:
-    grid = room()
-    grid.to_yaml(tmp_path / "room.yaml")
-    log = tmp_path / "run.log"
-    write_carmen(log, grid, truth_path())
+    log = room_run(tmp_path)
     outs = []
     for k in range(2):
         out = tmp_path / f"est{k}.tum"
@@ -134,10 +138,7 @@ def test_scans_that_do_not_fit_the_map_end_with_a_warning_and_exit_1(
 def test_bad_input_exits_2_with_one_line(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    grid = room()
-    grid.to_yaml(tmp_path / "room.yaml")
-    log = tmp_path / "run.log"
-    write_carmen(log, grid, truth_path()[:5])
+    log = room_run(tmp_path, truth_path()[:5])
     junk = tmp_path / "junk.log"
     junk.write_text("hello world\n")
     cases = [
@@ -219,11 +220,8 @@ def test_truth_from_a_tum_file_plot_and_recording(
 
     from sievemcl.io import write_tum
 
-    grid = room()
-    grid.to_yaml(tmp_path / "room.yaml")
     poses = truth_path()
-    log = tmp_path / "run.log"
-    write_carmen(log, grid, poses)
+    log = room_run(tmp_path, poses)
     # The reference 4 ms off the scans' times: within the default 0.02 s.
     write_tum(tmp_path / "ref.tum", 0.1 * np.arange(len(poses)) + 0.004, poses)
     out, png, mcap = tmp_path / "est.tum", tmp_path / "run.png", tmp_path / "run.mcap"
@@ -251,10 +249,7 @@ def test_truth_from_a_tum_file_plot_and_recording(
 def test_truth_options_on_the_wrong_log_are_errors(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    grid = room()
-    grid.to_yaml(tmp_path / "room.yaml")
-    log = tmp_path / "run.log"
-    write_carmen(log, grid, truth_path())
+    log = room_run(tmp_path)
     base = ["localize", str(log), "--map", str(tmp_path / "room.yaml")]
     base += ["--out", str(tmp_path / "e.tum")]
     assert main([*base, "--truth-topic", "/ground_truth"]) == 2

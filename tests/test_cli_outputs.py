@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from sievemcl.cli import main
-from test_cli_localize import room, truth_path, write_carmen
+from test_cli_localize import room, room_run, truth_path, write_carmen
 
 _DEV_PROBE = "/dev/sievemcl-test-issue28"
 
@@ -25,9 +25,7 @@ _DEV_PROBE = "/dev/sievemcl-test-issue28"
 @pytest.fixture
 def run_dir(tmp_path: Path) -> Path:
     """A map and a 12-scan CARMEN log of exact ranges in ``tmp_path``."""
-    grid = room()
-    grid.to_yaml(tmp_path / "room.yaml")
-    write_carmen(tmp_path / "run.log", grid, truth_path()[:12])
+    room_run(tmp_path, truth_path()[:12])
     return tmp_path
 
 

@@ -49,6 +49,17 @@ def simulated(world: str, path: str, seed: int) -> sim.SimLog:
     return sim.simulate(world, path=path, duration=DURATION, seed=seed)
 
 
+def track(log: sim.SimLog, loc: Localizer) -> tuple[np.ndarray, np.ndarray]:
+    """Runs ``loc`` from the true start pose over every scan of ``log``: the position error
+    of each estimate, (T, 2) [m], and the true poses, (T, 3)."""
+    loc.init_pose(tuple(log.true_poses[0]), INIT_COV)
+    est = np.array(
+        [loc.update(tuple(log.odom_poses[i]), log.scan(i)).pose for i in range(len(log))]
+    )
+    truth = np.asarray(log.true_poses)
+    return est[:, :2] - truth[:, :2], truth
+
+
 @functools.cache
 def tracking(world: str, path: str, model: str) -> tuple[np.ndarray, np.ndarray]:
     """Per seed: the mean position error [m] over all scans and the mean offset of the estimate
@@ -56,13 +67,7 @@ def tracking(world: str, path: str, model: str) -> tuple[np.ndarray, np.ndarray]
     errors, forward = [], []
     for seed in SEEDS:
         log = simulated(world, path, seed)
-        loc = Localizer(log.map, Config(**MODELS[model]))
-        loc.init_pose(tuple(log.true_poses[0]), INIT_COV)
-        est = np.array(
-            [loc.update(tuple(log.odom_poses[i]), log.scan(i)).pose for i in range(len(log))]
-        )
-        truth = np.asarray(log.true_poses)
-        d = est[:, :2] - truth[:, :2]
+        d, truth = track(log, Localizer(log.map, Config(**MODELS[model])))
         errors.append(np.hypot(d[:, 0], d[:, 1]).mean())
         forward.append((np.cos(truth[:, 2]) * d[:, 0] + np.sin(truth[:, 2]) * d[:, 1]).mean())
     return np.array(errors), np.array(forward)
@@ -226,12 +231,7 @@ def tracking_on_grown(cells: int) -> tuple[float, float, float]:
         for seed in (1, 2, 3):
             log = simulated("paper-static", path, seed)
             loc = Localizer(grown(log.map, cells), Config())
-            loc.init_pose(tuple(log.true_poses[0]), INIT_COV)
-            est = np.array(
-                [loc.update(tuple(log.odom_poses[i]), log.scan(i)).pose for i in range(len(log))]
-            )
-            truth = np.asarray(log.true_poses)
-            d = est[:, :2] - truth[:, :2]
+            d, truth = track(log, loc)
             errors.append(np.hypot(d[:, 0], d[:, 1]).mean())
             along.append(np.median(np.cos(truth[:, 2]) * d[:, 0] + np.sin(truth[:, 2]) * d[:, 1]))
             band = loc.learnt["likelihood_field_surface_band_m"]

@@ -91,9 +91,12 @@ class ErrorStats:
     count: int
 
     @classmethod
-    def of(cls, errors: npt.ArrayLike) -> ErrorStats:
-        """The statistics of a 1-D series; an empty one gives NaNs and ``count = 0``."""
+    def of(cls, errors: npt.ArrayLike, skip_nan: bool = False) -> ErrorStats:
+        """The statistics of a 1-D series (less its NaN entries with ``skip_nan``); an empty
+        one gives NaNs and ``count = 0``."""
         e = np.asarray(errors, dtype=np.float64).ravel()
+        if skip_nan:
+            e = e[~np.isnan(e)]
         if e.size == 0:
             nan = math.nan
             return cls(nan, nan, nan, nan, nan, nan, 0)

@@ -13,6 +13,7 @@ import numpy as np
 import numpy.typing as npt
 
 from sievemcl import se2
+from sievemcl.evaluation import ErrorStats
 
 #: Angles [rad] wrapped to (−π, π] (:func:`sievemcl.se2.wrap_angle`).
 wrap_angle = se2.wrap_angle
@@ -73,18 +74,8 @@ class ErrorSummary:
     @classmethod
     def of(cls, errors: npt.ArrayLike) -> ErrorSummary:
         """Summary of a 1-D series; NaN entries are ignored. An empty series gives NaNs."""
-        e = np.asarray(errors, dtype=np.float64).ravel()
-        e = e[~np.isnan(e)]
-        if e.size == 0:
-            nan = float("nan")
-            return cls(nan, nan, nan, nan, 0)
-        return cls(
-            float(e.mean()),
-            float(np.sqrt(np.mean(e * e))),
-            float(np.median(e)),
-            float(e.max()),
-            int(e.size),
-        )
+        s = ErrorStats.of(errors, skip_nan=True)
+        return cls(s.mean, s.rmse, s.median, s.max, s.count)
 
 
 def convergence_index(errors: npt.ArrayLike, threshold: float, hold: int = 10) -> int | None:

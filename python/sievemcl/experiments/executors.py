@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import multiprocessing
 import os
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from functools import lru_cache
 from typing import Any
@@ -178,24 +178,15 @@ def run_calls(
     # tests/test_process.py), but a child forked from a process with threads (the progress
     # bar's, Dask's, a user's) inherits their locks as they were; a fresh interpreter does not.
     ctx = multiprocessing.get_context("spawn")
-    done: dict[int, dict[str, Any]] = {}
     with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
         futures = {pool.submit(fn, *c): i for i, c in enumerate(calls)}
         try:
-            # Reported as they finish (a progress bar then moves with the work, not with the
-            # slowest early run); returned in call order.
-            for future in as_completed(futures):
-                i = futures[future]
-                try:
-                    done[i] = future.result()
-                except Exception as exc:
-                    raise _named(exc, names[i], "in the local pool") from exc
-                if progress:
-                    progress(len(done), len(calls), done[i])
+            finished = ((futures[f], f) for f in as_completed(futures))
+            results = _in_call_order(finished, names, "in the local pool", progress)
         finally:
             for future in futures:
                 future.cancel()
-    return [done[i] for i in range(len(calls))], f"on a local pool of {workers} processes"
+    return results, f"on a local pool of {workers} processes"
 
 
 # --- Dask ----------------------------------------------------------------------------------
@@ -298,20 +289,32 @@ def _gather_in_order(
     columns = [list(c) for c in zip(*calls, strict=True)]
     futures = client.map(fn, *columns, pure=True)
     index = {f.key: i for i, f in enumerate(futures)}
-    done: dict[int, dict[str, Any]] = {}
     try:
-        for future in distributed.as_completed(futures):
-            i = index[future.key]
-            try:
-                done[i] = future.result()
-            except Exception as exc:
-                raise _named(exc, names[i], "on a Dask worker") from exc
-            if progress:
-                progress(len(done), len(calls), done[i])
+        finished = ((index[f.key], f) for f in distributed.as_completed(futures))
+        return _in_call_order(finished, names, "on a Dask worker", progress)
     finally:
         # On an error, the other runs must not keep a shared cluster busy.
         client.cancel([f for f in futures if not f.done()])
-    return [done[i] for i in range(len(calls))]
+
+
+def _in_call_order(
+    finished: Iterable[tuple[int, Any]],
+    names: Sequence[str],
+    where: str,
+    progress: Callable[[int, int, dict[str, Any]], None] | None,
+) -> list[dict[str, Any]]:
+    """The results of the futures ``finished`` yields as ``(call index, future)``, one per call
+    of ``names``: reported as they finish (a progress bar then moves with the work, not with
+    the slowest early run), returned in call order. A failure names its run and ``where``."""
+    done: dict[int, dict[str, Any]] = {}
+    for i, future in finished:
+        try:
+            done[i] = future.result()
+        except Exception as exc:
+            raise _named(exc, names[i], where) from exc
+        if progress:
+            progress(len(done), len(names), done[i])
+    return [done[i] for i in range(len(names))]
 
 
 def _named(exc: Exception, name: str, where: str) -> Exception:

@@ -38,10 +38,11 @@ error never leaves half a recording.
 
 from __future__ import annotations
 
+import importlib
 import math
 import os
 from pathlib import Path
-from types import TracebackType
+from types import SimpleNamespace, TracebackType
 from typing import Any
 
 import numpy as np
@@ -81,66 +82,44 @@ _LIFT = 0.01
 _ELLIPSE_SIGMAS = 2.0
 
 
+#: The Foxglove schemas a recording writes (``foxglove_schemas_protobuf.<name>_pb2.<name>``).
+_SCHEMAS = (
+    "Color",
+    "FrameTransform",
+    "FrameTransforms",
+    "Grid",
+    "LaserScan",
+    "LinePrimitive",
+    "Odometry",
+    "PackedElementField",
+    "Point3",
+    "Pose",
+    "PoseInFrame",
+    "PosesInFrame",
+    "Quaternion",
+    "SceneEntity",
+    "SceneUpdate",
+    "SpherePrimitive",
+    "Vector2",
+    "Vector3",
+)
+
+
 def _modules() -> Any:
     """The protobuf writer and the Foxglove schema classes, or a one-line error naming the
     extra."""
     try:
-        from foxglove_schemas_protobuf import (
-            Color_pb2,
-            FrameTransform_pb2,
-            FrameTransforms_pb2,
-            Grid_pb2,
-            LaserScan_pb2,
-            LinePrimitive_pb2,
-            Odometry_pb2,
-            PackedElementField_pb2,
-            Point3_pb2,
-            Pose_pb2,
-            PoseInFrame_pb2,
-            PosesInFrame_pb2,
-            Quaternion_pb2,
-            SceneEntity_pb2,
-            SceneUpdate_pb2,
-            SpherePrimitive_pb2,
-            Vector2_pb2,
-            Vector3_pb2,
-        )
+        schemas = {
+            name: getattr(importlib.import_module(f"foxglove_schemas_protobuf.{name}_pb2"), name)
+            for name in _SCHEMAS
+        }
         from google.protobuf import timestamp_pb2
         from mcap_protobuf.writer import Writer
     except ImportError as exc:
         raise SievemclError(
             f"recording a run needs the viz extra: pip install 'sievemcl[viz]' ({exc})"
         ) from None
-
-    class M:
-        pass
-
-    m: Any = M()
-    for mod in (
-        Color_pb2,
-        FrameTransform_pb2,
-        FrameTransforms_pb2,
-        Grid_pb2,
-        LaserScan_pb2,
-        LinePrimitive_pb2,
-        Odometry_pb2,
-        PackedElementField_pb2,
-        Point3_pb2,
-        Pose_pb2,
-        PoseInFrame_pb2,
-        PosesInFrame_pb2,
-        Quaternion_pb2,
-        SceneEntity_pb2,
-        SceneUpdate_pb2,
-        SpherePrimitive_pb2,
-        Vector2_pb2,
-        Vector3_pb2,
-    ):
-        name = mod.__name__.rsplit(".", 1)[1].removesuffix("_pb2")
-        setattr(m, name, getattr(mod, name))
-    m.Timestamp = timestamp_pb2.Timestamp
-    m.Writer = Writer
-    return m
+    return SimpleNamespace(**schemas, Timestamp=timestamp_pb2.Timestamp, Writer=Writer)
 
 
 def _as_pose(a: npt.ArrayLike, name: str) -> npt.NDArray[np.float64]:
@@ -215,6 +194,17 @@ class RunRecorder:
         return m.Pose(
             position=m.Vector3(x=float(x), y=float(y), z=float(z)),
             orientation=m.Quaternion(x=0.0, y=0.0, z=float(q[2]), w=float(q[3])),
+        )
+
+    def _transform(self, stamp: Any, parent: str, child: str, pose: npt.ArrayLike) -> Any:
+        """The transform ``parent_from_child`` = ``pose`` (x, y, yaw) at ``stamp``."""
+        x, y, yaw = (float(v) for v in np.asarray(pose, dtype=np.float64))
+        return self._m.FrameTransform(
+            timestamp=stamp,
+            parent_frame_id=parent,
+            child_frame_id=child,
+            translation=self._m.Vector3(x=x, y=y, z=0.0),
+            rotation=self._pose(0, 0, yaw).orientation,
         )
 
     def _poses(self, poses: npt.NDArray[np.float64]) -> list[Any]:
@@ -348,26 +338,9 @@ class RunRecorder:
         if self._last_ns is None:
             self._write("/map", self._map(ns), ns)
         stamp = self._stamp(ns)
-        transforms = [
-            m.FrameTransform(
-                timestamp=stamp,
-                parent_frame_id=mf,
-                child_frame_id=bf,
-                translation=m.Vector3(x=float(est[0]), y=float(est[1]), z=0.0),
-                rotation=self._pose(0, 0, est[2]).orientation,
-            )
-        ]
+        transforms = [self._transform(stamp, mf, bf, est)]
         if scan is not None:
-            bl = np.asarray(scan.base_from_laser, dtype=np.float64)
-            transforms.append(
-                m.FrameTransform(
-                    timestamp=stamp,
-                    parent_frame_id=bf,
-                    child_frame_id=lf,
-                    translation=m.Vector3(x=float(bl[0]), y=float(bl[1]), z=0.0),
-                    rotation=self._pose(0, 0, bl[2]).orientation,
-                )
-            )
+            transforms.append(self._transform(stamp, bf, lf, scan.base_from_laser))
         self._write("/tf", m.FrameTransforms(transforms=transforms), ns)
         if scan is not None:
             ranges = np.where(scan.valid, np.asarray(scan.ranges, dtype=np.float64), np.nan)
