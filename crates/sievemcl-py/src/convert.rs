@@ -306,7 +306,7 @@ pub fn value_pairs(
                 ))
             }
             None => {
-                let tn = v.get_type().name().map(|n| n.to_string()).unwrap_or_default();
+                let tn = type_name(&v);
                 let e =
                     sievemcl::Error::config(k.as_str(), format!("unsupported value of type {tn}"));
                 Err(crate::errors::to_py(e.in_source(source)))
