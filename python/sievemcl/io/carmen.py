@@ -75,6 +75,7 @@ from sievemcl.io.log import (
     check_finite,
     check_first,
     check_ranges,
+    finite_float,
     geometries_note,
     log_name,
     mounting_pose,
@@ -296,11 +297,8 @@ def _param_float(params: dict[str, tuple[str, int]], key: str, src: str) -> floa
     if key not in params:
         return None
     value, lineno = params[key]
-    try:
-        v = float(value)
-    except ValueError:
-        v = math.nan
-    if not math.isfinite(v):
+    v = finite_float(value)
+    if v is None:
         raise LogError(
             f"{src}: line {lineno}: field `{key}`: expected a finite number, got {value!r}"
         )

@@ -582,6 +582,15 @@ def parse_floats(
     raise LogError(f"{where}: expected numbers")  # pragma: no cover - float() and numpy agree
 
 
+def finite_float(text: str) -> float | None:
+    """``text`` as a finite number; None if it is none (not a number, NaN or infinite)."""
+    try:
+        v = float(text)
+    except ValueError:
+        return None
+    return v if math.isfinite(v) else None
+
+
 def check_finite(values: npt.NDArray[np.float64], names: Sequence[str], where: str) -> None:
     """Raises :class:`sievemcl.LogError` naming the first non-finite value's field."""
     bad = ~np.isfinite(values)

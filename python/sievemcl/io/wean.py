@@ -47,6 +47,7 @@ from sievemcl.io.log import (
     check_finite,
     check_first,
     check_ranges,
+    finite_float,
     log_name,
     mounting_pose,
     parse_floats,
@@ -123,11 +124,8 @@ def read_wean_map(
                 raise MapError(f"{src}: field `{key}`: missing from the header")
             return default
         value, lineno = header[key]
-        try:
-            v = float(value)
-        except ValueError:
-            v = math.nan
-        if not math.isfinite(v):
+        v = finite_float(value)
+        if v is None:
             raise MapError(f"{src}: line {lineno}: field `{key}`: expected a number, got {value!r}")
         return v
 
