@@ -71,6 +71,7 @@ use std::fmt;
 use std::sync::Arc;
 use std::time::Instant;
 
+use crate::config::ConfigValue;
 use crate::error::{Error, Result};
 use crate::map::OccupancyGrid;
 
@@ -224,6 +225,27 @@ impl RayCastConfig {
     pub fn with_table(self, theta_bins: usize, memory_budget_bytes: u64) -> Self {
         RayCastConfig { theta_bins, memory_budget_bytes, ..self }
     }
+
+    /// Checks `theta_bins` ≥ 1, as every table method needs.
+    pub(crate) fn check_theta_bins(&self) -> Result<()> {
+        if self.theta_bins == 0 {
+            return Err(Error::config("theta_bins", "must be ≥ 1, got 0"));
+        }
+        Ok(())
+    }
+
+    /// Checks that a table of `needed` bytes fits `memory_budget_bytes`: else
+    /// [`Error::TableTooLarge`] for `method`, before anything is allocated.
+    pub(crate) fn check_budget(&self, method: &str, needed: u64) -> Result<()> {
+        if needed > self.memory_budget_bytes {
+            return Err(Error::TableTooLarge {
+                method: method.into(),
+                needed_bytes: needed,
+                budget_bytes: self.memory_budget_bytes,
+            });
+        }
+        Ok(())
+    }
 }
 
 /// Options of [`Caster::build_with`] beyond the [`RayCastConfig`].
@@ -260,6 +282,20 @@ pub struct CasterChoice {
     pub build_seconds: f64,
     /// Why this method: `auto`'s rule and the candidates it rejected, or "configured".
     pub reason: String,
+}
+
+impl CasterChoice {
+    /// The fields as `(name, value)` pairs, in the order above (methods by name).
+    pub fn entries(&self) -> Vec<(&'static str, ConfigValue)> {
+        vec![
+            ("method", self.method.name().into()),
+            ("requested", self.requested.name().into()),
+            ("theta_bins", self.theta_bins.into()),
+            ("table_bytes", self.table_bytes.into()),
+            ("build_seconds", self.build_seconds.into()),
+            ("reason", self.reason.as_str().into()),
+        ]
+    }
 }
 
 impl fmt::Display for CasterChoice {
