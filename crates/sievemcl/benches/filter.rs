@@ -13,6 +13,9 @@
 //! figure-8 in `paper-static` (360 beams over 360°, 10 Hz, 0.1 m between scans) with exact
 //! odometry, so every call is a full update (motion, model, resampling when due, estimate, fit).
 //! The walk goes back and forth along the log, so the odometry never jumps. 1 and 2 threads.
+//!
+//! `update_lf_many_x60`: the same with 100 000 and 200 000 particles on one thread, and the
+//! process's peak RSS (issue 26's point 4).
 
 use std::hint::black_box;
 use std::sync::Arc;
@@ -92,9 +95,13 @@ fn full_update(c: &mut Criterion) {
 }
 
 fn tracking_config(threads: i64) -> Config {
+    tracking_config_n(threads, 5000)
+}
+
+fn tracking_config_n(threads: i64, n: i64) -> Config {
     let pairs: Vec<(&str, ConfigValue)> = vec![
-        ("min_particles", ConfigValue::Int(5000)),
-        ("max_particles", ConfigValue::Int(5000)),
+        ("min_particles", ConfigValue::Int(n)),
+        ("max_particles", ConfigValue::Int(n)),
         ("max_beams", ConfigValue::Int(60)),
         ("laser_model_type", "likelihood_field".into()),
         ("update_min_d", ConfigValue::Float(0.0)),
@@ -134,6 +141,51 @@ fn update_lf_tracking(c: &mut Criterion) {
                 black_box(e.pose)
             })
         });
+    }
+    g.finish();
+}
+
+/// The process's resident-set high-water mark [MiB] (Linux; NaN elsewhere).
+fn peak_rss_mib() -> f64 {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| {
+            let line = s.lines().find(|l| l.starts_with("VmHWM:"))?.to_owned();
+            line.split_whitespace().nth(1)?.parse::<f64>().ok()
+        })
+        .map_or(f64::NAN, |kib| kib / 1024.0)
+}
+
+/// `update_lf_many_x60`: as `update_lf_5000x60` on one thread with 100 000 and 200 000
+/// particles (issue 26: ≤ 40 ms median at 200 000, and ≤ 60 MB of RSS on a small map). Prints
+/// the process's peak RSS after each count, the whole benchmark process included: this runs
+/// first, so the peak is this group's.
+fn update_lf_many(c: &mut Criterion) {
+    let log = figure8(20.0);
+    let map = Arc::new(log.map.clone());
+    let scans: Vec<_> = (0..log.len()).map(|i| log.scan(i).expect("scan")).collect();
+    let n = scans.len();
+    let mut g = c.benchmark_group("update_lf_many_x60");
+    g.sample_size(10);
+    g.measurement_time(std::time::Duration::from_secs(6));
+    for particles in [100_000i64, 200_000] {
+        g.throughput(Throughput::Elements(particles as u64));
+        let mut mcl = Mcl::new(map.clone(), tracking_config_n(1, particles)).expect("filter");
+        let cov = [[0.01, 0.0, 0.0], [0.0, 0.01, 0.0], [0.0, 0.0, 0.01]];
+        mcl.init_pose(log.true_poses[0], cov).expect("init");
+        mcl.update(log.true_poses[0], &scans[0]).expect("update");
+        let mut k = 0usize;
+        g.bench_with_input(BenchmarkId::from_parameter(particles), &particles, |b, _| {
+            b.iter(|| {
+                k += 1;
+                let period = 2 * (n - 1);
+                let j = k % period;
+                let i = if j < n { j } else { period - j };
+                let e = mcl.update(log.true_poses[i], &scans[i]).expect("update");
+                black_box(e.pose)
+            })
+        });
+        eprintln!("update_lf_many_x60/{particles}: peak RSS {:.1} MiB", peak_rss_mib());
     }
     g.finish();
 }
@@ -198,5 +250,5 @@ fn resampling(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, full_update, update_lf_tracking, resampling);
+criterion_group!(benches, update_lf_many, full_update, update_lf_tracking, resampling);
 criterion_main!(benches);
