@@ -299,6 +299,8 @@ pymethods_with_getters! {
         rays_cast: u64 = detach(py, || s.lock().rays_cast());
         /// Number of particles.
         n_particles: usize = detach(py, || s.lock().particles().len());
+        /// The threads updates run on now: `threads`, or the side `threads: 0` measured faster.
+        threads_in_use: usize = detach(py, || s.lock().threads_in_use());
         /// The configuration in use.
         config: PyConfig = PyConfig::of(detach(py, || s.lock().config().clone()));
         /// The ray caster's choice as a dict: `method`, `requested`, `theta_bins`,

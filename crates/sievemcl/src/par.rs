@@ -658,6 +658,14 @@ impl Runner {
         Ok(Runner::Team(Team::new(n)?))
     }
 
+    /// The threads its loops run on: 1, or the team's.
+    pub(crate) fn threads(&self) -> usize {
+        match self {
+            Runner::Serial => 1,
+            Runner::Team(team) => team.threads,
+        }
+    }
+
     /// Runs `f` on this thread with its parallel loops on this runner's threads.
     pub(crate) fn install<T: Send>(&self, f: impl FnOnce() -> T + Send) -> T {
         match self {

@@ -17,6 +17,7 @@ use super::particles::{reweight_chunk, ChunkWeights, ParticleSet, Reweight};
 use super::policy::{ResamplePolicy, UpdateGate};
 use super::resample::{ResampleOutcome, ResampleParams, Resampler};
 use super::rng::{stream, Stage, CHUNK};
+use super::threads::ThreadPolicy;
 use crate::error::{Error, Result};
 use crate::geometry::{Pose2, PoseSlice};
 use crate::map::OccupancyGrid;
@@ -114,6 +115,8 @@ pub struct Mcl {
     resampling: ResamplePolicy,
     /// Where the parallel loops run (`threads`).
     runner: Runner,
+    /// Which runner each update takes (`threads: 0`: measured).
+    thread_policy: ThreadPolicy,
     particles: ParticleSet,
     resampler: Resampler,
     estimator: Estimator,
@@ -274,8 +277,9 @@ impl Mcl {
         let combine = config.combine()?;
         let selector = config.selector()?;
         let n = params.threads;
-        let runner = Runner::new(n)
+        let mut thread_policy = ThreadPolicy::new(n)
             .map_err(|e| Error::config("threads", format!("cannot start {n} threads: {e}")))?;
+        let runner = thread_policy.next();
         let free = FreeSpaceSampler::new(grid.clone())?;
         let fit = FitScorer::new(&grid);
         let lost = LostDetector::new(params.recovery_fit_threshold);
@@ -297,6 +301,7 @@ impl Mcl {
             caster: None,
             progress: Arc::new(BuildProgress::default()),
             runner,
+            thread_policy,
             particles: ParticleSet::new(),
             resampler: Resampler::new(),
             estimator: Estimator::new(),
@@ -567,8 +572,24 @@ impl Mcl {
         // from inside the pool instead of each waking it from the caller's thread. (`install`
         // from one of its own threads runs the job in place; with one thread it runs here, in
         // order, without a pool: `par::Runner`.)
-        let runner = self.runner.clone();
-        runner.install(|| self.update_in_pool(odom_from_base, scan))
+        // `threads: 0` picks the runner update by update, by the time updates took (see
+        // `threads.rs`); the results are the same bits on either.
+        let runner = self.thread_policy.next();
+        self.runner = runner.clone();
+        let start = std::time::Instant::now();
+        let out = runner.install(|| self.update_in_pool(odom_from_base, scan));
+        if let Ok(e) = &out {
+            if e.updated {
+                self.thread_policy.record(start.elapsed(), e.n_particles);
+            }
+        }
+        out
+    }
+
+    /// The threads updates run on now: `threads`, or for `threads: 0` the side its measurements
+    /// chose (1, or one per core up to 8).
+    pub fn threads_in_use(&self) -> usize {
+        self.thread_policy.threads_in_use()
     }
 
     /// [`update`](Self::update), run by the filter's runner (a pool thread, or the caller's):

@@ -22,6 +22,7 @@ mod particles;
 mod policy;
 mod resample;
 pub mod rng;
+mod threads;
 
 pub use config::{canonical_key, Config, ConfigReport, IGNORED_KEYS};
 pub use estimate::{

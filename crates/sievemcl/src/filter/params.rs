@@ -229,8 +229,10 @@ params! {
         seed: u64 = 0
             => Key::new("seed").group(Group::Runtime),
         /// Threads an update runs on: the calling thread and `threads − 1` helpers of the
-        /// filter's own; 0 = one per core, at most 8; 1 = the calling thread alone. Results are
-        /// bit-identical at any count.
+        /// filter's own; 1 = the calling thread alone; 0 = measured: the calling thread alone
+        /// or one per core (at most 8), whichever recent updates ran faster, probed again
+        /// every 1000 updates and when the side in use slows. Results are bit-identical at any
+        /// count.
         threads: usize = 0
             => Key::new("threads").unit("threads").closed(0.0, 1024.0).group(Group::Runtime),
     }
