@@ -6,12 +6,13 @@
 //! with 1.2 m doors, and three boxes per room at fixed pseudo-random places. Both fields are
 //! built the way `LikelihoodField::with_distance` builds them (truncated at nav2's
 //! `laser_likelihood_max_dist`, 2 m), on all cores (rayon's global pool). `first_scan_table`
-//! times the per-sample term table that the first scan builds (one `log_likelihoods` call with
-//! one particle on a fresh model; the field build is set-up, not timed).
+//! times the term table that the first scan builds (one `log_likelihoods` call with one
+//! particle on a fresh model; the field build is set-up, not timed): per cell for cell_centre,
+//! per code for the surface field on a map this size (above `PER_SAMPLE_TERMS_MAX_BYTES`).
 //!
 //! Memory: the grid (48 MB), one field at a time (surface: 2 bytes × 4 samples per cell,
 //! 384 MB; cell-centre: 4 bytes per cell plus the transform's f64 scratch, 576 MB), and for
-//! `first_scan_table` the term table (surface: 4 bytes × 4 samples per cell, 768 MB).
+//! `first_scan_table` the term table (cell_centre: 4 bytes per cell, 192 MB; surface: 256 KiB).
 
 #[path = "../tests/raycast_support/mod.rs"]
 mod raycast_support;
