@@ -9,11 +9,13 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
 import sys
 from dataclasses import asdict
 from pathlib import Path
 
+from sievemcl.errors import ConfigError
 from sievemcl.files import check_outputs, write_text
 
 
@@ -30,6 +32,12 @@ def run(args: argparse.Namespace) -> int:
     )
 
     check_outputs({"--json": args.json})  # before the work
+    cap = os.environ.get("SIEVEMCL_MAX_ISA")
+    if cap is not None and cap not in ("avx512f", "avx2", "portable"):
+        raise ConfigError(
+            f"SIEVEMCL_MAX_ISA={cap!r}: must be 'avx512f', 'avx2' or 'portable' (the widest "
+            "instruction set the kernels may use)"
+        )
     maps = args.map or (["room"] if args.quick else list(DEFAULT_MAPS))
     if not args.map and shared_maps_dir() is None:
         maps = ["room"]

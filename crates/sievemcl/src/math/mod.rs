@@ -113,13 +113,57 @@ pub(crate) fn sin_cos(x: f64) -> (f64, f64) {
     (f64::from_bits(a.to_bits() ^ sign_sin), f64::from_bits(b.to_bits() ^ sign_cos))
 }
 
+/// The environment variable that caps the instruction set the kernels dispatch to:
+/// `avx512f` (no cap), `avx2` or `portable`, read once per process. The kernels give the same
+/// bits on every path (tested), so the cap changes speed only: it lets one machine time the
+/// path another CPU would take (`SIEVEMCL_MAX_ISA=avx2 sievemcl bench` on an AVX-512 CPU).
+/// Another value is no cap; `sievemcl bench` refuses it.
+pub const MAX_ISA_ENV: &str = "SIEVEMCL_MAX_ISA";
+
+/// 0 portable, 1 AVX2, 2 AVX-512F: the cap of [`MAX_ISA_ENV`].
+#[cfg(target_arch = "x86_64")]
+fn isa_cap() -> u8 {
+    static CAP: std::sync::OnceLock<u8> = std::sync::OnceLock::new();
+    *CAP.get_or_init(|| match std::env::var(MAX_ISA_ENV).as_deref() {
+        Ok("portable") => 0,
+        Ok("avx2") => 1,
+        _ => 2,
+    })
+}
+
+/// Whether the kernels may use AVX2 here: the CPU has it and [`MAX_ISA_ENV`] allows it.
+#[inline]
+pub fn has_avx2() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        isa_cap() >= 1 && std::arch::is_x86_feature_detected!("avx2")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+/// Whether the kernels may use AVX-512F here: the CPU has it and [`MAX_ISA_ENV`] allows it.
+#[inline]
+pub fn has_avx512f() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        isa_cap() >= 2 && std::arch::is_x86_feature_detected!("avx512f")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
 /// The instruction set of the kernels that dispatch on AVX2 alone (the slice kernels
 /// [`sin_cos_slice`] and [`ln_slice`], the likelihood fields' `field_sums`): `"avx2"` where
 /// the CPU has it, else `"portable"`.
 pub fn avx2_isa() -> &'static str {
     #[cfg(target_arch = "x86_64")]
     {
-        if std::arch::is_x86_feature_detected!("avx2") {
+        if crate::math::has_avx2() {
             return "avx2";
         }
     }
@@ -131,7 +175,7 @@ pub(crate) fn sin_cos_slice(x: &[f64], sin: &mut [f64], cos: &mut [f64]) {
     assert!(sin.len() == x.len() && cos.len() == x.len(), "sin_cos_slice: lengths differ");
     #[cfg(target_arch = "x86_64")]
     {
-        if std::arch::is_x86_feature_detected!("avx2") {
+        if crate::math::has_avx2() {
             // SAFETY: AVX2 is available; the lengths are asserted equal above.
             unsafe { sin_cos_avx2(x, sin, cos) };
             return;
@@ -261,7 +305,7 @@ pub(crate) fn ln(x: f64) -> f64 {
 pub(crate) fn ln_slice(x: &mut [f64]) {
     #[cfg(target_arch = "x86_64")]
     {
-        if std::arch::is_x86_feature_detected!("avx2") {
+        if crate::math::has_avx2() {
             // SAFETY: AVX2 is available.
             unsafe { ln_avx2(x) };
             return;
@@ -387,7 +431,7 @@ pub(crate) fn exp(x: f64) -> f64 {
 pub(crate) fn exp_slice(x: &mut [f64]) {
     #[cfg(target_arch = "x86_64")]
     {
-        if std::arch::is_x86_feature_detected!("avx2") {
+        if crate::math::has_avx2() {
             // SAFETY: AVX2 is available.
             unsafe { exp_avx2(x) };
             return;

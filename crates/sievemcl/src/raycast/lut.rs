@@ -484,12 +484,12 @@ impl RayCaster for LutCaster {
         let first = i as usize * self.theta_bins;
         #[cfg(target_arch = "x86_64")]
         {
-            if std::arch::is_x86_feature_detected!("avx512f") && out.len() == angles.len() {
+            if crate::math::has_avx512f() && out.len() == angles.len() {
                 // SAFETY: AVX-512F is available, the row is in the table, the lengths agree.
                 unsafe { self.cast_row_avx512(first, yaw, angles, out) };
                 return;
             }
-            if std::arch::is_x86_feature_detected!("avx2") && out.len() == angles.len() {
+            if crate::math::has_avx2() && out.len() == angles.len() {
                 // SAFETY: AVX2 is available, the row is in the table, the lengths agree.
                 unsafe { self.cast_row_avx2(first, yaw, angles, out) };
                 return;
@@ -852,12 +852,12 @@ mod tests {
                 #[cfg(target_arch = "x86_64")]
                 {
                     let mut out = vec![0f32; m];
-                    if std::arch::is_x86_feature_detected!("avx2") {
+                    if crate::math::has_avx2() {
                         // SAFETY: AVX2 is available; the row is stored; lengths agree.
                         unsafe { lut.cast_row_avx2(first, yaw, &angles, &mut out) };
                         assert!(same(&out), "AVX2, {m} beams, yaw {yaw}");
                     }
-                    if std::arch::is_x86_feature_detected!("avx512f") {
+                    if crate::math::has_avx512f() {
                         // SAFETY: AVX-512F is available; the row is stored; lengths agree.
                         unsafe { lut.cast_row_avx512(first, yaw, &angles, &mut out) };
                         assert!(same(&out), "AVX-512, {m} beams, yaw {yaw}");

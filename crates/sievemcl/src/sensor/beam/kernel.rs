@@ -48,10 +48,10 @@ pub(super) struct Kernel<'a> {
 pub(crate) fn isa() -> &'static str {
     #[cfg(target_arch = "x86_64")]
     {
-        if std::arch::is_x86_feature_detected!("avx512f") {
+        if crate::math::has_avx512f() {
             return "avx512f";
         }
-        if std::arch::is_x86_feature_detected!("avx2") {
+        if crate::math::has_avx2() {
             return "avx2";
         }
     }
@@ -66,12 +66,12 @@ impl Kernel<'_> {
         assert!(expected.len() == m && pz.len() == m && b.base.len() == m && b.short.len() == m);
         #[cfg(target_arch = "x86_64")]
         {
-            if std::arch::is_x86_feature_detected!("avx512f") {
+            if crate::math::has_avx512f() {
                 // SAFETY: the CPU supports AVX-512F (checked just above); lengths asserted above.
                 unsafe { self.eval_avx512(b, expected, pz) };
                 return;
             }
-            if std::arch::is_x86_feature_detected!("avx2") {
+            if crate::math::has_avx2() {
                 // SAFETY: the CPU supports AVX2 (checked just above); lengths asserted above.
                 unsafe { self.eval_avx2(b, expected, pz) };
                 return;
@@ -337,7 +337,7 @@ mod tests {
                 kernel.eval_lanes(&b, &expected, &mut portable, 0..m);
                 // Each SIMD build the CPU has, not only the one `eval` picks.
                 #[cfg(target_arch = "x86_64")]
-                if std::arch::is_x86_feature_detected!("avx2") {
+                if crate::math::has_avx2() {
                     let mut avx2 = vec![0.0; m];
                     // SAFETY: AVX2 is available; all slices have length m.
                     unsafe { kernel.eval_avx2(&b, &expected, &mut avx2) };

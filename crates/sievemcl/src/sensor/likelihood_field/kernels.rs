@@ -257,7 +257,7 @@ pub(super) fn field_sums(
     assert!(g.len <= POSE_BLOCK && out.len() >= g.len, "a block of {} poses", g.len);
     #[cfg(target_arch = "x86_64")]
     {
-        if std::arch::is_x86_feature_detected!("avx2") {
+        if crate::math::has_avx2() {
             // SAFETY: AVX2 is available; the tables' lengths are asserted above, g.len <=
             // POSE_BLOCK.
             unsafe {
