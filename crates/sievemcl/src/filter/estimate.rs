@@ -3,6 +3,7 @@
 
 use rayon::prelude::*;
 
+use super::bins::{find, number_sets, union, YawMasks};
 use super::kld::{bin_key, pack_bin, unpack_bin, BinTable, YAW_BINS};
 use super::modes::{group_clusters, Hypotheses, MAX_HYPOTHESES, NO_MODE};
 pub use super::modes::{PoseStats, ALTERNATIVE_MIN_DISTANCE};
@@ -79,6 +80,8 @@ pub struct Estimator {
     /// The dense clustering: the runs of occupied cells, each cell's component.
     runs: Runs,
     labels: Vec<u32>,
+    /// The general clustering: which bins exist, per x-y bin.
+    masks: YawMasks,
     /// Each particle's hypothesis in the last estimate ([`NO_MODE`] outside every one); empty
     /// when the set was one cluster.
     modes: Vec<u8>,
@@ -86,15 +89,6 @@ pub struct Estimator {
 
 /// Particles per parallel task of the per-particle pass (any size gives the same result).
 const PAR_CHUNK: usize = 256;
-
-fn find(parent: &mut [u32], mut i: u32) -> u32 {
-    while parent[i as usize] != i {
-        let g = parent[parent[i as usize] as usize];
-        parent[i as usize] = g;
-        i = g;
-    }
-    i
-}
 
 /// The first pass's sums over a chunk of the set (or the whole set, joined in chunk order):
 /// Σw, Σw·x, Σw·y, Σw·cos(yaw), Σw·sin(yaw), and the box of the bins' x-y coordinates.
@@ -277,31 +271,6 @@ fn widen(m: u64) -> u64 {
     let up = (m << 1 | m >> (YAW_BINS - 1)) & YAW_MASK;
     let down = (m >> 1 | m << (YAW_BINS - 1)) & YAW_MASK;
     m | up | down
-}
-
-/// Numbers the sets of the union-find `parent` in the order of their first members:
-/// `number[root]` for each set's root (`u32::MAX` elsewhere); returns how many sets.
-fn number_sets(parent: &mut [u32], number: &mut Vec<u32>) -> u32 {
-    number.clear();
-    number.resize(parent.len(), u32::MAX);
-    let mut count = 0u32;
-    for i in 0..parent.len() {
-        let root = find(parent, i as u32) as usize;
-        if number[root] == u32::MAX {
-            number[root] = count;
-            count += 1;
-        }
-    }
-    count
-}
-
-/// Joins the sets of `a` and `b` (the root of the later one goes under the other's).
-fn union(parent: &mut [u32], a: u32, b: u32) {
-    let (ra, rb) = (find(parent, a), find(parent, b));
-    if ra != rb {
-        let (lo, hi) = (ra.min(rb), ra.max(rb));
-        parent[hi as usize] = lo;
-    }
 }
 
 /// Scratch of [`DenseBox::components`]: the runs of occupied yaw bins of a box's x-y bins.
@@ -620,6 +589,7 @@ impl Estimator {
         let nb = self.bins.len();
         self.parent.clear();
         self.parent.extend(0..nb as u32);
+        self.masks.build(first.lo, first.hi, &self.bins.order);
         for b in 0..nb {
             let key = self.bins.order[b];
             let (ix, iy, it) = unpack_bin(key);
@@ -632,8 +602,11 @@ impl Estimator {
                         if (dx, dy, dt) <= (0, 0, 0) {
                             continue;
                         }
-                        let k = pack_bin(ix + dx, iy + dy, (it + dt).rem_euclid(YAW_BINS));
-                        if let Some(o) = self.bins.get(k) {
+                        let (jx, jy, jt) = (ix + dx, iy + dy, (it + dt).rem_euclid(YAW_BINS));
+                        if !self.masks.may_hold(jx, jy, jt) {
+                            continue;
+                        }
+                        if let Some(o) = self.bins.get(pack_bin(jx, jy, jt)) {
                             union(&mut self.parent, b as u32, o);
                         }
                     }

@@ -90,29 +90,38 @@ pub(crate) fn bin_key(x: f64, y: f64, yaw: f64) -> u64 {
 /// for every update.
 #[derive(Debug, Clone, Default)]
 pub(crate) struct BinTable {
-    keys: Vec<u64>,
-    ids: Vec<u32>,
-    stamps: Vec<u32>,
+    /// A slot's key, id and stamp side by side: a probe reads one cache line, not one in each
+    /// of three arrays. A global set of 500 000 particles has some 300 000 bins, and the
+    /// clustering's 13 neighbour look-ups a bin, each a miss in a table of megabytes, were the
+    /// largest part of mit-csail's global-phase updates.
+    slots: Vec<Slot>,
     generation: u32,
     shift: u32,
     /// Keys in insertion order (`keys_in_order[id]`).
     pub(crate) order: Vec<u64>,
 }
 
+#[derive(Debug, Clone, Copy, Default)]
+#[repr(C, align(16))]
+struct Slot {
+    key: u64,
+    id: u32,
+    /// The table's generation when the slot was filled; any other value: empty.
+    stamp: u32,
+}
+
 impl BinTable {
     /// Empties the table and makes room for at least `n` distinct keys at load ≤ 1/2.
     pub(crate) fn reset(&mut self, n: usize) {
         let want = (2 * n.max(8)).next_power_of_two();
-        if self.keys.len() < want {
-            self.keys = vec![0; want];
-            self.ids = vec![0; want];
-            self.stamps = vec![0; want];
+        if self.slots.len() < want {
+            self.slots = vec![Slot::default(); want];
             self.generation = 0;
             self.shift = 64 - want.trailing_zeros();
         }
         self.generation = self.generation.wrapping_add(1);
         if self.generation == 0 {
-            self.stamps.iter_mut().for_each(|s| *s = 0);
+            self.slots.iter_mut().for_each(|s| s.stamp = 0);
             self.generation = 1;
         }
         self.order.clear();
@@ -127,19 +136,18 @@ impl BinTable {
     /// capacity of at least the number of distinct keys inserted.
     #[inline]
     pub(crate) fn insert(&mut self, key: u64) -> (u32, bool) {
-        let mask = self.keys.len() - 1;
+        let mask = self.slots.len() - 1;
         let mut i = self.slot(key);
         loop {
-            if self.stamps[i] != self.generation {
+            let s = &mut self.slots[i];
+            if s.stamp != self.generation {
                 let id = self.order.len() as u32;
-                self.stamps[i] = self.generation;
-                self.keys[i] = key;
-                self.ids[i] = id;
+                *s = Slot { key, id, stamp: self.generation };
                 self.order.push(key);
                 return (id, true);
             }
-            if self.keys[i] == key {
-                return (self.ids[i], false);
+            if s.key == key {
+                return (s.id, false);
             }
             i = (i + 1) & mask;
         }
@@ -148,17 +156,18 @@ impl BinTable {
     /// The id of `key`, if present.
     #[inline]
     pub(crate) fn get(&self, key: u64) -> Option<u32> {
-        let mask = self.keys.len().wrapping_sub(1);
-        if self.keys.is_empty() {
+        let mask = self.slots.len().wrapping_sub(1);
+        if self.slots.is_empty() {
             return None;
         }
         let mut i = self.slot(key);
         loop {
-            if self.stamps[i] != self.generation {
+            let s = &self.slots[i];
+            if s.stamp != self.generation {
                 return None;
             }
-            if self.keys[i] == key {
-                return Some(self.ids[i]);
+            if s.key == key {
+                return Some(s.id);
             }
             i = (i + 1) & mask;
         }

@@ -9,6 +9,7 @@
 //! fit of the estimate ([`FitScorer`]), and recovery by adding a global set when that fit stays
 //! low (`global.rs`).
 
+mod bins;
 mod config;
 mod estimate;
 mod fit;
