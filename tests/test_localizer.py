@@ -193,3 +193,18 @@ def test_fit_of_the_estimate(run):
     )
     loc.force_update()
     assert np.isnan(loc.update(tuple(run.odom_poses[0]), empty).fit)
+
+
+def test_reprs_of_the_estimate_the_config_and_the_grid(run):
+    # The texts are the core's Display impls; pinned here as the Python contract.
+    loc = Localizer(run.map, Config(min_particles=100, max_particles=100, seed=1))
+    e = loc.update(tuple(run.odom_poses[0]), run.scan(0))
+    x, y, yaw = e.pose
+    assert repr(e) == (
+        f"Estimate(pose=({x:.4f}, {y:.4f}, {yaw:.4f}), updated={str(e.updated).lower()}, "
+        f"n_particles=100, converged={str(e.converged).lower()}, rays_cast={e.rays_cast})"
+    )
+    assert repr(Config()) == "Config()"
+    assert repr(Config(max_particles=3000)) == "Config(max_particles=3000)"
+    g = run.map
+    assert repr(g).startswith(f"OccupancyGrid(width={g.width}, height={g.height}, ")

@@ -43,15 +43,10 @@ impl PyConfig {
         strict: bool,
     ) -> PyResult<Self> {
         let values = value_pairs(pairs, source.as_deref(), |k| canonical_key(k).is_some())?;
-        let at = source.as_deref().map(|s| format!(" in {s}")).unwrap_or_default();
         let (inner, report): (Config, ConfigReport) =
             base.merged(values, strict).map_err(|e| e.in_source(source.as_deref())).py()?;
-        if !report.unknown_keys.is_empty() {
-            let unknown = report.unknown_keys.join(", ");
-            warn(py, &format!("sievemcl.Config: unknown parameter(s){at}, ignored: {unknown}"))?;
-        }
-        for w in &report.warnings {
-            warn(py, &format!("sievemcl.Config{at}: {w}"))?;
+        for message in report.messages(source.as_deref()) {
+            warn(py, &message)?;
         }
         Ok(PyConfig { inner, report, source })
     }
@@ -162,13 +157,7 @@ pymethods_with_getters! {
     }
 
     fn __repr__(&self) -> String {
-        let d = Config::default();
-        let changed =
-            self.inner.entries().into_iter().filter(|(k, v)| d.get(k).as_ref() != Some(v));
-        format!(
-            "Config({})",
-            changed.map(|(k, v)| format!("{k}={v}")).collect::<Vec<_>>().join(", ")
-        )
+        self.inner.to_string()
     }
 }
 
@@ -245,12 +234,7 @@ pymethods_with_getters! {
     }
 
     fn __repr__(&self) -> String {
-        let e = &self.inner;
-        format!(
-            "Estimate(pose=({:.4}, {:.4}, {:.4}), updated={}, n_particles={}, converged={}, \
-             rays_cast={})",
-            e.pose.x, e.pose.y, e.pose.yaw, e.updated, e.n_particles, e.converged, e.rays_cast
-        )
+        self.inner.to_string()
     }
 }
 

@@ -63,10 +63,7 @@ pymethods_with_getters! {
     /// The cell (col, row) containing the map-frame point (x, y) [m]; may be off the grid.
     /// A non-finite point is an `ArgumentError`.
     fn world_to_cell(&self, x: f64, y: f64) -> PyResult<(i64, i64)> {
-        if !(x.is_finite() && y.is_finite()) {
-            return Err(crate::errors::arg_err("x", format!("point ({x}, {y}) is not finite")));
-        }
-        Ok(self.inner.world_to_cell(x, y))
+        self.inner.checked_world_to_cell(x, y).py()
     }
 
     /// The map-frame centre (x, y) [m] of cell (col, row).
@@ -75,16 +72,7 @@ pymethods_with_getters! {
     }
 
     fn __repr__(&self) -> String {
-        let (g, o) = (&self.inner, self.inner.origin());
-        format!(
-            "OccupancyGrid(width={}, height={}, resolution={}, origin=({}, {}, {}))",
-            g.width(),
-            g.height(),
-            g.resolution(),
-            o.x,
-            o.y,
-            o.yaw
-        )
+        self.inner.to_string()
     }
 }
 

@@ -78,6 +78,30 @@ pub struct ConfigReport {
     pub warnings: Vec<String>,
 }
 
+impl ConfigReport {
+    /// What a front end warns about, one message each: the unknown keys, then every warning;
+    /// `source` (the file read, when there is one) named in each.
+    pub fn messages(&self, source: Option<&str>) -> Vec<String> {
+        let at = source.map(|s| format!(" in {s}")).unwrap_or_default();
+        let unknown = (!self.unknown_keys.is_empty()).then(|| {
+            let keys = self.unknown_keys.join(", ");
+            format!("sievemcl.Config: unknown parameter(s){at}, ignored: {keys}")
+        });
+        let warnings = self.warnings.iter().map(|w| format!("sievemcl.Config{at}: {w}"));
+        unknown.into_iter().chain(warnings).collect()
+    }
+}
+
+impl std::fmt::Display for Config {
+    /// `Config(key=value, …)`: the parameters whose value in effect is not the default's.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let d = Config::default();
+        let changed = self.entries().into_iter().filter(|(k, v)| d.get(k).as_ref() != Some(v));
+        let changed: Vec<String> = changed.map(|(k, v)| format!("{k}={v}")).collect();
+        write!(f, "Config({})", changed.join(", "))
+    }
+}
+
 /// The filter's configuration: the values set (canonical keys, checked), over the defaults of
 /// the sections that read them. Build it from pairs with [`Config::from_pairs`] (parameter
 /// files: unknown keys are reported) or [`Config::from_pairs_strict`] (keyword arguments:
@@ -479,6 +503,29 @@ mod tests {
         b.validate().unwrap();
         assert_eq!(z(&b), [0.8, 0.1, 0.05, 0.05]);
         assert!(b.warnings().is_empty());
+    }
+
+    #[test]
+    fn display_and_messages() {
+        assert_eq!(Config::default().to_string(), "Config()");
+        let c = Config::default().with("laser_model_type", "beam").unwrap();
+        let c = c.with("max_particles", 3000).unwrap();
+        // The beam model's z weights differ from the first section's (the likelihood field's).
+        let text = "Config(max_particles=3000, laser_model_type=\"beam\", z_hit=0.8, z_rand=0.05)";
+        assert_eq!(c.to_string(), text);
+        let (_, r) =
+            Config::from_pairs([("no_such_key", ConfigValue::Int(3)), ("z_hit", 0.9.into())])
+                .unwrap();
+        let r = ConfigReport { warnings: vec!["w".into()], ..r };
+        assert_eq!(
+            r.messages(Some("a.yaml")),
+            [
+                "sievemcl.Config: unknown parameter(s) in a.yaml, ignored: no_such_key",
+                "sievemcl.Config in a.yaml: w",
+            ]
+        );
+        assert_eq!(r.messages(None)[1], "sievemcl.Config: w");
+        assert!(ConfigReport::default().messages(None).is_empty());
     }
 
     #[test]

@@ -48,3 +48,17 @@ pub use resample::{systematic_indices, AliasTable, ResampleOutcome, ResamplePara
 
 pub use crate::config::ConfigValue;
 pub use crate::sensor::CombineRule;
+
+impl std::fmt::Display for Estimate {
+    /// `Estimate(pose=(x, y, yaw), updated=…, n_particles=…, converged=…, rays_cast=…)`, the
+    /// pose to 4 decimals.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let p = &self.pose;
+        write!(
+            f,
+            "Estimate(pose=({:.4}, {:.4}, {:.4}), updated={}, n_particles={}, converged={}, \
+             rays_cast={})",
+            p.x, p.y, p.yaw, self.updated, self.n_particles, self.converged, self.rays_cast
+        )
+    }
+}

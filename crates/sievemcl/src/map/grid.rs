@@ -294,6 +294,15 @@ impl OccupancyGrid {
         (gx.floor() as i64, gy.floor() as i64)
     }
 
+    /// [`world_to_cell`](Self::world_to_cell) of a finite point; a non-finite one is an
+    /// [`Error::InvalidArgument`] on `x`.
+    pub fn checked_world_to_cell(&self, x: f64, y: f64) -> Result<(i64, i64)> {
+        if !(x.is_finite() && y.is_finite()) {
+            return Err(Error::arg("x", format!("point ({x}, {y}) is not finite")));
+        }
+        Ok(self.world_to_cell(x, y))
+    }
+
     /// The cell `(col, row)` on the grid containing a map-frame point [m]; `None` for a point
     /// off the grid or not finite.
     pub fn cell_of(&self, x: f64, y: f64) -> Option<(usize, usize)> {
@@ -314,6 +323,18 @@ impl OccupancyGrid {
     #[inline]
     pub fn world_to_grid_angle(&self, theta: f64) -> f64 {
         crate::geometry::normalize_angle(theta - self.origin.yaw)
+    }
+}
+
+impl std::fmt::Display for OccupancyGrid {
+    /// `OccupancyGrid(width=…, height=…, resolution=…, origin=(x, y, yaw))`.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let o = self.origin;
+        write!(
+            f,
+            "OccupancyGrid(width={}, height={}, resolution={}, origin=({}, {}, {}))",
+            self.width, self.height, self.resolution, o.x, o.y, o.yaw
+        )
     }
 }
 
@@ -369,5 +390,15 @@ mod tests {
         assert_eq!(g.class_counts(), (1, 1, 1));
         assert_eq!(g.free_cells(), vec![0]);
         assert_eq!(g.class_at(-1, 0), CellClass::Unknown);
+    }
+
+    #[test]
+    fn display_and_checked_cells() {
+        let g = OccupancyGrid::new(4, 3, 0.05, Pose2::new(1.0, -2.5, 0.5), vec![0; 12]).unwrap();
+        let text = "OccupancyGrid(width=4, height=3, resolution=0.05, origin=(1, -2.5, 0.5))";
+        assert_eq!(g.to_string(), text);
+        assert_eq!(g.checked_world_to_cell(1.0, -2.5), Ok(g.world_to_cell(1.0, -2.5)));
+        let e = g.checked_world_to_cell(f64::NAN, 1.0).unwrap_err();
+        assert_eq!(e, Error::arg("x", "point (NaN, 1) is not finite"));
     }
 }
