@@ -7,9 +7,9 @@ use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyBytes, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
 use sievemcl::config::{ConfigValue, KeyInfo};
 use sievemcl::sim::Doc;
-use sievemcl::Pose2;
+use sievemcl::{Error, Pose2};
 
-use crate::errors::arg_err;
+use crate::errors::{arg_err, to_py};
 
 /// `obj` as a C-contiguous float64 numpy array. What is not numbers at all is a `TypeError`,
 /// as in any Python API: `None` (which numpy would turn into NaN, and the error into one about
@@ -298,19 +298,8 @@ pub fn value_pairs(
         .map(|(k, v)| match to_value(&v) {
             _ if !known(&k) => Ok((k, ConfigValue::Bool(false))),
             Some(c) => Ok((k, c)),
-            None if v.is_none() => {
-                let what =
-                    format!("no value given (None, YAML null or `{k}:` with nothing after it)");
-                Err(crate::errors::to_py(
-                    sievemcl::Error::config(k.as_str(), what).in_source(source),
-                ))
-            }
-            None => {
-                let tn = type_name(&v);
-                let e =
-                    sievemcl::Error::config(k.as_str(), format!("unsupported value of type {tn}"));
-                Err(crate::errors::to_py(e.in_source(source)))
-            }
+            None if v.is_none() => Err(to_py(Error::no_value(&k).in_source(source))),
+            None => Err(to_py(Error::unsupported_value(&k, &type_name(&v)).in_source(source))),
         })
         .collect()
 }

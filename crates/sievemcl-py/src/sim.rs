@@ -14,7 +14,7 @@ use pyo3::types::{IntoPyDict, PyDict, PyList};
 use pyo3::IntoPyObjectExt;
 use sievemcl::config::{section_from_pairs, NamedEnum, Section};
 use sievemcl::sim::{
-    map_from_log as core_map_from_log, simulate as core_simulate, Doc, MappingConfig, Object, Path,
+    map_from_log as core_map_from_log, simulate as core_simulate, Doc, MappingConfig, Path,
     PathMode, SimConfig, SimLog, World, WorldSpec,
 };
 use sievemcl::Pose2;
@@ -111,17 +111,9 @@ pymethods_with_getters! {
         interior_point: Option<(f64, f64)>,
         home: Option<(f64, f64, f64)>,
     ) -> PyResult<Self> {
-        let objs = objects
-            .iter()
-            .enumerate()
-            .map(|(i, o)| Object::from_doc(i, &doc_of(&o)?).py())
-            .collect::<PyResult<Vec<_>>>()?;
-        let w = match base_map {
-            Some(g) => World::from_grid(name, g.inner.clone(), objs),
-            None => World::new(name, objs),
-        };
-        let home = home.map(|(x, y, yaw)| Pose2::new(x, y, yaw));
-        let w = w.and_then(|w| w.with_places(interior_point, home)).py()?;
+        let docs = objects.iter().map(|o| doc_of(&o)).collect::<PyResult<Vec<_>>>()?;
+        let (base, home) = (base_map.map(|g| g.inner.clone()), home.map(Pose2::from));
+        let w = World::from_docs(name, base, &docs, interior_point, home).py()?;
         Ok(PySimWorld { inner: Arc::new(w) })
     }
 
@@ -217,7 +209,7 @@ pymethods_with_getters! {
     /// Standing still at `pose` (x, y, yaw).
     #[staticmethod]
     fn stationary(pose: (f64, f64, f64)) -> PyResult<Self> {
-        Ok(PySimPath { inner: Path::stationary(Pose2::new(pose.0, pose.1, pose.2)).py()? })
+        Ok(PySimPath { inner: Path::stationary(pose.into()).py()? })
     }
 
     /// Distances [m] from points `xy` (N, 2) to the path, (N,) float64.

@@ -75,6 +75,16 @@ impl Error {
     pub fn config(key: impl Into<String>, reason: impl Into<String>) -> Self {
         Error::Config { key: key.into(), reason: reason.into(), value: None }
     }
+    /// [`Error::Config`] on `key`, given without a value (`None`, YAML null, `key:` alone).
+    pub fn no_value(key: &str) -> Self {
+        let what = format!("no value given (None, YAML null or `{key}:` with nothing after it)");
+        Error::config(key, what)
+    }
+    /// [`Error::Config`] on `key`, given a value of a type no key takes (`type_name`, as the
+    /// caller's language names it).
+    pub fn unsupported_value(key: &str, type_name: &str) -> Self {
+        Error::config(key, format!("unsupported value of type {type_name}"))
+    }
     /// [`Error::Config`] blaming one value.
     pub fn config_value(
         key: impl Into<String>,

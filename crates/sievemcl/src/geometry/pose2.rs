@@ -73,6 +73,13 @@ impl Pose2 {
     }
 }
 
+impl From<(f64, f64, f64)> for Pose2 {
+    /// `(x [m], y [m], yaw [rad])`, as [`Pose2::new`] (the yaw normalised).
+    fn from((x, y, yaw): (f64, f64, f64)) -> Self {
+        Pose2::new(x, y, yaw)
+    }
+}
+
 impl Mul for Pose2 {
     type Output = Pose2;
     #[inline]

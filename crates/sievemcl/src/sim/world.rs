@@ -59,6 +59,25 @@ impl World {
         Self::build(name.into(), objects, Some(GridSquares { grid, modeled: true }))
     }
 
+    /// A world from its objects as documents ([`Object::from_doc`], errors naming each
+    /// object's index), on the occupancy grid `base` when given ([`from_grid`](Self::from_grid)),
+    /// with its places ([`with_places`](Self::with_places)).
+    pub fn from_docs(
+        name: impl Into<String>,
+        base: Option<Arc<OccupancyGrid>>,
+        objects: &[super::Doc],
+        interior_point: Option<(f64, f64)>,
+        home: Option<Pose2>,
+    ) -> Result<World> {
+        let objects = objects.iter().enumerate().map(|(i, d)| Object::from_doc(i, d));
+        let objects = objects.collect::<Result<Vec<_>>>()?;
+        let world = match base {
+            Some(grid) => World::from_grid(name, grid, objects),
+            None => World::new(name, objects),
+        };
+        world?.with_places(interior_point, home)
+    }
+
     pub(super) fn build(
         name: String,
         objects: Vec<Object>,
