@@ -23,7 +23,9 @@ use std::sync::Arc;
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use rand::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
-use sievemcl::filter::{Config, ConfigValue, Mcl, ParticleSet, ResampleParams, Resampler};
+use sievemcl::filter::{
+    Config, ConfigValue, Estimate, Mcl, ParticleSet, ResampleParams, Resampler,
+};
 use sievemcl::sim::{simulate, Path, SimConfig, World};
 use sievemcl::Pose2;
 
@@ -114,29 +116,54 @@ fn tracking_config_n(threads: i64, n: i64) -> Config {
     Config::from_pairs(pairs).expect("valid config").0
 }
 
+/// The walk of the `update_lf_*` groups: 20 s of the figure-8, its map and its scans.
+struct Tracking {
+    log: sievemcl::sim::SimLog,
+    map: Arc<sievemcl::OccupancyGrid>,
+    scans: Vec<sievemcl::sensor::LaserScan>,
+}
+
+impl Tracking {
+    fn new() -> Self {
+        let log = figure8(20.0);
+        let map = Arc::new(log.map.clone());
+        let scans = (0..log.len()).map(|i| log.scan(i).expect("scan")).collect();
+        Tracking { log, map, scans }
+    }
+
+    /// A filter with `cfg`, tracking from the log's first pose, after one update there.
+    fn filter(&self, cfg: Config) -> Mcl {
+        let mut mcl = Mcl::new(self.map.clone(), cfg).expect("filter");
+        let cov = [[0.01, 0.0, 0.0], [0.0, 0.01, 0.0], [0.0, 0.0, 0.01]];
+        mcl.init_pose(self.log.true_poses[0], cov).expect("init");
+        mcl.update(self.log.true_poses[0], &self.scans[0]).expect("update");
+        mcl
+    }
+
+    /// Update `k` of the walk back and forth along the log (scans 1, 2, …, n−1, n−2, …, 0,
+    /// 1, …), so the odometry never jumps.
+    fn step(&self, mcl: &mut Mcl, k: usize) -> Estimate {
+        let n = self.scans.len();
+        let period = 2 * (n - 1);
+        let j = k % period;
+        let i = if j < n { j } else { period - j };
+        mcl.update(self.log.true_poses[i], &self.scans[i]).expect("update")
+    }
+}
+
 fn update_lf_tracking(c: &mut Criterion) {
-    let log = figure8(20.0);
-    let map = Arc::new(log.map.clone());
-    let scans: Vec<_> = (0..log.len()).map(|i| log.scan(i).expect("scan")).collect();
-    let n = scans.len();
+    let walk = Tracking::new();
     let mut g = c.benchmark_group("update_lf_5000x60");
     g.sample_size(20);
     g.measurement_time(std::time::Duration::from_secs(5));
     g.throughput(Throughput::Elements(5000));
     for threads in [1i64, 2] {
-        let mut mcl = Mcl::new(map.clone(), tracking_config(threads)).expect("filter");
-        let cov = [[0.01, 0.0, 0.0], [0.0, 0.01, 0.0], [0.0, 0.0, 0.01]];
-        mcl.init_pose(log.true_poses[0], cov).expect("init");
-        mcl.update(log.true_poses[0], &scans[0]).expect("update");
+        let mut mcl = walk.filter(tracking_config(threads));
         let mut k = 0usize;
         g.bench_with_input(BenchmarkId::new("threads", threads), &threads, |b, _| {
             b.iter(|| {
-                // Back and forth along the log: 1, 2, …, n−1, n−2, …, 0, 1, …
                 k += 1;
-                let period = 2 * (n - 1);
-                let j = k % period;
-                let i = if j < n { j } else { period - j };
-                let e = mcl.update(log.true_poses[i], &scans[i]).expect("update");
+                let e = walk.step(&mut mcl, k);
                 assert!(e.updated);
                 black_box(e.pose)
             })
@@ -161,28 +188,18 @@ fn peak_rss_mib() -> f64 {
 /// the process's peak RSS after each count, the whole benchmark process included: this runs
 /// first, so the peak is this group's.
 fn update_lf_many(c: &mut Criterion) {
-    let log = figure8(20.0);
-    let map = Arc::new(log.map.clone());
-    let scans: Vec<_> = (0..log.len()).map(|i| log.scan(i).expect("scan")).collect();
-    let n = scans.len();
+    let walk = Tracking::new();
     let mut g = c.benchmark_group("update_lf_many_x60");
     g.sample_size(10);
     g.measurement_time(std::time::Duration::from_secs(6));
     for particles in [100_000i64, 200_000] {
         g.throughput(Throughput::Elements(particles as u64));
-        let mut mcl = Mcl::new(map.clone(), tracking_config_n(1, particles)).expect("filter");
-        let cov = [[0.01, 0.0, 0.0], [0.0, 0.01, 0.0], [0.0, 0.0, 0.01]];
-        mcl.init_pose(log.true_poses[0], cov).expect("init");
-        mcl.update(log.true_poses[0], &scans[0]).expect("update");
+        let mut mcl = walk.filter(tracking_config_n(1, particles));
         let mut k = 0usize;
         g.bench_with_input(BenchmarkId::from_parameter(particles), &particles, |b, _| {
             b.iter(|| {
                 k += 1;
-                let period = 2 * (n - 1);
-                let j = k % period;
-                let i = if j < n { j } else { period - j };
-                let e = mcl.update(log.true_poses[i], &scans[i]).expect("update");
-                black_box(e.pose)
+                black_box(walk.step(&mut mcl, k).pose)
             })
         });
         eprintln!("update_lf_many_x60/{particles}: peak RSS {:.1} MiB", peak_rss_mib());
