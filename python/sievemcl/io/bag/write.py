@@ -70,15 +70,22 @@ def _quat(ts: Any, yaw: float) -> Any:
     return ts.types["geometry_msgs/msg/Quaternion"](x=x, y=y, z=z, w=w)
 
 
+def _header(ts: Any, stamp: Any, frame_id: str) -> Any:
+    return ts.types["std_msgs/msg/Header"](stamp=stamp, frame_id=frame_id)
+
+
+def _planar(ts: Any, kind: str, v: np.ndarray) -> Any:
+    """The 3-vector message ``kind`` (a Vector3 or a Point) at ``(v[0], v[1], 0)``."""
+    return ts.types[f"geometry_msgs/msg/{kind}"](x=float(v[0]), y=float(v[1]), z=0.0)
+
+
 def _transform(ts: Any, stamp: Any, parent: str, child: str, pose: np.ndarray) -> Any:
     types = ts.types
     return types["geometry_msgs/msg/TransformStamped"](
-        header=types["std_msgs/msg/Header"](stamp=stamp, frame_id=parent),
+        header=_header(ts, stamp, parent),
         child_frame_id=child,
         transform=types["geometry_msgs/msg/Transform"](
-            translation=types["geometry_msgs/msg/Vector3"](
-                x=float(pose[0]), y=float(pose[1]), z=0.0
-            ),
+            translation=_planar(ts, "Vector3", pose),
             rotation=_quat(ts, float(pose[2])),
         ),
     )
@@ -89,22 +96,18 @@ def _odometry(
 ) -> Any:
     types = ts.types
     return types["nav_msgs/msg/Odometry"](
-        header=types["std_msgs/msg/Header"](stamp=stamp, frame_id=parent),
+        header=_header(ts, stamp, parent),
         child_frame_id=child,
         pose=types["geometry_msgs/msg/PoseWithCovariance"](
             pose=types["geometry_msgs/msg/Pose"](
-                position=types["geometry_msgs/msg/Point"](
-                    x=float(pose[0]), y=float(pose[1]), z=0.0
-                ),
+                position=_planar(ts, "Point", pose),
                 orientation=_quat(ts, float(pose[2])),
             ),
             covariance=np.zeros(36, dtype=np.float64),
         ),
         twist=types["geometry_msgs/msg/TwistWithCovariance"](
             twist=types["geometry_msgs/msg/Twist"](
-                linear=types["geometry_msgs/msg/Vector3"](
-                    x=float(twist[0]), y=float(twist[1]), z=0.0
-                ),
+                linear=_planar(ts, "Vector3", twist),
                 angular=types["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=float(twist[2])),
             ),
             covariance=np.zeros(36, dtype=np.float64),
@@ -245,9 +248,7 @@ def write_bag(
                 while scan_k < len(log.times) and ns(log.times[scan_k]) <= t_ns:
                     st = ns(log.times[scan_k])
                     msg = ts.types["sensor_msgs/msg/LaserScan"](
-                        header=ts.types["std_msgs/msg/Header"](
-                            stamp=_stamp(ts, st), frame_id=f["laser"]
-                        ),
+                        header=_header(ts, _stamp(ts, st), f["laser"]),
                         angle_min=float(log.angle_min),
                         angle_max=float(log.angle_min + (m - 1) * log.angle_increment),
                         angle_increment=float(log.angle_increment),
