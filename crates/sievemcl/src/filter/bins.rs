@@ -86,9 +86,8 @@ impl YawMasks {
 
     fn column(&self, ix: i64, iy: i64) -> Option<usize> {
         let (cx, cy) = (ix.checked_sub(self.lo.0)?, iy.checked_sub(self.lo.1)?);
-        (0..self.nx).contains(&cx).then_some(())?;
-        (0..self.ny).contains(&cy).then_some(())?;
-        Some((cx * self.ny + cy) as usize)
+        let inside = (0..self.nx).contains(&cx) && (0..self.ny).contains(&cy);
+        inside.then(|| (cx * self.ny + cy) as usize)
     }
 
     /// Whether bin `(ix, iy, it)` may hold a particle: false only when the masks say it holds

@@ -254,18 +254,14 @@ mod tests {
 
     #[test]
     fn near_occupied_equals_the_distance_transform_within_the_limit() {
-        let mut s: u64 = 99;
-        let mut next = || {
-            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            (s >> 33) as u32
-        };
+        let mut r = crate::testing::lcg(99);
         for trial in 0..60 {
-            let (w, h) = (1 + (next() % 70) as usize, 1 + (next() % 300) as usize);
-            let density = next() % 8;
+            let (w, h) = (1 + (r() * 70.0) as usize, 1 + (r() * 300.0) as usize);
+            let density = r() * 0.08;
             let data: Vec<i8> = (0..w * h)
-                .map(|_| match next() % 100 {
-                    x if x < density => 100,
-                    x if x < density + 10 => -1,
+                .map(|_| match r() {
+                    u if u < density => 100,
+                    u if u < density + 0.1 => -1,
                     _ => 0,
                 })
                 .collect();

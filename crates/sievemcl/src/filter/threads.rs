@@ -73,17 +73,7 @@ impl ThreadPolicy {
     pub(crate) fn new(threads: usize) -> std::io::Result<Self> {
         let runner = Runner::new(threads)?;
         Ok(match (threads, &runner) {
-            (0, Runner::Team(_)) => ThreadPolicy::Measured(Box::new(Measured {
-                runners: [Runner::Serial, runner],
-                current: 0,
-                times: [VecDeque::new(), VecDeque::new()],
-                chosen_at: f64::NAN,
-                // At the start: PROBE updates on one thread, then PROBE on the team.
-                probing: 0,
-                since_probe: 0,
-                warm: 0,
-                running: 0,
-            })),
+            (0, Runner::Team(_)) => ThreadPolicy::Measured(Box::new(Measured::new(runner))),
             _ => ThreadPolicy::Fixed(runner),
         })
     }
@@ -114,22 +104,17 @@ impl ThreadPolicy {
             times.pop_front();
         }
         times.push_back(t);
-        if m.chosen_at.is_nan() {
-            // The start: PROBE updates of the current side, then PROBE of the other.
-            if m.probing == 0 && m.times[m.current].len() >= PROBE {
-                m.probing = PROBE;
-            } else if m.probing > 0 {
-                m.probing -= 1;
-                if m.probing == 0 {
-                    m.decide();
-                }
-            }
-            return;
-        }
         if m.probing > 0 {
             m.probing -= 1;
             if m.probing == 0 {
                 m.decide();
+            }
+            return;
+        }
+        if m.chosen_at.is_nan() {
+            // The start: PROBE updates of the current side, then a probe of the other.
+            if m.times[m.current].len() >= PROBE {
+                m.probing = PROBE;
             }
             return;
         }
@@ -151,6 +136,20 @@ impl ThreadPolicy {
 }
 
 impl Measured {
+    /// Starting on the calling thread alone, the other side `team`.
+    fn new(team: Runner) -> Self {
+        Measured {
+            runners: [Runner::Serial, team],
+            current: 0,
+            times: [VecDeque::new(), VecDeque::new()],
+            chosen_at: f64::NAN,
+            probing: 0,
+            since_probe: 0,
+            warm: 0,
+            running: 0,
+        }
+    }
+
     /// After a probe: the other side's probe against the current side's recent updates.
     fn decide(&mut self) {
         let other = 1 - self.current;
@@ -186,16 +185,7 @@ mod tests {
 
     fn measured() -> ThreadPolicy {
         let team = Runner::new(2).expect("two threads");
-        ThreadPolicy::Measured(Box::new(Measured {
-            runners: [Runner::Serial, team],
-            current: 0,
-            times: [VecDeque::new(), VecDeque::new()],
-            chosen_at: f64::NAN,
-            probing: 0,
-            since_probe: 0,
-            warm: 0,
-            running: 0,
-        }))
+        ThreadPolicy::Measured(Box::new(Measured::new(team)))
     }
 
     /// Runs `n` updates whose wall time per particle is `cost(threads)`; the sides taken.

@@ -281,10 +281,10 @@ impl Field {
             Distances::Surface { codes, code } => {
                 let lut: Vec<f32> =
                     (0..CODES).map(|c| term(self.decode(c as u16, *code, band))).collect();
-                let n = self.width * self.height;
-                if (n + 1) * std::mem::size_of::<f32>() > per_sample_max_bytes {
+                if self.per_code(per_sample_max_bytes) {
                     return Terms::PerCode(lut);
                 }
+                let n = self.width * self.height;
                 per_sample(&mut |out| {
                     par::extend(out, codes[..n].par_iter().map(|&c| lut[c as usize]))
                 })
@@ -303,15 +303,18 @@ impl Field {
         }
     }
 
+    /// Whether [`Self::terms`] tabulates per code under `per_sample_max_bytes`: a surface field
+    /// whose table per sample would be larger.
+    fn per_code(&self, per_sample_max_bytes: usize) -> bool {
+        let per_sample = (self.width * self.height + 1) * std::mem::size_of::<f32>();
+        matches!(self.dist, Distances::Surface { .. }) && per_sample > per_sample_max_bytes
+    }
+
     /// Bytes of one [`Terms`] of this field made under `per_sample_max_bytes`.
     pub(super) fn term_bytes(&self, per_sample_max_bytes: usize) -> usize {
-        let per_sample = (self.width * self.height + 1) * std::mem::size_of::<f32>();
-        match &self.dist {
-            Distances::Surface { .. } if per_sample > per_sample_max_bytes => {
-                CODES * std::mem::size_of::<f32>()
-            }
-            _ => per_sample,
-        }
+        let entries =
+            if self.per_code(per_sample_max_bytes) { CODES } else { self.width * self.height + 1 };
+        entries * std::mem::size_of::<f32>()
     }
 
     /// Bytes of the samples' codes or distances that the kernel reads per end point.
