@@ -293,12 +293,14 @@ pymethods_with_getters! {
             let choice = detach(py, || s.lock().caster_choice().cloned());
             choice.map(|c| values_dict(py, c.entries())).transpose()
         };
-        /// What the observation model has learnt from the scans, `{name: value}`: with the
-        /// default likelihood field (`likelihood_field_surface_band: auto`), once the filter has
+        /// What the filter has learnt from the scans, `{name: value}`: with the default
+        /// likelihood field (`likelihood_field_surface_band: auto`), once the filter has
         /// converged, `likelihood_field_surface_band_m`, the depth [m] behind an obstacle's face
-        /// that the map's surfaces were measured at. Empty before that and for other models.
+        /// that the map's surfaces were measured at; once turns have measured it
+        /// (`odom_centre_std` > 0), `odom_centre_x_m` and `odom_centre_y_m`, `base_link`'s
+        /// position [m] in the frame of the point the odometry reports. Empty before that.
         learnt: PyResult<Bound<'py, PyDict>> =
-            detach(py, || s.lock().model_learnt()).into_py_dict(py);
+            detach(py, || s.lock().learnt()).into_py_dict(py);
         /// Particle poses, (N, 3) float64 [x m, y m, yaw rad] in the map frame (a copy).
         particles: PyResult<Bound<'py, PyAny>> =
             poses_array(py, &detach(py, || s.lock().particles().poses().to_poses()));

@@ -259,11 +259,18 @@ def run(args: argparse.Namespace) -> int:
         if choice and choice[0] is not None:
             c = choice[0]
             print(f"  ray casting: {c['reason']}")
-        band = localizers[0].learnt.get("likelihood_field_surface_band_m") if localizers else None
+        learnt = localizers[0].learnt if localizers else {}
+        band = learnt.get("likelihood_field_surface_band_m")
         if band is not None:
             print(
                 f"  likelihood field: the map's surfaces lie {band:.3f} m behind the obstacle "
                 f"faces, as the converged scans measured them"
+            )
+        cx, cy = learnt.get("odom_centre_x_m", 0.0), learnt.get("odom_centre_y_m", 0.0)
+        if cx or cy:
+            print(
+                f"  odometry: base_link lies {cx:.3f} m, {cy:.3f} m from the point the robot "
+                f"turns about, as the turns on the spot measured it (odom_centre_std)"
             )
         ttc = "never" if s["time_to_converged"] is None else f"{s['time_to_converged']:.1f} s"
         print(

@@ -6,6 +6,7 @@ use std::sync::Arc;
 use rand_xoshiro::Xoshiro256PlusPlus;
 use rayon::prelude::*;
 
+use super::centre::OdomCentre;
 use super::config::Config;
 use super::estimate::{max_eigen_2x2, ClusterEstimate, Estimator};
 use super::fit::FitScorer;
@@ -121,6 +122,8 @@ pub struct Mcl {
     resampler: Resampler,
     estimator: Estimator,
     odom_at_update: Option<Pose2>,
+    /// The odometry's centre of rotation, learnt (`odom_centre_std`).
+    centre: OdomCentre,
     force: bool,
     epoch: u64,
     resample_count: u64,
@@ -283,6 +286,7 @@ impl Mcl {
         let free = FreeSpaceSampler::new(grid.clone())?;
         let fit = FitScorer::new(&grid);
         let lost = LostDetector::new(params.recovery_fit_threshold);
+        let centre = OdomCentre::new(params.odom_centre_std);
         let mut mcl = Mcl {
             gate_policy: UpdateGate::of(&params),
             resampling: ResamplePolicy::of(&params),
@@ -306,6 +310,7 @@ impl Mcl {
             resampler: Resampler::new(),
             estimator: Estimator::new(),
             odom_at_update: None,
+            centre,
             force: true,
             epoch: 0,
             resample_count: 0,
@@ -408,6 +413,7 @@ impl Mcl {
 
     fn reset_after_init(&mut self) {
         self.odom_at_update = None;
+        self.centre.interrupt();
         self.force = true;
         self.log_w_slow = None;
         self.log_w_fast = None;
@@ -622,7 +628,28 @@ impl Mcl {
         self.record(&rw, outcome, beams.len(), select_rays + model_rays);
         // 9. Recovery: a fresh global set when the fit stays low.
         self.recover_if_lost(odom);
+        // 10. The odometry's centre of rotation, from the converged estimates.
+        self.learn_centre(odom);
         Ok(self.last)
+    }
+
+    /// Step 10: a converged update with one hypothesis and no reset under way feeds the
+    /// centre's window with the odometry and the estimate; anything else ends the window.
+    fn learn_centre(&mut self, odom: Pose2) {
+        let e = &self.last;
+        let tracking = self.particles.len() <= self.params.max_particles;
+        if !(e.converged && tracking && e.hypotheses.len() == 1 && self.held.is_none()) {
+            self.centre.interrupt();
+            return;
+        }
+        self.centre.observe(odom, e.pose);
+    }
+
+    /// The odometry's centre of rotation in use (`base_link`'s pose in the frame of the point
+    /// the odometry reports; the origin until learnt, `odom_centre_std`), and the windows of
+    /// updates it was learnt from.
+    pub fn odom_centre(&self) -> (Pose2, u64) {
+        (self.centre.centre(), self.centre.windows())
     }
 
     /// `odom_from_base`, checked: finite, and not moved implausibly far since the last update.
@@ -758,7 +785,7 @@ impl Mcl {
         if sd <= RESET_HOLD_MAX_STDDEV {
             self.held = None;
         } else {
-            self.last.pose = pose * at.between(&odom);
+            self.last.pose = pose * self.centre.base_motion(at.between(&odom));
         }
     }
 
@@ -790,7 +817,7 @@ impl Mcl {
         // user reads through map → odom → base_link between filter updates. Without it the
         // estimate would lag the robot by up to `update_min_d`.
         if let Some(prev) = self.odom_at_update {
-            let delta = prev.between(&odom);
+            let delta = self.centre.base_motion(prev.between(&odom));
             e.pose = e.pose * delta;
             e.mean = e.mean * delta;
             e.hypotheses.move_by(delta);
@@ -821,7 +848,8 @@ impl Mcl {
     /// The motion step from the odometry at the last update to `odom` (`None` on the first
     /// update after an initialisation, which moves nothing and re-anchors the odometry).
     fn motion_step(&self, odom: Pose2) -> Option<Box<dyn DynMotionStep>> {
-        self.odom_at_update.map(|prev| self.motion.condition_dyn(&prev, &odom))
+        let step = self.odom_at_update.map(|prev| self.motion.condition_dyn(&prev, &odom))?;
+        Some(self.centre.about_centre(step))
     }
 
     /// Step 2: the beams to evaluate, once per scan (the distance filter also looks at the
@@ -1012,6 +1040,19 @@ impl Mcl {
     /// model is built (the first update) and for models that learn nothing.
     pub fn model_learnt(&self) -> Vec<(&'static str, f64)> {
         self.model.as_ref().map_or_else(Vec::new, |m| m.learnt())
+    }
+
+    /// What the filter has learnt from the scans: [`model_learnt`](Self::model_learnt), and
+    /// once a window of updates has measured it, the odometry's centre of rotation
+    /// (`odom_centre_x_m`, `odom_centre_y_m`: `base_link`'s position in the odometry's frame,
+    /// [`odom_centre`](Self::odom_centre)).
+    pub fn learnt(&self) -> Vec<(&'static str, f64)> {
+        let mut out = self.model_learnt();
+        let (c, windows) = self.odom_centre();
+        if windows > 0 {
+            out.extend([("odom_centre_x_m", c.x), ("odom_centre_y_m", c.y)]);
+        }
+        out
     }
     /// Ray casts made since construction.
     pub fn rays_cast(&self) -> u64 {

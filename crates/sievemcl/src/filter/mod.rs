@@ -10,6 +10,7 @@
 //! low (`global.rs`).
 
 mod bins;
+mod centre;
 mod config;
 mod estimate;
 mod fit;
@@ -25,6 +26,7 @@ mod resample;
 pub mod rng;
 mod threads;
 
+pub use centre::OdomCentre;
 pub use config::{canonical_key, Config, ConfigReport, IGNORED_KEYS};
 pub use estimate::{
     stats, Alternative, ClusterEstimate, Estimator, PoseStats, ALTERNATIVE_MIN_DISTANCE,

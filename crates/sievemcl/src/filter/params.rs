@@ -209,6 +209,15 @@ params! {
         tracking_power: f64 = 4.0
             => Key::new("tracking_power").closed(1.0, 100.0)
                 .group(Group::Observation),
+        /// How far the odometry's centre of rotation may lie from `base_link`'s origin, a
+        /// priori (ours; amcl takes the odometry for `base_link`'s own motion: 0). The filter
+        /// learns the centre from windows of converged updates, the estimates' motions against
+        /// the odometry's (`filter/centre.rs`), with `base_link`'s origin as the prior of this
+        /// standard deviation, so that a `base_link` put off the wheels' axis (at the laser,
+        /// as in logs converted from CARMEN) is not dragged sideways through every turn. 0
+        /// turns it off.
+        odom_centre_std: f64 = 0.1
+            => Key::new("odom_centre_std").unit("m").closed(0.0, 1.0).group(Group::Motion),
         /// The odometry motion model (see the table of motion models).
         robot_model_type: String = "diff-corrected".to_string()
             => Key::new("robot_model_type").aliases(&["odom_model_type"])
