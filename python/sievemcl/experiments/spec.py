@@ -83,6 +83,8 @@ class PaperSpec:
             "recovery_alpha_slow": 0.001,
             "recovery_alpha_fast": 0.1,
             "recovery_fit_threshold": 0.0,
+            # The simulator's robot turns about base_link: amcl's odometry.
+            "odom_centre_std": 0.0,
         }
     )
 
