@@ -174,6 +174,9 @@ def test_ctrl_c_is_one_line_and_leaves_no_output(run_dir: Path) -> None:
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
+        # A suite started in the background (`pytest &` in a script) runs with SIGINT
+        # ignored, and the CLI would inherit that; a terminal's Ctrl-C finds the default.
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     assert p.stdout is not None
     first = p.stdout.readline()  # the reader's first note: the run starts next
