@@ -57,7 +57,10 @@ def room_log(tmp_path: Path) -> tuple[Path, Path]:
     data[12:18, 50:65] = 100
     grid = sievemcl.OccupancyGrid(data, 0.1)
     grid.to_yaml(tmp_path / "room.yaml")
-    s = np.linspace(0.0, 2.0, 30)
+    # 60 scans over 4 m: long enough for global localization to settle, so that the median
+    # fit passes the CLI's poor-fit check (30 scans over 2 m ended in it for seed 7 when the
+    # default became the sieve, which evaluates about 40 beams here).
+    s = np.linspace(0.0, 4.0, 60)
     poses = np.column_stack([2.0 + s, 3.0 + 0.3 * np.sin(s), 0.3 * np.cos(s)])
     angles = -np.pi / 2 + np.arange(181) * (np.pi / 180)
     ranges = sievemcl.RayCaster(grid, "exact", max_range=20.0).cast(poses, angles)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import sievemcl
-from sievemcl import Config, Estimate, LaserScan, Localizer, sim
+from sievemcl import Config, Estimate, LaserScan, Localizer, select_beams, sim
 
 
 @pytest.fixture(scope="module")
@@ -57,9 +57,10 @@ def test_estimate_and_state_api(run):
     np.testing.assert_allclose(c, c.T)
     assert np.all(np.linalg.eigvalsh(c) >= -1e-12)
     assert 1.0 <= est.ess <= 800
-    # Likelihood field with amcl's stride: 181 beams, max_beams 60, step (181 − 1) // 59 = 3,
-    # beams 0, 3, …, 180: 61 of them (amcl's rule can exceed max_beams by one).
-    assert est.beams_used == 61
+    # The default selection: the sieve (d = 0.3 m), then amcl's stride when it kept more than
+    # max_beams (60): the beams select_beams picks from the scan alone.
+    assert est.beams_used == len(select_beams(run.scan(0), "sieve_cap", 0.3, 60))
+    assert 10 < est.beams_used <= 61
     assert est.rays_cast == 0  # the likelihood field casts no rays
     assert est.n_particles == loc.n_particles
     # No motion: gated, the previous estimate comes back.

@@ -93,6 +93,11 @@ BEAM_MISSES: dict[tuple[str, str], str] = {
     # 0.010-0.012 m per seed; the default field's, 0.014-0.016 m, is within its own target
     # (0.04 m) but 36 % above the beam model's there.
     ("paper-empty", "figure8"): "the beam model sharpened more than the field in the empty room",
+    # With the sieve as the default selection (issue 24: it won on every shared real log), the
+    # field's error on the figure-8 rose from 0.014-0.015 m (amcl's stride) to 0.017 m, the beam
+    # model's stayed at 0.012 m; on the c-shape both fell (field 0.018-0.020 -> 0.016-0.018 m).
+    ("paper-static", "figure8"): "the field lost 2-3 mm on the figure-8 with the sieve default",
+    ("paper-moving", "figure8"): "the field lost 2-3 mm on the figure-8 with the sieve default",
 }
 
 

@@ -32,9 +32,9 @@ SIDES = (1, 2, 0)
 
 def localizer(log, threads: int) -> Localizer:
     cfg = Config(
-        laser_model_type="likelihood_field", max_beams=60, min_particles=5000,
-        max_particles=5000, update_min_d=0.0, update_min_a=0.0, recovery_alpha_slow=0.0,
-        recovery_alpha_fast=0.0, threads=threads, seed=1,
+        laser_model_type="likelihood_field", beam_selection="stride", max_beams=60,
+        min_particles=5000, max_particles=5000, update_min_d=0.0, update_min_a=0.0,
+        recovery_alpha_slow=0.0, recovery_alpha_fast=0.0, threads=threads, seed=1,
     )  # fmt: skip
     loc = Localizer(log.map, cfg)
     loc.init_pose(tuple(log.true_poses[0]), np.diag([0.01, 0.01, 0.01]))

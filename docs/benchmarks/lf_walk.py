@@ -7,8 +7,8 @@ seeded random walk with 0.3 m steps, exact odometry, exact ranges with σ 0.01 m
 over 360°, 12 m range) for UPDATES updates (default 200) on the shared real maps, with the
 likelihood field at 5000 particles × 60 beams, on 1 and 2 threads, for two configurations:
 
-- `default`: `Config()` but for the counts, recovery off and no update gate, as the bench runs
-  it: amcl's combine rule `ln(1 + Σ p³)`;
+- `default`: `Config()` but for the counts (amcl's stride of 60 beams), recovery off and no
+  update gate, as the bench runs it: amcl's combine rule `ln(1 + Σ p³)`;
 - `product`: the same with `combine: product` (Σ ln p, the paper's eqs. 10-13).
 
 It prints, per map and configuration, the median wall time per update (the first update, which
@@ -34,9 +34,9 @@ CONFIGS = {"default": {}, "product": {"combine": "product"}}
 
 def run(sc: Scenario, extra: dict[str, object], threads: int) -> tuple[float, np.ndarray]:
     cfg = Config(
-        laser_model_type="likelihood_field", max_beams=60, min_particles=5000,
-        max_particles=5000, update_min_d=0.0, update_min_a=0.0, recovery_alpha_slow=0.0,
-        recovery_alpha_fast=0.0, threads=threads, seed=1, **extra,
+        laser_model_type="likelihood_field", beam_selection="stride", max_beams=60,
+        min_particles=5000, max_particles=5000, update_min_d=0.0, update_min_a=0.0,
+        recovery_alpha_slow=0.0, recovery_alpha_fast=0.0, threads=threads, seed=1, **extra,
     )  # fmt: skip
     loc = Localizer(sc.grid, cfg)
     loc.init_pose(tuple(sc.poses[0]), np.diag([0.05**2, 0.05**2, 0.03**2]))

@@ -104,6 +104,8 @@ fn tracking_config_n(threads: i64, n: i64) -> Config {
     let pairs: Vec<(&str, ConfigValue)> = vec![
         ("min_particles", ConfigValue::Int(n)),
         ("max_particles", ConfigValue::Int(n)),
+        // amcl's stride of 60 beams: the update the README's table times (×60).
+        ("beam_selection", "stride".into()),
         ("max_beams", ConfigValue::Int(60)),
         ("laser_model_type", "likelihood_field".into()),
         ("update_min_d", ConfigValue::Float(0.0)),

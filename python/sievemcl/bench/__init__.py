@@ -307,10 +307,12 @@ def _error(a: Sequence[float], b: Sequence[float]) -> float:
 
 
 def _config(model: str, particles: int, max_beams: int, threads: int, **extra: Any) -> Config:
-    """sievemcl's configuration: the defaults but for the model, the beam count, a fixed
-    particle count, recovery off and updates on every scan."""
+    """sievemcl's configuration: the defaults but for the model, amcl's stride of the beam
+    count (the beams the peer evaluates), a fixed particle count, recovery off and updates on
+    every scan."""
     return Config(
         laser_model_type=model,
+        beam_selection="stride",
         max_beams=max_beams,
         min_particles=particles,
         max_particles=particles,

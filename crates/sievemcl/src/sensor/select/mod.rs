@@ -215,9 +215,12 @@ crate::params! {
         check = crate::config::no_check;
         /// Which beams are evaluated: `stride` is amcl's `max_beams` rule (with
         /// `likelihood_field_prob`, amcl's ceiling variant, as amcl); `sieve` is the paper's
-        /// eq. 13; `distance_filter` (Fox, Burgard, Thrun 1999) runs on all valid beams and its
-        /// ray casts are counted.
-        beam_selection: SelectorKind = SelectorKind::Stride
+        /// eq. 13; `sieve_cap` (the default; amcl `stride`) the sieve, then amcl's stride
+        /// when it kept more than `max_beams` (so a dense laser's cost stays bounded);
+        /// `distance_filter` (Fox, Burgard, Thrun 1999) runs on all valid beams and its ray
+        /// casts are counted. On every shared real log the sieve beat amcl's stride with
+        /// the likelihood field (docs/real_data.md, the paper's question).
+        beam_selection: SelectorKind = SelectorKind::SieveCap
             => crate::config::Key::new("beam_selection")
                 .choices(<SelectorKind as crate::config::NamedEnum>::choices),
         /// The `stride` selectors' beam count (amcl's rule: step `(M−1)//(max_beams−1)`, so up
@@ -225,8 +228,10 @@ crate::params! {
         max_beams: usize = 60
             => crate::config::Key::new("max_beams").aliases(&["laser_max_beams"])
                 .ros1_named("laser_max_beams", "30").unit("beams").closed(2.0, 1e9),
-        /// The sieve's `d` (paper eq. 13; 0 keeps every valid beam).
-        sieve_distance: f64 = 0.7
+        /// The sieve's `d` (paper eq. 13; 0 keeps every valid beam). 0.3 m, about 1.5
+        /// `sigma_hit`, was best or within noise of the best on every shared real log with
+        /// either model (the paper's simulated rooms: 0.7 m with the beam model).
+        sieve_distance: f64 = 0.3
             => crate::config::Key::new("sieve_distance").unit("m").at_least(0.0),
         /// The distance filter's rejection threshold γ.
         distance_filter_gamma: f64 = 0.99
