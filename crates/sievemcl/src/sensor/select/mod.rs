@@ -224,7 +224,8 @@ crate::params! {
             => crate::config::Key::new("beam_selection")
                 .choices(<SelectorKind as crate::config::NamedEnum>::choices),
         /// The `stride` selectors' beam count (amcl's rule: step `(M−1)//(max_beams−1)`, so up
-        /// to `max_beams + 1` beams).
+        /// to `max_beams + 1` beams), and the count above which `sieve_cap` strides the beams
+        /// the sieve kept.
         max_beams: usize = 60
             => crate::config::Key::new("max_beams").aliases(&["laser_max_beams"])
                 .ros1_named("laser_max_beams", "30").unit("beams").closed(2.0, 1e9),
