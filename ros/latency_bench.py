@@ -3,8 +3,8 @@
 ``make ros-bench`` runs it (inside ``unshare -n``, in ``.venv-ros``). Set-up: the player plays
 the paper room (figure-8, 1 m/s, 181-beam scans at 10 Hz, odometry at 50 Hz) in real time;
 the node runs 2000 particles (``min_particles = max_particles``, so KLD-sampling does not
-change the count), the likelihood field with the default beam selection (the sieve, capped at
-``max_beams`` 60), and ``update_min_d`` =
+change the count), the likelihood field with the default beam selection (the sieve, then
+amcl's stride of ``max_beams`` 60 over what it kept), and ``update_min_d`` =
 ``update_min_a`` = 0 so that every scan is a full filter update (the worst case; with nav2's
 gates most scans only republish the transform).
 
@@ -281,8 +281,8 @@ def main() -> int:
     )
     print(f"load average before: {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
     print(
-        f"set-up: {PARTICLES} particles, likelihood_field, the default beams (the sieve, at most "
-        f"max_beams {BEAMS} of 181), every "
+        f"set-up: {PARTICLES} particles, likelihood_field, the default beams (the sieve, then "
+        f"amcl's stride of max_beams {BEAMS}, of 181), every "
         f"scan updated, 10 Hz, {args.duration:g} s per run; node {args.node}"
     )
     loads = {"none": [False], "spin": [True], "both": [False, True]}[args.load]

@@ -1054,6 +1054,7 @@ impl Mcl {
         }
         out
     }
+
     /// Ray casts made since construction.
     pub fn rays_cast(&self) -> u64 {
         self.rays_cast

@@ -215,8 +215,9 @@ crate::params! {
         check = crate::config::no_check;
         /// Which beams are evaluated: `stride` is amcl's `max_beams` rule (with
         /// `likelihood_field_prob`, amcl's ceiling variant, as amcl); `sieve` is the paper's
-        /// eq. 13; `sieve_cap` (the default; amcl `stride`) the sieve, then amcl's stride
-        /// when it kept more than `max_beams` (so a dense laser's cost stays bounded);
+        /// eq. 13; `sieve_cap` (the default; amcl `stride`) the sieve, then amcl's stride of
+        /// `max_beams` over the beams it kept (fewer than 2 × `max_beams`, so that a dense
+        /// laser's cost stays bounded);
         /// `distance_filter` (Fox, Burgard, Thrun 1999) runs on all valid beams and its ray
         /// casts are counted. On every shared real log the sieve beat amcl's stride with
         /// the likelihood field (docs/real_data.md, the paper's question).
