@@ -51,7 +51,7 @@ def test_learns_a_lever_arm_and_tracks_better_with_it() -> None:
     on, learnt = run(LEVER, 0.1)
     assert learnt["odom_centre_x_m"] == pytest.approx(LEVER, abs=0.05), learnt
     half = len(on) // 2
-    # Measured: 0.083-0.087 m off, 0.046-0.051 m learnt over the second half (seeds 1-3).
+    # Measured: 0.080-0.082 m off, 0.044-0.048 m learnt over the second half (seeds 1-3).
     assert on[half:].mean() < 0.7 * off[half:].mean(), (on[half:].mean(), off[half:].mean())
     assert on.mean() < off.mean()
 
@@ -61,7 +61,7 @@ def test_keeps_the_axis_when_base_link_is_on_it() -> None:
     on, learnt = run(0.0, 0.1)
     assert "odom_centre_x_m" not in learnt_off  # off: nothing learnt
     assert np.hypot(learnt["odom_centre_x_m"], learnt["odom_centre_y_m"]) < 0.03, learnt
-    # Measured: the mean error moves by at most 0.0006 m (seeds 1-3).
+    # Measured: the mean error moves by at most 0.0007 m (seeds 1-3).
     assert on.mean() < off.mean() * 1.05 + 0.001, (on.mean(), off.mean())
 
 
