@@ -33,22 +33,13 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from sievemcl.experiments import spec as _spec
 from sievemcl.experiments.analysis import claims, summarize, table1
 from sievemcl.experiments.executors import DASK_TIMEOUT, run_sweep, run_sweep_where, run_task
 from sievemcl.experiments.outputs import write_outputs
 from sievemcl.experiments.plots import require_matplotlib
-from sievemcl.experiments.spec import (
-    FULL,
-    GROUPS,
-    LOST_THRESHOLD,
-    PAPER_TABLE1,
-    PATHS,
-    PRESETS,
-    QUICK,
-    PaperSpec,
-    Task,
-    tasks_of,
-)
+from sievemcl.experiments.spec import *  # noqa: F403 (re-exported: __all__ below)
+from sievemcl.experiments.spec import PaperSpec
 
 
 def reproduce(
@@ -84,21 +75,13 @@ def reproduce(
 
 __all__ = [
     "DASK_TIMEOUT",
-    "FULL",
-    "GROUPS",
-    "LOST_THRESHOLD",
-    "PAPER_TABLE1",
-    "PATHS",
-    "PRESETS",
-    "QUICK",
-    "PaperSpec",
-    "Task",
     "claims",
     "reproduce",
     "run_sweep",
     "run_task",
     "summarize",
     "table1",
-    "tasks_of",
     "write_outputs",
 ]
+# Every name of :mod:`.spec` too (imported above), listed in one place: its ``__all__``.
+__all__ += _spec.__all__
