@@ -74,6 +74,7 @@ from sievemcl.io.log import (
     TextLines,
     check_finite,
     check_first,
+    check_not_decreasing,
     check_ranges,
     finite_float,
     geometries_note,
@@ -528,13 +529,7 @@ def read_carmen(
         why = "no time stamps" if ref == 0 else "all time stamps 0"
         notes.append(f"times synthesised as scan index × {float(period):g} s ({why} in the log)")
     else:
-        back = np.flatnonzero(np.diff(ipc) < 0)
-        if back.size:
-            i = int(back[0]) + 1
-            raise LogError(
-                f"{src}: line {lines_of[i]}: field `ipc_timestamp`: {ipc[i]} is earlier than "
-                f"the previous {laser} line's {ipc[i - 1]} (line {lines_of[i - 1]})"
-            )
+        check_not_decreasing(ipc, lines_of, src, "ipc_timestamp", laser)
         times = ipc
 
     # Ground truth.

@@ -607,6 +607,25 @@ def check_ranges(ranges: npt.NDArray[np.float64], where: str, name: str = "range
         raise LogError(f"{where}: field `{name}[{k}]`: a range cannot be negative, got {ranges[k]}")
 
 
+def check_not_decreasing(
+    times: npt.NDArray[np.float64],
+    lines: npt.NDArray[np.int64],
+    where: str,
+    field: str,
+    record: str,
+) -> None:
+    """Raises :class:`sievemcl.LogError` at the first of ``times`` (one per laser line of a text
+    log) earlier than the one before it. ``lines``: each time's file line; ``where``: the file;
+    ``field``: the time stamp's field; ``record``: the kind of line (``FLASER``, ``L``)."""
+    back = np.flatnonzero(np.diff(times) < 0)
+    if back.size:
+        i = int(back[0]) + 1
+        raise LogError(
+            f"{where}: line {lines[i]}: field `{field}`: {times[i]} is earlier than the previous "
+            f"{record} line's {times[i - 1]} (line {lines[i - 1]})"
+        )
+
+
 #: How far ``robot⁻¹ ∘ laser`` may vary over a log and still be one mounting pose [m], [rad].
 MOUNTING_TOL_M, MOUNTING_TOL_RAD = 1e-3, 1e-3
 

@@ -46,6 +46,7 @@ from sievemcl.io.log import (
     TextLines,
     check_finite,
     check_first,
+    check_not_decreasing,
     check_ranges,
     finite_float,
     log_name,
@@ -274,13 +275,7 @@ def read_wean_log(
     laser_pose = np.column_stack([a[:, 3] * _CM, a[:, 4] * _CM, a[:, 5]])
     ranges = (a[:, 6 : 6 + WEAN_BEAMS] * _CM).astype(np.float32)
     times = a[:, -1]
-    back = np.flatnonzero(np.diff(times) < 0)
-    if back.size:
-        i = int(back[0]) + 1
-        raise LogError(
-            f"{src}: line {lines_of[i]}: field `ts`: {times[i]} is earlier than the previous "
-            f"L line's {times[i - 1]} (line {lines_of[i - 1]})"
-        )
+    check_not_decreasing(times, lines_of, src, "ts", "L")
 
     notes = [
         f"scan geometry: {WEAN_BEAMS} beams counter-clockwise from −90° in 1° steps "
