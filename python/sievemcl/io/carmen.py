@@ -62,6 +62,7 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -136,26 +137,16 @@ def guess_laser_geometry(num_readings: int) -> tuple[float, float]:
     return (-math.pi / 2.0, inc)
 
 
+@dataclass(slots=True, eq=False)
 class _Line:
     """One parsed laser line (poses as (3,) arrays)."""
 
-    __slots__ = ("lineno", "ranges", "first_pose", "odom", "ipc", "geometry")
-
-    def __init__(
-        self,
-        lineno: int,
-        ranges: npt.NDArray[np.float64],
-        first_pose: npt.NDArray[np.float64],
-        odom: npt.NDArray[np.float64],
-        ipc: float,
-        geometry: tuple[float, ...],
-    ) -> None:
-        self.lineno = lineno
-        self.ranges = ranges
-        self.first_pose = first_pose
-        self.odom = odom
-        self.ipc = ipc
-        self.geometry = geometry
+    lineno: int
+    ranges: npt.NDArray[np.float64]
+    first_pose: npt.NDArray[np.float64]
+    odom: npt.NDArray[np.float64]
+    ipc: float
+    geometry: tuple[float, ...]
 
 
 def _count(tok: str, name: str, where: str) -> int:
