@@ -1,4 +1,5 @@
-"""Shared pytest fixtures and helpers: the shared data, and the optional test extras.
+"""Shared pytest fixtures and helpers: the shared data, the optional test extras, and the
+walled rooms many tests localize in.
 
 Third-party data lives outside the repository, in ``../shared/data`` beside the clone (or where
 ``SIEVEMCL_SHARED_DATA`` points). A test that needs a shared file, or a test extra that is not
@@ -16,9 +17,12 @@ import os
 from collections.abc import Callable
 from pathlib import Path
 from types import ModuleType
-from typing import NoReturn
+from typing import TYPE_CHECKING, NoReturn
 
 import pytest
+
+if TYPE_CHECKING:
+    import sievemcl
 
 SHARED_DATA = Path(
     os.environ.get("SIEVEMCL_SHARED_DATA", Path(__file__).resolve().parents[2] / "shared" / "data")
@@ -75,3 +79,23 @@ def shared_file() -> Callable[[str], Path]:
     """``get(rel)``: the file ``rel`` of the shared data folder; skips the test when it is
     missing (fails it in CI)."""
     return find_shared
+
+
+def walled_grid(
+    shape: tuple[int, int],
+    resolution: float,
+    *boxes: tuple[slice, slice],
+    origin: tuple[float, float, float] | None = None,
+) -> sievemcl.OccupancyGrid:
+    """A room of ``shape`` (rows, cols) free cells of ``resolution`` [m] with walls one cell thick
+    on its border, and each of ``boxes`` (``np.s_[rows, cols]`` of the data array) occupied;
+    ``origin`` is :class:`sievemcl.OccupancyGrid`'s (default: its own)."""
+    import numpy as np
+
+    import sievemcl  # on use: the other helpers here work without the built extension
+
+    data = np.zeros(shape, dtype=np.int8)
+    data[0, :] = data[-1, :] = data[:, 0] = data[:, -1] = 100
+    for box in boxes:
+        data[box] = 100
+    return sievemcl.OccupancyGrid(data, resolution, origin)

@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 import sievemcl
+from conftest import walled_grid
 
 
 def run_cli(args: list[str], cwd: Path) -> dict[str, bytes]:
@@ -51,11 +52,7 @@ def runs(tmp_path: Path, args: list[str]) -> list[dict[str, bytes]]:
 
 def room_log(tmp_path: Path) -> tuple[Path, Path]:
     """A CARMEN log with noisy ranges in a room with boxes, and the room's map."""
-    data = np.zeros((60, 80), dtype=np.int8)
-    data[0, :] = data[-1, :] = data[:, 0] = data[:, -1] = 100
-    data[35:45, 15:22] = 100
-    data[12:18, 50:65] = 100
-    grid = sievemcl.OccupancyGrid(data, 0.1)
+    grid = walled_grid((60, 80), 0.1, np.s_[35:45, 15:22], np.s_[12:18, 50:65])
     grid.to_yaml(tmp_path / "room.yaml")
     # 60 scans over 4 m: long enough for global localization to settle, so that the median
     # fit passes the CLI's poor-fit check (30 scans over 2 m ended in it for seed 7 when the

@@ -14,14 +14,12 @@ import numpy as np
 import pytest
 
 import sievemcl
+from conftest import walled_grid
 from sievemcl.cli import main
 
 
 def room() -> sievemcl.OccupancyGrid:
-    data = np.zeros((40, 50), dtype=np.int8)
-    data[0, :] = data[-1, :] = data[:, 0] = data[:, -1] = 100
-    data[25:30, 10:16] = 100
-    return sievemcl.OccupancyGrid(data, 0.1)
+    return walled_grid((40, 50), 0.1, np.s_[25:30, 10:16])
 
 
 def write_log(path: Path, odom_jump: float | None = None) -> None:

@@ -13,18 +13,14 @@ import numpy as np
 import pytest
 
 import sievemcl
-from conftest import require_module
+from conftest import require_module, walled_grid
 from sievemcl.cli import main
 from sievemcl.io import read_tum, sniff_format
 
 
 def room() -> sievemcl.OccupancyGrid:
     """10 m × 8 m at 0.1 m: border walls and two boxes of different size (no symmetry)."""
-    data = np.zeros((80, 100), dtype=np.int8)
-    data[0, :] = data[-1, :] = data[:, 0] = data[:, -1] = 100
-    data[50:60, 20:26] = 100
-    data[20:24, 60:75] = 100
-    return sievemcl.OccupancyGrid(data, 0.1)
+    return walled_grid((80, 100), 0.1, np.s_[50:60, 20:26], np.s_[20:24, 60:75])
 
 
 def truth_path() -> np.ndarray:

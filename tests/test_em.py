@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from conftest import walled_grid
 from sievemcl import BeamModel, ConfigError, LaserScan, OccupancyGrid, learn_beam_model
 
 # A 6 m × 5 m room of 0.05 m cells walled by one cell: the inner wall faces are at x = 0.05,
@@ -15,9 +16,7 @@ X0, X1, Y0, Y1 = 0.05, 5.95, 0.05, 4.95
 
 
 def room() -> OccupancyGrid:
-    data = np.zeros((100, 120), dtype=np.int8)
-    data[0, :] = data[-1, :] = data[:, 0] = data[:, -1] = 100
-    return OccupancyGrid(data, 0.05)
+    return walled_grid((100, 120), 0.05)
 
 
 def expected_ranges(x: float, y: float, theta: np.ndarray) -> np.ndarray:

@@ -10,13 +10,12 @@ import numpy as np
 import pytest
 
 import sievemcl
+from conftest import walled_grid
 from sievemcl import ArgumentError, ConfigError, MapError, ScanError, SievemclError
 
 
 def grid() -> sievemcl.OccupancyGrid:
-    data = np.zeros((40, 40), dtype=np.int8)
-    data[0, :] = data[-1, :] = data[:, 0] = data[:, -1] = 100
-    return sievemcl.OccupancyGrid(data, 0.1)
+    return walled_grid((40, 40), 0.1)
 
 
 def scan() -> sievemcl.LaserScan:

@@ -9,6 +9,7 @@ import math
 import numpy as np
 import pytest
 
+from conftest import walled_grid
 from sievemcl import (
     ConfigError,
     LaserScan,
@@ -24,9 +25,7 @@ CENTRE = (2.5, 2.5, 0.0)
 
 def room() -> OccupancyGrid:
     """5 m × 5 m at 0.1 m, walls one cell thick on the border."""
-    data = np.zeros((50, 50), dtype=np.int8)
-    data[0, :] = data[-1, :] = data[:, 0] = data[:, -1] = 100
-    return OccupancyGrid(data, 0.1)
+    return walled_grid((50, 50), 0.1)
 
 
 def scan_with_obstacle(grid: OccupancyGrid) -> LaserScan:

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 import sievemcl
+from conftest import walled_grid
 from sievemcl import Config, Estimate, LaserScan, Localizer, select_beams, sim
 
 
@@ -147,9 +148,7 @@ def test_the_ray_caster_is_chosen_for_the_scans_range_and_says_why() -> None:
     # The beam model's caster waits for the scans' range (nav2's default laser_max_range of 100 m
     # would size the tables ~10x too large), is built by prepare() or the first update, and the
     # choice of `auto` is visible with its reason.
-    data = np.zeros((60, 80), dtype=np.int8)
-    data[0, :] = data[-1, :] = data[:, 0] = data[:, -1] = 100
-    grid = sievemcl.OccupancyGrid(data, 0.05)
+    grid = walled_grid((60, 80), 0.05)
     loc = sievemcl.Localizer(
         grid, sievemcl.Config(laser_model_type="beam", max_particles=500, min_particles=500)
     )

@@ -14,13 +14,12 @@ import numpy as np
 import pytest
 
 import sievemcl
+from conftest import walled_grid
 from sievemcl import Config, LaserScan, Localizer, OccupancyGrid
 
 
 def room() -> OccupancyGrid:
-    data = np.zeros((100, 100), dtype=np.int8)
-    data[0, :] = data[-1, :] = data[:, 0] = data[:, -1] = 100
-    return OccupancyGrid(data, 0.1, (-5.0, -5.0, 0.0))
+    return walled_grid((100, 100), 0.1, origin=(-5.0, -5.0, 0.0))
 
 
 BLIND = LaserScan(np.full(10, np.nan), -1.0, 0.2, 0.1, 8.0)

@@ -8,15 +8,12 @@ import math
 import numpy as np
 import pytest
 
+from conftest import walled_grid
 from sievemcl import LaserScan, LikelihoodFieldModel, OccupancyGrid, peak_ratio
 
 
 def grid_with_boxes() -> OccupancyGrid:
-    data = np.zeros((100, 120), dtype=np.int8)
-    data[0, :] = data[-1, :] = data[:, 0] = data[:, -1] = 100
-    data[20:45, 30:40] = 100
-    data[60:70, 80:100] = 100
-    return OccupancyGrid(data, 0.05)
+    return walled_grid((100, 120), 0.05, np.s_[20:45, 30:40], np.s_[60:70, 80:100])
 
 
 def test_peak_ratio() -> None:

@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 
 import sievemcl
+from conftest import walled_grid
 from sievemcl import sim
 
 METHODS = ("exact", "bresenham", "raymarch", "lut", "cddt", "pcddt")
@@ -27,11 +28,7 @@ DEADLINE = 120.0
 
 
 def grid() -> sievemcl.OccupancyGrid:
-    data = np.zeros((60, 80), dtype=np.int8)
-    data[0, :] = data[-1, :] = data[:, 0] = data[:, -1] = 100
-    data[20:30, 15:22] = 100
-    data[40:44, 50:70] = 100
-    return sievemcl.OccupancyGrid(data, 0.1)
+    return walled_grid((60, 80), 0.1, np.s_[20:30, 15:22], np.s_[40:44, 50:70])
 
 
 def scan_at(g: sievemcl.OccupancyGrid, pose: tuple[float, float, float]) -> sievemcl.LaserScan:

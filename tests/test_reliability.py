@@ -11,13 +11,12 @@ import numpy as np
 import pytest
 
 import sievemcl
+from conftest import walled_grid
 from sievemcl import ArgumentError, ConfigError, LogError, MapError
 
 
 def room(resolution: float = 0.1, origin: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> object:
-    data = np.zeros((20, 20), dtype=np.int8)
-    data[0, :] = data[-1, :] = data[:, 0] = data[:, -1] = 100
-    return sievemcl.OccupancyGrid(data, resolution, origin)
+    return walled_grid((20, 20), resolution, origin=origin)
 
 
 def test_a_grid_beyond_a_million_km_is_a_map_error() -> None:

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 import sievemcl
+from conftest import walled_grid
 from sievemcl import (
     BeamModel,
     ConfigError,
@@ -169,10 +170,7 @@ def test_sieve_saves_ray_casts() -> None:
 
 def test_distance_filter_rejects_short_beams() -> None:
     # A 4 m room; beams 10..15 shortened to 0.4 m by an object not in the map.
-    n = 80
-    data = np.zeros((n, n), dtype=np.int8)
-    data[0, :] = data[-1, :] = data[:, 0] = data[:, -1] = 100
-    grid = OccupancyGrid(data, 0.05)
+    grid = walled_grid((80, 80), 0.05)
     truth = (2.0, 2.0, 0.3)
     m = 72
     angles = 2 * math.pi / m * np.arange(m)

@@ -18,15 +18,13 @@ import numpy as np
 import pytest
 
 import sievemcl
-from conftest import require_module
+from conftest import require_module, walled_grid
 from sievemcl import ArgumentError
 from sievemcl.files import AtomicFile, check_output
 
 
 def grid() -> sievemcl.OccupancyGrid:
-    data = np.zeros((20, 30), dtype=np.int8)
-    data[0, :] = data[-1, :] = data[:, 0] = data[:, -1] = 100
-    return sievemcl.OccupancyGrid(data, 0.1)
+    return walled_grid((20, 30), 0.1)
 
 
 def linked(tmp_path: Path, name: str) -> tuple[Path, Path]:
