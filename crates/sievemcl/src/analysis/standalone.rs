@@ -336,7 +336,7 @@ impl StandaloneModel {
         check_poses(poses)?;
         let (beams, rays) = self.select(grid, scan, selector, poses, weights, spec)?;
         let (model, _) = self.model_for(grid, spec, scan.range_max(), selector.needs_caster())?;
-        let c = model.condition(scan, &beams, &UpdateContext { poses, converged });
+        let c = model.condition(scan, &UpdateContext { beams: &beams, poses, converged });
         Ok((f(c.as_ref()), rays))
     }
 

@@ -891,7 +891,7 @@ impl Mcl {
         let (parts, rays) = self.runner.install(|| {
             let c = {
                 let poses = PoseSlice { x: &*x, y: &*y, yaw: &*yaw };
-                model.condition(scan, beams, &UpdateContext { poses, converged })
+                model.condition(scan, &UpdateContext { beams, poses, converged })
             };
             let chunks = (x.par_chunks_mut(CHUNK).zip(y.par_chunks_mut(CHUNK)))
                 .zip(yaw.par_chunks_mut(CHUNK))
@@ -1124,10 +1124,9 @@ mod tests {
         fn condition<'a>(
             &'a self,
             scan: &'a LaserScan,
-            beams: &[usize],
             ctx: &UpdateContext<'_>,
         ) -> Box<dyn crate::sensor::ConditionedModel + 'a> {
-            self.0.condition(scan, beams, ctx)
+            self.0.condition(scan, ctx)
         }
         fn beam_likelihoods(&self, scan: &LaserScan, map_from_base: Pose2) -> (Vec<f64>, u64) {
             self.0.beam_likelihoods(scan, map_from_base)

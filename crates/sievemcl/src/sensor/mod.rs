@@ -14,7 +14,8 @@
 //!    `Chain(..)`; no ray cast), or the belief-dependent [`DistanceFilter`] (which casts every
 //!    candidate beam from every particle and counts those casts). Models that evaluate
 //!    max-range readings ([`ObservationModel::evaluates_max_range`], the beam model) keep them.
-//! 2. Condition and weigh: `let c = model.condition(&scan, &beams, &ctx);` then
+//! 2. Condition and weigh: `let c = model.condition(&scan, &ctx);` (`ctx`: an
+//!    [`UpdateContext`] of the beams and the particles) then
 //!    `let rays = weigh(c.as_ref(), poses, &mut out);`. `out[i]` is a **log** weight for both
 //!    combination rules ([`Combine::Product`]: `temper · Σ ln p_k`; [`Combine::AmclCubicSum`]:
 //!    `ln(1 + Σ p_k³)`). With the product rule `out[i]` can be `−inf` (a beam of likelihood 0,

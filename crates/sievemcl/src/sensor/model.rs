@@ -17,9 +17,12 @@ use super::{LaserScan, CHUNK};
 use crate::geometry::{Pose2, PoseSlice};
 use crate::par;
 
-/// What the filter knows at an update besides the scan and the selected beams.
+/// What the filter knows at an update besides the scan: the beams it selected and the particles.
 #[derive(Debug, Clone, Copy)]
 pub struct UpdateContext<'a> {
+    /// The selected beams (ascending indices; invalid beams and, for models that do not
+    /// evaluate them, max-range beams are ignored).
+    pub beams: &'a [usize],
     /// The particles (`map_from_base`) about to be weighted.
     pub poses: PoseSlice<'a>,
     /// Whether the filter had converged before this update (amcl's `converged` flag, which
@@ -71,12 +74,10 @@ pub trait ObservationModel: Send + Sync {
         true
     }
 
-    /// Conditions on one scan and its selected beams (ascending indices; invalid beams and, for
-    /// models that do not evaluate them, max-range beams are ignored).
+    /// Conditions on one scan and the beams `ctx.beams` selected of it.
     fn condition<'a>(
         &'a self,
         scan: &'a LaserScan,
-        beams: &[usize],
         ctx: &UpdateContext<'_>,
     ) -> Box<dyn ConditionedModel + 'a>;
 
@@ -94,8 +95,7 @@ pub trait ObservationModel: Send + Sync {
         poses: PoseSlice<'_>,
         out: &mut [f64],
     ) -> u64 {
-        let ctx = UpdateContext { poses, converged: true };
-        let c = self.condition(scan, beams, &ctx);
+        let c = self.condition(scan, &UpdateContext { beams, poses, converged: true });
         weigh(c.as_ref(), poses, out)
     }
 }
@@ -111,10 +111,9 @@ impl<M: ObservationModel + ?Sized> ObservationModel for std::sync::Arc<M> {
     fn condition<'a>(
         &'a self,
         scan: &'a LaserScan,
-        beams: &[usize],
         ctx: &UpdateContext<'_>,
     ) -> Box<dyn ConditionedModel + 'a> {
-        (**self).condition(scan, beams, ctx)
+        (**self).condition(scan, ctx)
     }
     fn beam_likelihoods(&self, scan: &LaserScan, map_from_base: Pose2) -> (Vec<f64>, u64) {
         (**self).beam_likelihoods(scan, map_from_base)

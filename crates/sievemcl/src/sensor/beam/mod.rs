@@ -335,12 +335,11 @@ impl<C: RayCaster + ?Sized> ObservationModel for BeamModel<C> {
     fn condition<'a>(
         &'a self,
         scan: &'a LaserScan,
-        beams: &[usize],
-        _ctx: &UpdateContext<'_>,
+        ctx: &UpdateContext<'_>,
     ) -> Box<dyn ConditionedModel + 'a> {
         let z_max = scan.range_max();
         let p = &self.params;
-        let (b, used) = self.beam_constants(scan, beams);
+        let (b, used) = self.beam_constants(scan, ctx.beams);
         let tabulated = self.normaliser == Normaliser::Tabulated
             && NormaliserTable::fits(z_max, p.sigma_hit, p.lambda_short);
         let table = tabulated.then(|| self.table_for(z_max));

@@ -224,7 +224,7 @@ mod tests {
         let beams: Vec<usize> = (0..scan.len()).collect();
         let (x, y, yaw) = (vec![pose.x], vec![pose.y], vec![pose.yaw]);
         let poses = PoseSlice { x: &x, y: &y, yaw: &yaw };
-        let c = lf.condition(scan, &beams, &UpdateContext { poses, converged });
+        let c = lf.condition(scan, &UpdateContext { beams: &beams, poses, converged });
         let mut out = [0.0];
         weigh(c.as_ref(), poses, &mut out);
         out[0]

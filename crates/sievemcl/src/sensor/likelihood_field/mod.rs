@@ -483,10 +483,9 @@ impl ObservationModel for LikelihoodField {
     fn condition<'a>(
         &'a self,
         scan: &'a LaserScan,
-        beams: &[usize],
         ctx: &UpdateContext<'_>,
     ) -> Box<dyn ConditionedModel + 'a> {
-        Box::new(self.condition_beams(scan, beams, ctx.converged))
+        Box::new(self.condition_beams(scan, ctx.beams, ctx.converged))
     }
 
     fn beam_likelihoods(&self, scan: &LaserScan, map_from_base: Pose2) -> (Vec<f64>, u64) {

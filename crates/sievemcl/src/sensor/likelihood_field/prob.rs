@@ -181,7 +181,7 @@ impl LikelihoodFieldProb {
         converged: bool,
         out: &mut [f64],
     ) -> u64 {
-        let c = self.condition(scan, beams, &UpdateContext { poses, converged });
+        let c = self.condition(scan, &UpdateContext { beams, poses, converged });
         weigh(c.as_ref(), poses, out)
     }
 }
@@ -197,10 +197,9 @@ impl ObservationModel for LikelihoodFieldProb {
     fn condition<'a>(
         &'a self,
         scan: &'a LaserScan,
-        beams: &[usize],
         ctx: &UpdateContext<'_>,
     ) -> Box<dyn ConditionedModel + 'a> {
-        let used = self.integrated_beams(scan, beams, ctx.poses, ctx.converged);
+        let used = self.integrated_beams(scan, ctx.beams, ctx.poses, ctx.converged);
         Box::new(self.lf.condition_beams(scan, &used, ctx.converged))
     }
 
