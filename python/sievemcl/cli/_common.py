@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import importlib.util
 import os
 import re
 import shutil
@@ -16,6 +17,17 @@ from sievemcl.files import in_device_folder
 
 #: The ``--help`` words for an ``--out`` folder that :func:`new_out_dir` checks.
 OUT_DIR_HELP = "created; if it exists, it must be an empty directory"
+#: The ``--help`` words for the pool size of a command that runs its runs on
+#: :mod:`sievemcl.experiments.executors` (``--workers``, ``--jobs``), beside ``--scheduler``.
+WORKERS_HELP = "processes of the local pool, or workers of `--scheduler local` (default: all cores)"
+
+
+def check_scheduler(scheduler: str | None) -> None:
+    """``--scheduler``, checked before the work: a Dask cluster needs Dask (the ``[dask]``
+    extra); without it, :class:`sievemcl.ConfigError` rather than a failure after the first
+    runs."""
+    if scheduler is not None and importlib.util.find_spec("distributed") is None:
+        raise ConfigError(f"--scheduler {scheduler} needs Dask: pip install 'sievemcl[dask]'")
 
 
 def new_out_dir(value: str) -> Path:

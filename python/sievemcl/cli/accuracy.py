@@ -7,11 +7,9 @@ picture per run) into ``--out`` (created; if it exists, it must be an empty dire
 from __future__ import annotations
 
 import argparse
-import importlib.util
 from typing import Any
 
-from sievemcl.cli._common import OUT_DIR_HELP, new_out_dir
-from sievemcl.errors import ConfigError
+from sievemcl.cli._common import OUT_DIR_HELP, WORKERS_HELP, check_scheduler, new_out_dir
 from sievemcl.progress import Progress
 
 
@@ -27,8 +25,7 @@ def run(args: argparse.Namespace) -> int:
         from sievemcl.viz.plots import require_matplotlib
 
         require_matplotlib()
-    if args.scheduler is not None and importlib.util.find_spec("distributed") is None:
-        raise ConfigError(f"--scheduler {args.scheduler} needs Dask: pip install 'sievemcl[dask]'")
+    check_scheduler(args.scheduler)
     if args.jobs is not None and args.jobs < 1:
         raise SystemExit("sievemcl accuracy: error: --jobs must be >= 1")
     n = len(suite.runs)
@@ -81,7 +78,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         "--jobs",
         type=int,
         default=None,
-        help="processes of the local pool, or workers of `--scheduler local` (default: all cores)",
+        help=WORKERS_HELP,
     )
     p.add_argument(
         "--scheduler",

@@ -9,13 +9,17 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import importlib.util
 import math
 from pathlib import Path
 from typing import Any
 
-from sievemcl.cli._common import OUT_DIR_HELP, new_out_dir, staged_out_dir
-from sievemcl.errors import ConfigError
+from sievemcl.cli._common import (
+    OUT_DIR_HELP,
+    WORKERS_HELP,
+    check_scheduler,
+    new_out_dir,
+    staged_out_dir,
+)
 from sievemcl.progress import Progress
 
 
@@ -65,8 +69,7 @@ def run(args: argparse.Namespace) -> int:
         from sievemcl.experiments.plots import require_matplotlib
 
         require_matplotlib()
-    if args.scheduler is not None and importlib.util.find_spec("distributed") is None:
-        raise ConfigError(f"--scheduler {args.scheduler} needs Dask: pip install 'sievemcl[dask]'")
+    check_scheduler(args.scheduler)
     n = len(paper.tasks_of(spec))
     print(
         f"sievemcl reproduce ({spec.name}): {n} runs, {len(spec.groups)} groups × "
@@ -126,7 +129,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         "--workers",
         type=int,
         default=None,
-        help="processes of the local pool, or workers of `--scheduler local` (default: all cores)",
+        help=WORKERS_HELP,
     )
     p.add_argument(
         "--scheduler",
