@@ -17,9 +17,19 @@ from sievemcl.files import in_device_folder
 
 #: The ``--help`` words for an ``--out`` folder that :func:`new_out_dir` checks.
 OUT_DIR_HELP = "created; if it exists, it must be an empty directory"
-#: The ``--help`` words for the pool size of a command that runs its runs on
-#: :mod:`sievemcl.experiments.executors` (``--workers``, ``--jobs``), beside ``--scheduler``.
-WORKERS_HELP = "processes of the local pool, or workers of `--scheduler local` (default: all cores)"
+
+
+def add_pool_arguments(p: argparse.ArgumentParser, workers: str, scheduler_help: str) -> None:
+    """The options of where a command's runs execute (:mod:`sievemcl.experiments.executors`):
+    the pool size, under the flag ``workers`` (``--workers``, ``--jobs``), and ``--scheduler``
+    (its help words ``scheduler_help``); :func:`check_scheduler` checks the latter."""
+    p.add_argument(
+        workers,
+        type=int,
+        default=None,
+        help="processes of the local pool, or workers of `--scheduler local` (default: all cores)",
+    )
+    p.add_argument("--scheduler", metavar="ADDRESS|local", default=None, help=scheduler_help)
 
 
 def check_scheduler(scheduler: str | None) -> None:

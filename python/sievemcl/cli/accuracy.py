@@ -9,7 +9,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from sievemcl.cli._common import OUT_DIR_HELP, WORKERS_HELP, check_scheduler, new_out_dir
+from sievemcl.cli._common import OUT_DIR_HELP, add_pool_arguments, check_scheduler, new_out_dir
 from sievemcl.progress import Progress
 
 
@@ -74,17 +74,10 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         help="the data root the suite's paths are relative to (default: $SIEVEMCL_DATA, else "
         "the suite's data_root, else ../shared/data beside the repository)",
     )
-    p.add_argument(
+    add_pool_arguments(
+        p,
         "--jobs",
-        type=int,
-        default=None,
-        help=WORKERS_HELP,
-    )
-    p.add_argument(
-        "--scheduler",
-        metavar="ADDRESS|local",
-        default=None,
-        help="run on a Dask cluster, as `sievemcl reproduce --scheduler` (needs the [dask] extra)",
+        "run on a Dask cluster, as `sievemcl reproduce --scheduler` (needs the [dask] extra)",
     )
     p.add_argument(
         "--quick",

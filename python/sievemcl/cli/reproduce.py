@@ -15,7 +15,7 @@ from typing import Any
 
 from sievemcl.cli._common import (
     OUT_DIR_HELP,
-    WORKERS_HELP,
+    add_pool_arguments,
     check_scheduler,
     new_out_dir,
     staged_out_dir,
@@ -125,17 +125,10 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         default="reproduction",
         help=f"output folder (default: %(default)s; {OUT_DIR_HELP})",
     )
-    p.add_argument(
+    add_pool_arguments(
+        p,
         "--workers",
-        type=int,
-        default=None,
-        help=WORKERS_HELP,
-    )
-    p.add_argument(
-        "--scheduler",
-        metavar="ADDRESS|local",
-        default=None,
-        help="run on a Dask cluster: a scheduler address (tcp://host:8786; its workers need "
+        "run on a Dask cluster: a scheduler address (tcp://host:8786; its workers need "
         "this sievemcl version installed) or `local` for a Dask LocalCluster on this machine "
         "(default: the local process pool; needs `pip install 'sievemcl[dask]'`)",
     )
