@@ -165,12 +165,20 @@ impl Kernel<'_> {
             let t = _mm256_mul_pd(zs, inv_step);
             let i = _mm_min_epi32(_mm256_cvttpd_epi32(t), last_row);
             let f = _mm256_sub_pd(t, _mm256_cvtepi32_pd(i));
-            let i4 = _mm_slli_epi32::<2>(i);
+            // The four rows [h, dh, s, ds] read whole and transposed: four loads and eight
+            // shuffles instead of four gathers (AVX2's gathers are slow on AMD's Zen).
             // SAFETY: 0 <= i <= last, so the four doubles of row i are in the table.
-            let h = _mm256_i32gather_pd::<8>(rows, i4);
-            let dh = _mm256_i32gather_pd::<8>(rows.add(1), i4);
-            let s = _mm256_i32gather_pd::<8>(rows.add(2), i4);
-            let ds = _mm256_i32gather_pd::<8>(rows.add(3), i4);
+            let row = |lane: usize| _mm256_loadu_pd(rows.add(4 * lane));
+            let r0 = row(_mm_cvtsi128_si32(i) as usize);
+            let r1 = row(_mm_extract_epi32::<1>(i) as usize);
+            let r2 = row(_mm_extract_epi32::<2>(i) as usize);
+            let r3 = row(_mm_extract_epi32::<3>(i) as usize);
+            let (lo01, hi01) = (_mm256_unpacklo_pd(r0, r1), _mm256_unpackhi_pd(r0, r1));
+            let (lo23, hi23) = (_mm256_unpacklo_pd(r2, r3), _mm256_unpackhi_pd(r2, r3));
+            let h = _mm256_permute2f128_pd::<0x20>(lo01, lo23);
+            let s = _mm256_permute2f128_pd::<0x31>(lo01, lo23);
+            let dh = _mm256_permute2f128_pd::<0x20>(hi01, hi23);
+            let ds = _mm256_permute2f128_pd::<0x31>(hi01, hi23);
             let eta_hit = _mm256_add_pd(h, _mm256_mul_pd(f, dh));
             let eta_short = _mm256_add_pd(s, _mm256_mul_pd(f, ds));
             // exp(−x), as `ExpNeg::eval`.
@@ -252,12 +260,26 @@ impl Kernel<'_> {
             let t = _mm512_mul_pd(zs, inv_step);
             let i = _mm256_min_epi32(_mm512_cvttpd_epi32(t), last_row);
             let f = _mm512_sub_pd(t, _mm512_cvtepi32_pd(i));
-            let i4 = _mm256_slli_epi32::<2>(i);
+            // As in the AVX2 build: the eight rows read whole, two to a register, transposed.
+            let mut idx = [0i32; 8];
+            _mm256_storeu_si256(idx.as_mut_ptr() as *mut __m256i, i);
             // SAFETY: 0 <= i <= last, so the four doubles of row i are in the table.
-            let h = _mm512_i32gather_pd::<8>(i4, rows);
-            let dh = _mm512_i32gather_pd::<8>(i4, rows.add(1));
-            let s = _mm512_i32gather_pd::<8>(i4, rows.add(2));
-            let ds = _mm512_i32gather_pd::<8>(i4, rows.add(3));
+            let pair = |a: i32, b: i32| {
+                let lo = _mm512_castpd256_pd512(_mm256_loadu_pd(rows.add(4 * a as usize)));
+                _mm512_insertf64x4::<1>(lo, _mm256_loadu_pd(rows.add(4 * b as usize)))
+            };
+            // [h0 dh0 s0 ds0 | h1 dh1 s1 ds1] and so on; unpacking two pairs gives
+            // [h0 h2 s0 s2 h1 h3 s1 s3] (lo) and [dh0 dh2 ds0 ds2 dh1 dh3 ds1 ds3] (hi).
+            let (p01, p23) = (pair(idx[0], idx[1]), pair(idx[2], idx[3]));
+            let (p45, p67) = (pair(idx[4], idx[5]), pair(idx[6], idx[7]));
+            let (lo03, hi03) = (_mm512_unpacklo_pd(p01, p23), _mm512_unpackhi_pd(p01, p23));
+            let (lo47, hi47) = (_mm512_unpacklo_pd(p45, p67), _mm512_unpackhi_pd(p45, p67));
+            let first = _mm512_setr_epi64(0, 4, 1, 5, 8, 12, 9, 13);
+            let second = _mm512_setr_epi64(2, 6, 3, 7, 10, 14, 11, 15);
+            let h = _mm512_permutex2var_pd(lo03, first, lo47);
+            let s = _mm512_permutex2var_pd(lo03, second, lo47);
+            let dh = _mm512_permutex2var_pd(hi03, first, hi47);
+            let ds = _mm512_permutex2var_pd(hi03, second, hi47);
             let eta_hit = _mm512_add_pd(h, _mm512_mul_pd(f, dh));
             let eta_short = _mm512_add_pd(s, _mm512_mul_pd(f, ds));
             let d = _mm512_sub_pd(z, zs);
