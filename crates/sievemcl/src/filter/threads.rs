@@ -10,7 +10,11 @@
 //! default measures: it runs on one side, and every [`PROBE_EVERY`] updates (or at once when
 //! the side in use slows by [`SLOWDOWN`]) it runs [`PROBE`] updates on the other, and it moves
 //! to that side when it was faster by [`MARGIN`] on the mean time per particle (the mean, not
-//! the median: the tail that a busy core makes counts). The first updates compare both.
+//! the median: the tail that a busy core makes counts). The first updates compare both. A move
+//! is on trial: three updates can be lucky, so after [`RECENT`] updates on the new side their
+//! mean is held against the old side's last updates before the probe, and the filter goes back
+//! when the new side was the slower after all (otherwise a lucky probe kept it on the slower side
+//! until the next probe, up to [`PROBE_EVERY`] updates later).
 //!
 //! Results do not depend on the choice: every loop gives the same bits on any number of
 //! threads, so the choice, which depends on the machine's timing, changes how fast an update
@@ -62,6 +66,10 @@ pub(crate) struct Measured {
     chosen_at: f64,
     /// Updates of a probe still to run on the other side.
     probing: usize,
+    /// Updates still to run on the side just moved to before its trial ends (0: none under way).
+    trial: usize,
+    /// The mean of the old side's last updates before the probe that moved (the trial's bar).
+    trial_bar: f64,
     since_probe: u32,
     warm: u32,
     /// The side of the update under way.
@@ -119,6 +127,13 @@ impl ThreadPolicy {
             return;
         }
         m.since_probe += 1;
+        if m.trial > 0 {
+            m.trial -= 1;
+            if m.trial == 0 {
+                m.end_trial();
+            }
+            return;
+        }
         let trend = median(m.times[m.current].iter().rev().take(TREND).copied().collect());
         if m.since_probe >= PROBE_EVERY || trend > SLOWDOWN * m.chosen_at {
             m.probing = PROBE;
@@ -144,6 +159,8 @@ impl Measured {
             times: [VecDeque::new(), VecDeque::new()],
             chosen_at: f64::NAN,
             probing: 0,
+            trial: 0,
+            trial_bar: f64::NAN,
             since_probe: 0,
             warm: 0,
             running: 0,
@@ -156,12 +173,27 @@ impl Measured {
         let probe = mean(self.times[other].iter().rev().take(PROBE));
         let here = mean(self.times[self.current].iter());
         if probe < (1.0 - MARGIN) * here {
+            self.trial_bar = mean(self.times[self.current].iter().rev().take(PROBE));
+            self.trial = RECENT;
             self.current = other;
             self.chosen_at = probe;
         } else {
             self.chosen_at = here;
         }
         self.since_probe = 0;
+    }
+
+    /// After [`RECENT`] updates on the side a probe moved to: back to the old side when their
+    /// mean is above the old side's last updates before the probe; otherwise that mean is the
+    /// side's time from now on (the slowdown's reference).
+    fn end_trial(&mut self) {
+        let trial = mean(self.times[self.current].iter().rev().take(RECENT));
+        if trial > self.trial_bar {
+            self.current = 1 - self.current;
+            self.chosen_at = self.trial_bar;
+        } else {
+            self.chosen_at = trial;
+        }
     }
 }
 
@@ -239,6 +271,33 @@ mod tests {
             }
         });
         assert!(sides.iter().all(|&t| t == 2), "{sides:?}");
+    }
+
+    #[test]
+    fn a_lucky_probe_is_undone_after_its_trial() {
+        // One thread 10 % faster, but the team's first probe lucky (its three updates 8 %
+        // faster than one thread): it moves to the team, slower from then on by less than the
+        // slowdown that triggers a probe, and is back alone after the trial.
+        let mut p = measured();
+        let mut team_updates = 0;
+        let sides = run(&mut p, 300, |t| {
+            if t == 1 {
+                return 2e-6;
+            }
+            team_updates += 1;
+            if team_updates <= PROBE {
+                1.84e-6
+            } else {
+                2.2e-6
+            }
+        });
+        assert_eq!(p.threads_in_use(), 1, "{sides:?}");
+        let team = sides.iter().filter(|&&t| t > 1).count();
+        assert!(team <= PROBE + RECENT, "{team} updates on the team: {sides:?}");
+        // A move that holds up stays: the team faster from its probe on.
+        let mut p = measured();
+        let sides = run(&mut p, 300, |t| if t > 1 { 1e-6 } else { 2e-6 });
+        assert!(sides[2 + 2 * PROBE..].iter().all(|&t| t == 2), "{sides:?}");
     }
 
     #[test]
