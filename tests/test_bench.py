@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -43,6 +44,22 @@ def test_a_campus_is_walked_in_a_window_of_it() -> None:
     assert np.all(data[cells[:, 1], cells[:, 0]] == 0)
     assert np.ptp(cells, axis=0).max() < CROP_SIDE
     assert sc.ranges.shape == (16, 60) and 0 < sc.ranges.min() and sc.ranges.max() <= sc.range_max
+
+
+def test_the_cpu_line_names_the_model_and_its_family(tmp_path: Path) -> None:
+    from sievemcl.bench import cpu_model
+
+    info = tmp_path / "cpuinfo"
+    block = "vendor_id\t: AuthenticAMD\ncpu family\t: {f}\nmodel\t\t: {m}\nmodel name\t: AMD EPYC\n"
+    info.write_text(block.format(f=26, m=2) + "\n" + block.format(f=25, m=17))
+    # The first processor's block only.
+    assert cpu_model(str(info)) == "AMD EPYC (family 26, model 2)"
+    info.write_text("model name\t: Intel(R) Xeon(R) Platinum 8375C CPU @ 2.90GHz\n")
+    assert cpu_model(str(info)) == "Intel(R) Xeon(R) Platinum 8375C CPU @ 2.90GHz"
+    # No model name (an ARM board's cpuinfo): what the platform says, never empty.
+    info.write_text("processor\t: 0\nBogoMIPS\t: 108.00\nCPU part\t: 0xd0c\n")
+    assert cpu_model(str(info))
+    assert cpu_model(str(tmp_path / "absent"))
 
 
 def test_bench_runs_end_to_end(capsys: pytest.CaptureFixture[str]) -> None:

@@ -99,20 +99,30 @@ class Side:
         return float(np.median(self.ms)) if self.ms else math.nan
 
 
-def cpu_model() -> str:
-    """The CPU's model name (``/proc/cpuinfo``'s first ``model name``; elsewhere what
-    :func:`platform.processor` says, or ``"unknown CPU"``)."""
+def cpu_model(cpuinfo: str = "/proc/cpuinfo") -> str:
+    """The CPU's model name (the first processor's ``model name`` in ``cpuinfo``, with its
+    ``cpu family`` and ``model`` numbers where it gives them: a VM often shows only "AMD EPYC",
+    and the numbers tell its generation apart; without one, what :func:`platform.processor`
+    says, or ``"unknown CPU"``)."""
     import platform
 
+    fields: dict[str, str] = {}
     try:
-        with open("/proc/cpuinfo", encoding="utf-8", errors="replace") as f:
+        with open(cpuinfo, encoding="utf-8", errors="replace") as f:
             for line in f:
                 key, sep, value = line.partition(":")
-                if sep and key.strip() == "model name" and value.strip():
-                    return value.strip()
+                if not sep:
+                    if fields:
+                        break  # the end of the first processor's block
+                    continue
+                fields.setdefault(key.strip(), value.strip())
     except OSError:
         pass
-    return platform.processor() or "unknown CPU"
+    name = fields.get("model name")
+    if not name:
+        return platform.processor() or "unknown CPU"
+    family, model = fields.get("cpu family"), fields.get("model")
+    return f"{name} (family {family}, model {model})" if family and model else name
 
 
 def machine_line() -> str:
