@@ -296,18 +296,26 @@ mod tests {
     /// A forward-facing scan (180°, 181 beams) from `(x, y)` heading `yaw` in
     /// [`room_and_scan`]'s room, its end points `depth` [m] behind the wall faces.
     fn forward_scan(x: f64, y: f64, yaw: f64, depth: f64) -> LaserScan {
-        // The distance from `p` to the room's side of [lo, hi] that direction `d` reaches.
-        let to_wall = |p: f64, d: f64, lo: f64, hi: f64| match d {
-            d if d > 1e-12 => (hi - p) / d,
-            d if d < -1e-12 => (lo - p) / d,
-            _ => f64::INFINITY,
-        };
         let n = 181;
         let step = std::f64::consts::PI / (n - 1) as f64;
         let ranges: Vec<f32> = (0..n)
             .map(|k| {
                 let (s, c) = (yaw - std::f64::consts::FRAC_PI_2 + k as f64 * step).sin_cos();
-                (to_wall(x, c, 0.5, 4.5).min(to_wall(y, s, 0.5, 3.5)) + depth) as f32
+                let tx = if c > 1e-12 {
+                    (4.5 - x) / c
+                } else if c < -1e-12 {
+                    (0.5 - x) / c
+                } else {
+                    f64::INFINITY
+                };
+                let ty = if s > 1e-12 {
+                    (3.5 - y) / s
+                } else if s < -1e-12 {
+                    (0.5 - y) / s
+                } else {
+                    f64::INFINITY
+                };
+                (tx.min(ty) + depth) as f32
             })
             .collect();
         LaserScan::new(ranges, -std::f64::consts::FRAC_PI_2, step, 0.1, 30.0, Pose2::default())
