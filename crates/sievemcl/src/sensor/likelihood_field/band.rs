@@ -21,9 +21,7 @@
 //!   basins global localization in a real building needs (with the depth charged,
 //!   `robotdata1` settled in a twin corridor 24 m away in every seed). After each update whose
 //!   estimate has converged, the model takes the median `s` of the scan's valid end points
-//!   within 2 `sigma_hit` of a surface at the estimate (the rest hit what the map lacks) on
-//!   surfaces that run along the robot's axis (normal at least 60° from it), `s` bilinear
-//!   between the field's samples (both below),
+//!   within 2 `sigma_hit` of a surface at the estimate (the rest hit what the map lacks),
 //!   `b = clamp(−median, 0, 2 sigma_hit)`, into an exponential average (gain 0.1, the first
 //!   value as it is), and the converged filter measures every end point from a surface `b`
 //!   behind the face: `d = |s + b|` ([`Band::Depth`]; `b` as it was when it last moved by more
@@ -43,20 +41,9 @@
 //!   and 0.09 m. Walls seen side by side (a corridor's) measure the true depth whatever the
 //!   estimate's error along the path, so the average moves towards it.
 //!
-//!   Walls ahead and behind the robot confound depth with the estimate's error along its axis,
-//!   and the confusion feeds itself: an estimate ahead of the truth sees the walls ahead
-//!   deeper, measures a deeper band, and a deeper band pulls it further ahead. So the band is
-//!   measured on the walls beside the path only, whose depth an error along the path does not
-//!   change. And `s` is read between the samples, not at the nearest one (off by up to half
-//!   their spacing, and not evenly on walls that lie along the grid). In the simulator's
-//!   paper rooms (rasterised exactly: the true band is 0) the band measured at the true poses
-//!   was 0.006 m with every wall and the nearest sample, and 0.0000–0.0004 m with both rules;
-//!   the filter's own band went from 0.0125 m (and the estimate 0.010–0.014 m ahead of the
-//!   truth on average) to 0, and the tracking error on the figure-8 from 0.018 to 0.008 m, on
-//!   the c-shape from 0.017 to 0.013 m (3 seeds, 2026-12-25). On the shared real logs the band
-//!   is 0.125 m on Wean Hall (1.25 of its 0.1 m cells), 0.019 m on intel and 0.005 m on
-//!   mit-csail, and their scores moved within the seeds' spread. The average is a property of
-//!   the map as the scans see it, kept across re-initialisations.
+//!   The rasterised rooms of the simulator give `b` ≈ 0.01 m (a fifth of a cell), Wean Hall
+//!   about 0.12 m (1.2 of its 0.1 m cells). The average is a property of the map as the scans
+//!   see it, kept across re-initialisations.
 //! - `fixed`: `behind = t·h`, `front = t·h/2` with `t = likelihood_field_surface_tolerance`
 //!   cells of size `h`, whatever the filter's state (`t = 0`: the plain surface distance).
 
@@ -291,57 +278,6 @@ mod tests {
         assert!(ll(&lf, &deep, pose, false) < best - 1.0);
         lf.observe(&deep, pose);
         assert_eq!(lf.measured_band(), None);
-    }
-
-    /// A forward-facing scan (180°, 181 beams) from `(x, y)` heading `yaw` in
-    /// [`room_and_scan`]'s room, its end points `depth` [m] behind the wall faces.
-    fn forward_scan(x: f64, y: f64, yaw: f64, depth: f64) -> LaserScan {
-        let n = 181;
-        let step = std::f64::consts::PI / (n - 1) as f64;
-        let ranges: Vec<f32> = (0..n)
-            .map(|k| {
-                let (s, c) = (yaw - std::f64::consts::FRAC_PI_2 + k as f64 * step).sin_cos();
-                let tx = if c > 1e-12 {
-                    (4.5 - x) / c
-                } else if c < -1e-12 {
-                    (0.5 - x) / c
-                } else {
-                    f64::INFINITY
-                };
-                let ty = if s > 1e-12 {
-                    (3.5 - y) / s
-                } else if s < -1e-12 {
-                    (0.5 - y) / s
-                } else {
-                    f64::INFINITY
-                };
-                (tx.min(ty) + depth) as f32
-            })
-            .collect();
-        LaserScan::new(ranges, -std::f64::consts::FRAC_PI_2, step, 0.1, 30.0, Pose2::default())
-            .unwrap()
-    }
-
-    #[test]
-    fn the_band_is_measured_on_the_walls_beside_the_path() {
-        // 0.6 m short of the room's east wall, heading to it: three quarters of the end points
-        // are on that wall, 0.1 m deep. Observed from estimates 0.06 m behind and ahead of the
-        // pose, that wall reads 0.04 and 0.16 m deep (and was the median, which then fed the
-        // estimate's error back into the band); the walls beside the path read 0.1 m, and only
-        // they count.
-        let params = LikelihoodFieldParams::default();
-        let (grid, _, _) = room_and_scan(0.0);
-        for yaw in [0.0, std::f64::consts::PI] {
-            let (x, y) = if yaw == 0.0 { (3.9, 2.0) } else { (1.1, 2.0) };
-            let scan = forward_scan(x, y, yaw, 0.1);
-            for along in [-0.06, 0.0, 0.06] {
-                let lf = LikelihoodField::new(&grid, params, Combine::PRODUCT).unwrap();
-                let (s, c) = yaw.sin_cos();
-                lf.observe(&scan, Pose2::new(x + along * c, y + along * s, yaw));
-                let b = lf.measured_band().unwrap();
-                assert!((b - 0.1).abs() <= 0.005, "yaw {yaw}, {along} m along: band {b}");
-            }
-        }
     }
 
     #[test]

@@ -348,23 +348,6 @@ impl Field {
         None
     }
 
-    /// The signed distance `s` [m] at the map-frame point `(x, y)`, bilinear between the
-    /// centres of the four nearest samples (the nearest sample alone is off by up to half the
-    /// samples' spacing); `None` off the grid, where a neighbour is, or for `cell_centre`.
-    pub(super) fn signed_between(&self, x: f64, y: f64) -> Option<f64> {
-        let (s, c) = self.origin_sin_cos;
-        let (dx, dy) = (x - self.origin.x, y - self.origin.y);
-        let gx = (c * dx + s * dy) / self.resolution - 0.5;
-        let gy = (-s * dx + c * dy) / self.resolution - 0.5;
-        let (x0, y0) = (gx.floor(), gy.floor());
-        let (fx, fy) = (gx - x0, gy - y0);
-        let at =
-            |cx: f64, cy: f64| self.cell_of_grid(cx + 0.5, cy + 0.5).and_then(|i| self.signed(i));
-        let (a, b) = (at(x0, y0)?, at(x0 + 1.0, y0)?);
-        let (c, d) = (at(x0, y0 + 1.0)?, at(x0 + 1.0, y0 + 1.0)?);
-        Some((a * (1.0 - fx) + b * fx) * (1.0 - fy) + (c * (1.0 - fx) + d * fx) * fy)
-    }
-
     pub(super) fn dist_at(&self, x: f64, y: f64, band: Band) -> f64 {
         self.cell_of(x, y).map_or(self.max_dist, |i| self.dist(i, band))
     }

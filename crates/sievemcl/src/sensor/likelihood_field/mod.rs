@@ -104,9 +104,8 @@ crate::params! {
         /// while the filter has not converged, end points inside obstacles cost nothing (as in
         /// amcl's field: the wide basin global localization needs); once it has, the band
         /// behind the face is the median depth of the end points at the converged estimate
-        /// (those within 2 `sigma_hit` of a surface that runs along the robot's axis),
-        /// smoothed over the scans: about 0 on a rasterised map, about a cell on a map built
-        /// from range data. See the module doc.
+        /// (those within 2 `sigma_hit` of a surface), smoothed over the scans: about 0 on a
+        /// rasterised map, about a cell on a map built from range data. See the module doc.
         surface_band: SurfaceBand = SurfaceBand::Auto
             => crate::config::Key::new("likelihood_field_surface_band")
                 .aliases(&["surface_band"])
@@ -321,25 +320,6 @@ impl LikelihoodField {
         self.field.cell_of(x, y).and_then(|i| self.field.signed(i))
     }
 
-    /// What the band is measured from (`surface_band: auto`): the signed distance `s` [m] at the
-    /// map-frame point `(x, y)`, bilinear between the field's samples, where the surface there
-    /// runs along the robot's axis, `heading` = (sin, cos) of its yaw: its normal (the gradient
-    /// of `s` over half a cell each way) at least 60° from the axis. NaN elsewhere, off the
-    /// grid, or where `s` has no gradient. Both rules keep the measurement from the estimate's
-    /// own error ([`band`]'s module doc).
-    fn signed_distance_along(&self, x: f64, y: f64, (hs, hc): (f64, f64)) -> f64 {
-        let at = |x: f64, y: f64| self.field.signed_between(x, y).unwrap_or(f64::NAN);
-        let h = 0.5 * self.field.cell;
-        let (gx, gy) = (at(x + h, y) - at(x - h, y), at(x, y + h) - at(x, y - h));
-        let norm = gx.hypot(gy);
-        // NaN (off the grid) fails the comparison too.
-        if norm > 0.0 && (gx * hc + gy * hs).abs() <= 0.5 * norm {
-            at(x, y)
-        } else {
-            f64::NAN
-        }
-    }
-
     /// `p(z_k | x, m)` for every beam of `scan` as a converged filter weighs it (NaN for
     /// max-range and invalid beams, which this model skips).
     pub fn beam_likelihoods(&self, scan: &LaserScan, map_from_base: Pose2) -> Vec<f64> {
@@ -348,8 +328,7 @@ impl LikelihoodField {
 
     /// `surface_band: auto`: takes the converged estimate's scan into the measured band (the
     /// median of `s` over the valid end points within [`AUTO_BAND_WINDOW_SIGMAS`] `sigma_hit`
-    /// of a surface that runs along the robot's axis, negated and clamped to `[0, window]`,
-    /// smoothed with [`AUTO_BAND_GAIN`]).
+    /// of a surface, negated and clamped to `[0, window]`, smoothed with [`AUTO_BAND_GAIN`]).
     fn observe(&self, scan: &LaserScan, map_from_base: Pose2) {
         if (self.params.distance, self.params.surface_band)
             != (FieldDistance::Surface, SurfaceBand::Auto)
@@ -358,16 +337,17 @@ impl LikelihoodField {
         }
         let window = AUTO_BAND_WINDOW_SIGMAS * self.params.sigma_hit;
         let laser = map_from_base * scan.base_from_laser();
+        // Every look-up first, then the choice: a branch on each value looked up would wait
+        // for its load, one cache miss after the other.
         // The laser's sine and cosine once, not per beam (the bits of `transform_point`), and
         // the end points as arrays.
         let (sin, cos) = laser.yaw.sin_cos();
         let (ex, ey) = scan.endpoints_in_laser();
-        let heading = map_from_base.yaw.sin_cos();
         let mut s: Vec<f64> = Vec::with_capacity(scan.len());
         for ((&st, &ex), &ey) in scan.status().iter().zip(ex).zip(ey) {
             if st == BeamStatus::Valid {
                 let (x, y) = (laser.x + cos * ex - sin * ey, laser.y + sin * ex + cos * ey);
-                s.push(self.signed_distance_along(x, y, heading));
+                s.push(self.signed_distance_at(x, y).unwrap_or(f64::NAN));
             }
         }
         let Some(depth) = band::median_depth(s, window) else { return };
