@@ -59,8 +59,9 @@ def test_estimate_and_state_api(run):
     assert np.all(np.linalg.eigvalsh(c) >= -1e-12)
     assert 1.0 <= est.ess <= 800
     # The default selection: the sieve (d = 0.3 m), then amcl's stride when it kept more than
-    # max_beams (60): the beams select_beams picks from the scan alone.
-    assert est.beams_used == len(select_beams(run.scan(0), "sieve_cap", 0.3, 60))
+    # max_beams (60): the beams select_beams picks from the scan alone, with the configuration's
+    # d and max_beams (its defaults).
+    assert est.beams_used == len(select_beams(run.scan(0), "sieve_cap"))
     assert 10 < est.beams_used <= 61
     assert est.rays_cast == 0  # the likelihood field casts no rays
     assert est.n_particles == loc.n_particles
