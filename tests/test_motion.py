@@ -15,7 +15,8 @@ import pytest
 
 import sievemcl
 from conftest import walled_grid
-from sievemcl import Config, LaserScan, Localizer, OccupancyGrid
+from sievemcl import LaserScan, Localizer, OccupancyGrid
+from sievemcl.bench import same_work_config
 
 
 def room() -> OccupancyGrid:
@@ -35,17 +36,7 @@ def compose(a, b):
 
 
 def localizer(n=200, **fields) -> Localizer:
-    cfg = Config(
-        min_particles=n,
-        max_particles=n,
-        update_min_d=0.0,
-        update_min_a=0.0,
-        recovery_alpha_slow=0.0,
-        recovery_alpha_fast=0.0,
-        seed=5,
-        **fields,
-    )
-    return Localizer(room(), cfg)
+    return Localizer(room(), same_work_config(n, seed=5, **fields))
 
 
 @pytest.mark.parametrize(

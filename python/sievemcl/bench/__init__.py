@@ -316,20 +316,30 @@ def _error(a: Sequence[float], b: Sequence[float]) -> float:
     return math.hypot(a[0] - b[0], a[1] - b[1])
 
 
-def _config(model: str, particles: int, max_beams: int, threads: int, **extra: Any) -> Config:
-    """sievemcl's configuration: the defaults but for the model, amcl's stride of the beam
-    count (the beams the peer evaluates), a fixed particle count, recovery off and updates on
-    every scan."""
+def same_work_config(particles: int, **fields: Any) -> Config:
+    """The defaults but for ``fields`` and what makes every update do the same work: a fixed
+    count of ``particles`` (``min_particles = max_particles``, so KLD-sampling does not change
+    it), recovery off (``recovery_alpha_slow = recovery_alpha_fast = 0``, no random particles)
+    and a full update on every scan (``update_min_d = update_min_a = 0``)."""
     return Config(
-        laser_model_type=model,
-        beam_selection="stride",
-        max_beams=max_beams,
         min_particles=particles,
         max_particles=particles,
         update_min_d=0.0,
         update_min_a=0.0,
         recovery_alpha_slow=0.0,
         recovery_alpha_fast=0.0,
+        **fields,
+    )
+
+
+def _config(model: str, particles: int, max_beams: int, threads: int, **extra: Any) -> Config:
+    """sievemcl's configuration: :func:`same_work_config` with the model, amcl's stride of the
+    beam count (the beams the peer evaluates), ``threads`` and seed 1."""
+    return same_work_config(
+        particles,
+        laser_model_type=model,
+        beam_selection="stride",
+        max_beams=max_beams,
         threads=threads,
         seed=1,
         **extra,
@@ -593,6 +603,7 @@ __all__ = [
     "run_bench",
     "run_peer",
     "run_sievemcl",
+    "same_work_config",
     "synthetic_campus",
     "synthetic_room",
     "time_threads",
