@@ -1,9 +1,10 @@
 """The ``sievemcl`` command line.
 
-Each command is one module of this package, ``sievemcl/cli/<name>.py``, exposing
-``register(subparsers)``: it adds its parser and sets ``func``, which is called with the parsed
-arguments and returns the exit code. A new command is a new module plus its entry in
-:data:`COMMANDS`.
+Each command is one module of this package, ``sievemcl/cli/<name>.py``, exposing ``HELP`` (its
+line in ``sievemcl --help``), ``DESCRIPTION`` (the text atop its own ``--help``),
+``add_arguments(parser)`` and ``run(args)``, which is called with the parsed arguments and returns
+the exit code; :func:`build_parser` makes each command's parser from them. A new command is a new
+module plus its entry in :data:`COMMANDS`.
 
 Errors of the :class:`sievemcl.SievemclError` family (and ``OSError``, and ``MemoryError`` for
 an input larger than the machine's memory) print one line,
@@ -49,7 +50,10 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for command in COMMANDS:
-        command.register(sub)
+        name = command.__name__.rpartition(".")[2]  # sievemcl.cli.eval: eval
+        p = sub.add_parser(name, help=command.HELP, description=command.DESCRIPTION)
+        command.add_arguments(p)
+        p.set_defaults(func=command.run)
     return parser
 
 

@@ -54,15 +54,17 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
-    """Adds the ``accuracy`` subcommand."""
-    p = sub.add_parser(
-        "accuracy",
-        help="run the accuracy suite: real logs against their reference trajectories",
-        description="Runs every run of a suite file (logs, maps, references, seeds, "
-        "configurations) as `sievemcl localize` does, scores each against its reference and "
-        "writes a table (Markdown, CSV, JSON) and a picture per run.",
-    )
+#: The command's line in ``sievemcl --help``, and the text atop its own ``--help``.
+HELP = "run the accuracy suite: real logs against their reference trajectories"
+DESCRIPTION = (
+    "Runs every run of a suite file (logs, maps, references, seeds, "
+    "configurations) as `sievemcl localize` does, scores each against its reference and "
+    "writes a table (Markdown, CSV, JSON) and a picture per run."
+)
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """``sievemcl accuracy``'s arguments."""
     p.add_argument("suite", help="the suite file (YAML; e.g. suites/real.yaml)")
     p.add_argument(
         "--out", default="accuracy", help=f"output folder (default: %(default)s; {OUT_DIR_HELP})"
@@ -88,4 +90,3 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--no-peer", action="store_true", help="no amcl peer rows")
     p.add_argument("--no-figures", action="store_true", help="no pictures (no matplotlib needed)")
     p.add_argument("--quiet", action="store_true", help="no per-run lines and no progress bar")
-    p.set_defaults(func=run)

@@ -73,14 +73,14 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    """Adds the ``bench`` subcommand."""
-    p = sub.add_parser(
-        "bench",
-        help="full-update benchmark against nav2_amcl",
-        description=__doc__,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
+#: The command's line in ``sievemcl --help``, and the text atop its own ``--help``.
+HELP = "full-update benchmark against nav2_amcl"
+DESCRIPTION = __doc__
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """``sievemcl bench``'s arguments."""
+    p.formatter_class = argparse.RawDescriptionHelpFormatter  # DESCRIPTION's lines as they are
     p.add_argument(
         "--map",
         action="append",
@@ -118,4 +118,3 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p.add_argument("--no-threads", action="store_true", help="without the 2-thread run")
     p.add_argument("--json", metavar="FILE", help="also write the figures as JSON")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
-    p.set_defaults(func=run)

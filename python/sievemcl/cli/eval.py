@@ -75,16 +75,18 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
-    """Adds the ``eval`` subcommand."""
-    p = sub.add_parser(
-        "eval",
-        help="absolute and relative pose error of a TUM trajectory against a reference",
-        description="Absolute (APE) and relative (RPE) pose error of the estimated trajectory "
-        "EST against the reference REF, both TUM files, with evo's and the TUM benchmark's "
-        "definitions on SE(2): translation [m] and rotation [rad], RMSE, mean, median, std, "
-        "min, max.",
-    )
+#: The command's line in ``sievemcl --help``, and the text atop its own ``--help``.
+HELP = "absolute and relative pose error of a TUM trajectory against a reference"
+DESCRIPTION = (
+    "Absolute (APE) and relative (RPE) pose error of the estimated trajectory "
+    "EST against the reference REF, both TUM files, with evo's and the TUM benchmark's "
+    "definitions on SE(2): translation [m] and rotation [rad], RMSE, mean, median, std, "
+    "min, max."
+)
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """``sievemcl eval``'s arguments."""
     p.add_argument("estimate", metavar="EST.tum", help="the estimated trajectory")
     p.add_argument("reference", metavar="REF.tum", help="the reference (ground truth)")
     p.add_argument(
@@ -126,4 +128,3 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--json", metavar="FILE", help="write the statistics as JSON")
     p.add_argument("--plot", metavar="FILE.png", help="draw the trajectories and the errors")
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")
-    p.set_defaults(func=run)

@@ -358,14 +358,16 @@ def _print_truth(res: Any, s: dict[str, Any]) -> None:
         print("  after convergence: never converged")
 
 
-def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
-    """Adds the ``localize`` subcommand."""
-    p = sub.add_parser(
-        "localize",
-        help="run the localizer over a log (CARMEN, Wean Hall, ROS bag) and write a trajectory",
-        description="Runs a fresh localizer over every scan of LOG and writes the estimate "
-        "after each scan as a TUM trajectory. Initialisation is global unless --pose is given.",
-    )
+#: The command's line in ``sievemcl --help``, and the text atop its own ``--help``.
+HELP = "run the localizer over a log (CARMEN, Wean Hall, ROS bag) and write a trajectory"
+DESCRIPTION = (
+    "Runs a fresh localizer over every scan of LOG and writes the estimate "
+    "after each scan as a TUM trajectory. Initialisation is global unless --pose is given."
+)
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """``sievemcl localize``'s arguments."""
     p.add_argument("log", help="the log file (plain or .gz), or a ROS bag (file or folder)")
     p.add_argument("--format", choices=FORMATS, default="auto", help="log format (default: auto)")
     p.add_argument("--map", help="map_server .yaml or BeeSoft .dat[.gz] map (else the log's)")
@@ -439,4 +441,3 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         "--quiet", action="store_true", help="print only the output path; no progress bar"
     )
     accept_negative_numbers(p)  # --pose 1 2 -6.286e-05
-    p.set_defaults(func=run)

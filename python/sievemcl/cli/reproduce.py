@@ -109,14 +109,16 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
-    """Adds the ``reproduce`` subcommand."""
-    p = sub.add_parser(
-        "reproduce",
-        help="reproduce the paper's experiments in the built-in simulator",
-        description="Runs the paper's sweep (3 obstacle groups × 2 paths × sieve distances, "
-        "plus the distance filter) and writes CSVs, figures and report.md.",
-    )
+#: The command's line in ``sievemcl --help``, and the text atop its own ``--help``.
+HELP = "reproduce the paper's experiments in the built-in simulator"
+DESCRIPTION = (
+    "Runs the paper's sweep (3 obstacle groups × 2 paths × sieve distances, "
+    "plus the distance filter) and writes CSVs, figures and report.md."
+)
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """``sievemcl reproduce``'s arguments."""
     size = p.add_mutually_exclusive_group()
     size.add_argument("--quick", action="store_true", help="the quick size (default)")
     size.add_argument("--full", action="store_true", help="the full sweep (5 seeds, 16 d values)")
@@ -169,4 +171,3 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         action="store_true",
         help="no per-run lines and no progress bar (the bar shows only on a terminal)",
     )
-    p.set_defaults(func=run)

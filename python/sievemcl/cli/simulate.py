@@ -81,18 +81,18 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
-    """Adds the ``simulate`` subcommand."""
-    p = sub.add_parser(
-        "simulate",
-        help="simulate a run in a 2D world and write the map, the truth, a ROS 2 bag and a PNG",
-        description=(
-            "Simulate a differential-drive robot with a laser scanner in WORLD (a built-in world "
-            "'paper-empty', 'paper-static', 'paper-moving', 'paper-person', or a world YAML "
-            "file) and write the localizer's map, the true trajectory (truth.tum), a ROS 2 bag "
-            "and a picture into --out."
-        ),
-    )
+#: The command's line in ``sievemcl --help``, and the text atop its own ``--help``.
+HELP = "simulate a run in a 2D world and write the map, the truth, a ROS 2 bag and a PNG"
+DESCRIPTION = (
+    "Simulate a differential-drive robot with a laser scanner in WORLD (a built-in world "
+    "'paper-empty', 'paper-static', 'paper-moving', 'paper-person', or a world YAML "
+    "file) and write the localizer's map, the true trajectory (truth.tum), a ROS 2 bag "
+    "and a picture into --out."
+)
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """``sievemcl simulate``'s arguments."""
     p.add_argument("world", metavar="WORLD", help="built-in world name or world YAML file")
     p.add_argument(
         "--path",
@@ -137,4 +137,3 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         help="print nothing but errors and warnings (no summary line, no progress bar; the bar "
         "shows only on a terminal)",
     )
-    p.set_defaults(func=run)
