@@ -83,22 +83,15 @@ def cases(xfail: dict[tuple[str, str], str]) -> list[object]:
     ]
 
 
-# Measured misses of the default field: none. Means of the 5 runs (2026-12-15, band `auto`):
-# 0.013-0.025 m, +0.002…+0.006 m along the heading; the beam model 0.014-0.026 m, amcl's field
-# 0.18-0.24 m (+0.08…+0.12 m). The table is in docs/benchmarks/likelihood_field.md.
+# Measured misses of the default field: none. Means of the 5 runs (2026-12-25, band `auto`):
+# 0.007-0.010 m, +0.000…+0.003 m along the heading; the beam model 0.012-0.024 m. The table is
+# in docs/benchmarks/likelihood_field.md. Until the band's depth was fitted with the estimate's
+# own shift and turn (2026-12-25) the field was 0.016-0.018 m, +0.011…+0.013 m, and 1.38-1.43
+# of the beam model's error on the figure-8: the median depth at the estimate fed the error
+# along the path back into the band.
 ERROR_MISSES: dict[tuple[str, str], str] = {}
 BIAS_MISSES: dict[tuple[str, str], str] = {}
-BEAM_MISSES: dict[tuple[str, str], str] = {
-    # With `tracking_power` 4 (issue 24) the beam model's error in the empty room fell to
-    # 0.010-0.012 m per seed; the default field's, 0.014-0.016 m, is within its own target
-    # (0.04 m) but 36 % above the beam model's there.
-    ("paper-empty", "figure8"): "the beam model sharpened more than the field in the empty room",
-    # With the sieve as the default selection (issue 24: it won on every shared real log), the
-    # field's error on the figure-8 rose from 0.014-0.015 m (amcl's stride) to 0.017 m, the beam
-    # model's stayed at 0.012 m; on the c-shape both fell (field 0.018-0.020 -> 0.016-0.018 m).
-    ("paper-static", "figure8"): "the field lost 2-3 mm on the figure-8 with the sieve default",
-    ("paper-moving", "figure8"): "the field lost 2-3 mm on the figure-8 with the sieve default",
-}
+BEAM_MISSES: dict[tuple[str, str], str] = {}
 
 
 @pytest.mark.parametrize(("world", "path"), cases(ERROR_MISSES))
@@ -183,8 +176,8 @@ def test_default_field_on_a_map_built_from_range_data(world: str) -> None:
     # mapping run's beams ended, blurred by its pose noise), as a map built from range data
     # is: the default field measures its surfaces behind the faces (about half a cell here,
     # 0.05-0.22 m on Wean Hall's 0.1 m cells) and tracks at least as well as amcl's field, with
-    # less bias along the heading (2026-12-15: 0.027-0.029 m, -0.013 m; amcl's 0.034-0.038 m,
-    # +0.023 m; the beam model 0.042-0.045 m).
+    # less bias along the heading (2026-12-25: 0.019-0.021 m, -0.012…-0.014 m; amcl's
+    # 0.038-0.043 m, +0.025…+0.030 m; the beam model 0.048-0.049 m).
     log = simulated(world, "figure8", 1)
     grid = sim.slam_map(log)
     runs = {}
@@ -250,7 +243,8 @@ def test_no_lag_along_the_path_on_maps_with_thick_bands(cells: int) -> None:
     # the path and the estimate trailed the truth by half of it: -0.024 and -0.049 m on maps
     # grown by 1 and 2 cells of 0.05 m (mean errors 0.041, 0.080 m; bands learnt 0.014,
     # 0.026 m). Measured from a surface at the learnt depth: +0.001..+0.007 m, 0.022-0.024 m,
-    # bands 0.04 and 0.09 m (2026-12-25).
+    # bands 0.04 and 0.09 m; with the depth fitted with the estimate's error, -0.002 / -0.003 m,
+    # 0.011 / 0.014 m, bands 0.047 / 0.105 m (2026-12-25).
     error, along, band = tracking_on_grown(cells)
     res = 0.05
     assert abs(along) <= 0.3 * res, (error, along, band)

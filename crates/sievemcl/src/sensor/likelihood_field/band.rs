@@ -20,13 +20,19 @@
 //!   reset), an end point inside an obstacle costs nothing, as in amcl's field, whose wide
 //!   basins global localization in a real building needs (with the depth charged,
 //!   `robotdata1` settled in a twin corridor 24 m away in every seed). After each update whose
-//!   estimate has converged, the model takes the median `s` of the scan's valid end points
-//!   within 2 `sigma_hit` of a surface at the estimate (the rest hit what the map lacks),
-//!   `b = clamp(−median, 0, 2 sigma_hit)`, into an exponential average (gain 0.1, the first
-//!   value as it is), and the converged filter measures every end point from a surface `b`
-//!   behind the face: `d = |s + b|` ([`Band::Depth`]; `b` as it was when it last moved by more
-//!   than an eighth of a cell: each new band builds a term table).
-//!
+//!   estimate has converged, the model fits the signed distances `s` of the scan's valid end
+//!   points within 2 `sigma_hit` of a surface (the rest hit what the map lacks) as a depth
+//!   plus the estimate's own error, a shift and a turn: `s_i ≈ −b − ∇s_i·δ − h_i δθ` (`∇s`
+//!   and `s` bilinear between the field's samples, `h_i` the gradient along the end point's
+//!   arc about the laser), in least absolute deviations (with nothing to fit but `b`, the
+//!   median depth). `b = clamp(b, 0, 2 sigma_hit)` goes into an exponential average (gain 0.1,
+//!   the first value as it is), and the converged filter measures every end point from a
+//!   surface `b` behind the face: `d = |s + b|` ([`Band::Depth`]; `b` as it was when it last
+//!   moved by more than an eighth of a cell: each new band builds a term table). A scan whose
+//!   surfaces cannot tell a depth from a shift (only the wall ahead in view: the fit's
+//!   intercept more than 10 times less certain than a plain mean of as many depths) is not
+//!   taken.
+
 //!   The surface is a depth, not a band of depths that all cost nothing. A forward-facing
 //!   scanner sees the walls across its path from one side only, so those walls alone fix the
 //!   pose along the direction of travel. With every depth in `[0, b]` free (the rule until
@@ -41,9 +47,33 @@
 //!   and 0.09 m. Walls seen side by side (a corridor's) measure the true depth whatever the
 //!   estimate's error along the path, so the average moves towards it.
 //!
-//!   The rasterised rooms of the simulator give `b` ≈ 0.01 m (a fifth of a cell), Wean Hall
-//!   about 0.12 m (1.2 of its 0.1 m cells). The average is a property of the map as the scans
-//!   see it, kept across re-initialisations.
+//!   Why a fit and not the median depth at the estimate: walls ahead of and behind the robot
+//!   confound depth with the estimate's error along its path, and the confusion fed itself.
+//!   An estimate ahead of the truth sees the wall ahead deeper, measures a deeper band, and a
+//!   deeper band pulls it further ahead; and the first converged scans of a global
+//!   localization, from an estimate still 0.1–0.15 m off, measured 0.09–0.14 m in the
+//!   simulator's exactly rasterised rooms (true band 0), taken whole. There the median's band
+//!   ended at 0.0125 m (a quarter of a cell) with the estimate 0.011–0.013 m ahead of the
+//!   truth; the fit's is 0.000–0.006 m, the estimate 0.000–0.003 m ahead, and the tracking
+//!   error fell from 0.016–0.018 to 0.007–0.010 m, under the beam model's 0.012–0.024 m (5
+//!   seeds, 2026-12-25; `tests/test_surface_field.py`). The paper room's global localization
+//!   holds `converged` more steadily (seeds 1–400 of `tests/test_global_localization.py`'s
+//!   test, converged within 10 s and the flag held on 95 % of the scans after: 389 against
+//!   380), and `tests/test_odom_centre.py`'s runs with an unmodelled lever arm track at
+//!   0.035–0.039 m against 0.044–0.048 m. On maps with thick bands the fit learns them as the
+//!   median did (rooms grown by 1 and 2 cells of 0.05 m: 0.047 and 0.105 m) and tracks within
+//!   0.004 m of the truth along the path. On Wean Hall the fit measures 0.087 m (the median
+//!   0.104 m; 10 seeds: median error 0.079–0.085 m against 0.075–0.088 m, p95 0.184–0.201 m
+//!   against 0.173–0.200 m); mit-csail and intel moved within their seeds' spread. The
+//!   average is a property of the map as the scans see it, kept across re-initialisations.
+//!
+//!   Two simpler rules were measured and not kept: the median on the walls beside the path
+//!   only (normal at least 60° from the robot's axis) fails on a path diagonal to every
+//!   wall, where no wall is beside it: the band was then measured in the turns only, where the
+//!   estimate is worst, and reached 0.06–0.08 m in the rooms, doubling the lever-arm runs'
+//!   error; the average started at 0 (the faces) instead of the first value fixed the rooms
+//!   but learnt thick bands slowly (0.019 and 0.026 m on the grown rooms, trailing by 0.008
+//!   and 0.011 m).
 //! - `fixed`: `behind = t·h`, `front = t·h/2` with `t = likelihood_field_surface_tolerance`
 //!   cells of size `h`, whatever the filter's state (`t = 0`: the plain surface distance).
 
@@ -112,6 +142,16 @@ pub const AUTO_BAND_WINDOW_SIGMAS: f64 = 2.0;
 pub const AUTO_BAND_GAIN: f64 = 0.1;
 /// `surface_band: auto`: a scan with fewer end points near a surface says nothing of the band.
 pub const AUTO_BAND_MIN_POINTS: usize = 10;
+/// `surface_band: auto`: a scan whose fit's intercept is this many times less certain than a
+/// plain mean of as many depths (its variance inflation) says nothing of the band: the surfaces
+/// in view confound depth with the estimate's error (10: the usual limit on a regressor's).
+pub const AUTO_BAND_MAX_INFLATION: f64 = 10.0;
+/// `surface_band: auto`: rounds of the band's least-absolute-deviations fit (the first is least
+/// squares).
+pub const AUTO_BAND_FIT_ROUNDS: usize = 6;
+/// `surface_band: auto`: residuals under this share of the window weigh as this share in the
+/// band's fit (keeps the reweighting finite).
+pub const AUTO_BAND_FIT_FLOOR: f64 = 0.01;
 /// `surface_band: auto`: the band in use moves to the measured one only when they differ by
 /// more than this many cells. Each new band builds a term table (2.6 M entries for Wean Hall, a
 /// few milliseconds); with bands rounded to 1/16 cell instead, the smoothed band's wander
@@ -147,19 +187,105 @@ impl Band {
     }
 }
 
-/// The depth one converged scan measures, from the signed distances `s` [m] of its valid end
-/// points at the estimate (NaN off the grid): the median of those within `window` [m] of a
-/// surface, negated and clamped to `[0, window]`; `None` when fewer than
-/// [`AUTO_BAND_MIN_POINTS`] are.
-pub(super) fn median_depth(mut s: Vec<f64>, window: f64) -> Option<f64> {
+/// One end point near a surface, for the band's fit: its signed distance `s` [m] at the
+/// estimate, the gradient of `s` there (`gx`, `gy`, per metre, map frame) and `h` [m/rad], how
+/// `s` changes with the estimate's heading (the gradient along the end point's arc about the
+/// laser).
+#[derive(Debug, Clone, Copy)]
+pub(super) struct DepthSample {
+    pub(super) s: f64,
+    pub(super) gx: f64,
+    pub(super) gy: f64,
+    pub(super) h: f64,
+}
+
+impl DepthSample {
+    fn regressors(&self) -> [f64; 4] {
+        [1.0, self.gx, self.gy, self.h]
+    }
+}
+
+/// The coefficients of the weighted least-squares fit `s ≈ β0 + β1 gx + β2 gy + β3 h` over
+/// `samples`, and the intercept's variance inflation (`Σw (XᵀWX)⁻¹₀₀`: 1 when the gradients
+/// average out, large when the surfaces in view cannot tell a depth from a shift of the
+/// estimate); `None` when singular.
+fn fit(samples: &[DepthSample], weights: &[f64]) -> Option<([f64; 4], f64)> {
+    let mut a = [[0.0f64; 5]; 4];
+    for (p, &w) in samples.iter().zip(weights) {
+        let x = p.regressors();
+        for r in 0..4 {
+            for c in 0..4 {
+                a[r][c] += w * x[r] * x[c];
+            }
+            a[r][4] += w * x[r] * p.s;
+        }
+    }
+    let beta = solve4(a)?;
+    let mut e0 = a;
+    for (r, row) in e0.iter_mut().enumerate() {
+        row[4] = if r == 0 { 1.0 } else { 0.0 };
+    }
+    let inv00 = solve4(e0)?[0];
+    Some((beta, weights.iter().sum::<f64>() * inv00))
+}
+
+/// `x` with `a[..][..4] x = a[..][4]`, Gaussian elimination with partial pivoting; `None` when
+/// a pivot vanishes against the matrix's scale.
+fn solve4(mut a: [[f64; 5]; 4]) -> Option<[f64; 4]> {
+    let scale =
+        a.iter().map(|r| r[..4].iter().fold(0.0f64, |m, v| m.max(v.abs()))).fold(0.0, f64::max);
+    for col in 0..4 {
+        let pivot = (col..4).max_by(|&i, &j| a[i][col].abs().total_cmp(&a[j][col].abs()))?;
+        // NaN fails the test.
+        if a[pivot][col].abs().partial_cmp(&(1e-9 * scale)) != Some(std::cmp::Ordering::Greater) {
+            return None;
+        }
+        a.swap(col, pivot);
+        let top = a[col];
+        for row in &mut a[col + 1..] {
+            let f = row[col] / top[col];
+            for (v, t) in row[col..].iter_mut().zip(&top[col..]) {
+                *v -= f * t;
+            }
+        }
+    }
+    let mut x = [0.0; 4];
+    for r in (0..4).rev() {
+        let tail: f64 = (r + 1..4).map(|c| a[r][c] * x[c]).sum();
+        x[r] = (a[r][4] - tail) / a[r][r];
+    }
+    Some(x)
+}
+
+/// The depth one converged scan measures from its end points' `samples` at the estimate
+/// (module docs): those within `window` [m] of a surface, `s` fitted jointly with the
+/// estimate's error (a shift and a turn) in least absolute deviations (iteratively reweighted,
+/// [`AUTO_BAND_FIT_ROUNDS`] rounds: with no error to fit, the intercept is the median `s`); the
+/// depth is the intercept, negated and clamped to `[0, window]`. `None` when fewer than
+/// [`AUTO_BAND_MIN_POINTS`] are near a surface, or when the surfaces in view cannot tell a
+/// depth from a shift (variance inflation over [`AUTO_BAND_MAX_INFLATION`]: a single wall,
+/// parallel walls seen from one side).
+pub(super) fn fitted_depth(samples: &[DepthSample], window: f64) -> Option<f64> {
     // NaN (off the grid) fails the test.
-    s.retain(|v| v.abs() <= window);
-    if s.len() < AUTO_BAND_MIN_POINTS {
+    let near: Vec<DepthSample> = samples.iter().copied().filter(|p| p.s.abs() <= window).collect();
+    if near.len() < AUTO_BAND_MIN_POINTS {
         return None;
     }
-    let mid = s.len() / 2;
-    let (_, median, _) = s.select_nth_unstable_by(mid, f64::total_cmp);
-    Some((-*median).clamp(0.0, window))
+    let mut weights = vec![1.0; near.len()];
+    let mut beta = [0.0; 4];
+    for _ in 0..AUTO_BAND_FIT_ROUNDS {
+        let (b, inflation) = fit(&near, &weights)?;
+        // NaN fails the test.
+        if inflation.is_nan() || inflation > AUTO_BAND_MAX_INFLATION {
+            return None;
+        }
+        beta = b;
+        for (w, p) in weights.iter_mut().zip(&near) {
+            let r = p.s - p.regressors().iter().zip(beta).map(|(x, b)| x * b).sum::<f64>();
+            *w = 1.0 / r.abs().max(AUTO_BAND_FIT_FLOOR * window);
+        }
+    }
+    Some((-beta[0]).clamp(0.0, window))
 }
 
 impl MeasuredBand {
@@ -167,14 +293,10 @@ impl MeasuredBand {
     /// exponential average with [`AUTO_BAND_GAIN`]; the band in use follows the average when
     /// they differ by more than `hysteresis` [m].
     pub(super) fn next(prev: Option<MeasuredBand>, depth: f64, hysteresis: f64) -> MeasuredBand {
-        match prev {
-            None => MeasuredBand { smoothed: depth, in_use: depth },
-            Some(b) => {
-                let smoothed = b.smoothed + AUTO_BAND_GAIN * (depth - b.smoothed);
-                let moved = (smoothed - b.in_use).abs() > hysteresis;
-                MeasuredBand { smoothed, in_use: if moved { smoothed } else { b.in_use } }
-            }
-        }
+        let b = prev.unwrap_or(MeasuredBand { smoothed: depth, in_use: depth });
+        let smoothed = b.smoothed + AUTO_BAND_GAIN * (depth - b.smoothed);
+        let moved = (smoothed - b.in_use).abs() > hysteresis;
+        MeasuredBand { smoothed, in_use: if moved { smoothed } else { b.in_use } }
     }
 }
 
@@ -251,10 +373,13 @@ mod tests {
         assert_eq!(lf.measured_band(), None);
         let charged = ll(&lf, &deep, pose, true);
         assert!(charged < best - 1.0, "{charged} vs {best}");
-        // A converged estimate's scan: the band becomes the median depth (to the lattice).
+        // A converged estimate's scan: the band becomes the depth it measures, the walls' 0.1 m
+        // (to the lattice).
+        let depth = lf.scan_depth(&deep, pose).unwrap();
+        assert!((depth - 0.1).abs() <= 0.0125, "depth {depth}");
         lf.observe(&deep, pose);
         let b = lf.measured_band().unwrap();
-        assert!((b - 0.1).abs() <= 0.0125, "band {b}");
+        assert_eq!(b, depth);
         assert!((ll(&lf, &deep, pose, true) - best).abs() < 0.05 * (best - charged).abs());
         // Smoothed, with a hysteresis: a scan 0.04 m deeper moves the measurement by the gain
         // (0.004 m, under an eighth of a 0.05 m cell) and leaves the band in use; one on the
@@ -337,6 +462,59 @@ mod tests {
         .unwrap();
         ll(&lf, &other, pose, true);
         assert_eq!(lf.term_tables(), 1);
+    }
+
+    /// A scan from `(x, y, yaw)` in [`room_and_scan`]'s room: `n` beams over `fan` [rad] centred
+    /// on the heading, each ending `depth` [m] past the wall it meets (along the beam).
+    fn fan_scan(x: f64, y: f64, yaw: f64, fan: f64, n: usize, depth: f64) -> LaserScan {
+        let step = fan / (n - 1) as f64;
+        let ranges: Vec<f32> = (0..n)
+            .map(|k| {
+                let (s, c) = (yaw - 0.5 * fan + k as f64 * step).sin_cos();
+                let tx = if c > 1e-12 {
+                    (4.5 - x) / c
+                } else if c < -1e-12 {
+                    (0.5 - x) / c
+                } else {
+                    f64::INFINITY
+                };
+                let ty = if s > 1e-12 {
+                    (3.5 - y) / s
+                } else if s < -1e-12 {
+                    (0.5 - y) / s
+                } else {
+                    f64::INFINITY
+                };
+                (tx.min(ty) + depth) as f32
+            })
+            .collect();
+        LaserScan::new(ranges, -0.5 * fan, step, 0.1, 30.0, Pose2::default()).unwrap()
+    }
+
+    #[test]
+    fn the_band_fit_takes_the_estimates_error_out() {
+        // 0.6 m short of the room's east wall, heading to it, a 180° scanner: three quarters of
+        // the end points are on that wall, 0.1 m past its face. From an estimate 0.06 m behind
+        // or ahead of the pose that wall reads 0.04 or 0.16 m deep, and the median end point's
+        // depth with it (the error fed itself back through the band); the walls beside the
+        // path read 0.1 m whatever the error along it, and the fit of the depth with a shift
+        // and a turn of the estimate reads what the true pose reads.
+        let (grid, _, _) = room_and_scan(0.0);
+        let lf = LikelihoodField::new(&grid, LikelihoodFieldParams::default(), Combine::PRODUCT)
+            .unwrap();
+        let scan = fan_scan(3.9, 2.0, 0.0, std::f64::consts::PI, 181, 0.1);
+        let truth = lf.scan_depth(&scan, Pose2::new(3.9, 2.0, 0.0)).unwrap();
+        assert!((truth - 0.1).abs() <= 0.0125, "depth {truth}");
+        for (dx, dy, dyaw) in
+            [(-0.06, 0.0, 0.0), (0.06, 0.0, 0.0), (0.0, 0.04, 0.0), (0.03, -0.03, 0.01)]
+        {
+            let b = lf.scan_depth(&scan, Pose2::new(3.9 + dx, 2.0 + dy, dyaw)).unwrap();
+            assert!((b - truth).abs() <= 0.005, "({dx}, {dy}, {dyaw}): {b} against {truth}");
+        }
+        // Only the wall ahead in view (a 40° fan): its depth and the estimate's error along
+        // the path cannot be told apart, and the scan says nothing of the band.
+        let narrow = fan_scan(3.9, 2.0, 0.0, 40f64.to_radians(), 41, 0.1);
+        assert_eq!(lf.scan_depth(&narrow, Pose2::new(3.9, 2.0, 0.0)), None);
     }
 
     #[test]

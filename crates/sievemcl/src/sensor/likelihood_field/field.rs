@@ -348,6 +348,27 @@ impl Field {
         None
     }
 
+    /// The signed distance `s` [m] at the map-frame point `(x, y)` and its gradient (map
+    /// frame, per metre), bilinear between the centres of the four nearest samples; `None` off
+    /// the grid, where a neighbour is, or for `cell_centre`.
+    pub(super) fn signed_with_gradient(&self, x: f64, y: f64) -> Option<(f64, f64, f64)> {
+        let (sin, cos) = self.origin_sin_cos;
+        let (dx, dy) = (x - self.origin.x, y - self.origin.y);
+        let gx = (cos * dx + sin * dy) / self.resolution - 0.5;
+        let gy = (-sin * dx + cos * dy) / self.resolution - 0.5;
+        let (x0, y0) = (gx.floor(), gy.floor());
+        let (fx, fy) = (gx - x0, gy - y0);
+        let at =
+            |cx: f64, cy: f64| self.cell_of_grid(cx + 0.5, cy + 0.5).and_then(|i| self.signed(i));
+        let (a, b) = (at(x0, y0)?, at(x0 + 1.0, y0)?);
+        let (c, d) = (at(x0, y0 + 1.0)?, at(x0 + 1.0, y0 + 1.0)?);
+        let value = (a * (1.0 - fx) + b * fx) * (1.0 - fy) + (c * (1.0 - fx) + d * fx) * fy;
+        // Along the grid's axes, per metre, then into the map frame.
+        let along_x = ((b - a) * (1.0 - fy) + (d - c) * fy) / self.resolution;
+        let along_y = ((c - a) * (1.0 - fx) + (d - b) * fx) / self.resolution;
+        Some((value, cos * along_x - sin * along_y, sin * along_x + cos * along_y))
+    }
+
     pub(super) fn dist_at(&self, x: f64, y: f64, band: Band) -> f64 {
         self.cell_of(x, y).map_or(self.max_dist, |i| self.dist(i, band))
     }

@@ -103,9 +103,10 @@ crate::params! {
         /// from the scans, `fixed` takes `likelihood_field_surface_tolerance`. With `auto`,
         /// while the filter has not converged, end points inside obstacles cost nothing (as in
         /// amcl's field: the wide basin global localization needs); once it has, the band
-        /// behind the face is the median depth of the end points at the converged estimate
-        /// (those within 2 `sigma_hit` of a surface), smoothed over the scans: about 0 on a
-        /// rasterised map, about a cell on a map built from range data. See the module doc.
+        /// behind the face is the depth of the end points at the converged estimate (those
+        /// within 2 `sigma_hit` of a surface, fitted with the estimate's own shift and turn),
+        /// smoothed over the scans: about 0 on a rasterised map, about a cell on a map built
+        /// from range data. See the module doc.
         surface_band: SurfaceBand = SurfaceBand::Auto
             => crate::config::Key::new("likelihood_field_surface_band")
                 .aliases(&["surface_band"])
@@ -326,34 +327,42 @@ impl LikelihoodField {
         beam_likelihoods(&self.field, &self.params, self.band(true), scan, map_from_base)
     }
 
-    /// `surface_band: auto`: takes the converged estimate's scan into the measured band (the
-    /// median of `s` over the valid end points within [`AUTO_BAND_WINDOW_SIGMAS`] `sigma_hit`
-    /// of a surface, negated and clamped to `[0, window]`, smoothed with [`AUTO_BAND_GAIN`]).
+    /// `surface_band: auto`: takes the converged estimate's scan into the measured band
+    /// ([`LikelihoodField::scan_depth`], smoothed with [`AUTO_BAND_GAIN`] from the faces).
     fn observe(&self, scan: &LaserScan, map_from_base: Pose2) {
         if (self.params.distance, self.params.surface_band)
             != (FieldDistance::Surface, SurfaceBand::Auto)
         {
             return;
         }
+        let Some(depth) = self.scan_depth(scan, map_from_base) else { return };
+        let hysteresis = AUTO_BAND_HYSTERESIS_CELLS * self.field.cell;
+        let mut band = lock(&self.measured_band);
+        *band = Some(MeasuredBand::next(*band, depth, hysteresis));
+    }
+
+    /// The depth [m] behind the faces that one scan at `map_from_base` measures
+    /// ([`band::fitted_depth`] over its valid end points); `None` when too few end points are
+    /// near a surface, when the surfaces in view cannot tell a depth from a shift of the
+    /// estimate, or for `cell_centre`.
+    pub(crate) fn scan_depth(&self, scan: &LaserScan, map_from_base: Pose2) -> Option<f64> {
         let window = AUTO_BAND_WINDOW_SIGMAS * self.params.sigma_hit;
         let laser = map_from_base * scan.base_from_laser();
-        // Every look-up first, then the choice: a branch on each value looked up would wait
-        // for its load, one cache miss after the other.
         // The laser's sine and cosine once, not per beam (the bits of `transform_point`), and
         // the end points as arrays.
         let (sin, cos) = laser.yaw.sin_cos();
         let (ex, ey) = scan.endpoints_in_laser();
-        let mut s: Vec<f64> = Vec::with_capacity(scan.len());
+        let mut samples = Vec::with_capacity(scan.len());
         for ((&st, &ex), &ey) in scan.status().iter().zip(ex).zip(ey) {
             if st == BeamStatus::Valid {
-                let (x, y) = (laser.x + cos * ex - sin * ey, laser.y + sin * ex + cos * ey);
-                s.push(self.signed_distance_at(x, y).unwrap_or(f64::NAN));
+                let (rx, ry) = (cos * ex - sin * ey, sin * ex + cos * ey);
+                let (x, y) = (laser.x + rx, laser.y + ry);
+                if let Some((s, gx, gy)) = self.field.signed_with_gradient(x, y) {
+                    samples.push(band::DepthSample { s, gx, gy, h: gy * rx - gx * ry });
+                }
             }
         }
-        let Some(depth) = band::median_depth(s, window) else { return };
-        let hysteresis = AUTO_BAND_HYSTERESIS_CELLS * self.field.cell;
-        let mut band = lock(&self.measured_band);
-        *band = Some(MeasuredBand::next(*band, depth, hysteresis));
+        band::fitted_depth(&samples, window)
     }
 
     /// The term tables held now (at most two).
