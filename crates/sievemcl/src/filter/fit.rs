@@ -205,26 +205,22 @@ mod tests {
     /// `extra` max-range readings.
     fn exact_scan(pose: Pose2, m: usize, extra: usize) -> LaserScan {
         let inc = 2.0 * std::f64::consts::PI / m as f64;
+        // Distance along one axis, from `p` moving at `d` per metre, to the wall surfaces at 0.1
+        // and 9.9 (the inner faces of the border cells).
+        let to_wall = |p: f64, d: f64| {
+            if d > 1e-9 {
+                (9.9 - p) / d
+            } else if d < -1e-9 {
+                (0.1 - p) / d
+            } else {
+                f64::INFINITY
+            }
+        };
         let mut r: Vec<f32> = (0..m)
             .map(|k| {
                 let a = pose.yaw + k as f64 * inc;
                 let (c, s) = (a.cos(), a.sin());
-                // Wall surfaces at 0.1 and 9.9 (the inner faces of the border cells).
-                let tx = if c > 1e-9 {
-                    (9.9 - pose.x) / c
-                } else if c < -1e-9 {
-                    (0.1 - pose.x) / c
-                } else {
-                    f64::INFINITY
-                };
-                let ty = if s > 1e-9 {
-                    (9.9 - pose.y) / s
-                } else if s < -1e-9 {
-                    (0.1 - pose.y) / s
-                } else {
-                    f64::INFINITY
-                };
-                tx.min(ty) as f32
+                to_wall(pose.x, c).min(to_wall(pose.y, s)) as f32
             })
             .collect();
         r.extend(std::iter::repeat_n(30.0, extra));
