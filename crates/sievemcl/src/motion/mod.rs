@@ -134,26 +134,31 @@ crate::params! {
     pub struct OdometryNoise {
         check = crate::config::no_check;
         /// Rotation noise from rotation.
-        alpha1: f64 = 0.2 => crate::config::Key::new("alpha1").aliases(&["odom_alpha1"])
-            .ros1_named("odom_alpha1", "0.2").unit("rad²/rad²").closed(0.0, MAX_NOISE)
-            .group(crate::config::Group::Motion),
+        alpha1: f64 = 0.2 => alpha_key("alpha1", &["odom_alpha1"], "rad²/rad²"),
         /// Rotation noise from translation.
-        alpha2: f64 = 0.2 => crate::config::Key::new("alpha2").aliases(&["odom_alpha2"])
-            .ros1_named("odom_alpha2", "0.2").unit("rad²/m²").closed(0.0, MAX_NOISE)
-            .group(crate::config::Group::Motion),
+        alpha2: f64 = 0.2 => alpha_key("alpha2", &["odom_alpha2"], "rad²/m²"),
         /// Translation noise from translation.
-        alpha3: f64 = 0.2 => crate::config::Key::new("alpha3").aliases(&["odom_alpha3"])
-            .ros1_named("odom_alpha3", "0.2").unit("m²/m²").closed(0.0, MAX_NOISE)
-            .group(crate::config::Group::Motion),
+        alpha3: f64 = 0.2 => alpha_key("alpha3", &["odom_alpha3"], "m²/m²"),
         /// Translation noise from rotation.
-        alpha4: f64 = 0.2 => crate::config::Key::new("alpha4").aliases(&["odom_alpha4"])
-            .ros1_named("odom_alpha4", "0.2").unit("m²/rad²").closed(0.0, MAX_NOISE)
-            .group(crate::config::Group::Motion),
+        alpha4: f64 = 0.2 => alpha_key("alpha4", &["odom_alpha4"], "m²/rad²"),
         /// Strafe noise from translation (omnidirectional models only).
-        alpha5: f64 = 0.2 => crate::config::Key::new("alpha5").aliases(&["odom_alpha5"])
-            .ros1_named("odom_alpha5", "0.2").unit("m²/m²").closed(0.0, MAX_NOISE)
-            .group(crate::config::Group::Motion),
+        alpha5: f64 = 0.2 => alpha_key("alpha5", &["odom_alpha5"], "m²/m²"),
     }
+}
+
+/// The key of one odometry noise parameter `name`: also spelt as its ROS 1 name (`ros1[0]`,
+/// default 0.2 there as here), in `unit`, valid in [0, [`MAX_NOISE`]].
+const fn alpha_key(
+    name: &'static str,
+    ros1: &'static [&'static str],
+    unit: &'static str,
+) -> crate::config::Key {
+    crate::config::Key::new(name)
+        .aliases(ros1)
+        .ros1_named(ros1[0], "0.2")
+        .unit(unit)
+        .closed(0.0, MAX_NOISE)
+        .group(crate::config::Group::Motion)
 }
 
 impl OdometryNoise {
