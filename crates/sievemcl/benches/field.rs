@@ -70,7 +70,7 @@ fn floor_plan() -> OccupancyGrid {
         r += room_h;
     }
     // Three boxes per room, 0.4-1.6 m a side, by a fixed hash of the room's index.
-    let mut next = raycast_support::xorshift(0x5eed);
+    let mut next = raycast_support::rng::xorshift(0x5eed);
     let mut r = j0;
     while r + room_h <= j1 {
         let mut c = i0;

@@ -107,7 +107,7 @@ fn map() -> (OccupancyGrid, &'static str) {
 /// Free poses at least 0.2 m from any obstacle, by a fixed xorshift pattern.
 fn free_poses(grid: &OccupancyGrid, n: usize, seed: u64) -> Vec<Pose2> {
     let df = DistanceField::new(grid, true);
-    let mut next = raycast_support::xorshift(seed);
+    let mut next = raycast_support::rng::xorshift(seed);
     let mut out = Vec::with_capacity(n);
     while out.len() < n {
         let c = (next() * grid.width() as f64) as i64;

@@ -9,17 +9,9 @@ use sievemcl::map::{CellClass, OccupancyGrid};
 use sievemcl::raycast::ObstaclePolicy;
 use sievemcl::Pose2;
 
-/// Uniform numbers in [0, 1) from Marsaglia's xorshift64 (13, 7, 17), `seed` ≠ 0: fixed
-/// patterns for the benches' inputs (their figures are comparable across runs).
-pub fn xorshift(seed: u64) -> impl FnMut() -> f64 {
-    let mut s = seed;
-    move || {
-        s ^= s << 13;
-        s ^= s >> 7;
-        s ^= s << 17;
-        (s >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
+/// The fixed sequences of the unit tests (`xorshift` for the benches' inputs).
+#[path = "../../src/testing/rng.rs"]
+pub mod rng;
 
 /// Whether a cell class stops a ray under `policy`.
 pub fn blocks(class: CellClass, policy: ObstaclePolicy) -> bool {
