@@ -229,7 +229,7 @@ fn bench_raycast(c: &mut Criterion) {
 }
 
 /// The LUT's earlier build: one exact sphere-tracing cast per free cell and bin, from the
-/// cell centre along the bin centre, in parallel over rows (what `LutCaster::new` did before
+/// cell centre along the bin centre, in parallel over rows (what the LUT's `build` did before
 /// the pattern walk); the ranges are kept as f32 (the table's values before quantisation).
 #[allow(clippy::disallowed_methods)] // A bench's reference table, not a filter's loop.
 fn lut_traced(grid: &OccupancyGrid, max_range: f64, bins: usize) -> Vec<f32> {

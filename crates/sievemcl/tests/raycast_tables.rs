@@ -15,7 +15,7 @@ use raycast_support::{
 };
 use sievemcl::map::{CellClass, OccupancyGrid};
 use sievemcl::raycast::{
-    BuildOptions, Caster, CasterKind, CddtCaster, LutCaster, ObstaclePolicy, PcddtCaster,
+    BuildOptions, Caster, CasterKind, CddtCaster, LutCaster, Method, ObstaclePolicy, PcddtCaster,
     RayCastConfig, RayCastMethod, RayCaster,
 };
 use sievemcl::Pose2;
@@ -88,15 +88,15 @@ fn cddt_and_pcddt_hold_at_most_their_bound() {
             let max_range = rng.random_range(0.1..30.0);
             // The constructors do not read the method.
             let config = RayCastConfig::new(RayCastMethod::Cddt, max_range, policy);
-            let c = CddtCaster::new(&g, &config.with_table(bins, u64::MAX), None).unwrap();
-            let p = PcddtCaster::new(&g, &config.with_table(bins, u64::MAX), None).unwrap();
+            let c = CddtCaster::build(&g, &config.with_table(bins, u64::MAX), None).unwrap();
+            let p = PcddtCaster::build(&g, &config.with_table(bins, u64::MAX), None).unwrap();
             let what = format!("trial {trial} {bins} bins {policy:?}");
             assert!(c.memory_bytes() <= bound, "{what}: cddt {} > {bound}", c.memory_bytes());
             let cells = (g.width() * g.height()) as u64;
             assert!(p.memory_bytes() <= bound + cells, "{what}: pcddt {}", p.memory_bytes());
             assert!(p.intervals() <= c.intervals(), "{what}");
             // Refused before allocating one byte under the bound.
-            let err = CddtCaster::new(&g, &config.with_table(bins, bound - 1), None).unwrap_err();
+            let err = CddtCaster::build(&g, &config.with_table(bins, bound - 1), None).unwrap_err();
             assert!(matches!(err, sievemcl::Error::TableTooLarge { .. }), "{what}: {err}");
         }
     }
@@ -128,14 +128,14 @@ fn pcddt_answers_as_cddt_from_free_cells_and_prunes_what_they_cannot_see() {
         for policy in POLICIES {
             let bins = [90, 37, 2][grid_no % 3];
             let max_range = [50.0, 0.4, 2.0][grid_no % 3];
-            let c = CddtCaster::new(
+            let c = CddtCaster::build(
                 g,
                 &RayCastConfig::new(RayCastMethod::Cddt, max_range, policy)
                     .with_table(bins, u64::MAX),
                 None,
             )
             .unwrap();
-            let p = PcddtCaster::new(
+            let p = PcddtCaster::build(
                 g,
                 &RayCastConfig::new(RayCastMethod::Pcddt, max_range, policy)
                     .with_table(bins, u64::MAX),

@@ -65,7 +65,8 @@ use rayon::prelude::*;
 use super::exact::trace;
 use super::mask::{GridRays, BLOCKED};
 use super::{
-    heading_displacement_cells, Bins, Method, ObstaclePolicy, Progress, RayCastConfig, RayCaster,
+    cast_each, heading_displacement_cells, Bins, Method, ObstaclePolicy, Progress, RayCastConfig,
+    RayCaster,
 };
 use crate::error::Result;
 use crate::map::OccupancyGrid;
@@ -519,21 +520,6 @@ pub struct CddtCaster {
 }
 
 impl CddtCaster {
-    /// Builds the CDDT on `grid` (in parallel) as `config` says (its `method` is not read):
-    /// returning at most `max_range` [m] (finite and positive), with `theta_bins` ≥ 1 heading
-    /// bins over 2π. Refused with [`Error::TableTooLarge`](crate::Error::TableTooLarge) before
-    /// allocating when [`CddtCaster::predicted_bytes`] exceeds `memory_budget_bytes`.
-    /// `progress(done, total)` is called once per orientation (`total` orientations:
-    /// `theta_bins / 2`, or `theta_bins` when odd), from the rayon workers (possibly several
-    /// threads at once, out of order; the last call has `done == total`).
-    pub fn new(
-        grid: &OccupancyGrid,
-        config: &RayCastConfig,
-        progress: Option<Progress<'_>>,
-    ) -> Result<Self> {
-        Ok(CddtCaster { lanes: Lanes::build("cddt", grid, config, progress, None)? })
-    }
-
     /// The upper bound on [`CddtCaster::memory_bytes`] for `grid`, `policy` and `theta_bins`
     /// (module docs), checked against the budget; `None` on overflow. The PCDDT holds at most
     /// as much.
@@ -575,8 +561,15 @@ impl Method for CddtCaster {
     fn predicted_bytes(grid: &OccupancyGrid, policy: ObstaclePolicy, bins: usize) -> Option<u64> {
         CddtCaster::predicted_bytes(grid, policy, bins)
     }
+    /// Builds the CDDT on `grid` (in parallel) as `c` says (its `method` is not read):
+    /// returning at most `max_range` [m] (finite and positive), with `theta_bins` ≥ 1 heading
+    /// bins over 2π. Refused with [`Error::TableTooLarge`](crate::Error::TableTooLarge) before
+    /// allocating when [`CddtCaster::predicted_bytes`] exceeds `memory_budget_bytes`.
+    /// `p(done, total)` is called once per orientation (`total` orientations:
+    /// `theta_bins / 2`, or `theta_bins` when odd), from the rayon workers (possibly several
+    /// threads at once, out of order; the last call has `done == total`).
     fn build(grid: &OccupancyGrid, c: &RayCastConfig, p: Option<Progress<'_>>) -> Result<Self> {
-        CddtCaster::new(grid, c, p)
+        Ok(CddtCaster { lanes: Lanes::build("cddt", grid, c, p, None)? })
     }
 }
 
@@ -602,13 +595,9 @@ impl RayCaster for CddtCaster {
     /// Locates the origin once for all beams.
     fn cast_pose(&self, x: f64, y: f64, yaw: f64, angles: &[f64], out: &mut [f32]) {
         let l = &self.lanes;
-        let (gx, gy) = l.rays.to_grid(x, y);
-        if !(x.is_finite() && y.is_finite() && yaw.is_finite() && l.rays.inside(gx, gy)) {
-            for (o, a) in out.iter_mut().zip(angles) {
-                *o = self.cast(x, y, yaw + a);
-            }
-            return;
-        }
+        let Some((gx, gy)) = l.rays.locate(x, y, yaw) else {
+            return cast_each(self, x, y, yaw, angles, out);
+        };
         let blocked = l.rays.mask[l.rays.padded_index(gx as usize, gy as usize)] == BLOCKED;
         for (o, &a) in out.iter_mut().zip(angles) {
             *o = if !a.is_finite() {

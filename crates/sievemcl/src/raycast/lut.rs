@@ -54,7 +54,8 @@ use rayon::prelude::*;
 use super::exact::trace;
 use super::mask::{GridRays, BLOCKED, FREE};
 use super::{
-    heading_displacement_cells, Bins, Method, ObstaclePolicy, Progress, RayCastConfig, RayCaster,
+    cast_each, heading_displacement_cells, Bins, Method, ObstaclePolicy, Progress, RayCastConfig,
+    RayCaster,
 };
 use crate::error::{Error, Result};
 use crate::map::{CellClass, OccupancyGrid};
@@ -121,91 +122,6 @@ impl LutCaster {
             .checked_add(2)?
             .checked_add(cells.checked_mul(4)?)?
             .checked_add(padded)
-    }
-
-    /// Builds the table on `grid` (in parallel) as `config` says (its `method` is not read):
-    /// returning at most `max_range` [m] (finite and positive), with `theta_bins` ≥ 1 heading
-    /// bins over 2π. Refused with [`Error::TableTooLarge`] before allocating when it exceeds
-    /// `memory_budget_bytes`, and with [`Error::Config`] on `max_range` when the range quantum
-    /// would exceed half a cell. `progress(done, total)` is called after each band of 64 rows,
-    /// `done` the rows built so far out of `total` = the grid height (from the rayon workers,
-    /// so possibly from several threads at once and out of order; the last call has
-    /// `done == total`).
-    pub fn new(
-        grid: &OccupancyGrid,
-        config: &RayCastConfig,
-        progress: Option<Progress<'_>>,
-    ) -> Result<Self> {
-        let RayCastConfig { max_range, policy, theta_bins, .. } = *config;
-        let rays = GridRays::new(grid, max_range, policy)?;
-        config.check_theta_bins()?;
-        let (w, h) = (rays.width, rays.height);
-        let diagonal = ((w * w + h * h) as f64).sqrt();
-        let cells_per_code = rays.max_range_cells.min(diagonal) / MAX_CODE as f64;
-        if cells_per_code > MAX_QUANTUM_CELLS {
-            return Err(Error::config(
-                "max_range",
-                format!(
-                    "the lut stores ranges in 65534 steps of min(max_range, grid diagonal); \
-                     {max_range} m on a grid of {w}×{h} cells gives a step of \
-                     {cells_per_code:.3} cells, over {MAX_QUANTUM_CELLS}; use cddt or a shorter \
-                     max_range"
-                ),
-            ));
-        }
-        // Index from cell to table row, and the first table row of every grid row.
-        let mut index = Vec::new();
-        let mut row_first = Vec::with_capacity(h + 1);
-        let mut free = 0u64;
-        config.check_budget("lut", Self::table_bytes(grid, theta_bins).unwrap_or(u64::MAX))?;
-        index.reserve_exact(w * h);
-        for row in 0..h {
-            row_first.push(free as usize);
-            for &v in &grid.data()[row * w..(row + 1) * w] {
-                if is_free(v) {
-                    index.push(free as u32);
-                    free += 1;
-                } else {
-                    index.push(NOT_STORED);
-                }
-            }
-        }
-        row_first.push(free as usize);
-        let free = free as usize;
-        let mut table = vec![0u16; free * theta_bins + 1];
-        let masks = BuildMasks::new(&rays);
-        let patterns = patterns(&rays, &masks, theta_bins, cells_per_code);
-
-        // Split the table into the slices of bands of LANES rows (each band's free cells are
-        // contiguous rows of the table) and build them in parallel.
-        let mut bands: Vec<(usize, &mut [u16])> = Vec::with_capacity(h.div_ceil(LANES));
-        let mut rest = &mut table[..free * theta_bins];
-        for r0 in (0..h).step_by(LANES) {
-            let r1 = (r0 + LANES).min(h);
-            let len = (row_first[r1] - row_first[r0]) * theta_bins;
-            let (band, tail) = rest.split_at_mut(len);
-            bands.push((r0, band));
-            rest = tail;
-        }
-        let done = AtomicU64::new(0);
-        par::for_each(bands.into_par_iter(), |(r0, band)| {
-            let r1 = (r0 + LANES).min(h);
-            let ctx = Band { w, r0, r1, first: row_first[r0], bins: theta_bins, index: &index };
-            ctx.build(&masks, &patterns, band);
-            let now = done.fetch_add((r1 - r0) as u64, Ordering::Relaxed) + (r1 - r0) as u64;
-            if let Some(p) = progress {
-                p(now, h as u64);
-            }
-        });
-        Ok(LutCaster {
-            theta_bins,
-            bins_per_rad: theta_bins as f64 / std::f64::consts::TAU,
-            metres_per_code: (cells_per_code * rays.resolution) as f32,
-            cells_per_code,
-            rays,
-            index,
-            table,
-        })
     }
 
     /// Number of heading bins over 2π.
@@ -429,13 +345,94 @@ impl Method for LutCaster {
     fn predicted_bytes(grid: &OccupancyGrid, _: ObstaclePolicy, theta_bins: usize) -> Option<u64> {
         LutCaster::memory_bytes_for(grid, theta_bins)
     }
-    /// Its range quantum over half a cell ([`LutCaster::new`] refuses it).
+    /// Its range quantum over half a cell ([`LutCaster::build`](Method::build) refuses it).
     fn refuse_range(range_cells: f64) -> Option<String> {
         let quantum = range_cells / f64::from(MAX_CODE);
         (quantum > MAX_QUANTUM_CELLS).then(|| format!("range quantum {quantum:.2} cells"))
     }
-    fn build(grid: &OccupancyGrid, c: &RayCastConfig, p: Option<Progress<'_>>) -> Result<Self> {
-        LutCaster::new(grid, c, p)
+    /// Builds the table on `grid` (in parallel) as `config` says (its `method` is not read):
+    /// returning at most `max_range` [m] (finite and positive), with `theta_bins` ≥ 1 heading
+    /// bins over 2π. Refused with [`Error::TableTooLarge`] before allocating when it exceeds
+    /// `memory_budget_bytes`, and with [`Error::Config`] on `max_range` when the range quantum
+    /// would exceed half a cell. `progress(done, total)` is called after each band of 64 rows,
+    /// `done` the rows built so far out of `total` = the grid height (from the rayon workers,
+    /// so possibly from several threads at once and out of order; the last call has
+    /// `done == total`).
+    fn build(
+        grid: &OccupancyGrid,
+        config: &RayCastConfig,
+        progress: Option<Progress<'_>>,
+    ) -> Result<Self> {
+        let RayCastConfig { max_range, policy, theta_bins, .. } = *config;
+        let rays = GridRays::new(grid, max_range, policy)?;
+        config.check_theta_bins()?;
+        let (w, h) = (rays.width, rays.height);
+        let diagonal = ((w * w + h * h) as f64).sqrt();
+        let cells_per_code = rays.max_range_cells.min(diagonal) / MAX_CODE as f64;
+        if cells_per_code > MAX_QUANTUM_CELLS {
+            return Err(Error::config(
+                "max_range",
+                format!(
+                    "the lut stores ranges in 65534 steps of min(max_range, grid diagonal); \
+                     {max_range} m on a grid of {w}×{h} cells gives a step of \
+                     {cells_per_code:.3} cells, over {MAX_QUANTUM_CELLS}; use cddt or a shorter \
+                     max_range"
+                ),
+            ));
+        }
+        // Index from cell to table row, and the first table row of every grid row.
+        let mut index = Vec::new();
+        let mut row_first = Vec::with_capacity(h + 1);
+        let mut free = 0u64;
+        config.check_budget("lut", Self::table_bytes(grid, theta_bins).unwrap_or(u64::MAX))?;
+        index.reserve_exact(w * h);
+        for row in 0..h {
+            row_first.push(free as usize);
+            for &v in &grid.data()[row * w..(row + 1) * w] {
+                if is_free(v) {
+                    index.push(free as u32);
+                    free += 1;
+                } else {
+                    index.push(NOT_STORED);
+                }
+            }
+        }
+        row_first.push(free as usize);
+        let free = free as usize;
+        let mut table = vec![0u16; free * theta_bins + 1];
+        let masks = BuildMasks::new(&rays);
+        let patterns = patterns(&rays, &masks, theta_bins, cells_per_code);
+
+        // Split the table into the slices of bands of LANES rows (each band's free cells are
+        // contiguous rows of the table) and build them in parallel.
+        let mut bands: Vec<(usize, &mut [u16])> = Vec::with_capacity(h.div_ceil(LANES));
+        let mut rest = &mut table[..free * theta_bins];
+        for r0 in (0..h).step_by(LANES) {
+            let r1 = (r0 + LANES).min(h);
+            let len = (row_first[r1] - row_first[r0]) * theta_bins;
+            let (band, tail) = rest.split_at_mut(len);
+            bands.push((r0, band));
+            rest = tail;
+        }
+        let done = AtomicU64::new(0);
+        par::for_each(bands.into_par_iter(), |(r0, band)| {
+            let r1 = (r0 + LANES).min(h);
+            let ctx = Band { w, r0, r1, first: row_first[r0], bins: theta_bins, index: &index };
+            ctx.build(&masks, &patterns, band);
+            let now = done.fetch_add((r1 - r0) as u64, Ordering::Relaxed) + (r1 - r0) as u64;
+            if let Some(p) = progress {
+                p(now, h as u64);
+            }
+        });
+        Ok(LutCaster {
+            theta_bins,
+            bins_per_rad: theta_bins as f64 / std::f64::consts::TAU,
+            metres_per_code: (cells_per_code * rays.resolution) as f32,
+            cells_per_code,
+            rays,
+            index,
+            table,
+        })
     }
 }
 
@@ -476,10 +473,7 @@ impl RayCaster for LutCaster {
                 }
                 return;
             }
-            for (o, a) in out.iter_mut().zip(angles) {
-                *o = self.cast(x, y, yaw + a);
-            }
-            return;
+            return cast_each(self, x, y, yaw, angles, out);
         }
         let first = i as usize * self.theta_bins;
         #[cfg(target_arch = "x86_64")]
@@ -776,7 +770,7 @@ mod tests {
             ObstaclePolicy { unknown_is_obstacle: false, off_map_is_obstacle: false },
         ] {
             let bins = 37;
-            let lut = LutCaster::new(
+            let lut = LutCaster::build(
                 &g,
                 &RayCastConfig::new(RayCastMethod::Lut, 8.0, policy).with_table(bins, u64::MAX),
                 None,
@@ -812,7 +806,7 @@ mod tests {
             g.set(i, h - 1, 100).unwrap();
             g.set(i, (i * 7) % h, 100).unwrap();
         }
-        let lut = LutCaster::new(
+        let lut = LutCaster::build(
             &g,
             &RayCastConfig::new(RayCastMethod::Lut, 5.0, ObstaclePolicy::default())
                 .with_table(360, u64::MAX),

@@ -124,6 +124,17 @@ impl GridRays {
         gx >= 0.0 && gy >= 0.0 && gx < self.width as f64 && gy < self.height as f64
     }
 
+    /// The grid point of the map-frame point `(x, y)` [m] when it and the yaw `yaw` [rad] are
+    /// finite and it lies on the grid: where a caster answers all the beams of
+    /// [`RayCaster::cast_pose`](super::RayCaster::cast_pose) from one cell (elsewhere it casts
+    /// them one by one, [`cast_each`](super::cast_each)).
+    #[inline(always)]
+    pub fn locate(&self, x: f64, y: f64, yaw: f64) -> Option<(f64, f64)> {
+        let (gx, gy) = self.to_grid(x, y);
+        (x.is_finite() && y.is_finite() && yaw.is_finite() && self.inside(gx, gy))
+            .then_some((gx, gy))
+    }
+
     /// Padded mask index of the on-grid cell `(col, row)`.
     #[inline(always)]
     pub fn padded_index(&self, col: usize, row: usize) -> usize {

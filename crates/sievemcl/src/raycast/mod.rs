@@ -125,9 +125,22 @@ pub trait RayCaster: Send + Sync {
     /// elements of either are ignored). Methods override it where one pose shares work between
     /// its beams (the lookup table locates the cell once).
     fn cast_pose(&self, x: f64, y: f64, yaw: f64, angles: &[f64], out: &mut [f32]) {
-        for (o, a) in out.iter_mut().zip(angles) {
-            *o = self.cast(x, y, yaw + a);
-        }
+        cast_each(self, x, y, yaw, angles, out)
+    }
+}
+
+/// [`RayCaster::cast_pose`] beam by beam, by [`RayCaster::cast`]: the default, and what the
+/// methods that override it do where the pose is off the grid or not finite.
+pub(crate) fn cast_each<C: RayCaster + ?Sized>(
+    caster: &C,
+    x: f64,
+    y: f64,
+    yaw: f64,
+    angles: &[f64],
+    out: &mut [f32],
+) {
+    for (o, a) in out.iter_mut().zip(angles) {
+        *o = caster.cast(x, y, yaw + a);
     }
 }
 

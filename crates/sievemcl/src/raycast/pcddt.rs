@@ -34,7 +34,9 @@
 
 use super::cddt::{Edges, Finish, Lanes, Orientation, Run};
 use super::mask::{GridRays, BLOCKED};
-use super::{Bins, CddtCaster, Method, ObstaclePolicy, Progress, RayCastConfig, RayCaster};
+use super::{
+    cast_each, Bins, CddtCaster, Method, ObstaclePolicy, Progress, RayCastConfig, RayCaster,
+};
 use crate::error::Result;
 use crate::map::{CellClass, OccupancyGrid};
 
@@ -57,48 +59,6 @@ pub struct PcddtCaster {
 }
 
 impl PcddtCaster {
-    /// Builds the PCDDT on `grid` as [`CddtCaster::new`](super::CddtCaster::new) builds the
-    /// CDDT: the same configuration and progress calls, refused over the same bound (the
-    /// CDDT's [`predicted_bytes`](super::CddtCaster::predicted_bytes)).
-    pub fn new(
-        grid: &OccupancyGrid,
-        config: &RayCastConfig,
-        progress: Option<Progress<'_>>,
-    ) -> Result<Self> {
-        let policy = config.policy;
-        let free: Vec<bool> =
-            grid.data().iter().map(|&v| OccupancyGrid::classify(v) == CellClass::Free).collect();
-        let (w, h) = (grid.width(), grid.height());
-        let free_edges = Edges::new(w, h, |c, r| {
-            c >= 0
-                && r >= 0
-                && (c as usize) < w
-                && (r as usize) < h
-                && free[r as usize * w + c as usize]
-        });
-        let finish = |rays: &GridRays, or: &mut Orientation| prune(rays, &free_edges, or);
-        // With unknown and off-map as obstacles every stretch between two intervals of a centre
-        // line runs through free cells, whose points on the line are origins that find the
-        // intervals on both sides at distance 0: nothing can be pruned, and the pass is skipped.
-        let nothing_to_prune = policy.unknown_is_obstacle && policy.off_map_is_obstacle;
-        let prune = (!nothing_to_prune).then_some(&finish as Finish<'_>);
-        let lanes = Lanes::build("pcddt", grid, config, progress, prune)?;
-        let mut class = vec![BY_TRACE; w * h];
-        for row in 0..h {
-            for col in 0..w {
-                let i = row * w + col;
-                class[i] = if free[i] {
-                    BY_LANES
-                } else if lanes.rays.mask[lanes.rays.padded_index(col, row)] == BLOCKED {
-                    IN_OBSTACLE
-                } else {
-                    BY_TRACE
-                };
-            }
-        }
-        Ok(PcddtCaster { lanes, class })
-    }
-
     /// Bytes held: intervals, lane offsets, the obstacle mask and the origin classes.
     pub fn memory_bytes(&self) -> u64 {
         self.lanes.bytes() + self.class.len() as u64
@@ -139,8 +99,46 @@ impl Method for PcddtCaster {
         CddtCaster::predicted_bytes(grid, policy, bins)?
             .checked_add(grid.width() as u64 * grid.height() as u64)
     }
-    fn build(grid: &OccupancyGrid, c: &RayCastConfig, p: Option<Progress<'_>>) -> Result<Self> {
-        PcddtCaster::new(grid, c, p)
+    /// Builds the PCDDT on `grid` as the CDDT's [`build`](Method::build) builds the CDDT: the
+    /// same configuration and progress calls, refused over the same bound (the CDDT's
+    /// [`predicted_bytes`](super::CddtCaster::predicted_bytes)).
+    fn build(
+        grid: &OccupancyGrid,
+        config: &RayCastConfig,
+        progress: Option<Progress<'_>>,
+    ) -> Result<Self> {
+        let policy = config.policy;
+        let free: Vec<bool> =
+            grid.data().iter().map(|&v| OccupancyGrid::classify(v) == CellClass::Free).collect();
+        let (w, h) = (grid.width(), grid.height());
+        let free_edges = Edges::new(w, h, |c, r| {
+            c >= 0
+                && r >= 0
+                && (c as usize) < w
+                && (r as usize) < h
+                && free[r as usize * w + c as usize]
+        });
+        let finish = |rays: &GridRays, or: &mut Orientation| prune(rays, &free_edges, or);
+        // With unknown and off-map as obstacles every stretch between two intervals of a centre
+        // line runs through free cells, whose points on the line are origins that find the
+        // intervals on both sides at distance 0: nothing can be pruned, and the pass is skipped.
+        let nothing_to_prune = policy.unknown_is_obstacle && policy.off_map_is_obstacle;
+        let prune = (!nothing_to_prune).then_some(&finish as Finish<'_>);
+        let lanes = Lanes::build("pcddt", grid, config, progress, prune)?;
+        let mut class = vec![BY_TRACE; w * h];
+        for row in 0..h {
+            for col in 0..w {
+                let i = row * w + col;
+                class[i] = if free[i] {
+                    BY_LANES
+                } else if lanes.rays.mask[lanes.rays.padded_index(col, row)] == BLOCKED {
+                    IN_OBSTACLE
+                } else {
+                    BY_TRACE
+                };
+            }
+        }
+        Ok(PcddtCaster { lanes, class })
     }
 }
 
@@ -163,13 +161,9 @@ impl RayCaster for PcddtCaster {
     /// Locates the origin once for all beams.
     fn cast_pose(&self, x: f64, y: f64, yaw: f64, angles: &[f64], out: &mut [f32]) {
         let l = &self.lanes;
-        let (gx, gy) = l.rays.to_grid(x, y);
-        if !(x.is_finite() && y.is_finite() && yaw.is_finite() && l.rays.inside(gx, gy)) {
-            for (o, a) in out.iter_mut().zip(angles) {
-                *o = self.cast(x, y, yaw + a);
-            }
-            return;
-        }
+        let Some((gx, gy)) = l.rays.locate(x, y, yaw) else {
+            return cast_each(self, x, y, yaw, angles, out);
+        };
         let class = self.class[gy as usize * l.rays.width + gx as usize];
         for (o, &a) in out.iter_mut().zip(angles) {
             *o = if a.is_finite() { self.on_grid(class, gx, gy, yaw + a) } else { f32::NAN };
