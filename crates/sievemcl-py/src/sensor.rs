@@ -6,7 +6,7 @@ use std::sync::Arc;
 use numpy::{PyArray1, PyReadonlyArray1};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
-use sievemcl::analysis::{learn_beam_model, CasterSpec, EmOptions, StandaloneModel};
+use sievemcl::analysis::{learn_beam_model, CasterSpec, EmOptions, Evaluation, StandaloneModel};
 use sievemcl::config::Section;
 use sievemcl::sensor::{
     BeamSelection, BeamStatus, LaserScan, PoseSlice, SelectionParams, Selector,
@@ -243,10 +243,9 @@ pymethods_with_getters! {
         let w = weights.filter(|w| !w.is_none()).map(|w| float_vector(w, "weights"));
         let w = w.transpose()?.unwrap_or_default();
         let spec = caster_spec(raycaster)?;
-        let (m, g, s) = (&self.inner, &grid.inner, &scan.inner);
-        let p = PoseSlice { x: &x, y: &y, yaw: &yaw };
-        let (out, rays) =
-            detach(py, || m.log_likelihoods(g, s, p, &sel, &w, &spec, converged)).py()?;
+        let (grid, scan, poses) = (&grid.inner, &scan.inner, PoseSlice { x: &x, y: &y, yaw: &yaw });
+        let at = Evaluation { grid, scan, poses, selector: &sel, spec, converged };
+        let (out, rays) = detach(py, || self.inner.log_likelihoods(at, &w)).py()?;
         Ok((PyArray1::from_vec(py, out), rays))
     }
 
@@ -272,9 +271,9 @@ pymethods_with_getters! {
         let gamma = SelectionParams::default().distance_filter_gamma;
         let sel = selector(&self.inner, select, d, max_beams, gamma)?;
         let spec = caster_spec(raycaster)?;
-        let (m, g, s) = (&self.inner, &grid.inner, &scan.inner);
-        let p = PoseSlice { x: &x, y: &y, yaw: &yaw };
-        let kept = detach(py, || m.integrated_beams(g, s, p, &sel, &spec, converged)).py()?;
+        let (grid, scan, poses) = (&grid.inner, &scan.inner, PoseSlice { x: &x, y: &y, yaw: &yaw });
+        let at = Evaluation { grid, scan, poses, selector: &sel, spec, converged };
+        let kept = detach(py, || self.inner.integrated_beams(at)).py()?;
         Ok(PyArray1::from_vec(py, kept.into_iter().map(|k| k as i64).collect()))
     }
 

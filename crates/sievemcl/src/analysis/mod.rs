@@ -9,4 +9,4 @@ pub mod standalone;
 
 pub use em::{learn_beam_model, EmOptions, EmResult};
 pub use peaks::{peak_ratio, PeakAnalysis};
-pub use standalone::{CasterSpec, StandaloneModel};
+pub use standalone::{CasterSpec, Evaluation, StandaloneModel};

@@ -38,6 +38,26 @@ pub struct CasterSpec {
     pub memory_budget_bytes: u64,
 }
 
+/// What one evaluation of a standalone model reads ([`StandaloneModel::log_likelihoods`],
+/// [`StandaloneModel::integrated_beams`]): the map, the scan, the particles' base poses (map
+/// frame), the beam selector, how rays are cast, and the filter's state the model weighs for
+/// (`converged` gates beam skipping, as in amcl).
+#[derive(Debug, Clone, Copy)]
+pub struct Evaluation<'a> {
+    /// The map.
+    pub grid: &'a Arc<OccupancyGrid>,
+    /// The scan.
+    pub scan: &'a LaserScan,
+    /// The particles.
+    pub poses: PoseSlice<'a>,
+    /// Which beams to weigh.
+    pub selector: &'a Selector,
+    /// How to cast rays (for the model or the distance filter).
+    pub spec: CasterSpec,
+    /// Whether the filter has converged.
+    pub converged: bool,
+}
+
 /// The ray casting method of a standalone model when none is given: `exact`, the reference.
 /// Standalone models are for analysis (likelihood profiles, the peak ratio, EM), where the
 /// expected ranges should be exact; the filter's default is `auto`, for speed
@@ -278,64 +298,40 @@ impl StandaloneModel {
         selector.select(scan, model.evaluates_max_range(), poses, weights, caster.as_ref())
     }
 
-    /// Log weights of `scan` at every pose with the beams `selector` picks, and the ray casts
-    /// made (the distance filter's included). `weights`: the belief's, one per pose, or empty
-    /// (uniform). `converged` gates beam skipping, as in amcl.
-    #[allow(clippy::too_many_arguments)]
-    pub fn log_likelihoods(
-        &self,
-        grid: &Arc<OccupancyGrid>,
-        scan: &LaserScan,
-        poses: PoseSlice<'_>,
-        selector: &Selector,
-        weights: &[f64],
-        spec: &CasterSpec,
-        converged: bool,
-    ) -> Result<(Vec<f64>, u64)> {
-        if !weights.is_empty() && weights.len() != poses.len() {
-            let (n, got) = (poses.len(), weights.len());
+    /// Log weights of `at.scan` at every pose with the beams `at.selector` picks, and the ray
+    /// casts made (the distance filter's included). `weights`: the belief's, one per pose, or
+    /// empty (uniform).
+    pub fn log_likelihoods(&self, at: Evaluation<'_>, weights: &[f64]) -> Result<(Vec<f64>, u64)> {
+        if !weights.is_empty() && weights.len() != at.poses.len() {
+            let (n, got) = (at.poses.len(), weights.len());
             return Err(Error::arg("weights", format!("expected {n} weights, got {got}")));
         }
-        let mut out = vec![0.0; poses.len()];
+        let mut out = vec![0.0; at.poses.len()];
         let (rays, select_rays) =
-            self.conditioned(grid, scan, poses, selector, weights, spec, converged, |c| {
-                weigh(c, poses, &mut out)
-            })?;
+            self.conditioned(at, weights, |c| weigh(c, at.poses, &mut out))?;
         Ok((out, rays + select_rays))
     }
 
-    /// The beams the model integrates for these particles: the selection, less what beam
-    /// skipping drops (when on and `converged`).
-    pub fn integrated_beams(
-        &self,
-        grid: &Arc<OccupancyGrid>,
-        scan: &LaserScan,
-        poses: PoseSlice<'_>,
-        selector: &Selector,
-        spec: &CasterSpec,
-        converged: bool,
-    ) -> Result<Vec<usize>> {
+    /// The beams the model integrates for the particles `at.poses`: the selection, less what
+    /// beam skipping drops (when on and `at.converged`).
+    pub fn integrated_beams(&self, at: Evaluation<'_>) -> Result<Vec<usize>> {
         let beams = |c: &dyn ConditionedModel| c.beams().to_vec();
-        Ok(self.conditioned(grid, scan, poses, selector, &[], spec, converged, beams)?.0)
+        Ok(self.conditioned(at, &[], beams)?.0)
     }
 
-    /// `f` of the model conditioned on `scan` with the beams `selector` picks for the particles
-    /// `poses` (weighted by `weights`, or uniform), and the ray casts made to pick them.
-    #[allow(clippy::too_many_arguments)]
+    /// `f` of the model conditioned on `at.scan` with the beams `at.selector` picks for the
+    /// particles `at.poses` (weighted by `weights`, or uniform), and the ray casts made to pick
+    /// them.
     fn conditioned<T>(
         &self,
-        grid: &Arc<OccupancyGrid>,
-        scan: &LaserScan,
-        poses: PoseSlice<'_>,
-        selector: &Selector,
+        at: Evaluation<'_>,
         weights: &[f64],
-        spec: &CasterSpec,
-        converged: bool,
         f: impl FnOnce(&dyn ConditionedModel) -> T,
     ) -> Result<(T, u64)> {
+        let Evaluation { grid, scan, poses, selector, spec, converged } = at;
         check_poses(poses)?;
-        let (beams, rays) = self.select(grid, scan, selector, poses, weights, spec)?;
-        let (model, _) = self.model_for(grid, spec, scan.range_max(), selector.needs_caster())?;
+        let (beams, rays) = self.select(grid, scan, selector, poses, weights, &spec)?;
+        let (model, _) = self.model_for(grid, &spec, scan.range_max(), selector.needs_caster())?;
         let c = model.condition(scan, &UpdateContext { beams: &beams, poses, converged });
         Ok((f(c.as_ref()), rays))
     }
