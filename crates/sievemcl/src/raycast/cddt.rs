@@ -573,41 +573,70 @@ impl Method for CddtCaster {
     }
 }
 
-impl RayCaster for CddtCaster {
+impl LanesCaster for CddtCaster {
+    /// Whether the origin's cell is an obstacle.
+    type Cell = bool;
+
+    #[inline(always)]
+    fn lanes(&self) -> &Lanes {
+        &self.lanes
+    }
+
+    #[inline(always)]
+    fn cell(&self, gx: f64, gy: f64) -> bool {
+        let rays = &self.lanes.rays;
+        rays.mask[rays.padded_index(gx as usize, gy as usize)] == BLOCKED
+    }
+
+    /// 0 in an obstacle, else the lanes' query.
+    #[inline(always)]
+    fn on_grid(&self, blocked: bool, gx: f64, gy: f64, theta: f64) -> f32 {
+        if blocked {
+            return 0.0;
+        }
+        let l = &self.lanes;
+        let (o, backward) = l.bin(theta);
+        l.rays.to_range(l.query(gx, gy, o, backward))
+    }
+}
+
+/// A caster that answers from [`Lanes`]: the CDDT and the PCDDT, which differ only in what
+/// they read of the origin's cell and how they answer from it. One [`RayCaster`] serves both.
+pub(crate) trait LanesCaster: Send + Sync {
+    /// What a cast reads of the origin's cell (once for all the beams of a pose).
+    type Cell: Copy;
+    /// The lanes.
+    fn lanes(&self) -> &Lanes;
+    /// What the cell of the on-grid point `(gx, gy)` [cells] holds.
+    fn cell(&self, gx: f64, gy: f64) -> Self::Cell;
+    /// The range [m] from the on-grid point `(gx, gy)` [cells], in `cell`, along the finite
+    /// map-frame heading `theta` [rad].
+    fn on_grid(&self, cell: Self::Cell, gx: f64, gy: f64, theta: f64) -> f32;
+}
+
+impl<C: LanesCaster> RayCaster for C {
     #[inline]
     fn cast_finite(&self, x: f64, y: f64, theta: f64) -> f32 {
-        let l = &self.lanes;
+        let l = self.lanes();
         let (gx, gy) = l.rays.to_grid(x, y);
         if !l.rays.inside(gx, gy) {
             return l.cast_off_grid(gx, gy, theta);
         }
-        if l.rays.mask[l.rays.padded_index(gx as usize, gy as usize)] == BLOCKED {
-            return 0.0;
-        }
-        let (o, backward) = l.bin(theta);
-        l.rays.to_range(l.query(gx, gy, o, backward))
+        self.on_grid(self.cell(gx, gy), gx, gy, theta)
     }
 
     fn max_range(&self) -> f64 {
-        self.lanes.rays.max_range
+        self.lanes().rays.max_range
     }
 
-    /// Locates the origin once for all beams.
+    /// Locates the origin and reads its cell once for all beams.
     fn cast_pose(&self, x: f64, y: f64, yaw: f64, angles: &[f64], out: &mut [f32]) {
-        let l = &self.lanes;
-        let Some((gx, gy)) = l.rays.locate(x, y, yaw) else {
+        let Some((gx, gy)) = self.lanes().rays.locate(x, y, yaw) else {
             return cast_each(self, x, y, yaw, angles, out);
         };
-        let blocked = l.rays.mask[l.rays.padded_index(gx as usize, gy as usize)] == BLOCKED;
+        let cell = self.cell(gx, gy);
         for (o, &a) in out.iter_mut().zip(angles) {
-            *o = if !a.is_finite() {
-                f32::NAN
-            } else if blocked {
-                0.0
-            } else {
-                let (k, backward) = l.bin(yaw + a);
-                l.rays.to_range(l.query(gx, gy, k, backward))
-            };
+            *o = if a.is_finite() { self.on_grid(cell, gx, gy, yaw + a) } else { f32::NAN };
         }
     }
 }

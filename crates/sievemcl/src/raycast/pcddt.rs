@@ -32,11 +32,9 @@
 //! Memory: as the CDDT, bounded by the same [`super::CddtCaster::predicted_bytes`], plus one
 //! byte per cell (the origin classes).
 
-use super::cddt::{Edges, Finish, Lanes, Orientation, Run};
+use super::cddt::{Edges, Finish, Lanes, LanesCaster, Orientation, Run};
 use super::mask::{GridRays, BLOCKED};
-use super::{
-    cast_each, Bins, CddtCaster, Method, ObstaclePolicy, Progress, RayCastConfig, RayCaster,
-};
+use super::{Bins, CddtCaster, Method, ObstaclePolicy, Progress, RayCastConfig};
 use crate::error::Result;
 use crate::map::{CellClass, OccupancyGrid};
 
@@ -72,17 +70,6 @@ impl PcddtCaster {
     /// Number of obstacle intervals kept, over all lanes.
     pub fn intervals(&self) -> usize {
         self.lanes.intervals()
-    }
-
-    #[inline(always)]
-    fn on_grid(&self, class: u8, gx: f64, gy: f64, theta: f64) -> f32 {
-        let l = &self.lanes;
-        let (o, backward) = l.bin(theta);
-        match class {
-            BY_LANES => l.rays.to_range(l.query(gx, gy, o, backward)),
-            IN_OBSTACLE => 0.0,
-            _ => l.rays.to_range(l.trace_projected(gx, gy, o, backward)),
-        }
     }
 }
 
@@ -142,31 +129,29 @@ impl Method for PcddtCaster {
     }
 }
 
-impl RayCaster for PcddtCaster {
-    #[inline]
-    fn cast_finite(&self, x: f64, y: f64, theta: f64) -> f32 {
-        let l = &self.lanes;
-        let (gx, gy) = l.rays.to_grid(x, y);
-        if !l.rays.inside(gx, gy) {
-            return l.cast_off_grid(gx, gy, theta);
-        }
-        let class = self.class[gy as usize * l.rays.width + gx as usize];
-        self.on_grid(class, gx, gy, theta)
+impl LanesCaster for PcddtCaster {
+    /// The origin's class: [`BY_LANES`], [`IN_OBSTACLE`] or [`BY_TRACE`].
+    type Cell = u8;
+
+    #[inline(always)]
+    fn lanes(&self) -> &Lanes {
+        &self.lanes
     }
 
-    fn max_range(&self) -> f64 {
-        self.lanes.rays.max_range
+    #[inline(always)]
+    fn cell(&self, gx: f64, gy: f64) -> u8 {
+        self.class[gy as usize * self.lanes.rays.width + gx as usize]
     }
 
-    /// Locates the origin once for all beams.
-    fn cast_pose(&self, x: f64, y: f64, yaw: f64, angles: &[f64], out: &mut [f32]) {
+    /// The lanes' query from a free cell, 0 in an obstacle, else the traversal.
+    #[inline(always)]
+    fn on_grid(&self, class: u8, gx: f64, gy: f64, theta: f64) -> f32 {
         let l = &self.lanes;
-        let Some((gx, gy)) = l.rays.locate(x, y, yaw) else {
-            return cast_each(self, x, y, yaw, angles, out);
-        };
-        let class = self.class[gy as usize * l.rays.width + gx as usize];
-        for (o, &a) in out.iter_mut().zip(angles) {
-            *o = if a.is_finite() { self.on_grid(class, gx, gy, yaw + a) } else { f32::NAN };
+        let (o, backward) = l.bin(theta);
+        match class {
+            BY_LANES => l.rays.to_range(l.query(gx, gy, o, backward)),
+            IN_OBSTACLE => 0.0,
+            _ => l.rays.to_range(l.trace_projected(gx, gy, o, backward)),
         }
     }
 }
