@@ -146,12 +146,12 @@ impl ParticleSet {
     /// Number of particles.
     #[inline]
     pub fn len(&self) -> usize {
-        self.x.len()
+        self.poses().len()
     }
     /// Whether the set is empty.
     #[inline]
     pub fn is_empty(&self) -> bool {
-        self.x.is_empty()
+        self.poses().is_empty()
     }
     /// x [m] in the map frame.
     pub fn x(&self) -> &[f64] {
@@ -176,9 +176,10 @@ impl ParticleSet {
     /// Pose of particle `i`.
     #[inline]
     pub fn pose(&self, i: usize) -> Pose2 {
-        Pose2 { x: self.x[i], y: self.y[i], yaw: self.yaw[i] }
+        self.poses().get(i)
     }
-    /// The poses as a [`PoseSlice`] for observation models.
+    /// The poses as a [`PoseSlice`] for observation models (and the set's pose accessors).
+    #[inline]
     pub fn poses(&self) -> PoseSlice<'_> {
         PoseSlice { x: &self.x, y: &self.y, yaw: &self.yaw }
     }
