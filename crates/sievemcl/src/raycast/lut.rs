@@ -813,11 +813,7 @@ mod tests {
             None,
         )
         .unwrap();
-        let mut s = 3u64;
-        let mut next = move || {
-            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            (s >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut next = crate::testing::lcg(3);
         let mut checked = 0;
         for m in [1usize, 7, 8, 9, 361] {
             let mut angles: Vec<f64> = (0..m).map(|_| (next() - 0.5) * 12.0).collect();
