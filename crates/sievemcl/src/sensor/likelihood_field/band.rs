@@ -137,7 +137,7 @@ impl Band {
 /// `surface_band: auto`: end points within this many `sigma_hit` of a surface count towards the
 /// measured band (the rest hit something the map lacks); the band is at most this wide.
 pub const AUTO_BAND_WINDOW_SIGMAS: f64 = 2.0;
-/// `surface_band: auto`: the weight of one converged scan's median depth in the smoothed band
+/// `surface_band: auto`: the weight of one converged scan's measured depth in the smoothed band
 /// (an exponential average over about ten scans).
 pub const AUTO_BAND_GAIN: f64 = 0.1;
 /// `surface_band: auto`: a scan with fewer end points near a surface says nothing of the band.
@@ -146,12 +146,6 @@ pub const AUTO_BAND_MIN_POINTS: usize = 10;
 /// plain mean of as many depths (its variance inflation) says nothing of the band: the surfaces
 /// in view confound depth with the estimate's error (10: the usual limit on a regressor's).
 pub const AUTO_BAND_MAX_INFLATION: f64 = 10.0;
-/// `surface_band: auto`: rounds of the band's least-absolute-deviations fit (the first is least
-/// squares).
-pub const AUTO_BAND_FIT_ROUNDS: usize = 6;
-/// `surface_band: auto`: residuals under this share of the window weigh as this share in the
-/// band's fit (keeps the reweighting finite).
-pub const AUTO_BAND_FIT_FLOOR: f64 = 0.01;
 /// `surface_band: auto`: the band in use moves to the measured one only when they differ by
 /// more than this many cells. Each new band builds a term table (2.6 M entries for Wean Hall, a
 /// few milliseconds); with bands rounded to 1/16 cell instead, the smoothed band's wander
@@ -260,7 +254,7 @@ fn solve4(mut a: [[f64; 5]; 4]) -> Option<[f64; 4]> {
 /// The depth one converged scan measures from its end points' `samples` at the estimate
 /// (module docs): those within `window` [m] of a surface, `s` fitted jointly with the
 /// estimate's error (a shift and a turn) in least absolute deviations (iteratively reweighted,
-/// [`AUTO_BAND_FIT_ROUNDS`] rounds: with no error to fit, the intercept is the median `s`); the
+/// six rounds: with no error to fit, the intercept is the median `s`); the
 /// depth is the intercept, negated and clamped to `[0, window]`. `None` when fewer than
 /// [`AUTO_BAND_MIN_POINTS`] are near a surface, or when the surfaces in view cannot tell a
 /// depth from a shift (variance inflation over [`AUTO_BAND_MAX_INFLATION`]: a single wall,
@@ -271,9 +265,13 @@ pub(super) fn fitted_depth(samples: &[DepthSample], window: f64) -> Option<f64> 
     if near.len() < AUTO_BAND_MIN_POINTS {
         return None;
     }
+    // Rounds of reweighting (the first is least squares), and the share of the window under
+    // which a residual weighs as that share (keeps the weights finite).
+    const ROUNDS: usize = 6;
+    const FLOOR: f64 = 0.01;
     let mut weights = vec![1.0; near.len()];
     let mut beta = [0.0; 4];
-    for _ in 0..AUTO_BAND_FIT_ROUNDS {
+    for _ in 0..ROUNDS {
         let (b, inflation) = fit(&near, &weights)?;
         // NaN fails the test.
         if inflation.is_nan() || inflation > AUTO_BAND_MAX_INFLATION {
@@ -282,7 +280,7 @@ pub(super) fn fitted_depth(samples: &[DepthSample], window: f64) -> Option<f64> 
         beta = b;
         for (w, p) in weights.iter_mut().zip(&near) {
             let r = p.s - p.regressors().iter().zip(beta).map(|(x, b)| x * b).sum::<f64>();
-            *w = 1.0 / r.abs().max(AUTO_BAND_FIT_FLOOR * window);
+            *w = 1.0 / r.abs().max(FLOOR * window);
         }
     }
     Some((-beta[0]).clamp(0.0, window))
@@ -471,20 +469,13 @@ mod tests {
         let ranges: Vec<f32> = (0..n)
             .map(|k| {
                 let (s, c) = (yaw - 0.5 * fan + k as f64 * step).sin_cos();
-                let tx = if c > 1e-12 {
-                    (4.5 - x) / c
-                } else if c < -1e-12 {
-                    (0.5 - x) / c
-                } else {
-                    f64::INFINITY
+                // The distance along the beam to the room's walls lo and hi on one axis.
+                let to_wall = |p: f64, d: f64, lo: f64, hi: f64| match d {
+                    d if d > 1e-12 => (hi - p) / d,
+                    d if d < -1e-12 => (lo - p) / d,
+                    _ => f64::INFINITY,
                 };
-                let ty = if s > 1e-12 {
-                    (3.5 - y) / s
-                } else if s < -1e-12 {
-                    (0.5 - y) / s
-                } else {
-                    f64::INFINITY
-                };
+                let (tx, ty) = (to_wall(x, c, 0.5, 4.5), to_wall(y, s, 0.5, 3.5));
                 (tx.min(ty) + depth) as f32
             })
             .collect();
