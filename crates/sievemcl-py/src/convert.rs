@@ -11,21 +11,10 @@ use sievemcl::{Error, Pose2};
 
 use crate::errors::{arg_err, to_py};
 
-/// `obj` as a C-contiguous float64 numpy array. What is not numbers at all is a `TypeError`,
-/// as in any Python API: `None` (which numpy would turn into NaN, and the error into one about
-/// finiteness), text, or an array of such ([`check_numbers`]); numbers of the wrong shape or
-/// value are an `ArgumentError`.
+/// `obj` as a C-contiguous float64 numpy array of any shape; bad numbers are an
+/// `ArgumentError` naming `name` ([`numeric_array`]).
 pub fn float_array<'py>(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<Bound<'py, PyAny>> {
-    let raw = numbers(obj, name, |e| arg_err(name, format!("expected real numbers: {e}")))?;
-    let kind: String = raw.getattr("dtype")?.getattr("kind")?.extract()?;
-    if !matches!(kind.as_str(), "b" | "i" | "u" | "f" | "O") {
-        let dtype = raw.getattr("dtype")?.str()?.to_string();
-        return Err(type_error(name, format!("an array of {dtype}")));
-    }
-    obj.py()
-        .import("numpy")?
-        .call_method1("ascontiguousarray", (raw, "float64"))
-        .map_err(|e| arg_err(name, format!("expected real numbers: {e}")))
+    numeric_array(obj, name, None, ("bfiu", "real numbers"), "float64", |why| arg_err(name, why))
 }
 
 fn type_error(name: &str, what: String) -> PyErr {
@@ -36,26 +25,34 @@ fn type_name(o: &Bound<'_, PyAny>) -> String {
     o.get_type().name().map(|n| n.to_string()).unwrap_or_default()
 }
 
-/// `numpy.asarray(obj)` (a failure goes through `fail`), after [`check_numbers`].
-pub fn numbers<'py>(
+/// The dtype kind of the numpy array `arr` (`"f"`, `"i"`, `"O"`, …).
+fn kind(arr: &Bound<'_, PyAny>) -> PyResult<String> {
+    arr.getattr("dtype")?.getattr("kind")?.extract()
+}
+
+/// `obj` (the argument `name`) as a C-contiguous numpy array of `dtype`, of `dims` dimensions
+/// (named `shape` in errors; any number with `None`) whose values are of a dtype kind among
+/// `kinds` (`"fiu"`; named `values`). What is no number at all is a `TypeError`, as in any Python
+/// API: `None` (which numpy would turn into NaN, and the error into one about finiteness),
+/// text, or an array of such; numbers held as Python objects are read as float64; numbers of
+/// the wrong shape or kind are the error `fail` makes from its reason.
+pub fn numeric_array<'py>(
     obj: &Bound<'py, PyAny>,
     name: &str,
-    fail: impl FnOnce(PyErr) -> PyErr,
+    dims: Option<(usize, &str)>,
+    (kinds, values): (&str, &str),
+    dtype: &str,
+    fail: impl Fn(String) -> PyErr,
 ) -> PyResult<Bound<'py, PyAny>> {
     if obj.is_none() || obj.is_instance_of::<PyString>() || obj.is_instance_of::<PyBytes>() {
         return Err(type_error(name, type_name(obj)));
     }
-    let arr = obj.py().import("numpy")?.call_method1("asarray", (obj,)).map_err(fail)?;
-    check_numbers(&arr, name)?;
-    Ok(arr)
-}
-
-/// A `TypeError` naming `name` when the array `arr` holds what is no number at all: text, or
-/// Python objects that are `None`, text or not convertible to a float.
-pub fn check_numbers(arr: &Bound<'_, PyAny>, name: &str) -> PyResult<()> {
-    let kind: String = arr.getattr("dtype")?.getattr("kind")?.extract()?;
-    match kind.as_str() {
-        "U" | "S" => Err(type_error(name, "an array of text".to_string())),
+    let numpy = obj.py().import("numpy")?;
+    let arr = numpy
+        .call_method1("asarray", (obj,))
+        .map_err(|e| fail(format!("expected {values}: {e}")))?;
+    let arr = match kind(&arr)?.as_str() {
+        "U" | "S" => return Err(type_error(name, "an array of text".to_string())),
         "O" => {
             for item in arr.getattr("flat")?.try_iter()? {
                 let item = item?;
@@ -64,38 +61,19 @@ pub fn check_numbers(arr: &Bound<'_, PyAny>, name: &str) -> PyResult<()> {
                     return Err(type_error(name, format!("an array holding {}", type_name(&item))));
                 }
             }
-            Ok(())
+            arr.call_method1("astype", ("float64",))?
         }
-        _ => Ok(()),
-    }
-}
-
-/// `obj` (the argument `name`) as a numpy array of `dims` dimensions (named `shape` in errors) whose values are of a
-/// dtype kind among `kinds` (`"fiu"`; named `values`), converted to `dtype`; `fail` makes the
-/// error of a bad array from its reason.
-pub fn numeric_array<'py>(
-    obj: &Bound<'py, PyAny>,
-    name: &str,
-    (dims, shape): (usize, &str),
-    (kinds, values): (&str, &str),
-    dtype: &str,
-    fail: impl Fn(String) -> PyErr,
-) -> PyResult<Bound<'py, PyAny>> {
-    // None or text is no array at all: a TypeError naming `name`, as in any Python API;
-    // numbers held as Python objects are read as float64.
-    let arr = numbers(obj, name, |e| fail(e.to_string()))?;
-    let kind: String = arr.getattr("dtype")?.getattr("kind")?.extract()?;
-    let arr = if kind == "O" { arr.call_method1("astype", ("float64",))? } else { arr };
+        _ => arr,
+    };
     let nd = ndim(&arr)?;
-    if nd != dims {
+    if let Some((_, shape)) = dims.filter(|(d, _)| *d != nd) {
         return Err(fail(format!("expected {shape}, got {nd} dimensions")));
     }
-    let kind: String = arr.getattr("dtype")?.getattr("kind")?.extract()?;
-    if !kinds.contains(kind.as_str()) {
+    if !kinds.contains(kind(&arr)?.as_str()) {
         let dt = arr.getattr("dtype")?.str()?.to_string();
         return Err(fail(format!("expected {values}, got dtype {dt}")));
     }
-    arr.call_method1("astype", (dtype,))
+    numpy.call_method1("ascontiguousarray", (arr, dtype))
 }
 
 fn ndim(arr: &Bound<'_, PyAny>) -> PyResult<usize> {

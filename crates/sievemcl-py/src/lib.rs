@@ -57,8 +57,7 @@ mod _core {
     use crate::raycast::PyRayCaster;
     #[pymodule_export]
     use crate::sensor::{
-        kernel_isas, learn_beam_params, observation_models, peak_ratio, select_beams, PyLaserScan,
-        PyObservationModel,
+        kernel_isas, learn_beam_params, peak_ratio, select_beams, PyLaserScan, PyObservationModel,
     };
     #[pymodule_export]
     use crate::sim::{

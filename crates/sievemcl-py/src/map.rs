@@ -83,7 +83,7 @@ fn int8_grid<'py>(data: &Bound<'py, PyAny>) -> PyResult<PyReadonlyArray2<'py, i8
         return Ok(a);
     }
     let fail = |why: String| to_py(Error::map("data", why));
-    let shape = (2, "a (height, width) array");
+    let shape = Some((2, "a (height, width) array"));
     let wide =
         numeric_array(data, "data", shape, ("iu", "integer cell values (int8)"), "int64", fail)?;
     if wide.getattr("size")?.extract::<usize>()? > 0 {

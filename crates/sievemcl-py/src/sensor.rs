@@ -14,8 +14,8 @@ use sievemcl::sensor::{
 use sievemcl::{Error, Pose2};
 
 use crate::convert::{
-    array, float_vector, from_value, kwargs_pairs, numeric_array, param_attr, pose_arg, pose_tuple,
-    poses_soa, value_pairs, values_dict,
+    array, finite_vector, float_vector, from_value, kwargs_pairs, numeric_array, param_attr,
+    pose_arg, pose_tuple, poses_soa, value_pairs, values_dict,
 };
 use crate::errors::{arg_err, IntoPyResult};
 use crate::gil::detach;
@@ -77,7 +77,7 @@ pymethods_with_getters! {
         // ScanError naming the field.
         let fail = |why: String| crate::errors::to_py(Error::scan("ranges", why));
         let arr =
-            numeric_array(ranges, "ranges", (1, "a 1-D array"), ("fiu", "real numbers"), "float32", fail)?;
+            numeric_array(ranges, "ranges", Some((1, "a 1-D array")), ("fiu", "real numbers"), "float32", fail)?;
         let ranges: Vec<f32> = arr.extract::<PyReadonlyArray1<'_, f32>>()?.as_slice()?.to_vec();
         let blf = match base_from_laser.filter(|b| !b.is_none()) {
             // A scan field: a ScanError, as every other bad field of a scan.
@@ -367,13 +367,9 @@ pub fn peak_ratio<'py>(
     min_separation: f64,
     raycaster: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let ds: Vec<f64> = match d.filter(|v| !v.is_none()) {
+    let ds = match d.filter(|v| !v.is_none()) {
         None => vec![0.0],
-        Some(v) => v
-            .extract::<f64>()
-            .map(|x| vec![x])
-            .or_else(|_| v.extract())
-            .map_err(|_| arg_err("d", "must be a float or a sequence of floats [m]"))?,
+        Some(v) => v.extract::<f64>().map(|x| vec![x]).or_else(|_| finite_vector(v, "d"))?,
     };
     let (scans, poses) = (scans_of(scans)?, pose_list(poses)?);
     let m = match model.filter(|m| !m.is_none()) {
@@ -398,12 +394,6 @@ pub fn peak_ratio<'py>(
     out.set_item("second", array(py, second, &[dn, sn])?)?;
     out.set_item("log_ratio", array(py, all.log_peak_ratio, &[dn, sn])?)?;
     Ok(out)
-}
-
-/// The names of the registered observation models.
-#[pyfunction]
-pub fn observation_models() -> Vec<&'static str> {
-    sievemcl::sensor::registry::MODELS.iter().map(|m| m.name).collect()
 }
 
 /// `(kernel, instruction set)` of the per-beam kernels on this CPU (runtime dispatch).
