@@ -432,7 +432,7 @@ impl Mcl {
     }
 
     fn set_estimate_from(&mut self, e: &ClusterEstimate) {
-        self.last.pose = e.best.mean;
+        self.last.pose = super::densest::reported_pose(&e.best, &self.particles, self.last.pose);
         self.last.covariance = e.best.covariance;
         self.last.mean = e.all.mean;
         self.last.converged = e.converged;

@@ -12,6 +12,7 @@
 mod bins;
 mod centre;
 mod config;
+mod densest;
 mod estimate;
 mod fit;
 mod global;
