@@ -195,7 +195,8 @@ pub struct PyEstimate {
 pymethods_with_getters! {
     #[pymethods]
     PyEstimate |s, py| {
-        /// Mean (x [m], y [m], yaw [rad]) of the highest-weight cluster, in the map frame.
+        /// Mean (x [m], y [m], yaw [rad]) of the highest-weight cluster, in the map frame; while
+        /// that cluster spreads over more than 1 m, the particles' densest place.
         pose: (f64, f64, f64) = pose_tuple(&s.inner.pose);
         /// (3, 3) float64 covariance of that cluster (x, y [m]; yaw [rad], circular).
         covariance: PyResult<Bound<'py, PyAny>> = array(py, s.inner.covariance.concat(), &[3, 3]);

@@ -32,7 +32,8 @@ use crate::sensor::{
 /// The result of one call to [`Mcl::update`]: the pose estimate and what the update did.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Estimate {
-    /// Mean of the highest-weight cluster (amcl's published pose), `map_from_base`.
+    /// Mean of the highest-weight cluster (amcl's published pose), `map_from_base`; while that
+    /// cluster's position spreads over more than 1 m, the set's densest place (`densest.rs`).
     pub pose: Pose2,
     /// Covariance of (x [m], y [m], yaw [rad]) of that cluster (circular variance for yaw).
     pub covariance: [[f64; 3]; 3],
