@@ -88,17 +88,22 @@ pub(crate) fn densest_place(set: &ParticleSet, previous: Option<Pose2>) -> Optio
     let previous = previous.filter(|p| p.is_finite());
     // The particles within SEARCH_RADII · r of each start: a mean shift that stays within
     // (SEARCH_RADII − 1) · r of its start sees every particle within r of its centre.
+    // Squared distances: `hypot` was most of these passes' time.
     let reach = SEARCH_RADII * r;
+    let close = |i: usize, c: (f64, f64), d: f64| {
+        let (dx, dy) = (x[i] - c.0, y[i] - c.1);
+        dx * dx + dy * dy <= d * d
+    };
     let (mut near_start, mut near_previous) = (Vec::new(), Vec::new());
     for i in 0..x.len() {
-        if (x[i] - start.0).hypot(y[i] - start.1) <= reach {
+        if close(i, start, reach) {
             near_start.push(i);
         }
-        if previous.is_some_and(|p| (x[i] - p.x).hypot(y[i] - p.y) <= reach) {
+        if previous.is_some_and(|p| close(i, (p.x, p.y), reach)) {
             near_previous.push(i);
         }
     }
-    let within = |c: (f64, f64), i: usize| (x[i] - c.0).hypot(y[i] - c.1) <= r;
+    let within = |c: (f64, f64), i: usize| close(i, c, r);
     // Mean shift from `from` over `pool`: the centre and the weight within `r` of it.
     let shift = |from: (f64, f64), pool: &[usize]| {
         let (mut c, mut held) = (from, 0.0);
