@@ -7,6 +7,7 @@
   short; ``docs/real_data/evaluate_wean.py`` runs ten and ``docs/real_data.md`` records them.
 - The simulator: global localization in the paper's room (20 seeds) and a kidnapped robot in a
   furnished version of it (10 seeds).
+- mit-csail (shared data): the pose reported while the global set collapses.
 
 The bounds are the targets of issue 11. Runs are seeded, so each test is deterministic; what
 can make one fail is a change of the filter, not chance.
@@ -21,8 +22,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import SHARED_DATA
-from sievemcl import Config, Localizer, io, sim
+from conftest import SHARED_DATA, require_module
+from sievemcl import Config, Localizer, OccupancyGrid, io, sim
 from sievemcl.experiments import RunResult, run_log
 
 TOL_XY, TOL_YAW = 0.3, 0.1
@@ -275,3 +276,25 @@ def test_twin_places_stay_two_hypotheses_and_never_converged() -> None:
                 both += hit and min(h.weight for h in e.hypotheses[:2]) > 0.05
         assert converged <= 0.01 * n, (seed, converged)
         assert both >= 0.9 * len(late), (seed, both)
+
+
+def test_a_spread_belief_reports_its_densest_place(shared_file: Callable[[str], Path]) -> None:
+    # mit-csail's robot stands still for 12 s, then drives; the global set takes about 8 s of
+    # motion to collapse. Meanwhile the best cluster is most of the set: its mean lay between
+    # the candidate places, 10 m from the truth 2 s into the motion and 5 m after 4 s (seeds
+    # 1-3). The densest place of the set is the pose reported then (issue 24): within 1 m of
+    # the reference from 2 s of motion on, well before `converged` (20 s in), on seeds 1-3.
+    require_module("rosbags", "bag")
+    d = shared_file("slam2d/mit-csail/mit-csail.sort.bag").parent
+    log = io.read_log(d / "mit-csail.sort.bag")
+    grid = OccupancyGrid.from_yaml(d / "map.yaml")
+    ref_t, ref_p = io.read_tum(d / "reference.tum")
+    t0, seen = log.times[0], []
+    loc = Localizer(grid, Config(seed=1))
+    for i in np.flatnonzero(log.times - t0 <= 18.0):
+        e = loc.update(tuple(log.odom_poses[i]), log.scan(i))
+        k = int(np.argmin(np.abs(ref_t - log.times[i])))
+        if log.times[i] - t0 >= 14.0 and abs(ref_t[k] - log.times[i]) < 0.05:
+            assert not e.converged
+            seen.append(float(np.hypot(*(np.array(e.pose[:2]) - ref_p[k, :2]))))
+    assert len(seen) >= 15 and max(seen) < 1.0, seen
