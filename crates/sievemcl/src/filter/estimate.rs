@@ -4,6 +4,7 @@
 use rayon::prelude::*;
 
 use super::bins::{find, number_sets, union, YawMasks};
+use super::dense::{DenseBox, Runs};
 use super::kld::{bin_key, pack_bin, unpack_bin, BinTable, YAW_BINS};
 use super::modes::{group_clusters, Hypotheses, MAX_HYPOTHESES, NO_MODE};
 pub use super::modes::{PoseStats, ALTERNATIVE_MIN_DISTANCE};
@@ -77,9 +78,8 @@ pub struct Estimator {
     key: Vec<u64>,
     sin: Vec<f64>,
     cos: Vec<f64>,
-    /// The dense clustering: the runs of occupied cells, each cell's component.
+    /// The dense clustering: the runs of occupied cells and their components.
     runs: Runs,
-    labels: Vec<u32>,
     /// The general clustering: which bins exist, per x-y bin.
     masks: YawMasks,
     /// Each particle's hypothesis in the last estimate ([`NO_MODE`] outside every one); empty
@@ -143,209 +143,6 @@ fn first_sums(
         f.m[4] += wi * s[j];
     }
     f
-}
-
-/// At most this many x-y bins in the set's box for the dense clustering (36 yaw bins each:
-/// 36 864 cells, a bit each; 16 m × 16 m at 0.5 m). Beyond, the hash table of
-/// [`Estimator::clusters`]: 150-350 µs at 5000 particles where the dense box, labelled run by
-/// run, takes 10-30 µs. The limit was 256 while the flood fill packed a cell's coordinates in a
-/// byte each.
-const DENSE_MAX_XY_BINS: i64 = 1024;
-
-/// The box of bins a tracking filter's particles occupy, as a dense grid of cells (every yaw
-/// bin): occupied cells are bits, and the set is one cluster when they form one component.
-/// Cheaper than the hash table of [`Estimator::clusters`], which it agrees with.
-struct DenseBox {
-    lo: (i64, i64),
-    nx: i64,
-    ny: i64,
-}
-
-impl DenseBox {
-    /// The box from `lo` to `hi` (inclusive), if it has at most [`DENSE_MAX_XY_BINS`] x-y bins.
-    fn new(lo: (i64, i64), hi: (i64, i64)) -> Option<DenseBox> {
-        let (nx, ny) = (hi.0.checked_sub(lo.0)? + 1, hi.1.checked_sub(lo.1)? + 1);
-        (nx >= 1 && ny >= 1 && nx.saturating_mul(ny) <= DENSE_MAX_XY_BINS).then_some(DenseBox {
-            lo,
-            nx,
-            ny,
-        })
-    }
-
-    fn cells(&self) -> usize {
-        (self.nx * self.ny * YAW_BINS) as usize
-    }
-
-    fn words(&self) -> usize {
-        self.cells().div_ceil(64)
-    }
-
-    fn cell(&self, cx: i64, cy: i64, t: i64) -> usize {
-        ((cx * self.ny + cy) * YAW_BINS + t) as usize
-    }
-
-    /// Marks the cell of the bin `key` (inside the box).
-    #[inline]
-    fn mark(&self, occ: &mut [u64], key: u64) {
-        let c = self.cell_of_key(key);
-        occ[c >> 6] |= 1 << (c & 63);
-    }
-
-    /// Labels the components of the occupied cells `occ` (cells that touch: the 26
-    /// neighbours, yaw wrapping around, as [`Estimator::clusters`] joins bins) in `labels`
-    /// (one a cell, `u32::MAX` where empty), numbered as found scanning the cells in order;
-    /// returns how many there are.
-    ///
-    /// Run by run, not cell by cell: each x-y bin's 36 yaw bins are one mask, split into runs
-    /// of occupied yaw bins (the run through bin 35 and bin 0 is one). Two runs of
-    /// neighbouring x-y bins touch when one, widened by a yaw bin each way, meets the other;
-    /// a union-find joins them. On `sievemcl bench`'s walk the cloud splits into 7-17
-    /// components of ~700 cells in ~240 runs: 11-27 µs an update on one thread, where the flood
-    /// fill of the cells took 39-76 µs (warehouse, willow).
-    fn components(&self, occ: &[u64], labels: &mut Vec<u32>, runs: &mut Runs) -> u32 {
-        let columns = (self.nx * self.ny) as usize;
-        runs.split(occ, columns);
-        let (ny, bins) = (self.ny as usize, YAW_BINS as usize);
-        // Join each run with the touching runs of the x-y bins after its own: (x, y + 1),
-        // (x + 1, y − 1), (x + 1, y), (x + 1, y + 1). Every touching pair meets once.
-        for col in 0..columns {
-            let (cx, cy) = (col / ny, col % ny);
-            for r in runs.of(col) {
-                let wide = widen(runs.mask[r]);
-                // The runs of column `other` that the widened run meets, one look-up each.
-                let mut join = |other: usize| {
-                    let mut meet = wide & runs.column[other];
-                    while meet != 0 {
-                        let t = meet.trailing_zeros() as usize;
-                        let q = runs.first[other] as usize + runs.run_at[other * bins + t] as usize;
-                        union(&mut runs.parent, r as u32, q as u32);
-                        meet &= !runs.mask[q];
-                    }
-                };
-                if cy + 1 < ny {
-                    join(col + 1);
-                }
-                if cx + 1 < self.nx as usize {
-                    let next = col + ny;
-                    if cy > 0 {
-                        join(next - 1);
-                    }
-                    join(next);
-                    if cy + 1 < ny {
-                        join(next + 1);
-                    }
-                }
-            }
-        }
-        // Runs are in scan order of their first cells, so a component's number is the rank of
-        // its first run.
-        let count = number_sets(&mut runs.parent, &mut runs.number);
-        labels.clear();
-        labels.resize(self.cells(), u32::MAX);
-        for r in 0..runs.mask.len() {
-            let label = runs.number[find(&mut runs.parent, r as u32) as usize];
-            let base = runs.col[r] as usize * YAW_BINS as usize;
-            let mut m = runs.mask[r];
-            while m != 0 {
-                labels[base + m.trailing_zeros() as usize] = label;
-                m &= m - 1;
-            }
-        }
-        count
-    }
-
-    /// The cell of the bin `key` (inside the box).
-    #[inline]
-    fn cell_of_key(&self, key: u64) -> usize {
-        let (ix, iy, it) = unpack_bin(key);
-        self.cell(ix - self.lo.0, iy - self.lo.1, it)
-    }
-}
-
-/// A mask of all [`YAW_BINS`] yaw bins.
-const YAW_MASK: u64 = (1 << YAW_BINS) - 1;
-
-/// The yaw bins of `m` and their neighbours, wrapping around.
-#[inline]
-fn widen(m: u64) -> u64 {
-    let up = (m << 1 | m >> (YAW_BINS - 1)) & YAW_MASK;
-    let down = (m >> 1 | m << (YAW_BINS - 1)) & YAW_MASK;
-    m | up | down
-}
-
-/// Scratch of [`DenseBox::components`]: the runs of occupied yaw bins of a box's x-y bins.
-#[derive(Debug, Clone, Default)]
-struct Runs {
-    /// Per run: its x-y bin (a column of the box, in scan order) and its yaw bins.
-    col: Vec<u32>,
-    mask: Vec<u64>,
-    /// Column `c`'s runs are `first[c]..first[c + 1]`, in the order of their lowest yaw bin.
-    first: Vec<u32>,
-    /// Each column's occupied yaw bins.
-    column: Vec<u64>,
-    /// Per cell (36 a column), the run of its column it is in (counted from the column's
-    /// first), where occupied.
-    run_at: Vec<u8>,
-    parent: Vec<u32>,
-    number: Vec<u32>,
-}
-
-impl Runs {
-    /// The runs of the `columns` columns of `occ` (36 bits a column, in order).
-    fn split(&mut self, occ: &[u64], columns: usize) {
-        self.col.clear();
-        self.mask.clear();
-        self.first.clear();
-        self.column.clear();
-        let bins = YAW_BINS as usize;
-        self.run_at.resize(columns * bins, 0);
-        for col in 0..columns {
-            self.first.push(self.mask.len() as u32);
-            let (w, o) = ((col * bins) >> 6, (col * bins) & 63);
-            let high = if o + bins > 64 { occ[w + 1] << (64 - o) } else { 0 };
-            let m = (occ[w] >> o | high) & YAW_MASK;
-            self.column.push(m);
-            let start = self.mask.len();
-            let mut rest = m;
-            while rest != 0 {
-                // The lowest run: adding its lowest bit carries through it.
-                let low = rest & rest.wrapping_neg();
-                let run = rest & !(rest + low);
-                rest &= !run;
-                self.mark(col, run, (self.mask.len() - start) as u8);
-                self.mask.push(run);
-                self.col.push(col as u32);
-            }
-            // Yaw bins 35 and 0 touch: the last run joins the first (which has the lowest bin).
-            let end = self.mask.len();
-            if end - start > 1 && m & 1 == 1 && m >> (bins - 1) & 1 == 1 {
-                let last = self.mask[end - 1];
-                self.mark(col, last, 0);
-                self.mask[start] |= last;
-                self.mask.pop();
-                self.col.pop();
-            }
-        }
-        self.first.push(self.mask.len() as u32);
-        self.parent.clear();
-        self.parent.extend(0..self.mask.len() as u32);
-    }
-
-    /// Records the yaw bins of `run` as column `col`'s run `k`.
-    #[inline]
-    fn mark(&mut self, col: usize, run: u64, k: u8) {
-        let base = col * YAW_BINS as usize;
-        let mut m = run;
-        while m != 0 {
-            self.run_at[base + m.trailing_zeros() as usize] = k;
-            m &= m - 1;
-        }
-    }
-
-    /// The runs of column `col`.
-    fn of(&self, col: usize) -> std::ops::Range<usize> {
-        self.first[col] as usize..self.first[col + 1] as usize
-    }
 }
 
 /// Adds a particle's weighted centred second moments `w·d·dᵀ` (the upper triangle, row by row)
@@ -496,19 +293,17 @@ impl Estimator {
         dense: bool,
     ) -> Option<ClusterEstimate> {
         if dense {
-            if let Some(b) = DenseBox::new(first.lo, first.hi) {
+            if let Some(b) = DenseBox::new(first.lo, first.hi, set.len()) {
                 let (occupied, whole) = self.second_pass(set, first, Some(&b));
-                let mut labels = std::mem::take(&mut self.labels);
-                let count = b.components(&occupied, &mut labels, &mut self.runs);
+                let count = b.components(&occupied, &mut self.runs);
                 let e = if count == 1 {
                     self.modes.clear();
                     one_cluster(whole)
                 } else {
-                    let (key, trig) = (&self.key, (&self.sin[..], &self.cos[..]));
+                    let (key, trig, runs) = (&self.key, (&self.sin[..], &self.cos[..]), &self.runs);
                     let modes = &mut self.modes;
-                    finish(set, first, trig, count, |i| labels[b.cell_of_key(key[i])], modes)
+                    finish(set, first, trig, count, |i| b.label(runs, key[i]), modes)
                 };
-                self.labels = labels;
                 return Some(e);
             }
         }
@@ -516,7 +311,8 @@ impl Estimator {
     }
 
     /// The second pass over the set, about the mean of the first: per chunk the weighted
-    /// centred moments of the whole set and (with `dense`) the cells of `dense` it occupies.
+    /// centred moments of the whole set; and (with `dense`, in one pass: a chunk's own bit
+    /// field would cost the whole box's size per chunk) the cells of `dense` it occupies.
     /// Returns the occupied cells (empty without `dense`) and the whole set's statistics.
     fn second_pass(
         &self,
@@ -526,45 +322,35 @@ impl Estimator {
     ) -> (Vec<u64>, PoseStats) {
         let n = set.len();
         let total = first.m[0];
+        let occupied = dense.map_or_else(Vec::new, |b| {
+            let mut occ = vec![0u64; b.words()];
+            // Resampled particles come in runs of copies: one mark a run.
+            let mut last = None;
+            for &k in &self.key {
+                if last != Some(k) {
+                    b.mark(&mut occ, k);
+                    last = Some(k);
+                }
+            }
+            occ
+        });
         // NaN-safe: a NaN or zero total counts the particles equally (as `stats`).
         if total.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
             let (sin, cos) = (&self.sin, &self.cos);
-            let whole = stats_with(set, 0..n, |i| (sin[i], cos[i]));
-            let occupied = dense.map_or_else(Vec::new, |b| {
-                let mut occ = vec![0u64; b.words()];
-                self.key.iter().for_each(|&k| b.mark(&mut occ, k));
-                occ
-            });
-            return (occupied, whole);
+            return (occupied, stats_with(set, 0..n, |i| (sin[i], cos[i])));
         }
         let inv = 1.0 / total;
         let (mx, my, mc, ms) =
             (first.m[1] * inv, first.m[2] * inv, first.m[3] * inv, first.m[4] * inv);
         let mean_yaw = ms.atan2(mc);
         let r = mc.hypot(ms);
-        let keys = &self.key;
-        let chunks = keys.par_chunks(PAR_CHUNK);
-        let parts: Vec<(Vec<u64>, [f64; 6])> = par::collect(chunks.enumerate().map(|(c, k)| {
-            let first = c * PAR_CHUNK;
-            let mut occ = dense.map_or_else(Vec::new, |b| vec![0u64; b.words()]);
-            if let Some(b) = dense {
-                let mut last = None;
-                for &k in k {
-                    if last != Some(k) {
-                        b.mark(&mut occ, k);
-                        last = Some(k);
-                    }
-                }
-            }
-            let m = centred_moments(set, first..first + k.len(), (mx, my, mean_yaw), |_| true);
-            (occ, m)
+        let starts: Vec<usize> = (0..n).step_by(PAR_CHUNK).collect();
+        let parts: Vec<[f64; 6]> = par::collect(starts.par_iter().map(|&s0| {
+            let chunk = s0..(s0 + PAR_CHUNK).min(n);
+            centred_moments(set, chunk, (mx, my, mean_yaw), |_| true)
         }));
-        let mut occupied = dense.map_or_else(Vec::new, |b| vec![0u64; b.words()]);
         let mut m = [0.0; 6];
-        for (occ, pm) in &parts {
-            for (o, v) in occupied.iter_mut().zip(occ) {
-                *o |= v;
-            }
+        for pm in &parts {
             add_sums(&mut m, pm);
         }
         let whole = pose_stats(Pose2::new(mx, my, mean_yaw), r, m, total, n);
@@ -989,6 +775,35 @@ mod tests {
         assert!(wide >= 5, "{wide} sets with 257-1024 x-y bins");
     }
 
+    /// A global localization's set: many particles spread over a building, in a box of far
+    /// more than 1024 x-y bins, some places dense and some bare; clustered densely (one x-y
+    /// bin for two particles), as by the hash table.
+    #[test]
+    fn a_spread_set_clustered_densely_agrees_with_the_hash_table() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(31);
+        for (n, w, h) in [(20_000, 40.0, 30.0), (60_000, 70.0, 50.0), (9_000, 25.0, 40.0)] {
+            let (mut xs, mut ys, mut ts) = (Vec::new(), Vec::new(), Vec::new());
+            while xs.len() < n {
+                let (x, y): (f64, f64) = (rng.random::<f64>() * w, rng.random::<f64>() * h);
+                // Rooms of 6 m with walls of 1 m between them: many components.
+                if x % 6.0 < 5.0 && y % 6.0 < 5.0 {
+                    xs.push(x);
+                    ys.push(y);
+                    ts.push(rng.random::<f64>() * 6.3 - 3.15);
+                }
+            }
+            let mut s = ParticleSet::from_poses(&xs, &ys, &ts);
+            let ll: Vec<f64> = (0..n).map(|_| -30.0 * rng.random::<f64>()).collect();
+            s.reweight(&ll);
+            let bins = ((w / 0.5).ceil() * (h / 0.5).ceil()) as usize;
+            assert!(bins > 1024 && bins <= n / 2, "{bins} x-y bins");
+            let dense = Estimator::new().estimate_with(&s, true).unwrap();
+            assert!(dense.n_clusters > 10, "{} clusters", dense.n_clusters);
+            assert_eq!(dense, Estimator::new().estimate_with(&s, false).unwrap());
+        }
+    }
+
     /// The reweight's second pass inside the estimate's first gives the bits of the reweight,
     /// then the estimate (weights, log weights, the reweight's result and the estimate).
     #[test]
@@ -1015,125 +830,6 @@ mod tests {
             assert_eq!(bits(one.weights()), bits(two.weights()));
             assert_eq!(bits(one.log_weights()), bits(two.log_weights()));
         }
-    }
-
-    /// The cell-by-cell flood fill that [`DenseBox::components`] replaced: its reference.
-    fn flood_fill(b: &DenseBox, occ: &[u64], labels: &mut Vec<u32>) -> u32 {
-        let mut stack = Vec::new();
-        let stack = &mut stack;
-        let bit = |c: usize| occ[c >> 6] >> (c & 63) & 1 == 1;
-        labels.clear();
-        labels.resize(b.cells(), u32::MAX);
-        // The stack holds cells with their coordinates (x, y < 256: the box has at most 256
-        // x-y bins), so that a cell's neighbours cost no division.
-        let pack = |cx: i64, cy: i64, t: i64| ((cx << 16) | (cy << 8) | t) as u32;
-        let (yaw_bins, row) = (YAW_BINS, b.ny * YAW_BINS);
-        let mut count = 0u32;
-        for (wi, &word) in occ.iter().enumerate() {
-            let mut word = word;
-            while word != 0 {
-                let start = wi * 64 + word.trailing_zeros() as usize;
-                word &= word - 1;
-                if labels[start] != u32::MAX {
-                    continue;
-                }
-                labels[start] = count;
-                stack.clear();
-                let s = start as i64;
-                stack.push(pack(s / row, s / yaw_bins % b.ny, s % yaw_bins));
-                while let Some(p) = stack.pop() {
-                    let (cx, cy, t) = ((p >> 16) as i64, (p >> 8 & 0xFF) as i64, (p & 0xFF) as i64);
-                    // The yaw neighbours, wrapping around.
-                    let ts = [
-                        if t == 0 { yaw_bins - 1 } else { t - 1 },
-                        t,
-                        if t + 1 == yaw_bins { 0 } else { t + 1 },
-                    ];
-                    for nx in (cx - 1).max(0)..=(cx + 1).min(b.nx - 1) {
-                        for ny in (cy - 1).max(0)..=(cy + 1).min(b.ny - 1) {
-                            let base = nx * row + ny * yaw_bins;
-                            for &nt in &ts {
-                                let o = (base + nt) as usize;
-                                if bit(o) && labels[o] == u32::MAX {
-                                    labels[o] = count;
-                                    stack.push(pack(nx, ny, nt));
-                                }
-                            }
-                        }
-                    }
-                }
-                count += 1;
-            }
-        }
-        count
-    }
-
-    #[test]
-    fn the_run_components_are_the_flood_fills() {
-        use rand::{Rng, SeedableRng};
-        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(5);
-        let (mut runs, mut labels, mut want) = (Runs::default(), Vec::new(), Vec::new());
-        let mut cases = 0;
-        for (nx, ny) in [(1, 1), (1, 7), (7, 1), (2, 3), (5, 5), (16, 16), (3, 85), (256, 1)] {
-            let b = DenseBox::new((-3, 2), (-3 + nx - 1, 2 + ny - 1)).unwrap();
-            for density in [0.0, 0.02, 0.1, 0.3, 0.5, 0.8, 0.97, 1.0] {
-                for _ in 0..6 {
-                    let mut occ = vec![0u64; b.words()];
-                    for c in 0..b.cells() {
-                        if rng.random::<f64>() < density {
-                            occ[c >> 6] |= 1 << (c & 63);
-                        }
-                    }
-                    // Some whole columns, and runs through yaw bins 35 and 0.
-                    for _ in 0..rng.random_range(0..3) {
-                        let col = rng.random_range(0..(nx * ny) as usize) * 36;
-                        let (a, z) = (rng.random_range(0..36), rng.random_range(0..36));
-                        for t in 0..36 {
-                            if t <= a || t >= z {
-                                occ[(col + t) >> 6] |= 1 << ((col + t) & 63);
-                            }
-                        }
-                    }
-                    let n = b.components(&occ, &mut labels, &mut runs);
-                    assert_eq!(n, flood_fill(&b, &occ, &mut want), "{nx}×{ny}, {density}");
-                    assert_eq!(labels, want, "{nx}×{ny}, {density}");
-                    cases += 1;
-                }
-            }
-        }
-        assert_eq!(cases, 8 * 8 * 6);
-    }
-
-    #[test]
-    fn dense_components_by_hand() {
-        let b = DenseBox::new((-1, 4), (1, 5)).unwrap();
-        assert_eq!((b.nx, b.ny, b.cells()), (3, 2, 216));
-        let key = |ix, iy, it| pack_bin(ix, iy, it);
-        let (mut runs, mut labels) = (Runs::default(), Vec::new());
-        let mut count = |keys: &[u64]| {
-            let mut occ = vec![0u64; b.words()];
-            keys.iter().for_each(|&k| b.mark(&mut occ, k));
-            let n = b.components(&occ, &mut labels, &mut runs);
-            // Every occupied cell is labelled, every empty one not.
-            for c in 0..b.cells() {
-                assert_eq!(occ[c >> 6] >> (c & 63) & 1 == 1, labels[c] != u32::MAX, "cell {c}");
-            }
-            n
-        };
-        let mut one = |keys: &[u64]| count(keys) == 1;
-        // Yaw bins 0 and 35 touch; diagonal neighbours touch; a gap of one bin splits.
-        assert!(one(&[key(-1, 4, 0), key(-1, 4, 35)]));
-        assert!(one(&[key(-1, 4, 3), key(0, 5, 4), key(1, 4, 5)]));
-        assert!(!one(&[key(-1, 4, 3), key(1, 4, 3)]));
-        assert!(!one(&[key(-1, 4, 3), key(-1, 4, 5)]));
-        assert!(one(&[key(0, 5, 17)]));
-        // Three components: a yaw-wrapped pair, a diagonal pair, a lone cell.
-        let three = [key(-1, 4, 0), key(-1, 4, 35), key(1, 5, 9), key(0, 4, 10), key(1, 4, 20)];
-        assert_eq!(count(&three), 3);
-        // The box's limit.
-        assert!(DenseBox::new((0, 0), (31, 31)).is_some());
-        assert!(DenseBox::new((0, 0), (32, 31)).is_none());
-        assert!(DenseBox::new((i64::MIN, 0), (i64::MAX, 0)).is_none());
     }
 
     #[test]

@@ -12,6 +12,7 @@
 mod bins;
 mod centre;
 mod config;
+mod dense;
 mod densest;
 mod estimate;
 mod fit;
