@@ -10,7 +10,7 @@ use super::kld::{unpack_bin, YAW_BINS};
 /// hash table of `Estimator::clusters`: 150-350 µs at 5000 particles where the dense box,
 /// labelled run by run, takes 10-30 µs. The limit was 256 while the flood fill packed a cell's
 /// coordinates in a byte each.
-const DENSE_MAX_XY_BINS: i64 = 1024;
+pub(super) const DENSE_MAX_XY_BINS: i64 = 1024;
 
 /// A larger set's box is clustered densely up to one x-y bin for this many particles: the dense
 /// box costs a pass over its columns and a bit and a byte a cell (its run), the hash table

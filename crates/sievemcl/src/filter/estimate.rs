@@ -4,7 +4,7 @@
 use rayon::prelude::*;
 
 use super::bins::{find, number_sets, union, YawMasks};
-use super::dense::{DenseBox, Runs};
+use super::dense::{DenseBox, Runs, DENSE_MAX_XY_BINS};
 use super::kld::{bin_key, pack_bin, unpack_bin, BinTable, YAW_BINS};
 use super::modes::{group_clusters, Hypotheses, MAX_HYPOTHESES, NO_MODE};
 pub use super::modes::{PoseStats, ALTERNATIVE_MIN_DISTANCE};
@@ -143,6 +143,23 @@ fn first_sums(
         f.m[4] += wi * s[j];
     }
     f
+}
+
+/// Boxes of at most this many words of bits (those of [`DENSE_MAX_XY_BINS`] x-y bins, the
+/// dense boxes whatever the number of particles) are marked by each chunk of the second pass in
+/// its own bit field, joined after.
+const CHUNK_MARK_MAX_WORDS: usize = (DENSE_MAX_XY_BINS * YAW_BINS) as usize / 64;
+
+/// Marks the cells of the bins `keys` in `occ`; resampled particles come in runs of copies,
+/// one mark a run.
+fn mark_runs(b: &DenseBox, occ: &mut [u64], keys: &[u64]) {
+    let mut last = None;
+    for &k in keys {
+        if last != Some(k) {
+            b.mark(occ, k);
+            last = Some(k);
+        }
+    }
 }
 
 /// Adds a particle's weighted centred second moments `w·d·dᵀ` (the upper triangle, row by row)
@@ -322,35 +339,42 @@ impl Estimator {
     ) -> (Vec<u64>, PoseStats) {
         let n = set.len();
         let total = first.m[0];
-        let occupied = dense.map_or_else(Vec::new, |b| {
+        // A tracking set's small box is marked by the chunks, each in its own bit field, joined
+        // after; a large box in one pass (a bit field a chunk would cost the box's size a chunk).
+        let by_chunk = dense.filter(|b| b.words() <= CHUNK_MARK_MAX_WORDS);
+        let whole_box = |b: &DenseBox, keys: &[u64]| {
             let mut occ = vec![0u64; b.words()];
-            // Resampled particles come in runs of copies: one mark a run.
-            let mut last = None;
-            for &k in &self.key {
-                if last != Some(k) {
-                    b.mark(&mut occ, k);
-                    last = Some(k);
-                }
-            }
+            mark_runs(b, &mut occ, keys);
             occ
-        });
+        };
         // NaN-safe: a NaN or zero total counts the particles equally (as `stats`).
         if total.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
             let (sin, cos) = (&self.sin, &self.cos);
-            return (occupied, stats_with(set, 0..n, |i| (sin[i], cos[i])));
+            let whole = stats_with(set, 0..n, |i| (sin[i], cos[i]));
+            return (dense.map_or_else(Vec::new, |b| whole_box(b, &self.key)), whole);
         }
         let inv = 1.0 / total;
         let (mx, my, mc, ms) =
             (first.m[1] * inv, first.m[2] * inv, first.m[3] * inv, first.m[4] * inv);
         let mean_yaw = ms.atan2(mc);
         let r = mc.hypot(ms);
-        let starts: Vec<usize> = (0..n).step_by(PAR_CHUNK).collect();
-        let parts: Vec<[f64; 6]> = par::collect(starts.par_iter().map(|&s0| {
-            let chunk = s0..(s0 + PAR_CHUNK).min(n);
-            centred_moments(set, chunk, (mx, my, mean_yaw), |_| true)
+        let chunks = self.key.par_chunks(PAR_CHUNK);
+        let parts: Vec<(Vec<u64>, [f64; 6])> = par::collect(chunks.enumerate().map(|(c, k)| {
+            let first = c * PAR_CHUNK;
+            let occ = by_chunk.map_or_else(Vec::new, |b| whole_box(b, k));
+            let m = centred_moments(set, first..first + k.len(), (mx, my, mean_yaw), |_| true);
+            (occ, m)
         }));
+        let mut occupied = match (dense, by_chunk) {
+            (Some(b), None) => whole_box(b, &self.key),
+            (Some(b), Some(_)) => vec![0u64; b.words()],
+            (None, _) => Vec::new(),
+        };
         let mut m = [0.0; 6];
-        for pm in &parts {
+        for (occ, pm) in &parts {
+            for (o, v) in occupied.iter_mut().zip(occ) {
+                *o |= v;
+            }
             add_sums(&mut m, pm);
         }
         let whole = pose_stats(Pose2::new(mx, my, mean_yaw), r, m, total, n);
