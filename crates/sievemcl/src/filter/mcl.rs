@@ -1037,7 +1037,7 @@ impl Mcl {
         self.last
     }
     /// What the observation model has learnt from the scans
-    /// ([`ObservationModel::learnt`](crate::sensor::ObservationModel::learnt)); empty before the
+    /// ([`crate::sensor::ObservationModel::learnt`]); empty before the
     /// model is built (the first update) and for models that learn nothing.
     pub fn model_learnt(&self) -> Vec<(&'static str, f64)> {
         self.model.as_ref().map_or_else(Vec::new, |m| m.learnt())

@@ -207,7 +207,7 @@ impl Resampler {
     ///   has lower variance than the i.i.d. draws that fixed the count.
     ///
     /// - With `modes` (the shares and each particle's hypothesis), the draws are from the
-    ///   weights times each particle's [`ModeShares::factor`], and each drawn particle's new
+    ///   weights times each particle's `ModeShares::factor`, and each drawn particle's new
     ///   weight is the inverse factor (normalised; the injected ones weigh as an unboosted
     ///   draw): every hypothesis keeps its probability mass, in expectation, with at least its
     ///   floor of particles.

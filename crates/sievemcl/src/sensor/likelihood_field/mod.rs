@@ -160,7 +160,7 @@ pub const TWO_TABLES_MAX_BYTES: usize = 512 << 20;
 
 /// The surface field's terms are tabulated per sample (one read per end point) while that table
 /// takes at most this many bytes (maps of up to 16 M cells), and per code above (two reads: the
-/// sample's code, then its term; [`Terms`](field::Terms)), so that a field costs 8 bytes a cell
+/// sample's code, then its term; `field::Terms`), so that a field costs 8 bytes a cell
 /// in all. Both give the same bits. Measured (`sievemcl bench`, LF 5000 × 60, one thread, AMD
 /// EPYC, 2026-12-25): per code is 19–24 % slower on room, willow and warehouse (1.62–1.71 against
 /// 1.34–1.41 ms on willow); on the 73 M-cell campus (`--map big`) tracking costs the same either
@@ -181,7 +181,7 @@ pub const PER_SAMPLE_TERMS_MAX_BYTES: usize = 256 << 20;
 /// scans' `range_max` and the band (rebuilt when either changes), so the per-(beam, particle)
 /// work is one affine transform, one bounds check and one or two loads: `cell_centre` reads a
 /// term per cell; `surface` reads the end point's u16 code, then its term in a table of 65 536
-/// (256 KiB, per band and range, [`Terms`](field::Terms)). Memory per grid cell: `cell_centre`
+/// (256 KiB, per band and range, `field::Terms`). Memory per grid cell: `cell_centre`
 /// 8 bytes (f32 distance, f32 term; it has no band); `surface` 8 bytes (4 sub-cell samples of a
 /// u16 signed distance: 584 MB for a 73 M-cell campus), with `surface_band: auto`'s two
 /// tables (converged or not, [`TWO_TABLES_MAX_BYTES`]) of 256 KiB each. A term table that
