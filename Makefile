@@ -13,6 +13,7 @@ rust-check:
 	cargo fmt --all --check
 	cargo clippy --workspace --all-targets -- -D warnings
 	cargo test -p sievemcl
+	RUSTDOCFLAGS="-D warnings" cargo doc -p sievemcl --no-deps
 
 py-check:
 	$(PYTHON) -m ruff check python tests ros tools
