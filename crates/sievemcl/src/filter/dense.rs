@@ -145,8 +145,7 @@ fn widen(m: u64) -> u64 {
 /// Scratch of [`DenseBox::components`]: the runs of occupied yaw bins of a box's x-y bins.
 #[derive(Debug, Clone, Default)]
 pub(super) struct Runs {
-    /// Per run: its x-y bin (a column of the box, in scan order) and its yaw bins.
-    col: Vec<u32>,
+    /// Per run, its yaw bins.
     mask: Vec<u64>,
     /// Column `c`'s runs are `first[c]..first[c + 1]`, in the order of their lowest yaw bin.
     first: Vec<u32>,
@@ -164,7 +163,6 @@ pub(super) struct Runs {
 impl Runs {
     /// The runs of the `columns` columns of `occ` (36 bits a column, in order).
     fn split(&mut self, occ: &[u64], columns: usize) {
-        self.col.clear();
         self.mask.clear();
         self.first.clear();
         self.column.clear();
@@ -185,7 +183,6 @@ impl Runs {
                 rest &= !run;
                 self.mark(col, run, (self.mask.len() - start) as u8);
                 self.mask.push(run);
-                self.col.push(col as u32);
             }
             // Yaw bins 35 and 0 touch: the last run joins the first (which has the lowest bin).
             let end = self.mask.len();
@@ -194,7 +191,6 @@ impl Runs {
                 self.mark(col, last, 0);
                 self.mask[start] |= last;
                 self.mask.pop();
-                self.col.pop();
             }
         }
         self.first.push(self.mask.len() as u32);
