@@ -13,12 +13,14 @@ use super::kld::{unpack_bin, YAW_BINS};
 pub(super) const DENSE_MAX_XY_BINS: i64 = 1024;
 
 /// A larger set's box is clustered densely up to one x-y bin for this many particles: the dense
-/// box costs a pass over its columns and a bit and a byte a cell (its run), the hash table
-/// 13 look-ups per occupied bin, each a cache miss once the table outgrows the caches.
-/// A global localization's 500 000 particles spread over a building's free space fill most of
-/// the bins of their box: on mit-csail (62 m × 86 m) the hash table's look-ups were a quarter
-/// of a one-thread run.
-const DENSE_PARTICLES_PER_XY_BIN: i64 = 2;
+/// box costs a pass over its columns and 16.5 bytes a column (its 36 bits, its mask, where its
+/// runs start), the hash table 13 look-ups per occupied bin, each a cache miss once the table
+/// outgrows the caches. A global localization's 500 000 particles spread over a building's free
+/// space fill most of the bins of their box: on mit-csail (62 m × 86 m) the hash table's
+/// look-ups were a quarter of a one-thread run. At one x-y bin a particle (the sparsest box this
+/// allows) the dense box was still the cheaper of the two (the commit that set it says by how
+/// much).
+const DENSE_PARTICLES_PER_XY_BIN: i64 = 1;
 
 /// The box of bins a set's particles occupy, as a dense grid of cells (every yaw
 /// bin): occupied cells are bits, and the set is one cluster when they form one component.
@@ -71,7 +73,7 @@ impl DenseBox {
     pub(super) fn components(&self, occ: &[u64], runs: &mut Runs) -> u32 {
         let columns = (self.nx * self.ny) as usize;
         runs.split(occ, columns);
-        let (ny, bins) = (self.ny as usize, YAW_BINS as usize);
+        let ny = self.ny as usize;
         // Join each run with the touching runs of the x-y bins after its own: (x, y + 1),
         // (x + 1, y − 1), (x + 1, y), (x + 1, y + 1). Every touching pair meets once.
         for col in 0..columns {
@@ -82,8 +84,8 @@ impl DenseBox {
                 let mut join = |other: usize| {
                     let mut meet = wide & runs.column[other];
                     while meet != 0 {
-                        let t = meet.trailing_zeros() as usize;
-                        let q = runs.first[other] as usize + runs.run_at[other * bins + t] as usize;
+                        let t = meet.trailing_zeros();
+                        let q = runs.first[other] as usize + run_of(runs.column[other], t);
                         union(&mut runs.parent, r as u32, q as u32);
                         meet &= !runs.mask[q];
                     }
@@ -119,8 +121,8 @@ impl DenseBox {
     #[inline]
     pub(super) fn label(&self, runs: &Runs, key: u64) -> u32 {
         let c = self.cell_of_key(key);
-        let col = c / YAW_BINS as usize;
-        runs.label[runs.first[col] as usize + runs.run_at[c] as usize]
+        let (col, t) = (c / YAW_BINS as usize, (c % YAW_BINS as usize) as u32);
+        runs.label[runs.first[col] as usize + run_of(runs.column[col], t)]
     }
 
     /// The cell of the bin `key` (inside the box).
@@ -133,6 +135,19 @@ impl DenseBox {
 
 /// A mask of all [`YAW_BINS`] yaw bins.
 const YAW_MASK: u64 = (1 << YAW_BINS) - 1;
+
+/// The run of the column mask `m` that holds its occupied yaw bin `t`, counted as
+/// [`Runs::split`] numbers them: from the lowest bin, the run through bins 35 and 0 being the
+/// first. Read off the mask (the runs that start at or below `t`), not stored per cell.
+#[inline]
+fn run_of(m: u64, t: u32) -> usize {
+    // A run starts where a bin is occupied and the one below is not (bin 0: always).
+    let starts = m & !(m << 1);
+    let k = (starts & ((2u64 << t) - 1)).count_ones() - 1;
+    let wraps = m & 1 == 1 && m >> (YAW_BINS - 1) & 1 == 1;
+    let last = starts.count_ones() - 1;
+    (if wraps && k == last { 0 } else { k }) as usize
+}
 
 /// The yaw bins of `m` and their neighbours, wrapping around.
 #[inline]
@@ -151,9 +166,6 @@ pub(super) struct Runs {
     first: Vec<u32>,
     /// Each column's occupied yaw bins.
     column: Vec<u64>,
-    /// Per cell (36 a column), the run of its column it is in (counted from the column's
-    /// first), where occupied.
-    run_at: Vec<u8>,
     parent: Vec<u32>,
     number: Vec<u32>,
     /// Per run, its component.
@@ -167,7 +179,6 @@ impl Runs {
         self.first.clear();
         self.column.clear();
         let bins = YAW_BINS as usize;
-        self.run_at.resize(columns * bins, 0);
         for col in 0..columns {
             self.first.push(self.mask.len() as u32);
             let (w, o) = ((col * bins) >> 6, (col * bins) & 63);
@@ -181,14 +192,12 @@ impl Runs {
                 let low = rest & rest.wrapping_neg();
                 let run = rest & !(rest + low);
                 rest &= !run;
-                self.mark(col, run, (self.mask.len() - start) as u8);
                 self.mask.push(run);
             }
             // Yaw bins 35 and 0 touch: the last run joins the first (which has the lowest bin).
             let end = self.mask.len();
             if end - start > 1 && m & 1 == 1 && m >> (bins - 1) & 1 == 1 {
                 let last = self.mask[end - 1];
-                self.mark(col, last, 0);
                 self.mask[start] |= last;
                 self.mask.pop();
             }
@@ -196,17 +205,6 @@ impl Runs {
         self.first.push(self.mask.len() as u32);
         self.parent.clear();
         self.parent.extend(0..self.mask.len() as u32);
-    }
-
-    /// Records the yaw bins of `run` as column `col`'s run `k`.
-    #[inline]
-    fn mark(&mut self, col: usize, run: u64, k: u8) {
-        let base = col * YAW_BINS as usize;
-        let mut m = run;
-        while m != 0 {
-            self.run_at[base + m.trailing_zeros() as usize] = k;
-            m &= m - 1;
-        }
     }
 
     /// The runs of column `col`.
@@ -349,11 +347,11 @@ mod tests {
         // Three components: a yaw-wrapped pair, a diagonal pair, a lone cell.
         let three = [key(-1, 4, 0), key(-1, 4, 35), key(1, 5, 9), key(0, 4, 10), key(1, 4, 20)];
         assert_eq!(count(&three), 3);
-        // The box's limit: 1024 x-y bins, or one for two particles.
+        // The box's limit: 1024 x-y bins, or one a particle.
         assert!(DenseBox::new((0, 0), (31, 31), 0).is_some());
-        assert!(DenseBox::new((0, 0), (32, 31), 2047).is_none());
-        assert!(DenseBox::new((0, 0), (63, 63), 8192).is_some());
-        assert!(DenseBox::new((0, 0), (64, 63), 8192).is_none());
+        assert!(DenseBox::new((0, 0), (32, 31), 1055).is_none());
+        assert!(DenseBox::new((0, 0), (63, 63), 4096).is_some());
+        assert!(DenseBox::new((0, 0), (64, 63), 4096).is_none());
         assert!(DenseBox::new((i64::MIN, 0), (i64::MAX, 0), usize::MAX).is_none());
     }
 }
