@@ -78,8 +78,10 @@ pub struct Estimator {
     key: Vec<u64>,
     sin: Vec<f64>,
     cos: Vec<f64>,
-    /// The dense clustering: the runs of occupied cells and their components.
+    /// The dense clustering: the runs of occupied cells and their components, and each
+    /// particle's.
     runs: Runs,
+    labels: Vec<u32>,
     /// The general clustering: which bins exist, per x-y bin.
     masks: YawMasks,
     /// Each particle's hypothesis in the last estimate ([`NO_MODE`] outside every one); empty
@@ -317,9 +319,12 @@ impl Estimator {
                     self.modes.clear();
                     one_cluster(whole)
                 } else {
-                    let (key, trig, runs) = (&self.key, (&self.sin[..], &self.cos[..]), &self.runs);
-                    let modes = &mut self.modes;
-                    finish(set, first, trig, count, |i| b.label(runs, key[i]), modes)
+                    // Each particle's component once: `finish` reads it three times.
+                    let (key, runs, labels) = (&self.key, &self.runs, &mut self.labels);
+                    labels.clear();
+                    par::extend(labels, key.par_iter().map(|&k| b.label(runs, k)));
+                    let (trig, labels) = ((&self.sin[..], &self.cos[..]), &self.labels);
+                    finish(set, first, trig, count, |i| labels[i], &mut self.modes)
                 };
                 return Some(e);
             }
