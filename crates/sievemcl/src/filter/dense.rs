@@ -12,15 +12,15 @@ use super::kld::{unpack_bin, YAW_BINS};
 /// coordinates in a byte each.
 pub(super) const DENSE_MAX_XY_BINS: i64 = 1024;
 
-/// A larger set's box is clustered densely up to one x-y bin for this many particles: the dense
-/// box costs a pass over its columns and 16.5 bytes a column (its 36 bits, its mask, where its
-/// runs start), the hash table 13 look-ups per occupied bin, each a cache miss once the table
+/// A larger set's box is clustered densely up to this many x-y bins a particle: the dense box
+/// costs a pass over its columns and 16.5 bytes a column (its 36 bits, its mask, where its runs
+/// start), the hash table 13 look-ups per occupied bin, each a cache miss once the table
 /// outgrows the caches. A global localization's 500 000 particles spread over a building's free
 /// space fill most of the bins of their box: on mit-csail (62 m × 86 m) the hash table's
-/// look-ups were a quarter of a one-thread run. At one x-y bin a particle (the sparsest box this
-/// allows) the dense box was still the cheaper of the two (the commit that set it says by how
-/// much).
-const DENSE_PARTICLES_PER_XY_BIN: i64 = 1;
+/// look-ups were a quarter of a one-thread run. Sparser boxes, measured against the hash table
+/// (the commit that set this says by how much): cheaper at 1.5 and 2 x-y bins a particle, about
+/// even at 4.
+const DENSE_XY_BINS_PER_PARTICLE: i64 = 2;
 
 /// The box of bins a set's particles occupy, as a dense grid of cells (every yaw
 /// bin): occupied cells are bits, and the set is one cluster when they form one component.
@@ -33,10 +33,11 @@ pub(super) struct DenseBox {
 
 impl DenseBox {
     /// The box from `lo` to `hi` (inclusive) of a set of `particles`, if it has at most
-    /// [`DENSE_MAX_XY_BINS`] x-y bins, or one for [`DENSE_PARTICLES_PER_XY_BIN`] particles.
+    /// [`DENSE_MAX_XY_BINS`] x-y bins, or [`DENSE_XY_BINS_PER_PARTICLE`] a particle.
     pub(super) fn new(lo: (i64, i64), hi: (i64, i64), particles: usize) -> Option<DenseBox> {
         let (nx, ny) = (hi.0.checked_sub(lo.0)? + 1, hi.1.checked_sub(lo.1)? + 1);
-        let most = DENSE_MAX_XY_BINS.max(particles as i64 / DENSE_PARTICLES_PER_XY_BIN);
+        let particles = i64::try_from(particles).unwrap_or(i64::MAX);
+        let most = DENSE_MAX_XY_BINS.max(particles.saturating_mul(DENSE_XY_BINS_PER_PARTICLE));
         (nx >= 1 && ny >= 1 && nx.saturating_mul(ny) <= most).then_some(DenseBox { lo, nx, ny })
     }
 
@@ -347,11 +348,11 @@ mod tests {
         // Three components: a yaw-wrapped pair, a diagonal pair, a lone cell.
         let three = [key(-1, 4, 0), key(-1, 4, 35), key(1, 5, 9), key(0, 4, 10), key(1, 4, 20)];
         assert_eq!(count(&three), 3);
-        // The box's limit: 1024 x-y bins, or one a particle.
+        // The box's limit: 1024 x-y bins, or two a particle.
         assert!(DenseBox::new((0, 0), (31, 31), 0).is_some());
-        assert!(DenseBox::new((0, 0), (32, 31), 1055).is_none());
-        assert!(DenseBox::new((0, 0), (63, 63), 4096).is_some());
-        assert!(DenseBox::new((0, 0), (64, 63), 4096).is_none());
+        assert!(DenseBox::new((0, 0), (32, 31), 527).is_none());
+        assert!(DenseBox::new((0, 0), (63, 63), 2048).is_some());
+        assert!(DenseBox::new((0, 0), (64, 63), 2048).is_none());
         assert!(DenseBox::new((i64::MIN, 0), (i64::MAX, 0), usize::MAX).is_none());
     }
 }

@@ -805,8 +805,8 @@ mod tests {
     }
 
     /// A global localization's set: many particles spread over a building, in a box of far
-    /// more than 1024 x-y bins, some places dense and some bare; clustered densely (up to one
-    /// x-y bin a particle), as by the hash table.
+    /// more than 1024 x-y bins, some places dense and some bare; clustered densely (up to two
+    /// x-y bins a particle), as by the hash table.
     #[test]
     fn a_spread_set_clustered_densely_agrees_with_the_hash_table() {
         use rand::{Rng, SeedableRng};
@@ -826,7 +826,7 @@ mod tests {
             let ll: Vec<f64> = (0..n).map(|_| -30.0 * rng.random::<f64>()).collect();
             s.reweight(&ll);
             let bins = ((w / 0.5).ceil() * (h / 0.5).ceil()) as usize;
-            assert!(bins > 1024 && bins <= n, "{bins} x-y bins");
+            assert!(bins > 1024 && bins <= 2 * n, "{bins} x-y bins");
             let dense = Estimator::new().estimate_with(&s, true).unwrap();
             assert!(dense.n_clusters > 10, "{} clusters", dense.n_clusters);
             assert_eq!(dense, Estimator::new().estimate_with(&s, false).unwrap());
