@@ -134,8 +134,11 @@ pub(crate) fn group_clusters(acc: &[[f64; 6]]) -> (Vec<u8>, Vec<[f64; 6]>) {
             continue;
         }
         let (x, y) = mean(a);
-        let near =
-            heads.iter().position(|&(hx, hy)| (x - hx).hypot(y - hy) <= ALTERNATIVE_MIN_DISTANCE);
+        // Squared distances: libm's hypot for every cluster and head was 1 % of a global update
+        // on a campus (378 000 clusters).
+        let near = heads.iter().position(|&(hx, hy)| {
+            (x - hx) * (x - hx) + (y - hy) * (y - hy) <= ALTERNATIVE_MIN_DISTANCE.powi(2)
+        });
         let m = match near {
             Some(m) => m,
             None if heads.len() < MAX_HYPOTHESES => {
