@@ -333,8 +333,7 @@ impl Estimator {
     }
 
     /// The second pass over the set, about the mean of the first: per chunk the weighted
-    /// centred moments of the whole set; and (with `dense`, in one pass: a chunk's own bit
-    /// field would cost the whole box's size per chunk) the cells of `dense` it occupies.
+    /// centred moments of the whole set, and (with `dense`) the cells of `dense` it occupies.
     /// Returns the occupied cells (empty without `dense`) and the whole set's statistics.
     fn second_pass(
         &self,
