@@ -219,8 +219,8 @@ crate::params! {
         /// `max_beams` over the beams it kept (fewer than 2 × `max_beams`, so that a dense
         /// laser's cost stays bounded);
         /// `distance_filter` (Fox, Burgard, Thrun 1999) runs on all valid beams and its ray
-        /// casts are counted. On every shared real log the sieve beat amcl's stride with
-        /// the likelihood field (docs/real_data.md, the paper's question).
+        /// casts are counted. With the likelihood field the sieve beat amcl's stride on Wean Hall
+        /// and mit-csail and tied on intel (docs/real_data.md, the paper's question).
         beam_selection: SelectorKind = SelectorKind::SieveCap
             => crate::config::Key::new("beam_selection")
                 .choices(<SelectorKind as crate::config::NamedEnum>::choices),
