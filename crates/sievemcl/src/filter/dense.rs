@@ -55,9 +55,21 @@ impl DenseBox {
 
     /// Marks the cell of the bin `key` (inside the box).
     #[inline]
-    pub(super) fn mark(&self, occ: &mut [u64], key: u64) {
+    fn mark(&self, occ: &mut [u64], key: u64) {
         let c = self.cell_of_key(key);
         occ[c >> 6] |= 1 << (c & 63);
+    }
+
+    /// Marks the cells of the bins `keys` (inside the box) in `occ`; resampled particles come
+    /// in runs of copies, one mark a run.
+    pub(super) fn mark_keys(&self, occ: &mut [u64], keys: &[u64]) {
+        let mut last = None;
+        for &k in keys {
+            if last != Some(k) {
+                self.mark(occ, k);
+                last = Some(k);
+            }
+        }
     }
 
     /// Labels the components of the occupied cells `occ` (cells that touch: the 26

@@ -76,7 +76,7 @@ pub(crate) fn densest_place(set: &ParticleSet, previous: Option<Pose2>) -> Optio
         mass[square(i)] += w[i];
     }
     // The first heaviest square (a fixed order); the search starts at its particles' mean.
-    let best = (0..mass.len()).fold(0, |b, s| if mass[s] > mass[b] { s } else { b });
+    let best = first_heaviest(&mass);
     if mass[best].partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
         return None;
     }
@@ -140,7 +140,7 @@ pub(crate) fn densest_place(set: &ParticleSet, previous: Option<Pose2>) -> Optio
     for &i in pool.iter().filter(|&&i| within(c, i)) {
         sectors[sector(yaw[i])] += w[i];
     }
-    let mut s = (0..sectors.len()).fold(0, |b, k| if sectors[k] > sectors[b] { k } else { b });
+    let mut s = first_heaviest(&sectors);
     if let Some((p, _)) = kept.filter(|(p, _)| sectors[s] < SWITCH_FACTOR * sectors[sector(p.yaw)])
     {
         s = sector(p.yaw);
@@ -154,6 +154,11 @@ pub(crate) fn densest_place(set: &ParticleSet, previous: Option<Pose2>) -> Optio
     }
     let heading = if sc == 0.0 && ss == 0.0 { centre } else { ss.atan2(sc) };
     Some(Pose2::new(c.0, c.1, crate::geometry::normalize_angle(heading)))
+}
+
+/// The index of the first largest of `mass` (a fixed order among equals; 0 when empty).
+fn first_heaviest(mass: &[f64]) -> usize {
+    (0..mass.len()).fold(0, |b, s| if mass[s] > mass[b] { s } else { b })
 }
 
 #[cfg(test)]

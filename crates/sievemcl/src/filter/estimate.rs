@@ -152,18 +152,6 @@ fn first_sums(
 /// its own bit field, joined after.
 const CHUNK_MARK_MAX_WORDS: usize = (DENSE_MAX_XY_BINS * YAW_BINS) as usize / 64;
 
-/// Marks the cells of the bins `keys` in `occ`; resampled particles come in runs of copies,
-/// one mark a run.
-fn mark_runs(b: &DenseBox, occ: &mut [u64], keys: &[u64]) {
-    let mut last = None;
-    for &k in keys {
-        if last != Some(k) {
-            b.mark(occ, k);
-            last = Some(k);
-        }
-    }
-}
-
 /// Adds a particle's weighted centred second moments `w·d·dᵀ` (the upper triangle, row by row)
 /// to `m`; `d` = (x, y, yaw) minus the mean.
 #[inline]
@@ -348,7 +336,7 @@ impl Estimator {
         let by_chunk = dense.filter(|b| b.words() <= CHUNK_MARK_MAX_WORDS);
         let whole_box = |b: &DenseBox, keys: &[u64]| {
             let mut occ = vec![0u64; b.words()];
-            mark_runs(b, &mut occ, keys);
+            b.mark_keys(&mut occ, keys);
             occ
         };
         // NaN-safe: a NaN or zero total counts the particles equally (as `stats`).
